@@ -1,0 +1,559 @@
+"""Exact delay analysis of a feedback loop ``1 + L(s) e^{-hs}``.
+
+For a rational loop ``L = num/den`` with ``|L(inf)| < 1`` the characteristic
+function is ``den(s) + num(s) e^{-hs}``.  Roots cross the imaginary axis only
+at the gain-crossover frequencies ``w_i`` (``|L(j w_i)| = 1``), at the delays
+
+    h_ik = (mod(angle L(j w_i) + pi, 2 pi) + 2 pi k) / w_i,   k = 0, 1, ...
+
+and a conjugate pair crosses to the right when ``|L|`` decreases through 1 at
+``w_i`` (``F'(w_i) > 0`` with ``F = |den|^2 - |num|^2``), to the left when it
+increases (Cooke and van den Driessche 1986; Walton and Marshall 1987).
+Counting from the unstable closed-loop poles at ``h = 0`` gives every interval
+of delays on which the loop is stable; the delay margin is the end of the
+first interval when the loop is stable at zero delay, and ``0`` otherwise.
+
+Crossover frequencies come from the imaginary-axis eigenvalues of a
+Hamiltonian matrix and are refined to machine precision, so nothing here is
+read off a frequency grid.  The peak sensitivity ``||S||_inf`` at zero delay is
+computed by the quadratically convergent Hamiltonian method of Boyd,
+Balakrishnan, Bruinsma and Steinbuch; with a delay, ``S_h`` is irrational and
+its peak is found by a frequency search with local refinement, after the exact
+stability test has established that ``S_h`` is stable at all.
+
+References
+----------
+K. L. Cooke and P. van den Driessche, "On zeroes of some transcendental
+equations", Funkcialaj Ekvacioj 29 (1986).
+N. A. Bruinsma and M. Steinbuch, "A fast algorithm to compute the H-infinity
+norm of a transfer function matrix", Systems & Control Letters 14 (1990).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.optimize as sopt
+
+from .errors import InvalidSystemError, SolverError
+from .loop import Loop, as_loop
+from .lti import SystemLike
+
+__all__ = [
+    "Crossing",
+    "DelayMarginResult",
+    "DelayInterval",
+    "StabilityIntervals",
+    "PeakSensitivity",
+    "delay_margin",
+    "stability_intervals",
+    "is_stable_with_delay",
+    "peak_sensitivity",
+    "closed_loop_poles",
+    "encirclements",
+]
+
+TWO_PI = 2.0 * math.pi
+
+
+@dataclass(frozen=True)
+class Crossing:
+    """A gain crossover of the loop, where a root pair can cross the imaginary axis.
+
+    Attributes
+    ----------
+    frequency : float
+        Crossover frequency ``w`` (rad/s), ``|L(jw)| = 1``.
+    phase : float
+        ``angle L(jw)`` in ``(-pi, pi]`` (rad).
+    delay : float
+        First delay ``h_0 = mod(phase + pi, 2 pi) / w`` at which ``1 + L e^{-hs}``
+        has the roots ``+-jw``; they recur every ``2 pi / w``.
+    direction : int
+        ``+1`` when the roots cross into the right half plane as the delay
+        grows (``|L|`` decreasing through 1), ``-1`` when they cross back.
+    """
+
+    frequency: float
+    phase: float
+    delay: float
+    direction: int
+
+    @property
+    def period(self) -> float:
+        """Delay between successive crossings at this frequency, ``2 pi / w``."""
+        return TWO_PI / self.frequency
+
+    def to_dict(self) -> dict:
+        return {"frequency": self.frequency, "phase": self.phase, "delay": self.delay,
+                "direction": self.direction, "period": self.period}
+
+
+@dataclass(frozen=True)
+class DelayMarginResult:
+    """Delay margin of a loop.
+
+    Attributes
+    ----------
+    margin : float
+        Largest ``tau`` such that ``1 + L e^{-hs}`` is stable for every
+        ``h in [0, tau)`` (seconds); ``0.0`` when the closed loop is unstable at
+        zero delay, ``inf`` when no crossing destabilizes it.
+    stable_at_zero : bool
+        Whether the closed loop is stable without delay.
+    unstable_poles_at_zero : int
+        Closed-loop poles in the closed right half plane at zero delay.
+    crossings : tuple of Crossing
+        Every gain crossover, by increasing frequency.
+    critical_frequency : float or None
+        Frequency of the crossing that ends the margin (``None`` if none).
+    """
+
+    margin: float
+    stable_at_zero: bool
+    unstable_poles_at_zero: int
+    crossings: tuple[Crossing, ...]
+    critical_frequency: float | None
+
+    def to_dict(self) -> dict:
+        return {
+            "margin": self.margin,
+            "stable_at_zero": self.stable_at_zero,
+            "unstable_poles_at_zero": self.unstable_poles_at_zero,
+            "critical_frequency": self.critical_frequency,
+            "crossings": [c.to_dict() for c in self.crossings],
+        }
+
+
+@dataclass(frozen=True)
+class DelayInterval:
+    """An interval of delays ``(lower, upper)`` on which the loop is stable.
+
+    ``lower = 0`` means the interval includes zero delay; ``upper`` equal to the
+    analysed horizon means stability continues at least up to it.
+    """
+
+    lower: float
+    upper: float
+
+    def __contains__(self, h: float) -> bool:
+        return (self.lower < h < self.upper) or (self.lower == 0.0 and h == 0.0)
+
+    def to_dict(self) -> dict:
+        return {"lower": self.lower, "upper": self.upper}
+
+
+@dataclass(frozen=True)
+class StabilityIntervals:
+    """Every delay interval in ``[0, h_max]`` on which ``1 + L e^{-hs}`` is stable.
+
+    Attributes
+    ----------
+    intervals : tuple of DelayInterval
+        Stable intervals, increasing; empty when the loop is stable for no
+        delay in the horizon.
+    h_max : float
+        The horizon analysed.
+    unstable_poles_at_zero : int
+        Unstable closed-loop poles at ``h = 0``.
+    switches : tuple of (float, float, int)
+        Every crossing event ``(delay, frequency, change)`` in the horizon,
+        ``change = +2`` (a pair enters the right half plane) or ``-2``.
+    """
+
+    intervals: tuple[DelayInterval, ...]
+    h_max: float
+    unstable_poles_at_zero: int
+    switches: tuple[tuple[float, float, int], ...]
+
+    def is_stable(self, h: float) -> bool:
+        """Whether the loop is stable at delay ``h`` (``0 <= h <= h_max``)."""
+        return any(h in iv for iv in self.intervals) or any(
+            iv.upper == self.h_max and h == self.h_max and iv.lower < h for iv in self.intervals
+        )
+
+    def unstable_count(self, h: float) -> int:
+        """Closed-loop poles in the right half plane at delay ``h`` (not at a switch)."""
+        n = self.unstable_poles_at_zero
+        for delay, _, change in self.switches:
+            if delay <= h:
+                n += change
+        return n
+
+    def to_dict(self) -> dict:
+        return {
+            "h_max": self.h_max,
+            "unstable_poles_at_zero": self.unstable_poles_at_zero,
+            "intervals": [[iv.lower, iv.upper] for iv in self.intervals],
+            "switches": [{"delay": d, "frequency": w, "change": c} for d, w, c in self.switches],
+        }
+
+
+@dataclass(frozen=True)
+class PeakSensitivity:
+    """Peak of ``|S(jw)| = 1 / |1 + L(jw) e^{-jwh}|``.
+
+    Attributes
+    ----------
+    peak : float
+        ``||S_h||_inf``; ``inf`` when the closed loop is unstable at this delay.
+    frequency : float
+        Frequency of the peak (rad/s); ``inf`` for a supremum approached at
+        high frequency, ``nan`` when unstable.
+    delay : float
+        The delay ``h``.
+    stable : bool
+        Whether the closed loop is stable at this delay.
+    method : str
+        ``"hamiltonian"`` (exact, zero delay) or ``"refined-search"``.
+    """
+
+    peak: float
+    frequency: float
+    delay: float
+    stable: bool
+    method: str
+
+    def to_dict(self) -> dict:
+        return {"peak": self.peak, "frequency": self.frequency, "delay": self.delay,
+                "stable": self.stable, "method": self.method}
+
+
+# ----------------------------------------------------------------------------
+# crossings, delay margin, intervals
+# ----------------------------------------------------------------------------
+
+def _crossings(loop: Loop) -> tuple[Crossing, ...]:
+    out = []
+    for w in loop.level_crossings(1.0):
+        if w <= 1e-12 * max(loop.frequency_scale[0], 1.0):
+            continue  # a crossing at w = 0 cannot move with the delay (e^0 = 1)
+        Lw = loop.freqresp(w)[()]
+        phase = float(np.angle(Lw))
+        # d|L|/dw = |L| Re(d log L / dw); roots move right when |L| decreases
+        slope = float(loop.log_derivative(w)[0].real)
+        if slope == 0.0:
+            continue  # tangency: the roots touch the axis without crossing
+        direction = 1 if slope < 0 else -1
+        h0 = math.fmod(phase + math.pi, TWO_PI)
+        if h0 < 0:
+            h0 += TWO_PI
+        if h0 >= TWO_PI * (1 - 1e-15):
+            h0 = 0.0
+        out.append(Crossing(float(w), phase, float(h0 / w), direction))
+    return tuple(out)
+
+
+def delay_margin(L: SystemLike) -> DelayMarginResult:
+    """Exact delay margin of the loop ``1 + L(s) e^{-hs}``.
+
+    Parameters
+    ----------
+    L : control.TransferFunction, control.StateSpace or (num, den)
+        Open loop ``P C`` (negative unity feedback), proper with
+        ``|L(inf)| < 1``.
+
+    Returns
+    -------
+    DelayMarginResult
+
+    Raises
+    ------
+    InvalidSystemError
+        For an improper loop, NaN coefficients or ``|L(inf)| >= 1``.
+
+    Notes
+    -----
+    Unlike the phase-margin shortcut ``min(pm / w_gc)``, this accounts for
+    every crossover and for crossings that restabilize, and it is ``0`` for a
+    loop that is unstable without delay.
+
+    Examples
+    --------
+    >>> import control
+    >>> round(delay_margin(control.tf([2.0], [1.0, 1.0])).margin, 6)  # acos(-1/2)/sqrt(3)
+    1.209200
+    """
+    loop = as_loop(L)
+    crossings = _crossings(loop)
+    n0 = loop.unstable_count()
+    if n0 > 0:
+        return DelayMarginResult(0.0, False, n0, crossings, None)
+    destab = [c for c in crossings if c.direction > 0]
+    if not destab:
+        return DelayMarginResult(math.inf, True, 0, crossings, None)
+    first = min(destab, key=lambda c: c.delay)
+    return DelayMarginResult(first.delay, True, 0, crossings, first.frequency)
+
+
+def stability_intervals(L: SystemLike, h_max: float) -> StabilityIntervals:
+    """Every interval of delays in ``[0, h_max]`` on which ``1 + L e^{-hs}`` is stable.
+
+    Parameters
+    ----------
+    L : SystemLike
+        Open loop, proper with ``|L(inf)| < 1``.
+    h_max : float
+        Largest delay to analyse (seconds, finite, ``>= 0``).
+
+    Returns
+    -------
+    StabilityIntervals
+        Intervals found by counting right-half-plane roots from ``h = 0``
+        through every exact switching delay.
+    """
+    try:
+        h_max = float(h_max)
+    except (TypeError, ValueError):
+        raise InvalidSystemError(f"h_max must be a number, got {h_max!r}") from None
+    if not math.isfinite(h_max) or h_max < 0:
+        raise InvalidSystemError(f"h_max must be finite and >= 0, got {h_max!r}")
+    loop = as_loop(L)
+    crossings = _crossings(loop)
+    n0 = loop.unstable_count()
+    events: list[tuple[float, float, int]] = []
+    for c in crossings:
+        k_max = int(math.floor((h_max - c.delay) / c.period + 1e-12)) if c.delay <= h_max else -1
+        for k in range(k_max + 1):
+            events.append((float(c.delay + k * c.period), c.frequency, 2 * c.direction))
+    events.sort()
+    intervals: list[DelayInterval] = []
+    count = n0
+    start = 0.0 if n0 == 0 else None
+    i = 0
+    while i < len(events):
+        h = events[i][0]
+        change = 0
+        j = i
+        while j < len(events) and events[j][0] - h <= 1e-12 * max(h, 1e-300):
+            change += events[j][2]
+            j += 1
+        new = count + change
+        if new < 0:
+            raise SolverError(
+                f"inconsistent root count at delay {h:.6g} (from {count} to {new}): "
+                "the loop is too close to a degenerate crossing"
+            )
+        if count == 0 and new > 0 and start is not None:
+            if h > start or start == 0.0:
+                intervals.append(DelayInterval(start, h))
+            start = None
+        elif count > 0 and new == 0:
+            start = h
+        count = new
+        i = j
+    if count == 0 and start is not None and (start < h_max or (start == 0.0 and h_max == 0.0)):
+        intervals.append(DelayInterval(start, h_max))
+    return StabilityIntervals(tuple(intervals), h_max, n0, tuple(events))
+
+
+def is_stable_with_delay(L: SystemLike, h: float) -> bool:
+    """Whether ``1 + L(s) e^{-hs}`` is stable at the single delay ``h``."""
+    return stability_intervals(L, h).is_stable(h)
+
+
+def closed_loop_poles(L: SystemLike) -> np.ndarray:
+    """Closed-loop poles at zero delay: the roots of ``den(s) + num(s)``."""
+    return as_loop(L).closed_loop_poles()
+
+
+# ----------------------------------------------------------------------------
+# peak sensitivity
+# ----------------------------------------------------------------------------
+
+def _sensitivity_realization(loop: Loop):
+    """``S = 1/(1 + L)``: ``(A - B C/(1+d), B/(1+d), -C/(1+d), 1/(1+d))``."""
+    k = 1.0 / (1.0 + loop.d)
+    return loop.A - np.outer(loop.B, loop.C) * k, loop.B * k, -loop.C * k, k
+
+
+def _hinf_peak(A, B, C, D, loop: Loop, tol: float = 1e-12) -> tuple[float, float]:
+    """BBBS two-step algorithm for a stable SISO system; returns (peak, frequency)."""
+
+    def mag(w):
+        s = 1j * np.atleast_1d(w)
+        return np.abs(1.0 / (1.0 + loop(s)))
+
+    n = A.shape[0]
+    if n == 0:
+        return abs(D), math.inf
+    poles = np.linalg.eigvals(A)
+    cand = [0.0]
+    for p in poles:
+        # the test frequency of the most lightly damped poles
+        cand.append(abs(p.imag) if abs(p.imag) > 0 else abs(p))
+    vals = mag(np.array(cand))
+    i = int(np.argmax(vals))
+    lb, w_best = float(vals[i]), float(cand[i])
+    if abs(D) >= lb:
+        lb, w_best = abs(D), math.inf
+    for _ in range(60):
+        gamma = (1 + 2 * tol) * lb
+        r = gamma * gamma - D * D
+        Ad = A + np.outer(B, C) * (D / r)
+        H = np.block([[Ad, np.outer(B, B) / r], [-np.outer(C, C) * (gamma * gamma / r), -Ad.T]])
+        lam = np.linalg.eigvals(H)
+        scale = max(np.max(np.abs(lam)), 1.0)
+        ws = np.sort([abs(x.imag) for x in lam if abs(x.real) <= 1e-8 * scale and x.imag >= 0])
+        if len(ws) < 2:
+            # a single imaginary eigenvalue (tangency) or none: converged
+            if len(ws) == 1:
+                v = float(mag(ws[0])[0])
+                if v > lb:
+                    lb, w_best = v, float(ws[0])
+            break
+        mids = 0.5 * (ws[:-1] + ws[1:])
+        v = mag(mids)
+        j = int(np.argmax(v))
+        if v[j] <= lb * (1 + tol):
+            break
+        lb, w_best = float(v[j]), float(mids[j])
+    # polish the frequency (the value moves by O(tol^2))
+    if math.isfinite(w_best) and w_best > 0:
+        res = sopt.minimize_scalar(lambda w: -mag(w)[0], bracket=None,
+                                   bounds=(w_best * 0.98, w_best * 1.02), method="bounded",
+                                   options={"xatol": 1e-12 * w_best})
+        if -res.fun > lb:
+            lb, w_best = float(-res.fun), float(res.x)
+    return lb, w_best
+
+
+def _delayed_peak(loop: Loop, h: float) -> tuple[float, float]:
+    """``sup_w 1/|1 + L(jw) e^{-jwh}|`` by a dense search and local refinement."""
+
+    def mag(w):
+        w = np.atleast_1d(np.asarray(w, dtype=float))
+        return np.abs(1.0 / (1.0 + loop.freqresp(w) * np.exp(-1j * w * h)))
+
+    wc = loop.level_crossings(1.0)
+    wl, wh = loop.frequency_scale
+    grid = loop.frequency_grid(200, extra=wc)
+    # linear refinement where the delay turns the phase quickly: at most
+    # pi/16 of phase per step wherever |L| is not negligible
+    w_top = max(wh, wc.max() if wc.size else wh) * 10
+    if h > 0:
+        step = (math.pi / 16) / h
+        n_lin = int(min(w_top / step, 200000))
+        if n_lin > 10:
+            grid = np.union1d(grid, np.linspace(0, w_top, n_lin))
+    grid = np.union1d(grid, [0.0])
+    vals = mag(grid)
+    peak_idx = [i for i in range(len(grid))
+                if (i == 0 or vals[i] >= vals[i - 1]) and (i == len(grid) - 1 or vals[i] >= vals[i + 1])]
+    peak_idx = sorted(peak_idx, key=lambda i: -vals[i])[:12]
+    best, w_best = float(vals.max()), float(grid[int(np.argmax(vals))])
+    for i in peak_idx:
+        lo = grid[max(i - 1, 0)]
+        hi = grid[min(i + 1, len(grid) - 1)]
+        if hi <= lo:
+            continue
+        res = sopt.minimize_scalar(lambda w: -mag(w)[0], bounds=(lo, hi), method="bounded",
+                                   options={"xatol": 1e-13 * max(hi, 1.0)})
+        if -res.fun > best:
+            best, w_best = float(-res.fun), float(res.x)
+    if loop.d != 0.0 and 1.0 / (1.0 - abs(loop.d)) > best:
+        best, w_best = 1.0 / (1.0 - abs(loop.d)), math.inf
+    return best, w_best
+
+
+def peak_sensitivity(L: SystemLike, delay: float = 0.0) -> PeakSensitivity:
+    """Peak sensitivity ``||S_h||_inf`` with ``S_h = 1 / (1 + L(s) e^{-hs})``.
+
+    Parameters
+    ----------
+    L : SystemLike
+        Open loop, proper with ``|L(inf)| < 1``.
+    delay : float
+        Loop delay ``h >= 0`` (seconds).
+
+    Returns
+    -------
+    PeakSensitivity
+        At zero delay the peak is exact (Hamiltonian method, relative
+        accuracy about 1e-12).  With a delay the closed loop's stability is
+        first decided exactly; the peak of a stable ``S_h`` is then found by a
+        frequency search (log grid plus a linear grid fine enough for the
+        delay's phase) refined by bounded scalar optimization at every local
+        maximum.  ``peak = inf`` when the closed loop is unstable.
+    """
+    try:
+        h = float(delay)
+    except (TypeError, ValueError):
+        raise InvalidSystemError(f"delay must be a number, got {delay!r}") from None
+    if not math.isfinite(h) or h < 0:
+        raise InvalidSystemError(f"delay must be finite and >= 0, got {delay!r}")
+    loop = as_loop(L)
+    if h == 0.0:
+        if loop.unstable_count() > 0:
+            return PeakSensitivity(math.inf, math.nan, 0.0, False, "hamiltonian")
+        A, B, C, D = _sensitivity_realization(loop)
+        peak, w = _hinf_peak(A, B, C, D, loop)
+        return PeakSensitivity(peak, w, 0.0, True, "hamiltonian")
+    if not stability_intervals(loop, h).is_stable(h):
+        return PeakSensitivity(math.inf, math.nan, h, False, "refined-search")
+    peak, w = _delayed_peak(loop, h)
+    return PeakSensitivity(peak, w, h, True, "refined-search")
+
+
+# ----------------------------------------------------------------------------
+# Nyquist encirclements
+# ----------------------------------------------------------------------------
+
+def encirclements(L: SystemLike, delay: float = 0.0) -> int:
+    """Counter-clockwise encirclements of ``-1`` by ``L(jw) e^{-jwh}``, ``w`` in ``(-inf, inf)``.
+
+    By the Nyquist criterion the closed loop has ``P - N`` unstable poles,
+    with ``P`` the open-loop right-half-plane poles and ``N`` this count.
+
+    The winding number of ``1 + L e^{-jwh}`` about the origin is accumulated
+    on a frequency set that is refined until no step turns the phase by more
+    than ``pi/8``, up to the frequency beyond which ``|L| <= gamma < 1`` (found
+    exactly from a Hamiltonian), past which the curve cannot wind.
+
+    Raises
+    ------
+    InvalidSystemError
+        When ``L`` has poles on the imaginary axis (the contour would need
+        indentations) or the curve passes through ``-1``.
+    """
+    h = float(delay)
+    if not math.isfinite(h) or h < 0:
+        raise InvalidSystemError(f"delay must be finite and >= 0, got {delay!r}")
+    loop = as_loop(L)
+    wl, wh = loop.frequency_scale
+    if np.any(np.abs(loop.poles.real) <= 1e-12 * max(wh, 1.0)):
+        raise InvalidSystemError("the loop has poles on the imaginary axis: the Nyquist count needs an indented contour")
+    gamma = max(0.5, (1.0 + abs(loop.d)) / 2)
+    wg = loop.level_crossings(gamma)
+    w_end = 1.05 * max(wg.max() if wg.size else 0.0, wh) + 1.0
+
+    def v(w):
+        w = np.asarray(w, dtype=float)
+        return 1.0 + loop.freqresp(w) * np.exp(-1j * w * h)
+
+    base = np.union1d(loop.frequency_grid(40), np.linspace(0.0, w_end, 400))
+    base = base[base <= w_end]
+    base = np.union1d(base, [0.0, w_end])
+    w = base
+    vals = v(w)
+    for _ in range(40):
+        dphi = np.abs(np.angle(vals[1:] / vals[:-1]))
+        bad = np.flatnonzero(dphi > math.pi / 8)
+        if bad.size == 0:
+            break
+        mids = 0.5 * (w[bad] + w[bad + 1])
+        w = np.union1d(w, mids)
+        vals = v(w)
+    else:
+        raise SolverError("Nyquist curve refinement did not converge (the curve passes through -1?)")
+    if np.min(np.abs(vals)) < 1e-12:
+        raise InvalidSystemError("the Nyquist curve passes through -1: the closed loop has imaginary-axis poles")
+    phi = np.unwrap(np.angle(vals))
+    # conjugate symmetry: the negative-frequency half winds as much as the positive one,
+    # and the closing arc through |L| < gamma adds the principal angle between the ends.
+    total = 2.0 * (phi[-1] - phi[0])
+    closing = np.angle(np.conj(vals[-1]) / vals[-1])  # from v(w_end) to v(-w_end) inside the disc
+    n = (total + closing) / TWO_PI
+    return int(round(n))

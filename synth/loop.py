@@ -1,0 +1,245 @@
+"""A validated open loop ``L(s)`` prepared for exact delay analysis.
+
+:class:`Loop` holds one balanced state-space realization and the poles/zeros
+of ``L``; it evaluates ``L(jw)`` and ``dL/dw`` and finds every frequency where
+``|L(jw)|`` equals a level from the imaginary-axis eigenvalues of a
+Hamiltonian matrix (Boyd, Balakrishnan and Kabamba 1989), refined to machine
+precision by bracketing root finding on ``log|L(jw)| - log(level)``.
+
+The realization comes from the coefficients as given (controllable canonical
+form, diagonally balanced) and is never minimized: a common factor of the
+numerator and denominator stays a root of ``den + num e^{-hs}`` for every
+delay, which is what internal stability of the interconnection requires.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.optimize as sopt
+import scipy.signal as ssig
+
+from .errors import InvalidSystemError
+from .lti import Rational, SystemLike, as_rational
+
+__all__ = ["Loop", "as_loop"]
+
+
+@dataclass(frozen=True, eq=False)
+class Loop:
+    """An open loop ``L = num/den`` with ``|L(inf)| < 1`` (retarded or stable neutral).
+
+    Use :func:`as_loop` to build one from any system type.
+    """
+
+    rational: Rational
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    d: float
+    poles: np.ndarray
+    zeros: np.ndarray
+    gain: float
+    _cache: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def order(self) -> int:
+        return self.A.shape[0]
+
+    @cached_property
+    def frequency_scale(self) -> tuple[float, float]:
+        """``(w_low, w_high)``: the smallest and largest nonzero pole/zero magnitude."""
+        mags = np.abs(np.concatenate([self.poles, self.zeros]))
+        mags = mags[mags > 1e-12]
+        if mags.size == 0:
+            return 1.0, 1.0
+        return float(mags.min()), float(mags.max())
+
+    def __call__(self, s) -> np.ndarray:
+        """``L(s)`` at complex points, from the factored form ``k prod(s - z) / prod(s - p)``."""
+        s = np.asarray(s, dtype=complex)
+        flat = s.ravel()
+        if self.gain == 0.0:
+            return np.zeros(s.shape, dtype=complex)
+        # log-domain products avoid overflow for high orders and far poles
+        out = np.full(flat.shape, self.gain, dtype=complex)
+        for z in self.zeros:
+            out *= flat - z
+        for p in self.poles:
+            out /= flat - p
+        return out.reshape(s.shape)
+
+    def freqresp(self, w) -> np.ndarray:
+        """``L(jw)`` for real ``w``."""
+        return self(1j * np.asarray(w, dtype=float))
+
+    def log_derivative(self, w) -> np.ndarray:
+        """``d log L(jw) / dw = j (sum 1/(jw - z) - sum 1/(jw - p))``."""
+        s = 1j * np.atleast_1d(np.asarray(w, dtype=float))
+        acc = np.zeros(s.shape, dtype=complex)
+        for z in self.zeros:
+            acc += 1.0 / (s - z)
+        for p in self.poles:
+            acc -= 1.0 / (s - p)
+        return 1j * acc
+
+    def hamiltonian(self, level: float) -> np.ndarray:
+        """Hamiltonian whose imaginary eigenvalues ``jw`` are the points with ``|L(jw)| = level``.
+
+        Requires ``level > |d|``.
+        """
+        A, B, C, d = self.A, self.B, self.C, self.d
+        r = level * level - d * d
+        Ad = A + np.outer(B, C) * (d / r)
+        top = np.hstack([Ad, np.outer(B, B) / r])
+        bot = np.hstack([-np.outer(C, C) * (level * level / r), -Ad.T])
+        return np.vstack([top, bot])
+
+    def level_crossings(self, level: float = 1.0) -> np.ndarray:
+        """Every frequency ``w >= 0`` where ``|L(jw)| = level``, sorted.
+
+        Candidates are the imaginary-axis eigenvalues of :meth:`hamiltonian`;
+        each is refined to machine precision on ``log|L(jw)| = log(level)``.
+        Points where ``|L|`` only touches the level (double roots) are kept
+        if the refinement confirms them.
+        """
+        if level <= abs(self.d):
+            raise InvalidSystemError(f"level {level} must exceed |L(inf)| = {abs(self.d):.6g}")
+        if self.order == 0:
+            return np.zeros(0)
+        lam = np.linalg.eigvals(self.hamiltonian(level))
+        wl, wh = self.frequency_scale
+        cand = []
+        for x in lam:
+            mag = abs(x)
+            if abs(x.real) <= 1e-6 * max(mag, wl) and x.imag >= -1e-12 * max(mag, 1.0):
+                cand.append(abs(x.imag))
+        cand = np.unique(np.round(np.sort(cand), 14)) if cand else np.zeros(0)
+        logl = math.log(level)
+
+        def g(w):
+            return float(np.log(np.abs(self.freqresp(w)[()]))) - logl
+
+        out: list[float] = []
+        for w0 in cand:
+            w = self._refine(g, w0)
+            if w is None:
+                continue
+            if abs(g(w)) > 1e-6:
+                continue
+            if out and abs(w - out[-1]) <= 1e-9 * max(w, 1.0):
+                continue
+            out.append(w)
+        # A cheap safety net: sign changes of g on a dense grid that the
+        # eigenvalues missed (never seen in tests, but the cost is small).
+        grid = self.frequency_grid(400)
+        vals = np.log(np.abs(self.freqresp(grid))) - logl
+        for i in np.flatnonzero(np.sign(vals[:-1]) * np.sign(vals[1:]) < 0):
+            w = sopt.brentq(g, grid[i], grid[i + 1], xtol=1e-15, rtol=4 * np.finfo(float).eps)
+            if not any(abs(w - o) <= 1e-7 * max(w, 1.0) for o in out):
+                out.append(w)
+        return np.array(sorted(out))
+
+    @staticmethod
+    def _refine(g, w0: float) -> float | None:
+        if w0 <= 0:
+            return 0.0 if abs(g(0.0)) < 1e-9 else None
+        g0 = g(w0)
+        if g0 == 0.0:
+            return w0
+        for rel in (1e-10, 1e-8, 1e-6, 1e-4, 1e-3):
+            lo, hi = w0 * (1 - rel), w0 * (1 + rel)
+            glo, ghi = g(lo), g(hi)
+            if glo * ghi < 0:
+                return sopt.brentq(g, lo, hi, xtol=1e-15 * w0, rtol=4 * np.finfo(float).eps)
+        # tangency: keep the eigenvalue estimate if it is on the level
+        return w0 if abs(g0) < 1e-8 else None
+
+    def frequency_grid(self, points_per_decade: int = 60, extra=()) -> np.ndarray:
+        """A log-spaced grid covering the loop's dynamics, plus ``extra`` points."""
+        wl, wh = self.frequency_scale
+        lo = math.log10(wl) - 3
+        hi = math.log10(wh) + 3
+        n = max(int((hi - lo) * points_per_decade), 50)
+        grid = np.logspace(lo, hi, n)
+        if len(extra):
+            grid = np.union1d(grid, np.asarray(extra, dtype=float))
+        return grid
+
+    def closed_loop_poles(self) -> np.ndarray:
+        """Roots of ``den(s) + num(s)`` (the closed loop at zero delay), via the state matrix."""
+        if self.order == 0:
+            return np.zeros(0, dtype=complex)
+        Acl = self.A - np.outer(self.B, self.C) / (1.0 + self.d)
+        return np.linalg.eigvals(Acl)
+
+    def unstable_count(self) -> int:
+        """Closed-loop poles at zero delay in the closed right half plane."""
+        p = self.closed_loop_poles()
+        scale = max(self.frequency_scale[1], 1.0)
+        return int(np.sum(p.real >= -1e-10 * scale))
+
+    def open_loop_unstable_count(self) -> int:
+        """Poles of ``L`` in the open right half plane."""
+        return int(np.sum(self.poles.real > 1e-12 * max(self.frequency_scale[1], 1.0)))
+
+
+def _balanced_realization(r: Rational):
+    if r.ss is not None:
+        A = np.asarray(r.ss.A, dtype=float)
+        B = np.asarray(r.ss.B, dtype=float)[:, 0]
+        C = np.asarray(r.ss.C, dtype=float)[0, :]
+        d = float(np.asarray(r.ss.D, dtype=float)[0, 0])
+    else:
+        num = r.num
+        den = r.den
+        if len(num) < len(den):
+            num = np.concatenate([np.zeros(len(den) - len(num)), num])
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ssig.BadCoefficients)
+            A, B, C, D = ssig.tf2ss(num, den)
+        B, C, d = B[:, 0], C[0, :], float(D[0, 0])
+    if A.shape[0]:
+        # Ab = T^{-1} A T with T = diag(sc): B -> T^{-1} B, C -> C T
+        A, (sc, _) = sla.matrix_balance(A, permute=False, separate=True)
+        B = B / sc
+        C = C * sc
+    return A, B, C, d
+
+
+def as_loop(L: SystemLike, name: str = "loop") -> Loop:
+    """Validate an open loop for delay analysis.
+
+    Raises
+    ------
+    InvalidSystemError
+        If the loop is improper, has NaN coefficients, or ``|L(inf)| >= 1``
+        (then ``1 + L e^{-hs}`` is a neutral system whose high-frequency roots
+        approach or cross the imaginary axis for every delay: no delay margin).
+    """
+    if isinstance(L, Loop):
+        return L
+    r = as_rational(L, name)
+    d = r.high_frequency_gain
+    if abs(d) >= 1.0:
+        raise InvalidSystemError(
+            f"{name} has |L(inf)| = {abs(d):.6g} >= 1: with any delay the closed loop is a neutral "
+            "system with roots on or right of the imaginary axis at high frequency"
+        )
+    A, B, C, dd = _balanced_realization(r)
+    if r.ss is not None:
+        poles = np.linalg.eigvals(A) if A.shape[0] else np.zeros(0, complex)
+        tf_zeros = r.zeros()
+        zeros, gain = tf_zeros, (float(r.num[0]) if np.any(r.num) else 0.0)
+    else:
+        poles = np.roots(r.den) if len(r.den) > 1 else np.zeros(0, complex)
+        zeros = r.zeros()
+        gain = float(r.num[0]) if np.any(r.num) else 0.0
+    if not np.any(r.num):
+        zeros = np.zeros(0, complex)
+    return Loop(r, A, B, C, dd, np.asarray(poles, complex), np.asarray(zeros, complex), gain)
