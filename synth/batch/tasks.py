@@ -1,0 +1,397 @@
+"""The tasks a batch run can execute, and the worker function that runs one.
+
+A task is a top-level function ``task(spec) -> dict`` taking a run spec (see
+:mod:`synth.batch.suite`) and returning a JSON-able dict with the keys
+
+``figures``
+    flat dict of numbers (and a few strings/booleans) stored with the run,
+    e.g. ``delay_margin`` and ``peak_sensitivity``;
+``controller`` (optional)
+    ``{"num": [...], "den": [...], "ko": ...}`` of the controller the run
+    produced or analysed.
+
+Each task declares the parameters it accepts in :data:`TASKS`; the suite
+loader validates a suite file against that declaration, so a typo in a suite
+is a :class:`~synth.errors.ProblemFileError` before anything runs.
+
+:func:`execute` is what the executors ship to a worker: it never raises for a
+failing task, it returns a row with ``status = "error"`` and the message.
+
+Tasks
+-----
+selftest
+    Sleeps ``sleep`` seconds and returns a deterministic function of ``x``
+    and ``seed``.  Costs nothing to import; use it to smoke-test a cluster
+    (``synth batch benchmarks/suites/selftest.toml --scheduler ADDR``).
+margin
+    Loads the problem file and analyses its controller, scaled by ``kappa``:
+    exact delay margin, stability intervals up to ``h_max`` (optional) and the
+    peak sensitivity at ``delay``.
+design
+    Runs the design engine :func:`synth.design.design` on the problem.
+hmax
+    Largest tolerable delay ``h_max(level)`` of the paper's plant family at
+    the zero ``z`` (:func:`synth.hinf.h_max`).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import socket
+import sys
+import threading
+import time
+import traceback
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from typing import Any, Callable
+
+from ..errors import SynthError
+
+__all__ = ["TaskInfo", "Param", "TASKS", "register_task", "execute", "package_versions"]
+
+
+@dataclass(frozen=True)
+class Param:
+    """One parameter a task accepts.
+
+    Attributes
+    ----------
+    kind : type
+        ``int``, ``float``, ``str`` or ``bool``; suite values are coerced to it.
+    default : Any
+        Value used when the suite does not give one (``None``: not passed).
+    required : bool
+        The suite must give a value.
+    doc : str
+        One line for error messages and ``synth batch --list-tasks``.
+    """
+
+    kind: type
+    default: Any = None
+    required: bool = False
+    doc: str = ""
+
+
+@dataclass(frozen=True)
+class TaskInfo:
+    """A registered task: its function, whether it needs a problem, its parameters."""
+
+    name: str
+    func: Callable[[dict], dict]
+    needs_problem: bool
+    params: dict = field(default_factory=dict)
+    doc: str = ""
+
+
+TASKS: dict[str, TaskInfo] = {}
+
+
+def register_task(name: str, *, needs_problem: bool, params: dict[str, Param], doc: str = ""):
+    """Decorator adding a top-level task function to :data:`TASKS`."""
+
+    def deco(func: Callable[[dict], dict]) -> Callable[[dict], dict]:
+        TASKS[name] = TaskInfo(name, func, needs_problem, dict(params), doc or (func.__doc__ or "").strip().splitlines()[0])
+        return func
+
+    return deco
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def _load_problem(spec: dict):
+    """The :class:`synth.problems.Problem` of a run spec.
+
+    The spec carries both the file's path and its text, so a worker on another
+    machine (Dask) without the file still loads the same problem.
+    """
+    from ..problems import load
+
+    path = spec.get("problem_path")
+    if path and os.path.exists(path):
+        return load(path)
+    text = spec.get("problem_text")
+    if text is None:
+        raise SynthError(f"problem file {path!r} not found on host {socket.gethostname()}")
+    import tempfile
+
+    name = os.path.basename(path or "problem.toml")
+    with tempfile.TemporaryDirectory(prefix="synth-batch-") as tmp:
+        p = os.path.join(tmp, name)
+        with open(p, "w", encoding="utf-8") as fh:
+            fh.write(text)
+        return load(p)
+
+
+def _controller_dict(ctrl, ko: float | None = None) -> dict:
+    from ..lti import coeffs_to_lists
+
+    out = coeffs_to_lists(ctrl)
+    if ko is not None:
+        out["ko"] = float(ko)
+    return out
+
+
+def _num(x) -> Any:
+    """A JSON-able scalar (numpy scalars to Python)."""
+    if isinstance(x, bool):
+        return x
+    if hasattr(x, "item"):
+        x = x.item()
+    return x
+
+
+# --------------------------------------------------------------------------- tasks
+
+
+@register_task(
+    "selftest",
+    needs_problem=False,
+    params={
+        "x": Param(float, 0.0, doc="input value"),
+        "seed": Param(int, 0, doc="seed"),
+        "sleep": Param(float, 0.05, doc="seconds to sleep"),
+        "fail": Param(str, "", doc="'synth' raises SynthError, 'crash' raises RuntimeError"),
+    },
+)
+def task_selftest(spec: dict) -> dict:
+    """Sleep, then return a deterministic function of ``x`` and ``seed`` (cluster smoke test)."""
+    p = spec["params"]
+    time.sleep(max(0.0, p["sleep"]))
+    if p["fail"] == "synth":
+        raise SynthError(f"selftest asked to fail at x = {p['x']}")
+    if p["fail"] == "crash":
+        raise RuntimeError(f"selftest crash at x = {p['x']}")
+    x, seed = p["x"], p["seed"]
+    value = math.sin(x + 0.1 * seed) * math.exp(-0.01 * x * x)
+    return {
+        "figures": {"value": value, "x_squared": x * x, "seed": seed},
+        "controller": {"num": [1.0, x], "den": [1.0, float(seed) + 1.0]},
+    }
+
+
+@register_task(
+    "margin",
+    needs_problem=True,
+    params={
+        "kappa": Param(float, 1.0, doc="gain applied to the problem's controller"),
+        "delay": Param(float, 0.0, doc="delay (s) at which the peak sensitivity is computed"),
+        "h_max": Param(float, None, doc="upper end (s) for the stability intervals"),
+    },
+)
+def task_margin(spec: dict) -> dict:
+    """Delay margin, stability intervals and peak sensitivity of kappa * C for the problem's plant."""
+    from ..analysis import delay_margin, peak_sensitivity, stability_intervals
+    from ..lti import as_rational, series
+
+    problem = _load_problem(spec)
+    p = spec["params"]
+    if getattr(problem, "controller", None) is None:
+        raise SynthError(f"problem {problem.name!r} has no controller to analyse (task 'margin')")
+    ctrl = as_rational(problem.controller, "controller").scaled(p["kappa"])
+    loop = series(problem.plant, ctrl)
+    dm = delay_margin(loop)
+    ps = peak_sensitivity(loop, delay=p["delay"])
+    figures: dict[str, Any] = {
+        "delay_margin": float(dm.margin),
+        "stable_at_zero": bool(dm.stable_at_zero),
+        "unstable_poles_at_zero": int(dm.unstable_poles_at_zero),
+        "crossings": len(dm.crossings),
+        "peak_sensitivity": float(ps.peak),
+        "peak_frequency": float(ps.frequency),
+    }
+    if p["h_max"] is not None:
+        ivs = stability_intervals(loop, p["h_max"])
+        figures["stability_intervals"] = [[float(a), float(b)] for a, b in ivs.intervals]
+    return {"figures": figures, "controller": _controller_dict(ctrl, getattr(problem, "ko", None))}
+
+
+_DESIGN_FIGURES = (
+    "delay_margin",
+    "peak_sensitivity",
+    "status",
+    "objective",
+    "iterations",
+    "starts",
+    "best_start",
+    "stable",
+    "controller_stable",
+)
+
+
+@register_task(
+    "design",
+    needs_problem=True,
+    params={
+        "order": Param(int, None, required=True, doc="controller order"),
+        "structure": Param(str, None, doc="controller structure (design engine's names)"),
+        "max_sensitivity": Param(float, None, doc="bound on ||S||_inf"),
+        "starts": Param(int, None, doc="number of multistart points"),
+        "seed": Param(int, 0, doc="random seed of the multistart"),
+    },
+)
+def task_design(spec: dict) -> dict:
+    """Design a stable controller with :func:`synth.design.design` and record its figures."""
+    try:
+        from ..design import design
+    except ImportError as exc:  # the engine is optional for the batch machinery
+        raise SynthError(f"the design engine is not available: {exc}") from None
+    problem = _load_problem(spec)
+    kwargs = {k: v for k, v in spec["params"].items() if v is not None}
+    result = design(problem, **kwargs)
+    d = result.to_dict() if hasattr(result, "to_dict") else dict(result)
+    figures = {}
+    for key, value in d.items():
+        if key == "controller":
+            continue
+        if isinstance(value, (int, float, str, bool)) or value is None:
+            figures[key] = _num(value)
+        elif hasattr(value, "item"):
+            figures[key] = _num(value)
+    # common nested figure blocks ("figures", "verified", ...)
+    for block in ("figures", "verified", "verification"):
+        if isinstance(d.get(block), dict):
+            for key, value in d[block].items():
+                if isinstance(value, (int, float, str, bool)):
+                    figures.setdefault(key, _num(value))
+    out: dict[str, Any] = {"figures": figures}
+    ctrl = d.get("controller")
+    if isinstance(ctrl, dict) and "num" in ctrl:
+        out["controller"] = {k: ctrl[k] for k in ("num", "den", "ko") if k in ctrl}
+        if "ko" not in out["controller"] and getattr(problem, "ko", None) is not None:
+            out["controller"]["ko"] = float(problem.ko)
+    return out
+
+
+@register_task(
+    "hmax",
+    needs_problem=False,
+    params={
+        "z": Param(float, None, required=True, doc="right-half-plane zero of the paper's plant"),
+        "level": Param(float, 1.0, doc="level gamma of the H-infinity problem"),
+        "p1": Param(float, 2.24, doc="first unstable pole"),
+        "p2": Param(float, 6.101, doc="second unstable pole"),
+    },
+)
+def task_hmax(spec: dict) -> dict:
+    """Largest delay h_max(level) at zero z (:func:`synth.hinf.h_max`)."""
+    try:
+        from ..hinf import h_max
+    except ImportError as exc:
+        raise SynthError(f"synth.hinf is not available: {exc}") from None
+    p = spec["params"]
+    res = h_max(p["z"], level=p["level"], p1=p["p1"], p2=p["p2"])
+    if hasattr(res, "to_dict"):
+        d = res.to_dict()
+        figures = {k: _num(v) for k, v in d.items() if isinstance(v, (int, float, str, bool)) or hasattr(v, "item")}
+        if "h_max" not in figures:
+            for key in ("value", "delay", "h"):
+                if key in figures:
+                    figures["h_max"] = figures[key]
+                    break
+    else:
+        figures = {"h_max": float(res)}
+    return {"figures": figures}
+
+
+# --------------------------------------------------------------------------- worker side
+
+_VERSIONS: dict | None = None
+_VERSION_PACKAGES = ("synth", "numpy", "scipy", "control", "slycot", "casadi", "cvxpy", "dask", "distributed")
+
+
+def package_versions() -> dict:
+    """Versions of Python and the packages that can change a result (cached per process)."""
+    global _VERSIONS
+    if _VERSIONS is None:
+        from importlib import metadata
+
+        out = {"python": sys.version.split()[0]}
+        for name in _VERSION_PACKAGES:
+            try:
+                out[name] = metadata.version(name)
+            except metadata.PackageNotFoundError:
+                out[name] = None
+        _VERSIONS = out
+    return _VERSIONS
+
+
+def _utcnow() -> str:
+    return datetime.now(timezone.utc).isoformat(timespec="milliseconds")
+
+
+def _last_line(exc: BaseException) -> str:
+    lines = traceback.format_exception_only(type(exc), exc)
+    text = "".join(lines).strip().splitlines()
+    return " ".join(text[-1].split()) if text else type(exc).__name__
+
+
+def execute(spec: dict) -> dict:
+    """Run one spec in a worker and return its result row (never raises for a task failure).
+
+    Parameters
+    ----------
+    spec : dict
+        A run spec from :func:`synth.batch.suite.expand`.
+
+    Returns
+    -------
+    dict
+        ``inputs_hash``, ``status`` (``"ok"`` or ``"error"``), ``error``,
+        ``error_type``, ``figures``, ``controller``, ``wall_time``,
+        ``cpu_time`` (seconds, this thread), ``started_at``, ``finished_at``
+        (UTC ISO 8601), ``host``, ``pid``, ``versions``.
+    """
+    started = _utcnow()
+    t0, c0 = time.perf_counter(), time.thread_time()
+    status, error, error_type, result = "ok", None, None, {}
+    try:
+        info = TASKS.get(spec["task"])
+        if info is None:
+            raise SynthError(f"unknown task {spec['task']!r} (known: {', '.join(sorted(TASKS))})")
+        result = info.func(spec) or {}
+    except SynthError as exc:
+        status, error, error_type = "error", " ".join(str(exc).split()), type(exc).__name__
+    except Exception as exc:  # noqa: BLE001 - a run must become a row, not a crash
+        status, error, error_type = "error", _last_line(exc), type(exc).__name__
+    wall, cpu = time.perf_counter() - t0, time.thread_time() - c0
+    return {
+        "inputs_hash": spec["inputs_hash"],
+        "status": status,
+        "error": error,
+        "error_type": error_type,
+        "figures": result.get("figures", {}),
+        "controller": result.get("controller"),
+        "wall_time": wall,
+        "cpu_time": cpu,
+        "started_at": started,
+        "finished_at": _utcnow(),
+        "host": socket.gethostname(),
+        "pid": os.getpid(),
+        "versions": package_versions(),
+    }
+
+
+def _watch_parent(parent_pid: int, interval: float = 0.5) -> None:
+    while True:
+        time.sleep(interval)
+        if os.getppid() != parent_pid:
+            os._exit(3)
+
+
+def worker_init(preload: tuple[str, ...] = ()) -> None:
+    """Initializer of the process-pool workers.
+
+    Exits the worker when its parent dies (so a ``kill -9`` of ``synth batch``
+    leaves no orphans) and imports the modules the tasks need once.
+    """
+    threading.Thread(target=_watch_parent, args=(os.getppid(),), daemon=True).start()
+    import importlib
+
+    for mod in preload:
+        try:
+            importlib.import_module(mod)
+        except Exception:  # noqa: BLE001 - a missing optional module shows up in the row
+            pass

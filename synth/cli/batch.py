@@ -1,0 +1,137 @@
+"""``synth batch SUITE.toml`` and ``synth results``: batch runs into a result store and their export."""
+
+from __future__ import annotations
+
+import math
+import sys
+
+from ..errors import SynthError
+from ._common import print_json
+
+__all__ = ["register", "run_batch_cmd", "run_results"]
+
+
+def _positive_int(name):
+    def parse(text: str) -> int:
+        try:
+            n = int(text)
+        except ValueError:
+            raise SynthError(f"{name} must be an integer, got {text!r}") from None
+        if n < 0:
+            raise SynthError(f"{name} must be >= 0, got {n}")
+        return n
+
+    return parse
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "batch",
+        help="run a suite (problems x orders x bounds x seeds) into a resumable SQLite store",
+        description="Run every run of a suite file that is not yet in the store. Each result is "
+        "committed on its own, so an interrupted batch resumes where it stopped.",
+    )
+    p.add_argument("suite", metavar="SUITE.toml", help="suite file (see benchmarks/suites/)")
+    p.add_argument("--store", default="runs.sqlite", help="SQLite result store (default: runs.sqlite)")
+    p.add_argument("--workers", type=str, default=None,
+                   help="local worker processes (default: all cores; 0 = in this process)")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--scheduler", metavar="ADDRESS", default=None, help="run on a Dask scheduler, e.g. tcp://host:8786")
+    g.add_argument("--dask-local", metavar="N", type=str, default=None, help="run on a Dask LocalCluster of N workers")
+    p.add_argument("--retry-errors", action="store_true", help="rerun runs stored with status 'error'")
+    p.add_argument("--dry-run", action="store_true", help="only count the runs (total, stored, to run)")
+    p.add_argument("--quiet", action="store_true", help="no progress line")
+    p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    p.set_defaults(func=run_batch_cmd)
+
+    r = subparsers.add_parser(
+        "results",
+        help="show or export the runs of a result store (table, CSV or JSON)",
+        description="Print the stored runs as a table, or export them as CSV or JSON.",
+    )
+    r.add_argument("--store", default="runs.sqlite", help="SQLite result store (default: runs.sqlite)")
+    fmt = r.add_mutually_exclusive_group()
+    fmt.add_argument("--csv", action="store_true", help="CSV, one flat row per run")
+    fmt.add_argument("--json", action="store_true", help="one JSON object {store, count, runs}")
+    r.add_argument("--out", metavar="FILE", default=None, help="write to FILE instead of stdout")
+    r.add_argument("--suite", default=None, help="only runs of this suite")
+    r.add_argument("--status", choices=("ok", "error"), default=None, help="only runs with this status")
+    r.set_defaults(func=run_results)
+
+
+def run_batch_cmd(args) -> int:
+    from ..batch import expand, load_suite, run_batch
+    from ..batch.store import ResultStore
+
+    workers = _positive_int("--workers")(args.workers) if args.workers is not None else None
+    dask_local = _positive_int("--dask-local")(args.dask_local) if args.dask_local is not None else None
+    suite = load_suite(args.suite)
+    if args.dry_run:
+        specs = expand(suite)
+        with ResultStore(args.store) as db:
+            done = db.finished(s["inputs_hash"] for s in specs)
+        summary = {"suite": suite.name, "task": suite.task, "total": len(specs), "stored": len(done),
+                   "to_run": len(specs) - len(done), "store": args.store}
+        if args.json:
+            print_json(summary)
+        else:
+            print(f"{suite.name}: task {suite.task}, {len(specs)} runs, {len(done)} stored, "
+                  f"{len(specs) - len(done)} to run")
+        return 0
+    summary = run_batch(suite, args.store, workers=workers, scheduler=args.scheduler, dask_local=dask_local,
+                        retry_errors=args.retry_errors, progress=not args.quiet)
+    if args.json:
+        print_json(summary)
+    else:
+        print(f"{summary.suite}: {summary.total} runs ({summary.skipped} already stored, {summary.ran} run now: "
+              f"{summary.ok} ok, {summary.errors} error) in {summary.wall_time:.1f} s on {summary.executor}; "
+              f"store {summary.store}")
+    return 0
+
+
+def _fmt(v) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, float):
+        return "inf" if math.isinf(v) else f"{v:.6g}"
+    return str(v)
+
+
+def _table(rows: list[dict]) -> str:
+    head = ("hash", "suite", "task", "problem", "params", "status", "delay_margin", "||S||_inf", "wall_s", "error")
+    lines = []
+    for r in rows:
+        params = ", ".join(f"{k}={_fmt(v)}" for k, v in sorted((r["params"] or {}).items()) if v not in (None, ""))
+        lines.append((r["inputs_hash"][:10], r["suite"] or "-", r["task"], r["problem"] or "-", params, r["status"],
+                      _fmt(r["delay_margin"]), _fmt(r["peak_sensitivity"]), _fmt(r["wall_time"]),
+                      (r["error"] or "")[:60]))
+    widths = [max([len(h)] + [len(l[i]) for l in lines]) for i, h in enumerate(head)]
+    out = ["  ".join(h.ljust(w) for h, w in zip(head, widths)).rstrip()]
+    out += ["  ".join(c.ljust(w) for c, w in zip(l, widths)).rstrip() for l in lines]
+    n_ok = sum(r["status"] == "ok" for r in rows)
+    out.append(f"{len(rows)} runs: {n_ok} ok, {len(rows) - n_ok} error")
+    return "\n".join(out) + "\n"
+
+
+def run_results(args) -> int:
+    from ..batch import to_csv, to_json
+    from ..batch.store import ResultStore
+
+    with ResultStore(args.store, readonly=True) as db:
+        rows = db.rows(suite=args.suite, status=args.status)
+    if args.csv:
+        text = to_csv(rows)
+    elif args.json:
+        text = to_json(rows, store=str(args.store))
+    else:
+        text = _table(rows)
+    if args.out:
+        try:
+            with open(args.out, "w", encoding="utf-8", newline="") as fh:
+                fh.write(text)
+        except OSError as exc:
+            raise SynthError(f"cannot write {args.out}: {exc.strerror}") from None
+        sys.stderr.write(f"synth results: {len(rows)} runs written to {args.out}\n")
+    else:
+        sys.stdout.write(text)
+    return 0
