@@ -204,7 +204,7 @@ def task_margin(spec: dict) -> dict:
     }
     if p["h_max"] is not None:
         ivs = stability_intervals(loop, p["h_max"])
-        figures["stability_intervals"] = [[float(a), float(b)] for a, b in ivs.intervals]
+        figures["stability_intervals"] = [[float(iv.lower), float(iv.upper)] for iv in ivs.intervals]
     return {"figures": figures, "controller": _controller_dict(ctrl, getattr(problem, "ko", None))}
 
 

@@ -23,6 +23,7 @@ __all__ = ["main", "build_parser"]
 COMMAND_MODULES = (
     "margin",
     "reproduce",
+    "batch",
 )
 
 
