@@ -53,6 +53,8 @@ __all__ = [
     "peak_sensitivity",
     "closed_loop_poles",
     "encirclements",
+    "nyquist_plot",
+    "bode_plot",
 ]
 
 TWO_PI = 2.0 * math.pi
@@ -453,6 +455,8 @@ def _delayed_peak(loop: Loop, h: float) -> tuple[float, float]:
                                    options={"xatol": 1e-13 * max(hi, 1.0)})
         if -res.fun > best:
             best, w_best = float(-res.fun), float(res.x)
+    if w_best > 0 and vals[0] >= best * (1 - 1e-10):
+        w_best = 0.0
     if loop.d != 0.0 and 1.0 / (1.0 - abs(loop.d)) > best:
         best, w_best = 1.0 / (1.0 - abs(loop.d)), math.inf
     return best, w_best
@@ -557,3 +561,17 @@ def encirclements(L: SystemLike, delay: float = 0.0) -> int:
     closing = np.angle(np.conj(vals[-1]) / vals[-1])  # from v(w_end) to v(-w_end) inside the disc
     n = (total + closing) / TWO_PI
     return int(round(n))
+
+
+def nyquist_plot(L: SystemLike, delay: float = 0.0, **kwargs):
+    """Nyquist plot with the encirclement count; see :func:`synth.plots.nyquist_plot`."""
+    from .plots import nyquist_plot as _nyquist
+
+    return _nyquist(L, delay=delay, **kwargs)
+
+
+def bode_plot(*systems: SystemLike, **kwargs):
+    """Bode plot of one or more systems; see :func:`synth.plots.bode_plot`."""
+    from .plots import bode_plot as _bode
+
+    return _bode(*systems, **kwargs)

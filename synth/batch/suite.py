@@ -233,12 +233,13 @@ def inputs_hash(task: str, params: dict, problem_sha256: str | None) -> str:
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
-def _problem_name(p: Path) -> str:
+def _problem_name(p: Path, text: str) -> str:
+    """The problem's name; also validates the file before any run starts."""
     try:
-        from ..problems import load
+        from ..problems import loads
     except ImportError:  # problems module not available: the file name will do
         return p.stem
-    return getattr(load(p), "name", None) or p.stem
+    return getattr(loads(text, source=str(p)), "name", None) or p.stem
 
 
 def expand(suite: Suite) -> list[dict]:
@@ -255,7 +256,7 @@ def expand(suite: Suite) -> list[dict]:
         raw = p.read_bytes()
         problem_entries.append(
             {
-                "problem": _problem_name(p),
+                "problem": _problem_name(p, raw.decode("utf-8")),
                 "problem_path": str(p),
                 "problem_sha256": hashlib.sha256(raw).hexdigest(),
                 "problem_text": raw.decode("utf-8"),

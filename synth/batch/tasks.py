@@ -104,25 +104,16 @@ def register_task(name: str, *, needs_problem: bool, params: dict[str, Param], d
 def _load_problem(spec: dict):
     """The :class:`synth.problems.Problem` of a run spec.
 
-    The spec carries both the file's path and its text, so a worker on another
-    machine (Dask) without the file still loads the same problem.
+    Parsed from the text carried in the spec (the text the inputs hash was
+    computed from), so a worker on another machine (Dask) needs no copy of the
+    file and an edit of the file during a batch cannot mix two versions.
     """
-    from ..problems import load
+    from ..problems import load, loads
 
-    path = spec.get("problem_path")
-    if path and os.path.exists(path):
-        return load(path)
     text = spec.get("problem_text")
     if text is None:
-        raise SynthError(f"problem file {path!r} not found on host {socket.gethostname()}")
-    import tempfile
-
-    name = os.path.basename(path or "problem.toml")
-    with tempfile.TemporaryDirectory(prefix="synth-batch-") as tmp:
-        p = os.path.join(tmp, name)
-        with open(p, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        return load(p)
+        return load(spec["problem_path"])
+    return loads(text, source=spec.get("problem_path") or "<suite>")
 
 
 def _controller_dict(ctrl, ko: float | None = None) -> dict:
