@@ -45,8 +45,11 @@ def nyquist_plot(L: SystemLike, delay: float = 0.0, title: str | None = None, ax
     loop = as_loop(L)
     count = encirclements(loop, delay)
     wl, wh = loop.frequency_scale
-    w = np.union1d(np.logspace(math.log10(wl) - 3, math.log10(wh) + 2, 6000),
-                   np.linspace(0, 20 * wh if delay == 0 else max(20 * wh, 200 / max(delay, 1e-9)), 4000))
+    wc = loop.level_crossings(1.0)
+    # show the curve up to a few times the last gain crossover: beyond it |L| < 1
+    # and a delay only winds it around the origin without touching -1
+    w_top = 4.0 * wc.max() if wc.size else 10.0 * wh
+    w = np.union1d(np.logspace(math.log10(wl) - 3, math.log10(w_top), 6000), np.linspace(0, w_top, 6000))
     G = loop.freqresp(w) * np.exp(-1j * w * delay)
     if ax is None:
         fig = _figure()
