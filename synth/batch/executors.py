@@ -30,6 +30,35 @@ __all__ = ["SerialExecutor", "ProcessExecutor", "DaskExecutor", "make_executor",
 PRELOAD = ("numpy", "scipy.linalg", "control", "synth.lti", "synth.analysis", "synth.problems")
 
 
+#: Environment variables that size the BLAS / OpenMP thread pools of a worker.
+BLAS_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "VECLIB_MAXIMUM_THREADS",
+                    "NUMEXPR_NUM_THREADS")
+
+
+def limit_blas_threads() -> None:
+    """One BLAS thread per worker process (unless the user set these variables).
+
+    The runs are small dense problems; N workers each running a multi-threaded
+    BLAS only oversubscribe the cores.  Set in this process's environment so
+    that the spawned workers inherit it (Dask's nanny does the same).
+    """
+    for var in BLAS_THREAD_VARS:
+        os.environ.setdefault(var, "1")
+
+
+def _preload(modules: tuple[str, ...]) -> list[str]:
+    """Import ``modules`` in a (Dask) worker; returns the ones that failed."""
+    import importlib
+
+    failed = []
+    for mod in modules:
+        try:
+            importlib.import_module(mod)
+        except Exception:  # noqa: BLE001
+            failed.append(mod)
+    return failed
+
+
 class SerialExecutor:
     """Run every spec in this process, one after the other."""
 
@@ -50,7 +79,7 @@ class SerialExecutor:
 
 
 class ProcessExecutor(SerialExecutor):
-    """A local process pool (``spawn``), at most ``2 * workers`` runs in flight.
+    """A local process pool (``spawn``), at most ``4 * workers`` runs in flight.
 
     Parameters
     ----------
@@ -64,6 +93,7 @@ class ProcessExecutor(SerialExecutor):
         self.workers = int(workers or os.cpu_count() or 1)
         if self.workers < 1:
             raise SynthError(f"--workers must be at least 1 for a process pool, got {workers}")
+        limit_blas_threads()
         self.description = f"process pool ({self.workers} worker{'s' if self.workers > 1 else ''})"
         self._pool = cf.ProcessPoolExecutor(
             max_workers=self.workers,
@@ -75,7 +105,7 @@ class ProcessExecutor(SerialExecutor):
     def run(self, specs: Iterable[dict]) -> Iterator[tuple[dict, dict]]:
         pending: dict[cf.Future, dict] = {}
         it = iter(specs)
-        window = 2 * self.workers
+        window = 4 * self.workers
         exhausted = False
         try:
             while True:
@@ -147,6 +177,12 @@ class DaskExecutor(SerialExecutor):
         except (OSError, TimeoutError) as exc:
             self.close()
             raise SynthError(f"cannot reach the Dask scheduler {scheduler}: {exc}") from None
+        # import synth and the numerical modules on every worker now, not in the first runs
+        failed = self._client.run(_preload, PRELOAD)
+        broken = sorted({m for mods in failed.values() for m in mods if m.startswith("synth")})
+        if broken:
+            self.close()
+            raise SynthError(f"Dask workers cannot import {', '.join(broken)}: install synth on the workers")
 
     def run(self, specs: Iterable[dict]) -> Iterator[tuple[dict, dict]]:
         from distributed import as_completed

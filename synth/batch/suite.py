@@ -121,7 +121,8 @@ def _axis_values(path: Path, key: str, raw: Any) -> list:
             raise _err(path, f"{key}.num", "an integer >= 1", num)
         if num == 1:
             return [start]
-        return [start + (stop - start) * i / (num - 1) for i in range(num - 1)] + [stop]
+        # 12 significant digits: 1.11, not 1.1099999999999999 (readable, and the same on every host)
+        return [float(f"{start + (stop - start) * i / (num - 1):.12g}") for i in range(num - 1)] + [stop]
     if isinstance(raw, list):
         if not raw:
             raise _err(path, key, "a non-empty list")
