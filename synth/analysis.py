@@ -248,7 +248,7 @@ def _crossings(loop: Loop) -> tuple[Crossing, ...]:
     return tuple(out)
 
 
-def delay_margin(L: SystemLike) -> DelayMarginResult:
+def delay_margin(L: SystemLike, delay: float = 0.0) -> DelayMarginResult:
     """Exact delay margin of the loop ``1 + L(s) e^{-hs}``.
 
     Parameters
@@ -256,38 +256,81 @@ def delay_margin(L: SystemLike) -> DelayMarginResult:
     L : control.TransferFunction, control.StateSpace or (num, den)
         Open loop ``P C`` (negative unity feedback), proper with
         ``|L(inf)| < 1``.
+    delay : float, optional
+        A delay ``theta >= 0`` the loop already carries.  The margin is then
+        the additional delay tolerated: the largest ``tau`` with the loop
+        stable for every delay in ``[theta, theta + tau)``.
 
     Returns
     -------
     DelayMarginResult
+        ``stable_at_zero`` and ``unstable_poles_at_zero`` refer to the loop
+        with the nominal delay ``theta`` (zero by default).
 
     Raises
     ------
     InvalidSystemError
-        For an improper loop, NaN coefficients or ``|L(inf)| >= 1``.
+        For an improper loop, NaN coefficients, ``|L(inf)| >= 1`` or a
+        negative or non-finite delay.
 
     Notes
     -----
     Unlike the phase-margin shortcut ``min(pm / w_gc)``, this accounts for
     every crossover and for crossings that restabilize, and it is ``0`` for a
-    loop that is unstable without delay.
+    loop that is unstable at the nominal delay.
 
     Examples
     --------
     >>> import control
-    >>> round(delay_margin(control.tf([2.0], [1.0, 1.0])).margin, 6)  # acos(-1/2)/sqrt(3)
-    1.209200
+    >>> round(delay_margin(control.tf([2.0], [1.0, 1.0])).margin, 6)  # (pi - atan(sqrt 3)) / sqrt 3
+    1.2092
     """
+    theta = _check_delay(delay, "delay")
     loop = as_loop(L)
     crossings = _crossings(loop)
     n0 = loop.unstable_count()
-    if n0 > 0:
-        return DelayMarginResult(0.0, False, n0, crossings, None)
     destab = [c for c in crossings if c.direction > 0]
-    if not destab:
+    if theta == 0.0:
+        if n0 > 0:
+            return DelayMarginResult(0.0, False, n0, crossings, None)
+        if not destab:
+            return DelayMarginResult(math.inf, True, 0, crossings, None)
+        first = min(destab, key=lambda c: c.delay)
+        return DelayMarginResult(first.delay, True, 0, crossings, first.frequency)
+    # with a nominal delay: count roots at theta, then find the next crossing event
+    horizon = theta + max((c.period for c in crossings), default=0.0) + 1e-9
+    events = _events(crossings, horizon)
+    count = n0 + sum(ch for h, _, ch in events if h <= theta)
+    if count > 0:
+        return DelayMarginResult(0.0, False, count, crossings, None)
+    later = [(h, w) for h, w, ch in events if h > theta]
+    if not later:
         return DelayMarginResult(math.inf, True, 0, crossings, None)
-    first = min(destab, key=lambda c: c.delay)
-    return DelayMarginResult(first.delay, True, 0, crossings, first.frequency)
+    h_next, w_next = min(later)
+    return DelayMarginResult(h_next - theta, True, 0, crossings, w_next)
+
+
+def _check_delay(value, name: str) -> float:
+    try:
+        h = float(value)
+    except (TypeError, ValueError):
+        raise InvalidSystemError(f"{name} must be a number, got {value!r}") from None
+    if not math.isfinite(h) or h < 0:
+        raise InvalidSystemError(f"{name} must be finite and >= 0, got {value!r}")
+    return h
+
+
+def _events(crossings: tuple[Crossing, ...], h_max: float) -> list[tuple[float, float, int]]:
+    """Every crossing event ``(delay, frequency, +-2)`` with delay <= h_max, sorted."""
+    events: list[tuple[float, float, int]] = []
+    for c in crossings:
+        if c.delay > h_max:
+            continue
+        k_max = int(math.floor((h_max - c.delay) / c.period + 1e-12))
+        for k in range(k_max + 1):
+            events.append((float(c.delay + k * c.period), c.frequency, 2 * c.direction))
+    events.sort()
+    return events
 
 
 def stability_intervals(L: SystemLike, h_max: float) -> StabilityIntervals:
@@ -306,21 +349,11 @@ def stability_intervals(L: SystemLike, h_max: float) -> StabilityIntervals:
         Intervals found by counting right-half-plane roots from ``h = 0``
         through every exact switching delay.
     """
-    try:
-        h_max = float(h_max)
-    except (TypeError, ValueError):
-        raise InvalidSystemError(f"h_max must be a number, got {h_max!r}") from None
-    if not math.isfinite(h_max) or h_max < 0:
-        raise InvalidSystemError(f"h_max must be finite and >= 0, got {h_max!r}")
+    h_max = _check_delay(h_max, "h_max")
     loop = as_loop(L)
     crossings = _crossings(loop)
     n0 = loop.unstable_count()
-    events: list[tuple[float, float, int]] = []
-    for c in crossings:
-        k_max = int(math.floor((h_max - c.delay) / c.period + 1e-12)) if c.delay <= h_max else -1
-        for k in range(k_max + 1):
-            events.append((float(c.delay + k * c.period), c.frequency, 2 * c.direction))
-    events.sort()
+    events = _events(crossings, h_max)
     intervals: list[DelayInterval] = []
     count = n0
     start = 0.0 if n0 == 0 else None
@@ -482,12 +515,7 @@ def peak_sensitivity(L: SystemLike, delay: float = 0.0) -> PeakSensitivity:
         delay's phase) refined by bounded scalar optimization at every local
         maximum.  ``peak = inf`` when the closed loop is unstable.
     """
-    try:
-        h = float(delay)
-    except (TypeError, ValueError):
-        raise InvalidSystemError(f"delay must be a number, got {delay!r}") from None
-    if not math.isfinite(h) or h < 0:
-        raise InvalidSystemError(f"delay must be finite and >= 0, got {delay!r}")
+    h = _check_delay(delay, "delay")
     loop = as_loop(L)
     if h == 0.0:
         if loop.unstable_count() > 0:
@@ -522,9 +550,7 @@ def encirclements(L: SystemLike, delay: float = 0.0) -> int:
         When ``L`` has poles on the imaginary axis (the contour would need
         indentations) or the curve passes through ``-1``.
     """
-    h = float(delay)
-    if not math.isfinite(h) or h < 0:
-        raise InvalidSystemError(f"delay must be finite and >= 0, got {delay!r}")
+    h = _check_delay(delay, "delay")
     loop = as_loop(L)
     wl, wh = loop.frequency_scale
     if np.any(np.abs(loop.poles.real) <= 1e-12 * max(wh, 1.0)):

@@ -212,6 +212,33 @@ def _balanced_realization(r: Rational):
     return A, B, C, d
 
 
+def _ss_zpk(sys) -> tuple[np.ndarray, np.ndarray, float]:
+    """Poles, invariant zeros and gain of a SISO state-space model, without forming coefficients."""
+    A = np.asarray(sys.A, dtype=float)
+    B = np.asarray(sys.B, dtype=float)
+    C = np.asarray(sys.C, dtype=float)
+    D = np.asarray(sys.D, dtype=float)
+    n = A.shape[0]
+    poles = np.linalg.eigvals(A) if n else np.zeros(0, complex)
+    if n == 0:
+        return poles, np.zeros(0, complex), float(D[0, 0])
+    # Rosenbrock pencil: finite generalized eigenvalues are the invariant zeros
+    M = np.block([[A, B], [C, D]])
+    N = np.zeros((n + 1, n + 1))
+    N[:n, :n] = np.eye(n)
+    ev = sla.eigvals(M, N)
+    zeros = ev[np.isfinite(ev) & (np.abs(ev) < 1e12 * max(1.0, np.max(np.abs(poles))))]
+    # gain from one evaluation of the realization at a point away from poles and zeros
+    scale = max(1.0, float(np.max(np.abs(poles))))
+    s0 = 1j * 1.2345 * scale + 0.5 * scale
+    Ls0 = (C @ np.linalg.solve(s0 * np.eye(n) - A, B) + D)[0, 0]
+    if Ls0 == 0:
+        return poles, np.zeros(0, complex), 0.0
+    ratio = np.prod(s0 - poles) / np.prod(s0 - zeros)
+    gain = float((Ls0 * ratio).real)
+    return poles, zeros, gain
+
+
 def as_loop(L: SystemLike, name: str = "loop") -> Loop:
     """Validate an open loop for delay analysis.
 
@@ -233,9 +260,7 @@ def as_loop(L: SystemLike, name: str = "loop") -> Loop:
         )
     A, B, C, dd = _balanced_realization(r)
     if r.ss is not None:
-        poles = np.linalg.eigvals(A) if A.shape[0] else np.zeros(0, complex)
-        tf_zeros = r.zeros()
-        zeros, gain = tf_zeros, (float(r.num[0]) if np.any(r.num) else 0.0)
+        poles, zeros, gain = _ss_zpk(r.ss)
     else:
         poles = np.roots(r.den) if len(r.den) > 1 else np.zeros(0, complex)
         zeros = r.zeros()
