@@ -1,0 +1,128 @@
+"""Plants: the acrobot against a numerical linearization of its nonlinear model; PIP."""
+
+import math
+
+import control
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from synth.errors import InvalidSystemError
+from synth.plants import (AcrobotParams, acrobot, acrobot_poles, acrobot_zero, paper_plant,
+                          parity_interlacing, sensor_positions_for_zero)
+
+
+def nonlinear_acrobot(q, qd, tau, p=AcrobotParams()):
+    """Spong's acrobot equations of motion, angles from the upright position."""
+    q1, q2 = q
+    d11 = p.m1 * p.lc1**2 + p.m2 * (p.l1**2 + p.lc2**2 + 2 * p.l1 * p.lc2 * math.cos(q2)) + p.I1 + p.I2
+    d12 = p.m2 * (p.lc2**2 + p.l1 * p.lc2 * math.cos(q2)) + p.I2
+    d22 = p.m2 * p.lc2**2 + p.I2
+    h = -p.m2 * p.l1 * p.lc2 * math.sin(q2)
+    c = np.array([h * qd[1] ** 2 + 2 * h * qd[0] * qd[1], -h * qd[0] ** 2])
+    # potential V = (m1 lc1 + m2 l1) g cos q1 + m2 lc2 g cos(q1 + q2); generalized force -dV/dq
+    g1 = (p.m1 * p.lc1 + p.m2 * p.l1) * p.g * math.sin(q1) + p.m2 * p.lc2 * p.g * math.sin(q1 + q2)
+    g2 = p.m2 * p.lc2 * p.g * math.sin(q1 + q2)
+    D = np.array([[d11, d12], [d12, d22]])
+    return np.linalg.solve(D, np.array([0.0, tau]) - c + np.array([g1, g2]))
+
+
+def linearized_by_finite_differences(lr, p=AcrobotParams(), eps=1e-6):
+    def f(x, u):
+        return np.concatenate([x[2:], nonlinear_acrobot(x[:2], x[2:], u, p)])
+
+    x0 = np.zeros(4)
+    A = np.column_stack([(f(x0 + eps * e, 0.0) - f(x0 - eps * e, 0.0)) / (2 * eps) for e in np.eye(4)])
+    B = ((f(x0, eps) - f(x0, -eps)) / (2 * eps)).reshape(4, 1)
+    # y = l1 sin q1 + lr sin(q1 + q2), linearized
+    C = np.array([[p.l1 + lr, lr, 0.0, 0.0]])
+    return control.ss(A, B, C, 0.0)
+
+
+@pytest.mark.parametrize("lr", [0.0, 0.2, 0.53, 0.66, 1.0, 1.03, 1.5, 2.0])
+def test_acrobot_matches_numerical_linearization(lr):
+    ref = linearized_by_finite_differences(lr)
+    P = acrobot(lr)
+    w = np.array([0.3, 1.0, 3.0, 10.0])
+    np.testing.assert_allclose(P(1j * w), ref(1j * w), rtol=1e-6)
+
+
+def test_poles_match_paper():
+    p1, p2 = acrobot_poles()
+    assert p1 == pytest.approx(2.24, abs=5e-4)
+    assert p2 == pytest.approx(6.101, abs=5e-4)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.floats(0.0, 2.0))
+def test_acrobot_poles_do_not_depend_on_lr(lr):
+    ref = np.sort(np.abs(np.linalg.eigvals(linearized_by_finite_differences(lr).A).real))
+    poles = np.sort(np.abs(control.poles(acrobot(lr)).real))
+    np.testing.assert_allclose(poles, ref, rtol=1e-6)
+    np.testing.assert_allclose(poles, np.sort(np.repeat(acrobot_poles(), 2)), rtol=1e-9)
+
+
+def test_zero_follows_fig3():
+    assert acrobot_zero(0.0) == pytest.approx(2.052, abs=1e-3)
+    assert acrobot_zero(2.0 / 3.0) == pytest.approx(0.0, abs=1e-6)
+    assert acrobot_zero(0.8) is None  # imaginary zeros on (0.6667, 0.99871)
+    assert acrobot_zero(0.53) == pytest.approx(1.35, abs=0.01)
+    assert acrobot_zero(1.0664) == pytest.approx(6.101, abs=0.01)
+    # zeros of the numerically linearized plant agree
+    for lr in (0.1, 0.4, 1.01, 1.05):
+        zs = control.zeros(linearized_by_finite_differences(lr))
+        assert max(abs(zs.real)) == pytest.approx(acrobot_zero(lr), rel=1e-5)
+
+
+@pytest.mark.parametrize("z", [0.2, 1.281, 1.35, 1.7321, 2.0, 6.2, 10.0, 50.0])
+def test_sensor_position_round_trip(z):
+    (lr,) = sensor_positions_for_zero(z)
+    assert acrobot_zero(lr) == pytest.approx(z, rel=1e-10)
+
+
+def test_no_sensor_position_for_unreachable_zero():
+    # z falls from 2.052 (lr = 0) to 0 and, beyond lr = 0.99871, from infinity to 2.898 (lr = 2):
+    # no position on the link gives z = 2.5
+    assert sensor_positions_for_zero(2.5) == ()
+    assert acrobot_zero(sensor_positions_for_zero(3.0)[0]) == pytest.approx(3.0)
+
+
+@pytest.mark.parametrize("lr", [-0.1, 2.5, float("nan"), float("inf")])
+def test_lr_outside_link(lr):
+    with pytest.raises(InvalidSystemError, match="lr"):
+        acrobot(lr)
+
+
+def test_paper_plant_rejects_zero_on_pole():
+    with pytest.raises(InvalidSystemError, match="p1"):
+        paper_plant(2.24)
+    with pytest.raises(InvalidSystemError, match="p2"):
+        paper_plant(6.101)
+    with pytest.raises(InvalidSystemError, match="finite"):
+        paper_plant(float("nan"))
+
+
+@pytest.mark.parametrize("z,holds", [(0.5, True), (1.281, True), (2.0, True), (3.0, False),
+                                     (6.0, False), (6.2, True), (70.0, True)])
+def test_pip_for_the_paper_family(z, holds):
+    r = parity_interlacing(paper_plant(z))
+    assert r.holds == holds
+    assert r.holds == (0 < z < 2.24 or z > 6.101)
+    if not holds:
+        assert "6.101" in r.reason or "2.24" in r.reason
+
+
+def test_pip_general_cases():
+    # (s - 1)/((s - 2)(s + 1)): zeros 1 and inf with one pole (2) between: not strongly stabilizable
+    assert not parity_interlacing(([1, -1], np.poly([2, -1]))).holds
+    # (s - 3)/((s - 1)(s - 2)(s + 5)): zeros 3, inf; no pole in (3, inf)
+    assert parity_interlacing(([1, -3], np.poly([1, 2, -5]))).holds
+    # s/(s - 1): zero at the origin and at ... proper, so infinity is no zero: zeros {0}: holds
+    assert parity_interlacing(([1, 0], [1, -1])).holds
+    # 1/(s - 1): zero at infinity only: holds (nothing to interlace)
+    assert parity_interlacing(([1], [1, -1])).holds
+
+
+def test_pip_zero_on_pole_is_an_error():
+    with pytest.raises(InvalidSystemError, match="zero on a pole"):
+        parity_interlacing(([1, -1], np.poly([1, -2])))
