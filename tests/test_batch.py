@@ -310,3 +310,20 @@ def test_results_export_csv_and_json(tmp_path):
     missing = subprocess.run(CLI + ["results", "--store", str(tmp_path / "none.sqlite")], capture_output=True,
                              text=True, timeout=60)
     assert missing.returncode == 2 and len(missing.stderr.strip().splitlines()) == 1
+
+
+def test_progress_line_counts_and_eta():
+    from synth.batch.progress import Progress, format_duration
+
+    buf = io.StringIO()
+    bar = Progress(10, already=4, label="t", stream=buf)
+    assert bar.eta() == math.inf
+    bar.start()
+    for status in ("ok", "error", "ok"):
+        time.sleep(0.01)
+        bar.update(status)
+    bar.finish()
+    last = buf.getvalue().strip().splitlines()[-1]
+    assert last.startswith("t: 7/10  70% [") and "2 ok, 1 error" in last and "ETA 0:00" in last
+    assert 0 < bar.eta() < 1.0  # 3 left at about 10 ms each
+    assert (format_duration(75), format_duration(3725), format_duration(math.inf)) == ("1:15", "1:02:05", "?")

@@ -71,6 +71,10 @@ class SerialExecutor:
     def close(self) -> None:
         pass
 
+    def abort(self) -> None:
+        """Stop without waiting for runs in flight (default: same as close)."""
+        self.close()
+
     def __enter__(self):
         return self
 
@@ -135,6 +139,14 @@ class ProcessExecutor(SerialExecutor):
 
     def close(self) -> None:
         self._pool.shutdown(wait=True, cancel_futures=True)
+
+    def abort(self) -> None:
+        """Stop now (Ctrl-C): cancel queued runs and terminate the workers."""
+        procs = list(getattr(self._pool, "_processes", {}).values())
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        for proc in procs:
+            if proc.is_alive():
+                proc.terminate()
 
 
 class DaskExecutor(SerialExecutor):

@@ -50,17 +50,25 @@ class Progress:
         self._tty = bool(getattr(self.stream, "isatty", lambda: False)())
         self._last_print = -1e9
         self._last_step = -1
+        self._t_first: float | None = None
 
     @property
     def done(self) -> int:
         return self.already + self.ok + self.errors
 
     def eta(self) -> float:
-        """Seconds left, from this session's rate (``inf`` before the first result)."""
+        """Seconds left, from this session's rate (``inf`` before the first result).
+
+        The rate is measured from the first result on, so that the start-up of
+        the executor (spawning workers, importing) does not inflate the ETA.
+        """
         n = self.ok + self.errors
         if n == 0:
             return float("inf")
-        return (time.perf_counter() - self.t0) / n * (self.total - self.done)
+        left = self.total - self.done
+        if n == 1 or self._t_first is None:
+            return (time.perf_counter() - self.t0) / n * left
+        return (time.perf_counter() - self._t_first) / (n - 1) * left
 
     def line(self) -> str:
         frac = self.done / self.total if self.total else 1.0
@@ -73,6 +81,8 @@ class Progress:
 
     def update(self, status: str) -> None:
         """Count one finished run (``"ok"`` or ``"error"``) and redraw."""
+        if self._t_first is None:
+            self._t_first = time.perf_counter()
         if status == "ok":
             self.ok += 1
         else:

@@ -116,11 +116,16 @@ def run_batch(
                 for spec, result in ex.run(todo):
                     db.put(spec, result, executor=desc, replace=retry_errors)
                     bar.update(result["status"])
-        finally:
+        except BaseException:
             if todo:
                 bar.finish()
             if own and ex is not None:
-                ex.close()
+                ex.abort()
+            raise
+        if todo:
+            bar.finish()
+        if own and ex is not None:
+            ex.close()
         left = len(set(s["inputs_hash"] for s in specs) - db.finished())
     return BatchSummary(
         suite=suite.name,

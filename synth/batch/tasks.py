@@ -378,6 +378,10 @@ def worker_init(preload: tuple[str, ...] = ()) -> None:
     Exits the worker when its parent dies (so a ``kill -9`` of ``synth batch``
     leaves no orphans) and imports the modules the tasks need once.
     """
+    import signal
+
+    # Ctrl-C is the parent's business: it stops dispatching and terminates the pool
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     threading.Thread(target=_watch_parent, args=(os.getppid(),), daemon=True).start()
     import importlib
 

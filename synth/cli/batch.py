@@ -78,8 +78,13 @@ def run_batch_cmd(args) -> int:
             print(f"{suite.name}: task {suite.task}, {len(specs)} runs, {len(done)} stored, "
                   f"{len(specs) - len(done)} to run")
         return 0
-    summary = run_batch(suite, args.store, workers=workers, scheduler=args.scheduler, dask_local=dask_local,
-                        retry_errors=args.retry_errors, progress=not args.quiet)
+    try:
+        summary = run_batch(suite, args.store, workers=workers, scheduler=args.scheduler, dask_local=dask_local,
+                            retry_errors=args.retry_errors, progress=not args.quiet)
+    except KeyboardInterrupt:
+        sys.stderr.write(f"synth batch: stopped; the finished runs are in {args.store}, "
+                         "run the same command again to resume\n")
+        raise
     if args.json:
         print_json(summary)
     else:
