@@ -408,8 +408,7 @@ def _hinf_peak(A, B, C, D, loop: Loop, tol: float = 1e-12) -> tuple[float, float
     """BBBS two-step algorithm for a stable SISO system; returns (peak, frequency)."""
 
     def mag(w):
-        s = 1j * np.atleast_1d(w)
-        return np.abs(1.0 / (1.0 + loop(s)))
+        return loop.sensitivity(w)
 
     n = A.shape[0]
     if n == 0:
@@ -459,8 +458,7 @@ def _delayed_peak(loop: Loop, h: float) -> tuple[float, float]:
     """``sup_w 1/|1 + L(jw) e^{-jwh}|`` by a dense search and local refinement."""
 
     def mag(w):
-        w = np.atleast_1d(np.asarray(w, dtype=float))
-        return np.abs(1.0 / (1.0 + loop.freqresp(w) * np.exp(-1j * w * h)))
+        return loop.sensitivity(w, h)
 
     wc = loop.level_crossings(1.0)
     wl, wh = loop.frequency_scale

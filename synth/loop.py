@@ -68,15 +68,25 @@ class Loop:
             return np.zeros(s.shape, dtype=complex)
         # log-domain products avoid overflow for high orders and far poles
         out = np.full(flat.shape, self.gain, dtype=complex)
-        for z in self.zeros:
-            out *= flat - z
-        for p in self.poles:
-            out /= flat - p
+        with np.errstate(divide="ignore", invalid="ignore"):
+            for z in self.zeros:
+                out *= flat - z
+            for p in self.poles:
+                out /= flat - p
         return out.reshape(s.shape)
 
     def freqresp(self, w) -> np.ndarray:
         """``L(jw)`` for real ``w``."""
         return self(1j * np.asarray(w, dtype=float))
+
+    def sensitivity(self, w, delay: float = 0.0) -> np.ndarray:
+        """``|S(jw)| = 1 / |1 + L(jw) e^{-jw h}|`` (``0`` at poles of ``L``)."""
+        w = np.atleast_1d(np.asarray(w, dtype=float))
+        Lw = self.freqresp(w)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            S = np.abs(1.0 / (1.0 + Lw * np.exp(-1j * w * delay)))
+        S[~np.isfinite(Lw)] = 0.0
+        return S
 
     def log_derivative(self, w) -> np.ndarray:
         """``d log L(jw) / dw = j (sum 1/(jw - z) - sum 1/(jw - p))``."""
