@@ -327,3 +327,20 @@ def test_progress_line_counts_and_eta():
     assert last.startswith("t: 7/10  70% [") and "2 ok, 1 error" in last and "ETA 0:00" in last
     assert 0 < bar.eta() < 1.0  # 3 left at about 10 ms each
     assert (format_duration(75), format_duration(3725), format_duration(math.inf)) == ("1:15", "1:02:05", "?")
+
+
+def test_hmax_task_reproduces_paper_values(tmp_path):
+    pytest.importorskip("synth.hinf")
+    path = _write(tmp_path / "h.toml", "[suite]\ntask = 'hmax'\n[grid]\nz = [1.281, 1.7321, 3.0]\nlevel = [0.95, 1.0]\n")
+    store = tmp_path / "h.sqlite"
+    summary = run_batch(path, store, executor=SerialExecutor(), progress=False)
+    assert (summary.ok, summary.errors) == (4, 2)
+    with ResultStore(store) as db:
+        got = {(r["params"]["z"], r["params"]["level"]): r for r in db.rows()}
+    # the paper's h_max (level 0.95, DESIGN 2.3) and the exact value at level 1
+    assert got[1.281, 0.95]["figures"]["h_max"] == pytest.approx(0.172, abs=6e-4)
+    assert got[1.7321, 0.95]["figures"]["h_max"] == pytest.approx(0.127, abs=6e-4)
+    assert got[1.281, 1.0]["figures"]["h_max"] == pytest.approx(0.177, abs=6e-4)
+    # z between the poles violates parity interlacing: an error row naming the reason
+    assert got[3.0, 1.0]["status"] == "error" and got[3.0, 1.0]["error_type"] == "NotStronglyStabilizableError"
+    assert "parity interlacing" in got[3.0, 1.0]["error"]

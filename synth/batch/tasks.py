@@ -30,8 +30,8 @@ margin
 design
     Runs the design engine :func:`synth.design.design` on the problem.
 hmax
-    Largest tolerable delay ``h_max(level)`` of the paper's plant family at
-    the zero ``z`` (:func:`synth.hinf.h_max`).
+    Largest tolerable delay ``h_max(level)`` of the paper's construction
+    (its weight ``Wo``) at the zero ``z`` (:func:`synth.hinf.h_max`).
 """
 
 from __future__ import annotations
@@ -256,34 +256,55 @@ def task_design(spec: dict) -> dict:
     return out
 
 
+def _paper_one_block(z: float, p1: float, p2: float):
+    """``R = 1 - Wo D`` of the paper's construction with its weight (DESIGN 2.2), as (num, den).
+
+    ``D = (s-p1)(s-p2) / ((s+p1)(s+p2))``, ``Wo = (s+a)/(s+b)``,
+    ``b = 1 + 20 e^{-1.7 z}``, ``a = (z+b)(z+p1)(z+p2) / ((z-p1)(z-p2)) - z``
+    (the choice that makes ``R(z) = 0``).  The zero of ``N`` is ``z``.
+    """
+    import numpy as np
+
+    from ..errors import NotStronglyStabilizableError
+
+    if not (0 < p1 < p2):
+        raise SynthError(f"the poles must satisfy 0 < p1 < p2, got p1 = {p1}, p2 = {p2}")
+    if z <= 0:
+        raise SynthError(f"the zero z = {z} must be positive (a right-half-plane zero)")
+    if p1 <= z <= p2:
+        raise NotStronglyStabilizableError(
+            f"z = {z} lies in [p1, p2] = [{p1}, {p2}]: parity interlacing fails, no stable controller exists"
+        )
+    b = 1.0 + 20.0 * math.exp(-1.7 * z)
+    a = (z + b) * (z + p1) * (z + p2) / ((z - p1) * (z - p2)) - z
+    den = np.polymul(np.polymul([1.0, b], [1.0, p1]), [1.0, p2])
+    num = np.polysub(den, np.polymul(np.polymul([1.0, a], [1.0, -p1]), [1.0, -p2]))
+    return num, den
+
+
 @register_task(
     "hmax",
     needs_problem=False,
     params={
         "z": Param(float, None, required=True, doc="right-half-plane zero of the paper's plant"),
-        "level": Param(float, 1.0, doc="level gamma of the H-infinity problem"),
+        "level": Param(float, 1.0, doc="level L of gamma_h < L (the paper's numbers match 0.95)"),
         "p1": Param(float, 2.24, doc="first unstable pole"),
         "p2": Param(float, 6.101, doc="second unstable pole"),
+        "method": Param(str, "exact", doc="synth.hinf.h_max method: exact, pade or convex"),
     },
 )
 def task_hmax(spec: dict) -> dict:
-    """Largest delay h_max(level) at zero z (:func:`synth.hinf.h_max`)."""
+    """Largest delay h_max(level) of the paper's construction at zero z (:func:`synth.hinf.h_max`)."""
     try:
         from ..hinf import h_max
     except ImportError as exc:
         raise SynthError(f"synth.hinf is not available: {exc}") from None
     p = spec["params"]
-    res = h_max(p["z"], level=p["level"], p1=p["p1"], p2=p["p2"])
-    if hasattr(res, "to_dict"):
-        d = res.to_dict()
-        figures = {k: _num(v) for k, v in d.items() if isinstance(v, (int, float, str, bool)) or hasattr(v, "item")}
-        if "h_max" not in figures:
-            for key in ("value", "delay", "h"):
-                if key in figures:
-                    figures["h_max"] = figures[key]
-                    break
-    else:
-        figures = {"h_max": float(res)}
+    R = _paper_one_block(p["z"], p["p1"], p["p2"])
+    res = h_max(R, zeros=[p["z"]], level=p["level"], method=p["method"])
+    d = res.to_dict()
+    figures = {k: _num(v) for k, v in d.items() if isinstance(v, (int, float, str, bool)) or hasattr(v, "item")}
+    figures["h_max"] = float(res.h_max)
     return {"figures": figures}
 
 

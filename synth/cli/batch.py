@@ -102,14 +102,33 @@ def _fmt(v) -> str:
     return str(v)
 
 
+_SHOWN = (("delay_margin", "dm"), ("peak_sensitivity", "||S||"), ("h_max", "h_max"), ("value", "value"))
+
+
+def _figures_cell(fig: dict) -> str:
+    """The main figures of a run, e.g. ``dm=0.16023 ||S||=740.586``."""
+    parts = [f"{short}={_fmt(_as_float(fig[key]))}" for key, short in _SHOWN if key in (fig or {})]
+    if fig and "status" in fig and fig["status"] != "ok":
+        parts.append(f"({fig['status']})")
+    return " ".join(parts) or "-"
+
+
+def _as_float(v):
+    if isinstance(v, str):
+        try:
+            return float(v)
+        except ValueError:
+            return v
+    return v
+
+
 def _table(rows: list[dict]) -> str:
-    head = ("hash", "suite", "task", "problem", "params", "status", "delay_margin", "||S||_inf", "wall_s", "error")
+    head = ("hash", "suite", "task", "problem", "params", "status", "figures", "wall_s", "error")
     lines = []
     for r in rows:
         params = ", ".join(f"{k}={_fmt(v)}" for k, v in sorted((r["params"] or {}).items()) if v not in (None, ""))
         lines.append((r["inputs_hash"][:10], r["suite"] or "-", r["task"], r["problem"] or "-", params, r["status"],
-                      _fmt(r["delay_margin"]), _fmt(r["peak_sensitivity"]), _fmt(r["wall_time"]),
-                      (r["error"] or "")[:60]))
+                      _figures_cell(r["figures"]), _fmt(r["wall_time"]), (r["error"] or "")[:60]))
     widths = [max([len(h)] + [len(l[i]) for l in lines]) for i, h in enumerate(head)]
     out = ["  ".join(h.ljust(w) for h, w in zip(head, widths)).rstrip()]
     out += ["  ".join(c.ljust(w) for c, w in zip(l, widths)).rstrip() for l in lines]
