@@ -425,7 +425,14 @@ def one_block_problem(R: SystemLike, N: SystemLike | None = None, *, zeros: Sequ
     A, B, C, d = _realize_stable(r.num, r.den, "R")
     n, k = A.shape[0], zs.size
     # Basis of H2 (-) b H2: poles at -z_i, made orthonormal.
-    if k:
+    if k == 1 and zs[0].imag == 0:
+        z = float(zs[0].real)
+        Ab, Cb = np.array([[-z]]), np.array([[math.sqrt(2 * z)]])
+        X1 = Cb[0, 0] * np.linalg.solve((z * np.eye(n) - A).T, C.T).T if n else np.zeros((1, 0))
+        rz1 = float(np.polyval(r.num, z) / np.polyval(r.den, z))
+        X2 = np.array([[rz1]])
+        gamma0 = abs(rz1)
+    elif k:
         qt = np.real(np.poly(-zs))
         Ab0 = np.zeros((k, k))
         Ab0[0, :] = -qt[1:]
@@ -470,7 +477,14 @@ def det_m(problem: OneBlockProblem, sigma: float, h: float) -> float:
     return float(np.linalg.det(Phi[n:, n:] - P.kap(sigma) @ Phi[:n, n:]))
 
 
-def _first_root(P: OneBlockProblem, sigma: float, h_cap: float = math.inf, xtol: float = 1e-14):
+def _spectrum(P: OneBlockProblem, sigma: float):
+    """``(H, eigenvalues, eigenvectors)`` of ``H(sigma)``."""
+    Hm = P.hamiltonian(sigma)
+    lam, V = np.linalg.eig(Hm)
+    return Hm, lam, V
+
+
+def _first_root(P: OneBlockProblem, sigma: float, h_cap: float = math.inf, xtol: float = 1e-14, spectrum=None):
     """First ``h > 0`` with ``det M(sigma, h) = 0``, or ``inf`` if none up to ``h_cap``.
 
     Returns ``(h, evaluations)``.
@@ -478,13 +492,23 @@ def _first_root(P: OneBlockProblem, sigma: float, h_cap: float = math.inf, xtol:
     n = P.order
     if n == 0:
         return math.inf, 0
-    Hm = P.hamiltonian(sigma)
+    Hm, lam, V = spectrum if spectrum is not None else _spectrum(P, sigma)
     G = np.hstack([-P.kap(sigma), np.eye(n)])  # M = G Phi [0; I]
-    rho = float(np.max(np.abs(np.linalg.eigvals(Hm))))
+    rho = float(np.max(np.abs(lam)))
     step = 0.5 / max(rho, 1e-12)
     if not math.isinf(h_cap):
         step = min(step, h_cap / 8.0)
-    E = _expm(step * Hm)
+    # expm(t H) Y through the eigen-decomposition when it is well conditioned (a few small products
+    # per evaluation), otherwise through Padé-13 scaling and squaring.
+    spectral = np.linalg.cond(V) < 1e6
+    Vi = np.linalg.inv(V) if spectral else None
+
+    def prop(t, Y):
+        if spectral:
+            return ((V * np.exp(lam * t)) @ (Vi @ Y)).real
+        return _expm(t * Hm) @ Y
+
+    E = prop(step, np.eye(2 * n))
     # Phi(h_k) [0; I] = Y_k T_k with Y_k orthonormal and T_k triangular; only sign(det T_k) = s is kept,
     # so sign(det M(h_k)) = s * sign(det(G Y_k)) without ever forming the (possibly huge) Phi.
     Y = np.vstack([np.zeros((n, n)), np.eye(n)])
@@ -502,12 +526,14 @@ def _first_root(P: OneBlockProblem, sigma: float, h_cap: float = math.inf, xtol:
             return h1, evals
         if f1 * f_prev < 0:
             Y0, s0, sc = Y, s, abs(f_prev)
+            cnt = [0]
 
             def f(hh):
-                return s0 * float(np.linalg.det(G @ (_expm((hh - h0) * Hm) @ Y0))) / sc
+                cnt[0] += 1
+                return s0 * float(np.linalg.det(G @ prop(hh - h0, Y0))) / sc
 
             root = brentq(f, h0, h1, xtol=xtol * max(1.0, h1), rtol=4 * np.finfo(float).eps, maxiter=200)
-            return float(root), evals + 20
+            return float(root), evals + cnt[0]
         if h1 > h_cap:
             return math.inf, evals
         Y, s, f_prev, h0 = Qm, s1, f1, h1
@@ -622,15 +648,17 @@ def _check_h(h: float) -> float:
 
 
 def _status(P: OneBlockProblem, level: float):
-    """``(status, reason)`` before any root finding, or ``None`` when a finite root exists."""
+    """``(status, reason, spectrum)``; status ``None`` when a finite first root exists."""
     if level <= abs(P.D) * (1 + 1e-14):
-        return ("infeasible", f"level {level:.6g} <= |R(inf)| = {abs(P.D):.6g}: gamma_h >= |R(inf)| for every h > 0")
+        return ("infeasible", f"level {level:.6g} <= |R(inf)| = {abs(P.D):.6g}: gamma_h >= |R(inf)| for every h > 0",
+                None)
     if level <= P.gamma0 * (1 + 1e-14):
         what = f"|R(z)| = {P.gamma0:.6g}" if P.zeros.size == 1 else f"gamma_0 = {P.gamma0:.6g}"
-        return ("infeasible", f"{what} >= level {level:.6g}: the condition fails already at h = 0")
-    if not P.exceeds(level):
-        return ("unbounded", f"||R||_inf = {P.r_norm:.6g} <= level {level:.6g}: Q = 0 works for every delay")
-    return None
+        return ("infeasible", f"{what} >= level {level:.6g}: the condition fails already at h = 0", None)
+    spec = _spectrum(P, level) if P.order else None
+    if spec is None or not _has_imaginary(spec[1]):
+        return ("unbounded", f"||R||_inf = {P.r_norm:.6g} <= level {level:.6g}: Q = 0 works for every delay", None)
+    return (None, "", spec)
 
 
 def h_max(
@@ -679,11 +707,12 @@ def h_max(
     P = R if isinstance(R, OneBlockProblem) else one_block_problem(R, N, zeros=zeros)
     st = _status(P, level)
     base = dict(level=level, method=method, gamma0=P.gamma0, feedthrough=abs(P.D))
-    if st is not None:
+    spec = st[2]
+    if st[0] is not None:
         hm = 0.0 if st[0] == "infeasible" else math.inf
         return HmaxResult(h_max=hm, status=st[0], reason=st[1], **base)
     if method == "exact":
-        root, ev = _first_root(P, level, xtol=options.get("xtol", 1e-14))
+        root, ev = _first_root(P, level, xtol=options.get("xtol", 1e-14), spectrum=spec)
         if math.isinf(root):
             raise SolverError("no root of det M found although ||R||_inf > level")
         return HmaxResult(h_max=root, status="ok", reason="first root of det M(level, h)", evaluations=ev, **base)
