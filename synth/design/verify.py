@@ -1,0 +1,122 @@
+"""Exact verification of a designed controller (never a frequency grid alone).
+
+Every figure comes from :mod:`synth.analysis`: the controller's poles, the
+closed-loop poles at zero delay, the delay margin from the exact crossover
+frequencies, the stability intervals up to a horizon past the margin, and
+``||S||_inf`` by the Hamiltonian method.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InvalidSystemError
+from ..lti import SystemLike, as_rational, series
+
+__all__ = ["Verification", "verify_controller"]
+
+
+@dataclass(frozen=True)
+class Verification:
+    """Exact figures of one controller on one plant.
+
+    Attributes
+    ----------
+    controller_poles : tuple of complex
+        Poles of ``C``.
+    controller_stable : bool
+        All controller poles in the open left half plane.
+    stable_at_zero : bool
+        Closed loop stable without delay.
+    delay_margin : float
+        Exact delay margin (s); 0 when unstable at zero delay.
+    intervals : tuple of (float, float)
+        Delay intervals of stability in ``[0, horizon]``.
+    horizon : float
+        Horizon of ``intervals``.
+    peak_sensitivity : float
+        ``||S||_inf`` at zero delay (inf if unstable).
+    max_sensitivity : float or None
+        The bound checked, if any.
+    verified : bool
+        Stable controller, stable loop, positive margin, first interval
+        starting at 0 and ending at the margin, bound met.
+    reason : str
+        Why not verified ("" when verified).
+    """
+
+    controller_poles: tuple
+    controller_stable: bool
+    stable_at_zero: bool
+    delay_margin: float
+    intervals: tuple
+    horizon: float
+    peak_sensitivity: float
+    max_sensitivity: float | None
+    verified: bool
+    reason: str
+
+    def to_dict(self) -> dict:
+        return {
+            "controller_poles": [[float(p.real), float(p.imag)] for p in self.controller_poles],
+            "controller_stable": self.controller_stable,
+            "stable_at_zero": self.stable_at_zero,
+            "delay_margin": self.delay_margin,
+            "intervals": [list(iv) for iv in self.intervals],
+            "horizon": self.horizon,
+            "peak_sensitivity": self.peak_sensitivity,
+            "max_sensitivity": self.max_sensitivity,
+            "verified": self.verified,
+            "reason": self.reason,
+        }
+
+
+def verify_controller(plant: SystemLike, controller: SystemLike, max_sensitivity: float | None = None,
+                      sensitivity_rtol: float = 1e-9) -> Verification:
+    """Re-check ``controller`` on ``plant`` with the exact analysis.
+
+    Parameters
+    ----------
+    plant, controller : SystemLike
+    max_sensitivity : float, optional
+        Bound on ``||S||_inf`` to check.
+    sensitivity_rtol : float
+        Relative tolerance on the bound.
+
+    Returns
+    -------
+    Verification
+    """
+    from ..analysis import delay_margin, peak_sensitivity, stability_intervals
+
+    C = as_rational(controller, "controller")
+    poles = tuple(complex(p) for p in C.poles())
+    c_stable = all(p.real < 0 for p in poles)
+    L = series(plant, C)
+    try:
+        dm = delay_margin(L)
+    except InvalidSystemError as exc:
+        return Verification(poles, c_stable, False, 0.0, (), 0.0, math.inf, max_sensitivity, False, str(exc))
+    margin = float(dm.margin)
+    horizon = 2.0 * margin if math.isfinite(margin) and margin > 0 else 1.0
+    ivs = stability_intervals(L, horizon)
+    intervals = tuple((float(iv.lower), float(iv.upper)) for iv in ivs.intervals)
+    ps = peak_sensitivity(L) if dm.stable_at_zero else None
+    peak = float(ps.peak) if ps is not None else math.inf
+    reasons = []
+    if not c_stable:
+        reasons.append("controller has a pole in the closed right half plane")
+    if not dm.stable_at_zero:
+        reasons.append(f"closed loop unstable at zero delay ({dm.unstable_poles_at_zero} poles in the RHP)")
+    elif not margin > 0:
+        reasons.append("zero delay margin")
+    if dm.stable_at_zero and margin > 0 and math.isfinite(margin):
+        if not intervals or intervals[0][0] > 0 or abs(intervals[0][1] - margin) > 1e-9 * max(1.0, margin):
+            reasons.append("stability intervals disagree with the delay margin")
+    if max_sensitivity is not None and not peak <= max_sensitivity * (1 + sensitivity_rtol):
+        reasons.append(f"||S||_inf = {peak:.6g} exceeds the bound {max_sensitivity:.6g}")
+    return Verification(poles, c_stable, bool(dm.stable_at_zero), margin, intervals, horizon, peak,
+                        max_sensitivity, not reasons, "; ".join(reasons))
