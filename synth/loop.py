@@ -19,6 +19,7 @@ import warnings
 from dataclasses import dataclass, field
 from functools import cached_property
 
+import control
 import numpy as np
 import scipy.linalg as sla
 import scipy.optimize as sopt
@@ -61,19 +62,29 @@ class Loop:
         return float(mags.min()), float(mags.max())
 
     def __call__(self, s) -> np.ndarray:
-        """``L(s)`` at complex points, from the factored form ``k prod(s - z) / prod(s - p)``."""
+        """``L(s)`` at complex points, from the factored form ``k prod(s - z) / prod(s - p)``.
+
+        Zeros and poles are paired by magnitude so that the running products
+        neither overflow nor underflow for high orders and far poles.
+        """
         s = np.asarray(s, dtype=complex)
         flat = s.ravel()
         if self.gain == 0.0:
             return np.zeros(s.shape, dtype=complex)
-        # log-domain products avoid overflow for high orders and far poles
-        out = np.full(flat.shape, self.gain, dtype=complex)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            for z in self.zeros:
-                out *= flat - z
-            for p in self.poles:
-                out /= flat - p
+        z, p = self._paired
+        m = z.size
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            out = np.full(flat.shape, self.gain, dtype=complex)
+            if m:
+                out *= np.prod((flat[:, None] - z[None, :]) / (flat[:, None] - p[None, :m]), axis=1)
+            if p.size > m:
+                out /= np.prod(flat[:, None] - p[None, m:], axis=1)
         return out.reshape(s.shape)
+
+    @cached_property
+    def _paired(self) -> tuple[np.ndarray, np.ndarray]:
+        """Zeros and poles sorted by magnitude (a validated loop has no more zeros than poles)."""
+        return self.zeros[np.argsort(np.abs(self.zeros))], self.poles[np.argsort(np.abs(self.poles))]
 
     def freqresp(self, w) -> np.ndarray:
         """``L(jw)`` for real ``w``."""
@@ -155,20 +166,29 @@ class Loop:
                 out.append(w)
         return np.array(sorted(out))
 
-    @staticmethod
-    def _refine(g, w0: float) -> float | None:
+    def _refine(self, g, w0: float) -> float | None:
+        """Polish an eigenvalue estimate of a level crossing: Newton on g, then a bracket."""
         if w0 <= 0:
             return 0.0 if abs(g(0.0)) < 1e-9 else None
-        g0 = g(w0)
-        if g0 == 0.0:
-            return w0
+        w = w0
+        for _ in range(8):
+            gw = g(w)
+            dg = float(self.log_derivative(w)[0].real)
+            if dg == 0.0 or not math.isfinite(gw):
+                break
+            step = gw / dg
+            w_new = w - step
+            if not (0.5 * w0 < w_new < 2.0 * w0):
+                break
+            w = w_new
+            if abs(step) <= 4e-16 * w:
+                return w
         for rel in (1e-10, 1e-8, 1e-6, 1e-4, 1e-3):
             lo, hi = w0 * (1 - rel), w0 * (1 + rel)
-            glo, ghi = g(lo), g(hi)
-            if glo * ghi < 0:
+            if g(lo) * g(hi) < 0:
                 return sopt.brentq(g, lo, hi, xtol=1e-15 * w0, rtol=4 * np.finfo(float).eps)
         # tangency: keep the eigenvalue estimate if it is on the level
-        return w0 if abs(g0) < 1e-8 else None
+        return w0 if abs(g(w0)) < 1e-8 else None
 
     def frequency_grid(self, points_per_decade: int = 60, extra=()) -> np.ndarray:
         """A log-spaced grid covering the loop's dynamics, plus ``extra`` points."""
@@ -191,12 +211,11 @@ class Loop:
     def unstable_count(self) -> int:
         """Closed-loop poles at zero delay in the closed right half plane."""
         p = self.closed_loop_poles()
-        scale = max(self.frequency_scale[1], 1.0)
-        return int(np.sum(p.real >= -1e-10 * scale))
+        return int(np.sum(p.real >= -1e-10 * np.maximum(np.abs(p), 1.0)))
 
     def open_loop_unstable_count(self) -> int:
         """Poles of ``L`` in the open right half plane."""
-        return int(np.sum(self.poles.real > 1e-12 * max(self.frequency_scale[1], 1.0)))
+        return int(np.sum(self.poles.real > 1e-12 * np.maximum(np.abs(self.poles), 1.0)))
 
 
 def _balanced_realization(r: Rational):
@@ -237,7 +256,11 @@ def _ss_zpk(sys) -> tuple[np.ndarray, np.ndarray, float]:
     N = np.zeros((n + 1, n + 1))
     N[:n, :n] = np.eye(n)
     ev = sla.eigvals(M, N)
-    zeros = ev[np.isfinite(ev) & (np.abs(ev) < 1e12 * max(1.0, np.max(np.abs(poles))))]
+    # Infinite eigenvalues of the pencil come out as huge finite numbers; a zero
+    # beyond 1e6 times the largest pole only scales L in the band that matters,
+    # and the gain below is matched at a point, so such zeros are dropped.
+    limit = 1e6 * max(1.0, float(np.max(np.abs(poles))))
+    zeros = ev[np.isfinite(ev) & (np.abs(ev) < limit)]
     # gain from one evaluation of the realization at a point away from poles and zeros
     scale = max(1.0, float(np.max(np.abs(poles))))
     s0 = 1j * 1.2345 * scale + 0.5 * scale
@@ -270,7 +293,7 @@ def as_loop(L: SystemLike, name: str = "loop") -> Loop:
         )
     A, B, C, dd = _balanced_realization(r)
     if r.ss is not None:
-        poles, zeros, gain = _ss_zpk(r.ss)
+        poles, zeros, gain = _ss_zpk(control.StateSpace(A, B.reshape(-1, 1), C.reshape(1, -1), dd))
     else:
         poles = np.roots(r.den) if len(r.den) > 1 else np.zeros(0, complex)
         zeros = r.zeros()

@@ -1,0 +1,147 @@
+"""Delay margin: synth's exact method against python-control's phase-margin shortcut.
+
+Random loops of order 4 to 40 that are stable without delay, built as
+state-space products, alternating two kinds: (a) open-loop stable: a
+first-order lag, lead-lag pairs, lightly damped resonance/anti-resonance pairs
+and fast poles between -100 and -1e4; (b) open-loop unstable: the paper's
+acrobot plant with kappa C3 (kappa in [1, 1.4]) and extra lead-lag and fast
+poles up to -1e4 (order 7 and up). For each loop:
+
+- synth: ``synth.analysis.delay_margin`` (Hamiltonian crossovers, exact);
+- shortcut: ``control.stability_margins(L, returnall=True)`` and the smallest
+  ``pm / wgc`` over the gain crossovers with positive phase margin (the common
+  recipe);
+- reference: synth's answer confirmed by the rightmost characteristic root of
+  the delayed closed loop (spectral collocation) at 0.99 and 1.01 times it.
+
+Run:  python benchmarks/bench_margin.py [--loops 60] [--seed 1]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import control
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from independent import dde_rightmost_root  # noqa: E402
+
+from synth.analysis import delay_margin  # noqa: E402
+
+
+def random_loop(rng: np.random.Generator, order: int) -> control.StateSpace:
+    """A loop of exactly ``order`` states that is stable at zero delay (rejection sampling)."""
+    while True:
+        n_fast = rng.integers(1, max(2, order // 3) + 1)
+        parts = [control.tf([1.0], [1.0, rng.uniform(0.2, 2.0)])]
+        n = 1 + n_fast
+        while n + 2 <= order - 0 and rng.random() < 0.35:
+            wr = rng.uniform(0.5, 20)
+            za, pa = rng.uniform(0.01, 0.2), rng.uniform(0.01, 0.2)
+            wz = wr * rng.uniform(0.7, 1.4)
+            parts.append(control.tf([1 / wz**2, 2 * za / wz, 1], [1 / wr**2, 2 * pa / wr, 1]))
+            n += 2
+        while n < order:
+            p = rng.uniform(0.3, 30)
+            parts.append(control.tf([1 / (p * rng.uniform(0.3, 3)), 1], [1 / p, 1]))
+            n += 1
+        for p in rng.uniform(100, 1e4, n_fast):
+            parts.append(control.tf([1.0], [1 / p, 1]))
+        sys_ = control.ss(parts[0])
+        for part in parts[1:]:
+            sys_ = control.series(sys_, control.ss(part))
+        sys_ = rng.uniform(1.5, 30) * sys_
+        Acl = sys_.A - sys_.B @ sys_.C / (1 + sys_.D[0, 0])
+        if sys_.nstates == order and np.all(np.linalg.eigvals(Acl).real < 0):
+            return sys_
+
+
+def random_unstable_family_loop(rng: np.random.Generator, order: int) -> control.StateSpace:
+    """The paper's unstable acrobot plant with kappa C3 and extra lead-lag/fast dynamics.
+
+    Open-loop unstable (two right-half-plane poles), with a stabilizing
+    crossover below the destabilizing one: the case the shortcut gets wrong.
+    """
+    z, p1, p2, eps = 1.281, 2.24, 6.101, 1e-3
+    P = control.tf([1.0, 0.0, -z * z], np.polymul([1, 0, -p1 * p1], [1, 0, -p2 * p2]))
+    while True:
+        kappa = rng.uniform(1.0, 1.4)
+        C3 = control.tf(kappa * 0.6258 * np.polymul([1, 14.6], np.polymul([1, p1], [1, p2])),
+                        np.polymul([1, z], np.polymul([eps, 1], [eps, 1])))
+        sys_ = control.series(control.ss(P), control.ss(C3))
+        while sys_.nstates < order:
+            if rng.random() < 0.5:
+                p = rng.uniform(200, 1e4)
+                part = control.tf([1.0], [1 / p, 1])
+            else:
+                p = rng.uniform(0.5, 50)
+                part = control.tf([1 / (p * rng.uniform(0.9, 1.1)), 1], [1 / p, 1])
+            sys_ = control.series(sys_, control.ss(part))
+        Acl = sys_.A - sys_.B @ sys_.C / (1 + sys_.D[0, 0])
+        if np.all(np.linalg.eigvals(Acl).real < 0):
+            return sys_
+
+
+def shortcut_margin(L) -> float:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        gm, pm, sm, wpc, wgc, wms = control.stability_margins(L, returnall=True)
+    pm, wgc = np.atleast_1d(pm), np.atleast_1d(wgc)
+    vals = [math.radians(p) / w for p, w in zip(pm, wgc) if w > 0 and p > 0]
+    return min(vals) if vals else math.inf
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--loops", type=int, default=60)
+    ap.add_argument("--seed", type=int, default=1)
+    args = ap.parse_args()
+    rng = np.random.default_rng(args.seed)
+    orders = np.linspace(4, 40, args.loops).round().astype(int)
+    t_ours, t_short, wrong, confirmed, rows = [], [], 0, 0, []
+    for i, n in enumerate(orders):
+        L = random_loop(rng, int(n)) if i % 2 == 0 else random_unstable_family_loop(rng, max(int(n), 7))
+        t0 = time.perf_counter()
+        ours = delay_margin(L).margin
+        t_ours.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        try:
+            short = shortcut_margin(L)
+        except Exception:  # noqa: BLE001 - a failure of the baseline counts as wrong
+            short = math.nan
+        t_short.append(time.perf_counter() - t0)
+        if math.isfinite(ours):
+            A, B, C = np.asarray(L.A), np.asarray(L.B), np.asarray(L.C)
+            below = dde_rightmost_root(A, B, C, 0.99 * ours, N=14).real
+            above = dde_rightmost_root(A, B, C, 1.01 * ours, N=14).real
+            ok = below < 0 < above
+        else:
+            ok = True
+        confirmed += ok
+        bad = not (math.isfinite(short) and abs(short - ours) <= 1e-3 * max(ours, 1e-9)) and not (
+            math.isinf(short) and math.isinf(ours))
+        wrong += bad
+        rows.append((int(n), ours, short, ok, bad))
+        sys.stderr.write(f"\r[{i + 1}/{len(orders)}] order {n:2d}")
+    sys.stderr.write("\n")
+    print(f"{'order':>5} {'synth DM (s)':>14} {'shortcut (s)':>14} {'roots confirm':>14} {'shortcut wrong':>15}")
+    for n, o, s, ok, bad in rows:
+        print(f"{n:5d} {o:14.6g} {s:14.6g} {str(ok):>14} {str(bad):>15}")
+    mo, ms = statistics.median(t_ours), statistics.median(t_short)
+    print()
+    print(f"loops: {len(rows)} (orders 4 to 40, seed {args.seed})")
+    print(f"median time  synth exact: {mo * 1e3:.2f} ms   python-control shortcut: {ms * 1e3:.2f} ms   "
+          f"ratio synth/shortcut: {mo / ms:.2f}")
+    print(f"synth margin confirmed by characteristic roots at 0.99x / 1.01x: {confirmed}/{len(rows)}")
+    print(f"shortcut wrong (relative error > 1e-3 or failed): {wrong}/{len(rows)} ({100 * wrong / len(rows):.0f} %)")
+
+
+if __name__ == "__main__":
+    main()
