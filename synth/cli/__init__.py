@@ -24,6 +24,7 @@ COMMAND_MODULES = (
     "margin",
     "reproduce",
     "batch",
+    "pareto",
 )
 
 

@@ -1,0 +1,83 @@
+"""``synth pareto``: the trade-off between peak sensitivity and delay margin."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "pareto",
+        help="Pareto front of peak sensitivity against delay margin (epsilon-constraint sweep)",
+        description="For each sensitivity bound M, maximize the delay margin of a stable controller "
+        "with ||S||_inf <= M; warm-started along the sweep, every point verified exactly.",
+    )
+    p.add_argument("problem", help="problem file (TOML)")
+    p.add_argument("--bounds", default="6:40:12",
+                   help="START:STOP:COUNT (geometric spacing) or a list M1,M2,... (default 6:40:12)")
+    p.add_argument("--order", type=int, default=3, help="controller order (default 3)")
+    p.add_argument("--structure", default="general", help="general | paper | pid | leadlag")
+    p.add_argument("--starts", type=int, default=3, help="multistart starts per bound (default 3)")
+    p.add_argument("--seed", type=int, default=0, help="random seed")
+    p.add_argument("--time-limit", type=float, default=60.0, help="seconds per bound (default 60)")
+    p.add_argument("--plot", help="write the front to this PNG file")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..pareto import parse_bounds, pareto_plot, pareto_sweep
+    from ..problems import load
+    from ._common import print_json
+
+    prob = load(args.problem)
+    bounds = parse_bounds(args.bounds)
+
+    def say(msg: str) -> None:
+        sys.stderr.write(f"[pareto] {msg}\n")
+        sys.stderr.flush()
+
+    res = pareto_sweep(prob.plant, bounds, order=args.order, structure=args.structure, starts=args.starts,
+                       seed=args.seed, time_limit=args.time_limit, progress=say)
+    if args.plot:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        reference = _paper_reference(prob)
+        pareto_plot(res, reference=reference).savefig(args.plot, dpi=120)
+        say(f"wrote {args.plot}")
+    if args.json:
+        out = res.to_dict()
+        out["problem"] = prob.name
+        print_json(out)
+        return 0
+    print(f"{prob.name}: order {res.order} ({res.structure}), Nevanlinna-Pick floor {res.sensitivity_floor:.5g}")
+    print(f"{'bound M':>9} {'||S||_inf':>10} {'delay margin (s)':>17}  status")
+    front = set(id(p) for p in res.front)
+    for p in res.points:
+        mark = " *" if id(p) in front else ""
+        print(f"{p.bound:9.4g} {p.peak_sensitivity:10.5g} {p.delay_margin:17.5f}  {p.status}{mark}")
+    print("(* on the Pareto front)")
+    return 0
+
+
+def _paper_reference(prob):
+    """kappa C3 curve and the C3 / Co1 points when the problem is the paper's z = 1.281 case."""
+    if prob.family != "paper" or prob.z is None or abs(prob.z - 1.281) > 1e-9:
+        return None
+    from ..report.analysis_section import kappa_sweep
+    from ..report.paths import problem_path
+    from ..analysis import delay_margin, peak_sensitivity
+    from ..lti import series
+    from ..problems import load
+
+    c3 = load(problem_path("c3.toml")).controller
+    co1 = load(problem_path("co1.toml")).controller
+    sw = kappa_sweep(prob.plant, c3)
+    pts = []
+    for label, C in (("C3 (paper)", c3), ("Co1 (paper)", co1)):
+        L = series(prob.plant, C)
+        pts.append((label, delay_margin(L).margin, peak_sensitivity(L).peak))
+    return {"curves": [("kappa C3 (paper, kappa in [1, 1.6])", sw["delay_margin"], sw["peak_sensitivity"])],
+            "points": pts}
