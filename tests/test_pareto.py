@@ -1,0 +1,55 @@
+"""Pareto sweep: bounds parsing, dominance filtering, and a small verified sweep."""
+
+import math
+
+import numpy as np
+import pytest
+
+from synth.analysis import delay_margin, peak_sensitivity
+from synth.errors import SynthError
+from synth.lti import series
+from synth.pareto import ParetoPoint, dominance_filter, parse_bounds, pareto_sweep
+
+
+def pt(s, dm, status="verified"):
+    return ParetoPoint(s, None, dm, s, status, "", 0.0)
+
+
+def test_parse_bounds_geometric_and_list():
+    b = parse_bounds("6:40:3")
+    assert b[0] == pytest.approx(6) and b[-1] == pytest.approx(40) and b[1] == pytest.approx(math.sqrt(240))
+    assert parse_bounds("20, 8,13") == [8.0, 13.0, 20.0]
+    for bad in ("6:40", "a:b:c", "0.5:3:2", "40:6:3", "x", "nan"):
+        with pytest.raises(SynthError):
+            parse_bounds(bad)
+
+
+def test_dominance_filter_keeps_only_non_dominated_verified_points():
+    pts = [pt(6, 0.01), pt(8, 0.05), pt(9, 0.04), pt(10, 0.05), pt(12, 0.12), pt(7, 0.2, "unverified")]
+    front = dominance_filter(pts)
+    assert [(p.peak_sensitivity, p.delay_margin) for p in front] == [(6, 0.01), (8, 0.05), (12, 0.12)]
+    # brute-force definition check
+    for p in pts:
+        if not p.verified:
+            continue
+        dominated = any(q.verified and q.peak_sensitivity <= p.peak_sensitivity and q.delay_margin >= p.delay_margin
+                        and (q.peak_sensitivity < p.peak_sensitivity or q.delay_margin > p.delay_margin)
+                        for q in pts)
+        assert (p in front) == (not dominated)
+
+
+@pytest.mark.slow
+def test_small_sweep_is_verified_monotone_and_reports_infeasible():
+    # P = (s - 3)/((s - 1)(s + 2)): one RHP pole and zero, Nevanlinna-Pick floor (3 + 1)/(3 - 1) = 2
+    P = ([1.0, -3.0], np.polymul([1.0, -1.0], [1.0, 2.0]))
+    res = pareto_sweep(P, [1.5, 4.0, 8.0], order=1, structure="general", starts=2, time_limit=20)
+    assert res.points[0].status == "infeasible" and "Nevanlinna-Pick" in res.points[0].reason
+    verified = [p for p in res.points if p.verified]
+    assert verified, [p.reason for p in res.points]
+    for p in verified:
+        L = series(P, p.controller)
+        assert delay_margin(L).margin == pytest.approx(p.delay_margin, rel=1e-9)
+        assert peak_sensitivity(L).peak <= p.bound * (1 + 1e-6)
+        assert np.all(np.real(np.roots(p.controller.den[0][0])) < 0)
+    dms = [p.delay_margin for p in verified]
+    assert dms == sorted(dms)  # warm starts: looser bounds never lose margin
