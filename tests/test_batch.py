@@ -255,7 +255,7 @@ def test_kill_9_then_resume_equals_uninterrupted_run(tmp_path):
         assert after[h] == row
 
     clean = tmp_path / "clean.sqlite"
-    run_batch(suite, clean, workers=2, progress=False)
+    run_batch(suite, clean, executor=SerialExecutor(), progress=False)
     assert _figures(store) == _figures(clean)
 
 
@@ -268,23 +268,27 @@ def test_dask_local_cluster_equals_process_pool(tmp_path):
     run_batch(suite, pool_store, workers=2, progress=False)
     with DaskExecutor(local=2, processes=False) as ex:
         summary = run_batch(suite, dask_store, executor=ex, progress=False)
-    assert summary.executor.startswith("dask LocalCluster") and summary.ok == 6
+    assert summary.executor.startswith("dask LocalCluster"), summary
     a, b = _figures(pool_store), _figures(dask_store)
-    assert len(a) == 6 and a == b  # bit-identical figures and controllers
+    assert summary.ok == 6, b
+    assert len(a) == 6
+    for h in a:  # bit-identical figures and controllers
+        assert a[h] == b[h], (a[h], b[h])
 
 
 # ----------------------------------------------------------------------------- export
 
 
-def test_results_export_csv_and_json(tmp_path):
+def test_results_export_csv_and_json(tmp_path, capsys):
+    from synth.cli import main
+
     store = tmp_path / "e.sqlite"
     run_batch(_margin_suite(tmp_path), store, executor=SerialExecutor(), progress=False)
     with ResultStore(store) as db:
         rows = {r["inputs_hash"]: r for r in db.rows()}
 
-    out = subprocess.run(CLI + ["results", "--store", str(store), "--json"], capture_output=True, text=True, timeout=60)
-    assert out.returncode == 0, out.stderr
-    doc = json.loads(out.stdout)
+    assert main(["results", "--store", str(store), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
     assert doc["count"] == 6 and len(doc["runs"]) == 6
     for run in doc["runs"]:
         row = rows[run["inputs_hash"]]
@@ -293,9 +297,8 @@ def test_results_export_csv_and_json(tmp_path):
         assert run["controller_num"] == row["controller_num"] and run["params"] == row["params"]
 
     csv_file = tmp_path / "runs.csv"
-    out = subprocess.run(CLI + ["results", "--store", str(store), "--csv", "--out", str(csv_file)],
-                         capture_output=True, text=True, timeout=60)
-    assert out.returncode == 0, out.stderr
+    assert main(["results", "--store", str(store), "--csv", "--out", str(csv_file)]) == 0
+    assert "6 runs written" in capsys.readouterr().err
     table = list(csv.DictReader(io.StringIO(csv_file.read_text())))
     assert len(table) == 6
     for rec in table:
@@ -305,11 +308,11 @@ def test_results_export_csv_and_json(tmp_path):
         assert json.loads(rec["controller_den"]) == row["controller_den"]
     assert to_csv([]).startswith("inputs_hash,")
 
-    table_out = subprocess.run(CLI + ["results", "--store", str(store)], capture_output=True, text=True, timeout=60)
-    assert table_out.returncode == 0 and "6 runs: 6 ok, 0 error" in table_out.stdout
-    missing = subprocess.run(CLI + ["results", "--store", str(tmp_path / "none.sqlite")], capture_output=True,
-                             text=True, timeout=60)
-    assert missing.returncode == 2 and len(missing.stderr.strip().splitlines()) == 1
+    assert main(["results", "--store", str(store)]) == 0
+    out = capsys.readouterr().out
+    assert "6 runs: 6 ok, 0 error" in out and "dm=0.16023" in out
+    assert main(["results", "--store", str(tmp_path / "none.sqlite")]) == 2
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1
 
 
 def test_progress_line_counts_and_eta():
