@@ -28,7 +28,7 @@ from synth.batch import DaskExecutor, ProcessExecutor, ResultStore, expand, load
 HERE = Path(__file__).resolve().parent
 DEFAULT_SUITES = (
     ("kappa_c3.toml", None),
-    ("hmax_z.toml", "synth.hinf"),
+    ("hmax_z.toml", "synth.placement"),
     ("design_small.toml", "synth.design"),
 )
 

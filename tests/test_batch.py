@@ -333,7 +333,7 @@ def test_progress_line_counts_and_eta():
 
 
 def test_hmax_task_reproduces_paper_values(tmp_path):
-    pytest.importorskip("synth.hinf")
+    pytest.importorskip("synth.placement")
     path = _write(tmp_path / "h.toml", "[suite]\ntask = 'hmax'\n[grid]\nz = [1.281, 1.7321, 3.0]\nlevel = [0.95, 1.0]\n")
     store = tmp_path / "h.sqlite"
     summary = run_batch(path, store, executor=SerialExecutor(), progress=False)

@@ -27,7 +27,7 @@ from .tasks import execute, worker_init
 __all__ = ["SerialExecutor", "ProcessExecutor", "DaskExecutor", "make_executor", "PRELOAD"]
 
 #: Modules the process-pool workers import at start-up (cheap if already loaded).
-PRELOAD = ("numpy", "scipy.linalg", "control", "synth.lti", "synth.analysis", "synth.problems")
+PRELOAD = ("numpy", "scipy.linalg", "control", "synth.lti", "synth.analysis", "synth.problems", "synth.placement")
 
 
 #: Environment variables that size the BLAS / OpenMP thread pools of a worker.

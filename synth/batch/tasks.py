@@ -31,7 +31,7 @@ design
     Runs the design engine :func:`synth.design.design` on the problem.
 hmax
     Largest tolerable delay ``h_max(level)`` of the paper's construction
-    (its weight ``Wo``) at the zero ``z`` (:func:`synth.hinf.h_max`).
+    (its weight ``Wo``) at the zero ``z`` (:func:`synth.placement.hmax_at_zero`).
 """
 
 from __future__ import annotations
@@ -256,32 +256,6 @@ def task_design(spec: dict) -> dict:
     return out
 
 
-def _paper_one_block(z: float, p1: float, p2: float):
-    """``R = 1 - Wo D`` of the paper's construction with its weight (DESIGN 2.2), as (num, den).
-
-    ``D = (s-p1)(s-p2) / ((s+p1)(s+p2))``, ``Wo = (s+a)/(s+b)``,
-    ``b = 1 + 20 e^{-1.7 z}``, ``a = (z+b)(z+p1)(z+p2) / ((z-p1)(z-p2)) - z``
-    (the choice that makes ``R(z) = 0``).  The zero of ``N`` is ``z``.
-    """
-    import numpy as np
-
-    from ..errors import NotStronglyStabilizableError
-
-    if not (0 < p1 < p2):
-        raise SynthError(f"the poles must satisfy 0 < p1 < p2, got p1 = {p1}, p2 = {p2}")
-    if z <= 0:
-        raise SynthError(f"the zero z = {z} must be positive (a right-half-plane zero)")
-    if p1 <= z <= p2:
-        raise NotStronglyStabilizableError(
-            f"z = {z} lies in [p1, p2] = [{p1}, {p2}]: parity interlacing fails, no stable controller exists"
-        )
-    b = 1.0 + 20.0 * math.exp(-1.7 * z)
-    a = (z + b) * (z + p1) * (z + p2) / ((z - p1) * (z - p2)) - z
-    den = np.polymul(np.polymul([1.0, b], [1.0, p1]), [1.0, p2])
-    num = np.polysub(den, np.polymul(np.polymul([1.0, a], [1.0, -p1]), [1.0, -p2]))
-    return num, den
-
-
 @register_task(
     "hmax",
     needs_problem=False,
@@ -294,14 +268,13 @@ def _paper_one_block(z: float, p1: float, p2: float):
     },
 )
 def task_hmax(spec: dict) -> dict:
-    """Largest delay h_max(level) of the paper's construction at zero z (:func:`synth.hinf.h_max`)."""
+    """Largest delay h_max(level) of the paper's construction at zero z (:func:`synth.placement.hmax_at_zero`)."""
     try:
-        from ..hinf import h_max
+        from ..placement import hmax_at_zero
     except ImportError as exc:
-        raise SynthError(f"synth.hinf is not available: {exc}") from None
+        raise SynthError(f"synth.placement / synth.hinf is not available: {exc}") from None
     p = spec["params"]
-    R = _paper_one_block(p["z"], p["p1"], p["p2"])
-    res = h_max(R, zeros=[p["z"]], level=p["level"], method=p["method"])
+    res = hmax_at_zero(p["z"], p["p1"], p["p2"], level=p["level"], method=p["method"])
     d = res.to_dict()
     figures = {k: _num(v) for k, v in d.items() if isinstance(v, (int, float, str, bool)) or hasattr(v, "item")}
     figures["h_max"] = float(res.h_max)
