@@ -2,7 +2,8 @@
 
 Usage::
 
-    python benchmarks/bench_batch.py                    # kappa_c3 suite (+ hmax/design suites if available)
+    python benchmarks/bench_batch.py                    # kappa_c3 and hmax_z suites
+    python benchmarks/bench_batch.py --suite benchmarks/suites/design_small.toml --repeat 1   # minutes
     python benchmarks/bench_batch.py --suite benchmarks/suites/kappa_c3.toml --dask
 
 Each executor is started and warmed up (its workers spawned and the numerical
@@ -29,7 +30,6 @@ HERE = Path(__file__).resolve().parent
 DEFAULT_SUITES = (
     ("kappa_c3.toml", None),
     ("hmax_z.toml", "synth.placement"),
-    ("design_small.toml", "synth.design"),
 )
 
 

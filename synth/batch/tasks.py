@@ -199,60 +199,34 @@ def task_margin(spec: dict) -> dict:
     return {"figures": figures, "controller": _controller_dict(ctrl, getattr(problem, "ko", None))}
 
 
-_DESIGN_FIGURES = (
-    "delay_margin",
-    "peak_sensitivity",
-    "status",
-    "objective",
-    "iterations",
-    "starts",
-    "best_start",
-    "stable",
-    "controller_stable",
-)
-
-
 @register_task(
     "design",
     needs_problem=True,
     params={
         "order": Param(int, None, required=True, doc="controller order"),
-        "structure": Param(str, None, doc="controller structure (design engine's names)"),
-        "max_sensitivity": Param(float, None, doc="bound on ||S||_inf"),
-        "starts": Param(int, None, doc="number of multistart points"),
-        "seed": Param(int, 0, doc="random seed of the multistart"),
+        "structure": Param(str, None, doc="parameterization: general, paper, pid, leadlag"),
+        "max_sensitivity": Param(float, None, doc="bound M on ||S||_inf"),
+        "starts": Param(int, None, doc="number of starts"),
+        "seed": Param(int, 0, doc="seed of the random starts"),
+        "time_limit": Param(float, None, doc="wall-time budget (s) of the design; results then depend on speed"),
+        "strictly_proper": Param(bool, None, doc="strictly proper controller core"),
     },
 )
 def task_design(spec: dict) -> dict:
-    """Design a stable controller with :func:`synth.design.design` and record its figures."""
+    """Design a stable controller for the problem's plant with :func:`synth.design.design`."""
     try:
         from ..design import design
     except ImportError as exc:  # the engine is optional for the batch machinery
         raise SynthError(f"the design engine is not available: {exc}") from None
     problem = _load_problem(spec)
     kwargs = {k: v for k, v in spec["params"].items() if v is not None}
-    result = design(problem, **kwargs)
-    d = result.to_dict() if hasattr(result, "to_dict") else dict(result)
-    figures = {}
-    for key, value in d.items():
-        if key == "controller":
-            continue
-        if isinstance(value, (int, float, str, bool)) or value is None:
-            figures[key] = _num(value)
-        elif hasattr(value, "item"):
-            figures[key] = _num(value)
-    # common nested figure blocks ("figures", "verified", ...)
-    for block in ("figures", "verified", "verification"):
-        if isinstance(d.get(block), dict):
-            for key, value in d[block].items():
-                if isinstance(value, (int, float, str, bool)):
-                    figures.setdefault(key, _num(value))
+    d = design(problem.plant, **kwargs).to_dict()
+    figures = {k: _num(v) for k, v in d.items()
+               if k not in ("controller", "ko") and (v is None or isinstance(v, (int, float, str, bool)) or hasattr(v, "item"))}
     out: dict[str, Any] = {"figures": figures}
     ctrl = d.get("controller")
     if isinstance(ctrl, dict) and "num" in ctrl:
-        out["controller"] = {k: ctrl[k] for k in ("num", "den", "ko") if k in ctrl}
-        if "ko" not in out["controller"] and getattr(problem, "ko", None) is not None:
-            out["controller"]["ko"] = float(problem.ko)
+        out["controller"] = {"num": ctrl["num"], "den": ctrl["den"], "ko": float(d.get("ko", problem.ko))}
     return out
 
 
