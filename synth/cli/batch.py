@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import sys
+from pathlib import Path
 
 from ..errors import SynthError
 from ._common import print_json
@@ -68,8 +69,10 @@ def run_batch_cmd(args) -> int:
     suite = load_suite(args.suite)
     if args.dry_run:
         specs = expand(suite)
-        with ResultStore(args.store) as db:
-            done = db.finished(s["inputs_hash"] for s in specs)
+        done: set = set()
+        if Path(args.store).exists():  # a dry run creates nothing
+            with ResultStore(args.store, readonly=True) as db:
+                done = db.finished(s["inputs_hash"] for s in specs)
         summary = {"suite": suite.name, "task": suite.task, "total": len(specs), "stored": len(done),
                    "to_run": len(specs) - len(done), "store": args.store}
         if args.json:
