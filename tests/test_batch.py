@@ -347,3 +347,16 @@ def test_hmax_task_reproduces_paper_values(tmp_path):
     # z between the poles violates parity interlacing: an error row naming the reason
     assert got[3.0, 1.0]["status"] == "error" and got[3.0, 1.0]["error_type"] == "NotStronglyStabilizableError"
     assert "parity interlacing" in got[3.0, 1.0]["error"]
+
+
+def test_runs_shared_between_suites_are_stored_once(tmp_path):
+    store = tmp_path / "shared.sqlite"
+    a = _write(tmp_path / "a.toml", "[suite]\nname = 'a'\ntask = 'selftest'\n[grid]\nx = [1, 2, 3]\n[params]\nsleep = 0\n")
+    b = _write(tmp_path / "b.toml", "[suite]\nname = 'b'\ntask = 'selftest'\n[grid]\nx = [2, 3, 4]\n[params]\nsleep = 0\n")
+    run_batch(a, store, executor=SerialExecutor(), progress=False)
+    sb = run_batch(b, store, executor=SerialExecutor(), progress=False)
+    assert (sb.skipped, sb.ran) == (2, 1)
+    with ResultStore(store) as db:
+        assert db.count() == 4
+        assert sorted(r["params"]["x"] for r in db.rows(suite="b")) == [2.0, 3.0, 4.0]
+        assert sorted(r["params"]["x"] for r in db.rows(suite="a")) == [1.0, 2.0, 3.0]

@@ -96,6 +96,7 @@ def run_batch(
         suite = load_suite(suite)
     specs = expand(suite)
     with ResultStore(store) as db:
+        db.add_members(suite.name, (s["inputs_hash"] for s in specs))
         finished = db.finished((s["inputs_hash"] for s in specs), include_errors=not retry_errors)
         todo = [s for s in specs if s["inputs_hash"] not in finished]
         bar = Progress(len(specs), already=len(finished), label=f"synth batch {suite.name}", enabled=progress)

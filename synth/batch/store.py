@@ -79,6 +79,11 @@ CREATE TABLE IF NOT EXISTS runs (
     versions         TEXT
 );
 CREATE INDEX IF NOT EXISTS runs_suite ON runs (suite);
+CREATE TABLE IF NOT EXISTS suite_runs (
+    suite       TEXT NOT NULL,
+    inputs_hash TEXT NOT NULL,
+    PRIMARY KEY (suite, inputs_hash)
+);
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT);
 """
 
@@ -238,6 +243,18 @@ class ResultStore:
             cur = self._conn.execute(sql, row)
         return cur.rowcount > 0
 
+    def add_members(self, suite: str, hashes: Iterable[str]) -> None:
+        """Record that the runs ``hashes`` belong to ``suite`` (one transaction).
+
+        A run is stored once even when several suites contain it (the hash is
+        of the inputs only); this table lets ``rows(suite=...)`` find it from
+        every suite it belongs to.
+        """
+        with self._conn:
+            self._conn.executemany(
+                "INSERT OR IGNORE INTO suite_runs (suite, inputs_hash) VALUES (?, ?)", ((suite, h) for h in hashes)
+            )
+
     # ------------------------------------------------------------------ reading
     def finished(self, hashes: Iterable[str] | None = None, include_errors: bool = True) -> set[str]:
         """Hashes already stored (optionally only those with status ``ok``)."""
@@ -249,11 +266,15 @@ class ResultStore:
         return self._conn.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
 
     def rows(self, suite: str | None = None, status: str | None = None, hashes: Iterable[str] | None = None) -> list[dict]:
-        """Stored runs as dicts (JSON columns decoded), in insertion order."""
+        """Stored runs as dicts (JSON columns decoded), in insertion order.
+
+        ``suite`` selects the runs of that suite, including those first
+        computed under another suite with the same inputs.
+        """
         where, args = [], []
         if suite is not None:
-            where.append("suite = ?")
-            args.append(suite)
+            where.append("(suite = ? OR inputs_hash IN (SELECT inputs_hash FROM suite_runs WHERE suite = ?))")
+            args += [suite, suite]
         if status is not None:
             where.append("status = ?")
             args.append(status)
