@@ -426,25 +426,48 @@ def design(
 
 
 def _run_start(prob: _Problem, x0, M, max_rounds, budget, steps):
-    """One start: maximize the margin without the bound, then tighten the bound geometrically."""
+    """One start.
+
+    Without a bound: the trust-region loop from ``x0``.  With a bound ``M``: if
+    ``x0`` meets it, first the bounded loop from ``x0``; then (time allowing)
+    the continuation path: maximize the margin without the bound and tighten
+    the bound geometrically back to ``M``.  The best point by the exact merit
+    at ``M`` over everything visited is returned.
+    """
     t0 = time.perf_counter()
-    prob.M = None
-    res, rounds = prob.run(x0, max_rounds=max_rounds, time_limit=budget / (steps + 1))
-    if M is None or not res.stable:
+    best = prob.evaluate(x0)
+    rounds = 0
+    if M is None:
+        prob.M = None
+        res, rounds = prob.run(x0, max_rounds=max_rounds, time_limit=budget)
+        return (res if res.merit(None) > best.merit(None) else best), rounds
+    if best.stable and best.peak <= M:
         prob.M = M
-        return res, rounds
-    levels = [M] if res.peak <= M else list(np.geomspace(res.peak, M, steps + 1)[1:])
-    for k, Mk in enumerate(levels):
-        prob.M = float(Mk) if k < len(levels) - 1 else M
-        left = budget - (time.perf_counter() - t0)
-        if left <= 0:
-            break
-        res, r = prob.run(res.x, max_rounds=max_rounds, time_limit=left / (len(levels) - k))
+        res, r = prob.run(x0, max_rounds=max_rounds, time_limit=0.5 * budget)
         rounds += r
-        if not res.stable:
-            break
+        if res.merit(M) > best.merit(M):
+            best = res
+    left = budget - (time.perf_counter() - t0)
+    if left > 0.05 * budget:
+        prob.M = None
+        res, r = prob.run(x0, max_rounds=max_rounds, time_limit=left / (steps + 1))
+        rounds += r
+        if res.stable:
+            levels = [M] if res.peak <= M else list(np.geomspace(res.peak, M, steps + 1)[1:])
+            for k, Mk in enumerate(levels):
+                prob.M = float(Mk) if k < len(levels) - 1 else M
+                left = budget - (time.perf_counter() - t0)
+                if left <= 0:
+                    break
+                res, r = prob.run(res.x, max_rounds=max_rounds, time_limit=left / (len(levels) - k))
+                rounds += r
+                if not res.stable:
+                    break
+            res = prob.evaluate(res.x)
+            if res.merit(M) > best.merit(M):
+                best = res
     prob.M = M
-    return prob.evaluate(res.x), rounds
+    return best, rounds
 
 
 def _phase_one(prob: _Problem, rng) -> np.ndarray | None:
