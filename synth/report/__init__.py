@@ -25,6 +25,7 @@ __all__ = ["SECTIONS", "build_report"]
 # Section modules, in report order.
 SECTIONS = (
     "analysis_section",
+    "design_section",
 )
 
 
