@@ -76,7 +76,7 @@ __all__ = [
 METHODS = ("fit", "balred", "pade")
 DEFAULT_METHOD = "fit"
 DEFAULT_BAND = (1e-2, 20.0)
-DEFAULT_PADE = 7
+DEFAULT_PADE = 3
 
 
 # --------------------------------------------------------------------------- target
@@ -543,7 +543,7 @@ def analyse_controller(Cr: control.TransferFunction, opt: OptimalQ, *, order: in
         at_h = ivs.is_stable(opt.h) if opt.h <= horizon else False
         status = "ok"
         margin, s0 = dm.margin, dm.stable_at_zero
-    except SynthError as exc:  # e.g. |L(inf)| >= 1, degenerate crossing
+    except (SynthError, ValueError, np.linalg.LinAlgError) as exc:  # e.g. |L(inf)| >= 1, improper, degenerate
         margin, s0, ps, intervals, at_h, status = 0.0, False, math.inf, (), False, f"analysis failed: {exc}"
     return ReducedController(order, method, Cr, P.ko, stable, s0, float(margin), intervals, horizon,
                              float(ps), fit_err, bool(at_h), status, dict(details or {}))
