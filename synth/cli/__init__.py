@@ -26,6 +26,7 @@ COMMAND_MODULES = (
     "batch",
     "pareto",
     "design",
+    "reduce",
 )
 
 

@@ -26,6 +26,7 @@ __all__ = ["SECTIONS", "build_report"]
 SECTIONS = (
     "analysis_section",
     "design_section",
+    "reduce_section",
 )
 
 
