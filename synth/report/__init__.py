@@ -27,6 +27,7 @@ SECTIONS = (
     "analysis_section",
     "design_section",
     "reduce_section",
+    "pareto_section",
 )
 
 
