@@ -4,10 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..analysis import delay_margin, peak_sensitivity, stability_intervals
 from ..errors import SynthError
-from ..lti import as_tf, coeffs_to_lists, series
-from ..problems import load
 from ._common import parse_float_list, print_json
 
 
@@ -32,12 +29,18 @@ def register(sub) -> None:
 
 
 def _system(num: str | None, den: str | None, what: str):
+    from ..lti import as_tf
+
     if num is None or den is None:
         raise SynthError(f"give both --{what}-num and --{what}-den")
     return as_tf((parse_float_list(num, f"--{what}-num"), parse_float_list(den, f"--{what}-den")), what)
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..analysis import delay_margin, peak_sensitivity, stability_intervals
+    from ..lti import coeffs_to_lists, series
+    from ..problems import load
+
     cli_plant = args.plant_num is not None or args.plant_den is not None
     cli_ctrl = args.controller_num is not None or args.controller_den is not None
     name, ko, horizon = "loop", 1.0, 1.0
