@@ -786,7 +786,9 @@ def seeds_for_design(z: float = 1.281, orders: Iterable[int] = (1, 2, 3, 4, 5), 
         Reduction method (default ``"fit"``).
     stable_only : bool
         Keep only controllers that are stable and stabilize the loop at zero
-        delay (a seed with delay margin > 0).
+        delay (a seed with delay margin > 0).  For each order the gain-tuned
+        controller (:func:`tune_gain`, ``||S|| <= s_max``) is returned when its
+        delay margin beats the raw reduction's.
     **options
         Passed to :func:`reduce_optimal` (``h``, ``tau``, ``band``, ...).
 
@@ -806,7 +808,10 @@ def seeds_for_design(z: float = 1.281, orders: Iterable[int] = (1, 2, 3, 4, 5), 
     for e in res.entries:
         if e.controller is None:
             continue
-        if stable_only and not (e.stable and e.stable_at_zero and e.delay_margin > 0):
+        # the gain-tuned controller when it has the larger delay margin (the raw reductions of the
+        # optimal controller are typically unstable at small delays)
+        pick = e.tuned if (e.tuned is not None and e.tuned.delay_margin > e.delay_margin) else e
+        if stable_only and not (pick.stable and pick.stable_at_zero and pick.delay_margin > 0):
             continue
-        out.append(e.controller)
+        out.append(pick.controller)
     return out
