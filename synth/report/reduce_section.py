@@ -84,7 +84,7 @@ def build(ctx: ReportContext) -> SectionResult:
         rows.append([e.order, "yes" if e.stable else "no", e.fit_error, b.fit_error, e.delay_margin, iv,
                      t.gain if t else None, t.delay_margin if t else None, t.peak_sensitivity if t else None])
     table = md_table(["order", "C stable", "fit err (fit)", "fit err (balred)", "DM", "stable delay intervals",
-                      "gain k", "DM of k C", "||S|| of k C"], rows)
+                      "gain k", "DM of k C", "peak S of k C"], rows)
     e13, e3 = _pick(res, 13), _pick(res, 3)
     best = res.best(5)
     best_txt = (f"order {best.order}, delay margin {best.delay_margin:.4f} s, ||S|| = {fmt(best.peak_sensitivity)}"
@@ -115,11 +115,12 @@ margin of k C subject to ||S|| <= 100.
 
 ![Fig. 7](fig7_bode_reduced.png)
 
-**The paper's 13th-order observation.** Our 13th-order reduction is stable for no delay near zero: its
-stable delay intervals are {iv13} (paper: about (0.1, 0.17), unstable below 0.1). The same happens at
+**The paper's 13th-order observation.** Our 13th-order reduction is unstable at zero and small delays;
+its stable delay intervals are {iv13} (paper: about (0.1, 0.17), unstable below 0.1). The same happens at
 every order from 3 up: the faithful reductions of the optimal controller ({iv3} at order 3) are
-stable on a window below h_max and unstable at small delays. This is a property of the optimal
-controller, not of the reduction: it is designed for the single delay h = {opt.h:.4f} s, where the
+stable on a window below h_max and unstable at small delays. We read this as a property of the optimal
+controller rather than of the reduction (not yet checked on the infinite-dimensional loop itself): it
+is designed for the single delay h = {opt.h:.4f} s, where the
 error R - e^(-hs) N Q is all-pass with gain {opt.gamma:.4f}; at a smaller delay h' the error
 R - e^(-h's) N Q_opt is no longer bounded by 1 and the loop loses stability. So h_max is not a delay
 margin of C_opt, as the paper says. Where the windows differ in detail from (0.1, 0.17) the causes
@@ -128,7 +129,7 @@ level 0.95, DESIGN 2.3), the roll-off, and the fit band: a reduction that reprod
 response more faithfully up to higher frequency inherits more of its small-delay instability.
 
 **The paper's C3.** Exact analysis of C3 (eq. 14): delay margin {c3_dm:.4f} s (paper 0.16), ||S|| =
-{fmt(c3_s)}. C3 is close to a first-order approximation of the optimal Co (Fig. 7: C3's DC gain is
+{fmt(c3_s)} (our gain-tuned order-5 reduction reaches the same margin with ||S|| <= 100). C3 is close to a first-order approximation of the optimal Co (Fig. 7: C3's DC gain is
 about 1.17 times the optimal controller's), and that gain increase is what makes it stable from
 h = 0. Our third-order reduction alone is stable only on {iv3}; with the gain k = {fmt(e3.tuned.gain if e3.tuned else None)}
 its delay margin is {fmt(e3.tuned.delay_margin if e3.tuned else None)} s. Best stable controller of order <= 5
