@@ -2,7 +2,7 @@
 
 Usage::
 
-    python benchmarks/bench_batch.py                    # kappa_c3 and hmax_z suites
+    python benchmarks/bench_batch.py                    # kappa_c3, hmax_z, design_bench (about 3 min)
     python benchmarks/bench_batch.py --suite benchmarks/suites/design_small.toml --repeat 1   # minutes
     python benchmarks/bench_batch.py --suite benchmarks/suites/kappa_c3.toml --dask
 
@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
+import os
 import sys
 import tempfile
 import time
@@ -30,6 +31,7 @@ HERE = Path(__file__).resolve().parent
 DEFAULT_SUITES = (
     ("kappa_c3.toml", None),
     ("hmax_z.toml", "synth.placement"),
+    ("design_bench.toml", "synth.design"),
 )
 
 
@@ -69,7 +71,8 @@ def bench_suite(path: Path, configs, tmp: Path, repeat: int) -> list[dict]:
                     raise SystemExit(f"{label}: repeated runs of {suite.name} differ")
                 figs = f
                 with ResultStore(store, readonly=True) as db:
-                    task_times.append(sum(r["wall_time"] or 0.0 for r in db.rows()))
+                    rows = db.rows()
+                task_times.append((sum(r["wall_time"] or 0.0 for r in rows), sum(r["cpu_time"] or 0.0 for r in rows)))
         finally:
             ex.close()
         best = min(times)
@@ -84,7 +87,8 @@ def bench_suite(path: Path, configs, tmp: Path, repeat: int) -> list[dict]:
                 "startup": startup,
                 "run": best,
                 "median": sorted(times)[len(times) // 2],
-                "task_time": task_times[times.index(best)],
+                "task_time": task_times[times.index(best)][0],
+                "task_cpu": task_times[times.index(best)][1],
                 "speedup": baseline[0] / best,
                 "same": figs == baseline[1],
             }
@@ -97,7 +101,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--suite", action="append", type=Path, help="suite file(s) (default: the suites in benchmarks/suites)")
     ap.add_argument("--dask", action="store_true", help="also time a Dask LocalCluster with 2 worker processes")
-    ap.add_argument("--repeat", type=int, default=3, help="runs per configuration; the best time counts (default 3)")
+    ap.add_argument("--repeat", type=int, default=2, help="runs per configuration; the best time counts (default 2)")
     args = ap.parse_args(argv)
     suites = args.suite
     if not suites:
@@ -110,17 +114,21 @@ def main(argv=None) -> int:
     if args.dask:
         configs.append(("dask local 2", lambda: DaskExecutor(local=2), 2))
     rows = []
+    load0 = os.getloadavg()[0]
     with tempfile.TemporaryDirectory(prefix="bench-batch-") as tmp:
         for path in suites:
             rows += bench_suite(path, configs, Path(tmp), args.repeat)
-    head = f"{'suite':<14} {'runs':>5} {'err':>4} {'executor':<16} {'start-up s':>10} {'best s':>8} {'median s':>8} {'sum task s':>10} {'runs/s':>8} {'speed-up':>8}  same"
+    head = f"{'suite':<14} {'runs':>5} {'err':>4} {'executor':<16} {'start-up s':>10} {'best s':>8} {'median s':>8} {'sum task s':>10} {'sum cpu s':>9} {'runs/s':>8} {'speed-up':>8}  same"
     print(head)
     print("-" * len(head))
     for r in rows:
         print(f"{r['suite']:<14} {r['runs']:>5} {r['errors']:>4} {r['executor']:<16} {r['startup']:>10.2f} {r['run']:>8.2f} {r['median']:>8.2f} "
-              f"{r['task_time']:>10.2f} {r['runs'] / r['run']:>8.1f} {r['speedup']:>7.2f}x  {'yes' if r['same'] else 'NO'}")
+              f"{r['task_time']:>10.2f} {r['task_cpu']:>9.2f} {r['runs'] / r['run']:>8.1f} {r['speedup']:>7.2f}x  {'yes' if r['same'] else 'NO'}")
     print(f"baseline: pool 1 worker; speed-up = best baseline time / best time over {args.repeat} runs "
-          "(same process, executors warmed up before timing; sum task s = time inside the tasks)")
+          "(same process, executors warmed up before timing; sum task s / sum cpu s = wall / CPU time inside the tasks; "
+          "sum task s above sum cpu s means the workers waited for a core)")
+    print(f"machine: {os.cpu_count()} cores, load average {load0:.1f} before, {os.getloadavg()[0]:.1f} after "
+          "(a load above the core count means other processes took CPU from the workers)")
     return 0 if all(r["same"] for r in rows) else 1
 
 

@@ -169,7 +169,7 @@ def task_selftest(spec: dict) -> dict:
     params={
         "kappa": Param(float, 1.0, doc="gain applied to the problem's controller"),
         "delay": Param(float, 0.0, doc="delay (s) at which the peak sensitivity is computed"),
-        "h_max": Param(float, None, doc="upper end (s) for the stability intervals"),
+        "h_max": Param(float, None, doc="upper end (s) for the stability intervals (default: the problem's analysis.horizon)"),
     },
 )
 def task_margin(spec: dict) -> dict:
@@ -193,8 +193,9 @@ def task_margin(spec: dict) -> dict:
         "peak_sensitivity": float(ps.peak),
         "peak_frequency": float(ps.frequency),
     }
-    if p["h_max"] is not None:
-        ivs = stability_intervals(loop, p["h_max"])
+    horizon = p["h_max"] if p["h_max"] is not None else (getattr(problem, "analysis", None) or {}).get("horizon")
+    if horizon is not None:
+        ivs = stability_intervals(loop, float(horizon))
         figures["stability_intervals"] = [[float(iv.lower), float(iv.upper)] for iv in ivs.intervals]
     return {"figures": figures, "controller": _controller_dict(ctrl, getattr(problem, "ko", None))}
 
@@ -209,6 +210,8 @@ def task_margin(spec: dict) -> dict:
         "starts": Param(int, None, doc="number of starts"),
         "seed": Param(int, 0, doc="seed of the random starts"),
         "time_limit": Param(float, None, doc="wall-time budget (s) of the design; results then depend on speed"),
+        "start_time_limit": Param(float, None, doc="wall-time budget (s) of one start"),
+        "max_rounds": Param(int, None, doc="refinement rounds per start (a budget independent of speed)"),
         "strictly_proper": Param(bool, None, doc="strictly proper controller core"),
     },
 )
@@ -221,8 +224,12 @@ def task_design(spec: dict) -> dict:
     problem = _load_problem(spec)
     kwargs = {k: v for k, v in spec["params"].items() if v is not None}
     d = design(problem.plant, **kwargs).to_dict()
+    # timings are not figures: they live in the row's wall_time / cpu_time and differ between reruns
+    skip = {"controller", "ko", "wall_time", "time", "elapsed", "cpu_time"}
     figures = {k: _num(v) for k, v in d.items()
-               if k not in ("controller", "ko") and (v is None or isinstance(v, (int, float, str, bool)) or hasattr(v, "item"))}
+               if k not in skip and (v is None or isinstance(v, (int, float, str, bool)) or hasattr(v, "item"))}
+    if isinstance(d.get("starts"), list):
+        figures["starts"] = len(d["starts"])
     out: dict[str, Any] = {"figures": figures}
     ctrl = d.get("controller")
     if isinstance(ctrl, dict) and "num" in ctrl:
