@@ -484,7 +484,8 @@ def _spectrum(P: OneBlockProblem, sigma: float):
     return Hm, lam, V
 
 
-def _first_root(P: OneBlockProblem, sigma: float, h_cap: float = math.inf, xtol: float = 1e-14, spectrum=None):
+def _first_root(P: OneBlockProblem, sigma: float, h_cap: float = math.inf, xtol: float = 1e-14, spectrum=None,
+                max_steps: int = 2_000_000):
     """First ``h > 0`` with ``det M(sigma, h) = 0``, or ``inf`` if none up to ``h_cap``.
 
     Returns ``(h, evaluations)``.
@@ -516,7 +517,7 @@ def _first_root(P: OneBlockProblem, sigma: float, h_cap: float = math.inf, xtol:
     f_prev = 1.0  # s * det(G Y) at h = 0
     h0 = 0.0
     evals = 1
-    for _ in range(2_000_000):
+    for _ in range(max_steps):
         Qm, Rm = np.linalg.qr(E @ Y)
         s1 = s * float(np.sign(np.prod(np.diag(Rm))))
         f1 = s1 * float(np.linalg.det(G @ Qm))
@@ -537,6 +538,8 @@ def _first_root(P: OneBlockProblem, sigma: float, h_cap: float = math.inf, xtol:
         if h1 > h_cap:
             return math.inf, evals
         Y, s, f_prev, h0 = Qm, s1, f1, h1
+    if max_steps < 2_000_000:
+        return math.inf, evals
     raise SolverError("h_max scan did not terminate (step too small for the dynamics)")
 
 
@@ -551,8 +554,9 @@ class HmaxResult:
     level : float
         The threshold ``L`` in ``gamma_h < L`` (the paper's small-gain bound is 1).
     status : str
-        ``"ok"``, ``"infeasible"`` (``L <= max(|R(inf)|, gamma_0)``: no ``h > 0``)
-        or ``"unbounded"`` (``||R||_inf < L``: every delay).
+        ``"ok"``, ``"infeasible"`` (``L <= max(|R(inf)|, gamma_0)``: no ``h > 0``),
+        ``"unbounded"`` (``||R||_inf < L``: every delay) or ``"capped"`` (no root
+        up to the requested ``h_cap``; ``h_max >= h_cap``).
     reason : str
         A sentence explaining the status.
     method : str
@@ -712,8 +716,14 @@ def h_max(
         hm = 0.0 if st[0] == "infeasible" else math.inf
         return HmaxResult(h_max=hm, status=st[0], reason=st[1], **base)
     if method == "exact":
-        root, ev = _first_root(P, level, xtol=options.get("xtol", 1e-14), spectrum=spec)
+        cap = float(options.get("h_cap", math.inf))
+        root, ev = _first_root(P, level, h_cap=cap, xtol=options.get("xtol", 1e-14), spectrum=spec,
+                               max_steps=int(options.get("max_steps", 2_000_000)))
         if math.isinf(root):
+            if math.isfinite(cap) or "max_steps" in options:
+                return HmaxResult(h_max=cap, status="capped", reason=f"no root of det M up to h_cap = {cap:g} s "
+                                  "(or within the step budget)",
+                                  evaluations=ev, **base)
             raise SolverError("no root of det M found although ||R||_inf > level")
         return HmaxResult(h_max=root, status="ok", reason="first root of det M(level, h)", evaluations=ev, **base)
     if method == "pade":

@@ -27,6 +27,7 @@ COMMAND_MODULES = (
     "pareto",
     "design",
     "reduce",
+    "hmax",
 )
 
 
