@@ -533,8 +533,12 @@ def _first_root(P: OneBlockProblem, sigma: float, h_cap: float = math.inf, xtol:
                 cnt[0] += 1
                 return s0 * float(np.linalg.det(G @ prop(hh - h0, Y0))) / sc
 
-            root = brentq(f, h0, h1, xtol=xtol * max(1.0, h1), rtol=4 * np.finfo(float).eps, maxiter=200)
-            return float(root), evals + cnt[0]
+            try:
+                root = brentq(f, h0, h1, xtol=xtol * max(1.0, h1), rtol=4 * np.finfo(float).eps, maxiter=200)
+                return float(root), evals + cnt[0]
+            except ValueError:
+                # the refinement does not see the sign change (round-off at a double root): go on scanning
+                pass
         if h1 > h_cap:
             return math.inf, evals
         Y, s, f_prev, h0 = Qm, s1, f1, h1

@@ -285,6 +285,17 @@ def optimize_weight(
     num, den = _residual_coeffs(w, p1, p2)
     rz = float(np.polyval(num, z) / np.polyval(den, z))
     status = "at_gain_floor" if gain and w.params.get("k", 1.0) <= k_min * 1.0001 else "ok"
+    # independent check of the winner (Padé-10 Nehari): guards against a spurious spike of the objective
+    try:
+        hp = hinf.h_max((num, den), zeros=[z], level=level, method="pade", order=10).h_max
+    except SynthError:
+        hp = math.nan
+    if not (abs(hp - hbest) <= 1e-6 * max(1.0, hbest)):
+        fallback = pw if order == 1 or start is not None else o1.weight
+        fh = paper_h if fallback is pw else o1.h_max
+        w, hbest, status = fallback, fh, "unverified optimum discarded"
+        num, den = _residual_coeffs(w, p1, p2)
+        rz = float(np.polyval(num, z) / np.polyval(den, z))
     return WeightOptimum(z, level, order, gain, w, float(hbest), float(paper_h), float(hbest - paper_h), rz,
                          status, evals)
 

@@ -28,6 +28,7 @@ SECTIONS = (
     "design_section",
     "reduce_section",
     "pareto_section",
+    "hmax_section",
 )
 
 
