@@ -8,12 +8,13 @@ from dataclasses import dataclass, field
 
 import control
 import numpy as np
+import scipy.optimize as sopt
 
 from ..errors import InfeasibleError, InvalidSystemError
 from ..lti import SystemLike, as_rational, coeffs_to_lists, series
 from .nlp import LoopModel, Rows, roots_to_y, solve_gridded
 from .parameterize import Parameterization, make_parameterization
-from .refine import dense_grid
+from .refine import dense_grid, level_frequencies, sensitivity_peaks
 from .verify import Verification, verify_controller
 
 __all__ = ["DesignResult", "StartRecord", "design", "paper_seeds"]
@@ -150,19 +151,30 @@ def paper_seeds(plant: SystemLike) -> list[tuple[str, control.TransferFunction]]
     return [("paper C3", C3), ("paper 1.09 C3", 1.09 * C3), ("paper Co1", Co1)]
 
 
-def _reduction_seeds(plant, order):  # pragma: no cover - hook for synth.reduce
-    """Hook: ``synth.reduce.seed_controllers(plant, order) -> [(name, TF)]`` when that module provides it."""
+def _reduction_seeds(plant, order) -> list[tuple[str, control.TransferFunction]]:
+    """Reduced optimal controllers from :func:`synth.reduce.seeds_for_design` (acrobot-type plants).
+
+    Imported lazily; an absent module, a plant outside the paper's family or a
+    failing reduction give no seeds (never an error).
+    """
+    fam = _paper_family(plant)
+    if fam is None:
+        return []
     try:
-        from .. import reduce as red  # type: ignore
+        from ..reduce import seeds_for_design
     except Exception:
         return []
-    fn = getattr(red, "seed_controllers", None)
-    if fn is None:
-        return []
+    z, p1, p2, ko = fam
+    orders = [k for k in (order, order - 1) if k >= 1]
     try:
-        return list(fn(plant, order))
+        seeds = seeds_for_design(z, orders=orders, p1=p1, p2=p2, ko=ko)
     except Exception:
         return []
+    out = []
+    for C in seeds:
+        n = len(np.atleast_1d(np.squeeze(C.den[0][0]))) - 1
+        out.append((f"reduction order {n}", C))
+    return out
 
 
 # ----------------------------------------------------------------------------
@@ -200,6 +212,24 @@ class _Problem:
         self.kinds = np.array([k == "log" for k in par._kinds])
         self.nlp_solves = 0
         self.iterations = 0
+        self.track_peaks = True
+        self.peak_level = 0.5
+        self.guard_tau = 2.0
+        self.cross_box = 0.15
+        self.stop_gain = 1e-6
+        self.track_extrema = True
+        self.bound_safety = 1e-5
+
+    def loop_coefficients(self, x):
+        cn, cd = self.par.coefficients(x)
+        return np.polymul(self.P.num, cn), np.polymul(self.P.den, cd)
+
+    def peaks(self, x, wg, level, w_peak=math.nan):
+        """Local maxima of the exact ``|S(jw)|`` at ``x`` above ``level`` (frequencies, rad/s)."""
+        num, den = self.loop_coefficients(x)
+        extra = list(level_frequencies(num, den, level)) + [w_peak]
+        Sfun = lambda w: 1.0 / np.abs(1.0 + self.G(w) * self.par.core_response(x, w))
+        return sensitivity_peaks(Sfun, wg, level, extra)
 
     def evaluate(self, x) -> _Eval:
         C = self.par.controller(x)
@@ -213,18 +243,54 @@ class _Problem:
         ps = self._ps(L)
         return _Eval(x, float(dm.margin), float(ps.peak), True, dm.crossings, float(ps.frequency))
 
-    def guards(self, x, wg):
+    def guards(self, x, wg, cross_w=(), tau_hi=0.0, box=1.15):
+        """Rows keeping ``|L|`` on its side of 1 where a new crossover could appear.
+
+        * every local maximum of ``|L|`` below 1 stays below ``max(0.98, (1 + |L|)/2)``
+          and every local minimum above 1 above ``min(1.02, (1 + |L|)/2)``;
+        * every grid frequency outside the crossover boxes (``box`` around each
+          tracked crossover) where ``|L|`` is within a factor 1.5 of 1 and the
+          phase would be destabilizing within ``tau_hi`` (``psi(w) < w tau_hi``)
+          stays on its side by half its distance to 1 (at most 2 %): a new
+          crossover pair there, born from an extremum that does not exist yet
+          at the current point, would lower the margin.
+        """
         Lg = self.G(wg) * self.par.core_response(x, wg)
         mg = np.abs(Lg)
-        out = []
+        psi = np.mod(np.angle(Lg) + math.pi, 2 * math.pi)
+        cw = np.asarray([c for c in cross_w if c > 0], float)
+        out = {}
+        ext = []
         for i in range(1, len(wg) - 1):
-            if mg[i] >= mg[i - 1] and mg[i] >= mg[i + 1] and mg[i] < 1:
-                b = min(0.98, 1 - (1 - mg[i]) / 2)
-                out.append((wg[i], 0.0, b * b))
-            elif mg[i] <= mg[i - 1] and mg[i] <= mg[i + 1] and mg[i] > 1:
-                b = max(1.02, 1 + (mg[i] - 1) / 2)
-                out.append((wg[i], b * b, math.inf))
-        return tuple(out), Lg
+            is_max = mg[i] >= mg[i - 1] and mg[i] >= mg[i + 1] and mg[i] < 1
+            is_min = mg[i] <= mg[i - 1] and mg[i] <= mg[i + 1] and mg[i] > 1
+            if not (is_max or is_min):
+                continue
+            # polish the extremum (it becomes a tracked variable of the NLP)
+            sgn = -1.0 if is_max else 1.0
+            f = lambda q: sgn * float(np.abs(self.G(np.array([q])) * self.par.core_response(x, np.array([q])))[0])
+            r = sopt.minimize_scalar(f, bounds=(wg[i - 1], wg[i + 1]), method="bounded",
+                                     options={"xatol": 1e-10 * wg[i + 1]})
+            we, me = float(r.x), abs(float(r.fun))
+            if is_max and me < 1:
+                b = max(0.98, 0.5 * (1 + me))
+                ext.append((we, 0.0, b * b))
+            elif is_min and me > 1:
+                b = min(1.02, 0.5 * (1 + me))
+                ext.append((we, b * b, math.inf))
+            out[i] = None
+        if tau_hi > 0:
+            lb = math.log(box)
+            for i in np.flatnonzero((mg > 1 / 1.5) & (mg < 1.5) & (psi < wg * tau_hi)):
+                if i in out or (cw.size and np.min(np.abs(np.log(wg[i] / cw))) < lb):
+                    continue
+                if mg[i] < 1:
+                    b = max(mg[i], 1 - 0.5 * min(0.04, 1 - mg[i]))
+                    out[i] = (wg[i], 0.0, b * b)
+                elif mg[i] > 1:
+                    b = min(mg[i], 1 + 0.5 * min(0.04, mg[i] - 1))
+                    out[i] = (wg[i], b * b, math.inf)
+        return tuple(out[i] for i in sorted(out) if out[i] is not None), tuple(ext), Lg
 
     def run(self, x0, max_rounds=150, time_limit=30.0, tau_cap=None):
         t0 = time.perf_counter()
@@ -246,24 +312,39 @@ class _Problem:
             rounds += 1
             x = cur.x
             cross = [(c.frequency, c.delay * c.frequency) for c in cur.crossings if c.frequency > 0]
-            guards, Lg = self.guards(x, wg)
+            cbox = 1 + min(rad, self.cross_box)
+            guards, extrema, Lg = self.guards(x, wg, [c[0] for c in cross],
+                                     self.guard_tau * max(cur.margin, 1e-3), cbox)
             rows = Rows()
             Mr = None
+            peaks = ()
             if M is not None:
                 # continuation: from an infeasible point ask for a reachable bound first
                 Mr = M if cur.peak <= M else max(M, cur.peak * (1 - 0.3 * min(rad, 1.0)))
                 Sg = 1.0 / np.abs(1 + Lg)
                 rows.sens_w = np.union1d(sens_keep, wg[Sg > Mr / 3.0])
+                if self.track_peaks:
+                    peaks = tuple(w for w, _ in self.peaks(x, wg, self.peak_level * Mr, cur.peak_w))
             dx = np.where(self.kinds, rad, rad * np.abs(x) + 1e-6)
-            sol = solve_gridded(
-                self.model, self.G, rows, x, y, min(cur.margin, tau_ub),
-                delta=0.0, max_sensitivity=None if Mr is None else Mr * (1 - 1e-5),
+            kw = dict(
+                delta=0.0, max_sensitivity=None if Mr is None else Mr * (1 - self.bound_safety),
                 tau_bounds=(0.0, tau_ub), crossovers=cross, x_bounds=(x - dx, x + dx),
-                y_bounds=(y - 2 * rad, y + 2 * rad), crossover_box=1 + rad, guards=guards,
-                max_iter=200,
+                y_bounds=(y - 2 * rad, y + 2 * rad), crossover_box=cbox, guards=guards,
+                max_iter=200, peaks=peaks, peak_box=1 + min(rad, 0.5),
             )
+            use_ext = extrema if (self.track_extrema and (M is None or cur.peak <= M)) else ()
+            sol = solve_gridded(self.model, self.G, rows, x, y, min(cur.margin, tau_ub), extrema=use_ext, **kw)
+            if use_ext and not sol.success:
+                # a tracked extremum of |L| can vanish (merge with its neighbour) along the
+                # step, which makes its stationarity row infeasible: solve again without
+                self.nlp_solves += 1
+                self.iterations += sol.iterations
+                sol = solve_gridded(self.model, self.G, rows, x, y, min(cur.margin, tau_ub), **kw)
             self.nlp_solves += 1
             self.iterations += sol.iterations
+            feasible_now = M is None or cur.peak <= M
+            if feasible_now and sol.success and abs(sol.tau - cur.margin) <= self.stop_gain * max(cur.margin, 1e-3):
+                break  # the local model predicts no gain: a KKT point of the NLP at the exact figures
             new = self.evaluate(sol.x)
             if new.stable and M is not None and new.peak > M * (1 - 1e-6) and math.isfinite(new.peak_w):
                 sens_keep = np.union1d(sens_keep, [new.peak_w])
@@ -298,7 +379,6 @@ def design(
     start_time_limit: float = 20.0,
     max_rounds: int = 150,
     eps: float = 1e-3,
-    continuation_steps: int = 4,
     progress=None,
 ) -> DesignResult:
     """Maximize the delay margin of a stable controller, optionally under ``||S||_inf <= M``.
@@ -375,99 +455,70 @@ def design(
         if x is not None and prob.evaluate(x).stable:
             base.append((name, x))
     rng = np.random.default_rng(seed)
-    plan = list(base[:starts])
-    k = 0
-    while len(plan) < starts and base:
-        name, xb = base[k % len(base)]
-        xr = None
-        for _ in range(30):
-            cand = par.random(rng, xb, 0.3)
-            if prob.evaluate(cand).stable:
-                xr = cand
-                break
-        plan.append((f"{name} + random #{k + 1}", xr))
-        k += 1
-    if not plan:
-        # no structured seed fits: random points, phase one by the pole equalities
-        for k in range(starts):
-            plan.append((f"random #{k + 1}", _phase_one(prob, rng)))
-    records, best, best_name = [], None, ""
-    for name, x0 in plan:
+    # most promising seeds first: exact margin minus 0.3 ln(||S|| / M) when over the bound
+    # (a seed slightly over the bound with a good margin beats a feasible poor one)
+    ev = {name: prob.evaluate(x) for name, x in base}
+    base.sort(key=lambda nx: ev[nx[0]].merit(M)[1] if ev[nx[0]].stable else -math.inf, reverse=True)
+    records, best, best_name, plan, t_best = [], None, "", [], math.nan
+    hop = 0
+    for k in range(starts):
         if time.perf_counter() - t_start > time_limit:
             break
-        t0 = time.perf_counter()
-        it0 = prob.iterations
+        if k < len(base):
+            name, x0 = base[k]
+        elif best is not None and best.stable:
+            # basin hopping: perturb the best point found so far (log parameters by
+            # +-scale, gains by a factor e^{+-scale}), alternating two scales
+            hop += 1
+            scale = (0.15, 0.4)[hop % 2]
+            x0 = None
+            for _ in range(30):
+                cand = par.random(rng, best.x, scale)
+                if prob.evaluate(cand).stable:
+                    x0 = cand
+                    break
+            name = f"{best_name.split(' + ')[0]} + hop #{hop}"
+        elif base:
+            name, xb = base[k % len(base)]
+            x0 = par.random(rng, xb, 0.3)
+            name = f"{name} + random #{k + 1}"
+        else:
+            # no structured seed fits: a random point made stabilizing by a phase-one solve
+            name, x0 = f"random #{k + 1}", _phase_one(prob, rng)
+        plan.append(name)
         if x0 is None:
             continue
+        t0 = time.perf_counter()
+        it0 = prob.iterations
         budget = min(start_time_limit, time_limit - (time.perf_counter() - t_start))
-        res, rounds = _run_start(prob, x0, M, max_rounds, budget, continuation_steps)
+        prob.M = M
+        res, rounds = prob.run(x0, max_rounds=max_rounds, time_limit=budget)
+        first = prob.evaluate(x0)
+        if first.merit(M) > res.merit(M):
+            res = first
         ok = res.stable and (M is None or res.peak <= M)
         rec = StartRecord(name, "ok" if ok else ("bound not met" if res.stable else "unstable"),
                           res.margin, res.peak, rounds, prob.iterations - it0, time.perf_counter() - t0)
         records.append(rec)
-        say(f"start {len(records)}/{len(plan)} [{name}]: margin {res.margin:.5f} s, "
+        say(f"start {len(records)}/{starts} [{name}]: margin {res.margin:.5f} s, "
             f"||S|| {res.peak:.4g}, {rec.status}, {rec.time:.1f} s")
         if best is None or res.merit(M) > best.merit(M):
             best, best_name = res, name
+            t_best = time.perf_counter() - t_start
     stats = {"nlp_solves": prob.nlp_solves, "ipopt_iterations": prob.iterations,
-             "starts_run": len(records), "parameters": par.size}
+             "starts_run": len(records), "parameters": par.size, "time_to_best": t_best}
     ko = float(P.num[0])
     if best is None or not best.stable:
         return DesignResult(None, 0.0, math.inf, "failed", "no start gave a stabilizing controller",
                             structure, par.controller_order, M, nps.bound, ko,
-                            tuple(n for n, _ in plan), "", tuple(records), None, stats,
+                            tuple(plan), "", tuple(records), None, stats,
                             time.perf_counter() - t_start)
     C = par.controller(best.x)
     ver = verify_controller(P, C, M)
     status = "verified" if ver.verified else "unverified"
     return DesignResult(C, ver.delay_margin, ver.peak_sensitivity, status, ver.reason, structure,
-                        par.controller_order, M, nps.bound, ko, tuple(n for n, _ in plan), best_name,
+                        par.controller_order, M, nps.bound, ko, tuple(plan), best_name,
                         tuple(records), ver, stats, time.perf_counter() - t_start)
-
-
-def _run_start(prob: _Problem, x0, M, max_rounds, budget, steps):
-    """One start.
-
-    Without a bound: the trust-region loop from ``x0``.  With a bound ``M``: if
-    ``x0`` meets it, first the bounded loop from ``x0``; then (time allowing)
-    the continuation path: maximize the margin without the bound and tighten
-    the bound geometrically back to ``M``.  The best point by the exact merit
-    at ``M`` over everything visited is returned.
-    """
-    t0 = time.perf_counter()
-    best = prob.evaluate(x0)
-    rounds = 0
-    if M is None:
-        prob.M = None
-        res, rounds = prob.run(x0, max_rounds=max_rounds, time_limit=budget)
-        return (res if res.merit(None) > best.merit(None) else best), rounds
-    if best.stable and best.peak <= M:
-        prob.M = M
-        res, r = prob.run(x0, max_rounds=max_rounds, time_limit=0.5 * budget)
-        rounds += r
-        if res.merit(M) > best.merit(M):
-            best = res
-    left = budget - (time.perf_counter() - t0)
-    if left > 0.05 * budget:
-        prob.M = None
-        res, r = prob.run(x0, max_rounds=max_rounds, time_limit=left / (steps + 1))
-        rounds += r
-        if res.stable:
-            levels = [M] if res.peak <= M else list(np.geomspace(res.peak, M, steps + 1)[1:])
-            for k, Mk in enumerate(levels):
-                prob.M = float(Mk) if k < len(levels) - 1 else M
-                left = budget - (time.perf_counter() - t0)
-                if left <= 0:
-                    break
-                res, r = prob.run(res.x, max_rounds=max_rounds, time_limit=left / (len(levels) - k))
-                rounds += r
-                if not res.stable:
-                    break
-            res = prob.evaluate(res.x)
-            if res.merit(M) > best.merit(M):
-                best = res
-    prob.M = M
-    return best, rounds
 
 
 def _phase_one(prob: _Problem, rng) -> np.ndarray | None:

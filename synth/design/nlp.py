@@ -35,6 +35,7 @@ import numpy as np
 from .parameterize import Parameterization, _pmul
 
 PRINT_LEVEL = 0
+EXPAND = False  # expanding the MX graph to SX was measured slower here (nlpsol construction dominates)
 
 __all__ = ["Rows", "NLPSolution", "LoopModel", "solve_gridded", "group_stable_roots", "roots_to_y"]
 
@@ -135,6 +136,14 @@ class LoopModel:
         lr = gr * cr - gi * ci
         li = gr * ci + gi * cr
         self.fL = ca.Function("L", [x, w], [lr, li])
+        # |1 + L(jw)|^2 and its logarithmic slope d ln|1+L|^2 / d ln w (zero at a
+        # local maximum of |S|: the tracked sensitivity peaks)
+        fs = (1 + lr) ** 2 + li ** 2
+        self.fS = ca.Function("S", [x, w], [fs, w * ca.jacobian(fs, w) / fs])
+        # |L(jw)|^2 and its logarithmic slope (zero at a local extremum of |L|:
+        # the tracked extrema that keep |L| on its side of 1)
+        fm = lr ** 2 + li ** 2
+        self.fM = ca.Function("Lmag", [x, w], [fm, w * ca.jacobian(fm, w) / fm])
         dpf = np.polymul(plant_den, par.fixed_den)
         npf = np.polymul(plant_num, par.fixed_num)
         phi = _padd_list(_pmul([float(c) for c in dpf], den), _pmul([float(c) for c in npf], num))
@@ -179,6 +188,9 @@ def solve_gridded(
     y_bounds: tuple | None = None,
     crossover_box: float = 4.0,
     guards: tuple = (),
+    peaks: tuple = (),
+    peak_box: float = 1.2,
+    extrema: tuple = (),
 ) -> NLPSolution:
     """Solve the gridded NLP once with IPOPT from ``(x0, y0, tau0)``.
 
@@ -191,9 +203,15 @@ def solve_gridded(
     n, ny = par.size, len(y0)
     cross = [] if feasibility_only else [(float(wc), float(ps)) for wc, ps in crossovers]
     nc = len(cross)
-    z = ca.MX.sym("z", n + ny + 1 + nc)
+    pk = [] if (feasibility_only or max_sensitivity is None) else [float(w) for w in peaks]
+    npk = len(pk)
+    ext = [] if feasibility_only else [(float(a), float(b), float(c)) for a, b, c in extrema]
+    nex = len(ext)
+    z = ca.MX.sym("z", n + ny + 1 + nc + npk + nex)
     xs, ys, tau = z[:n], z[n:n + ny], z[n + ny]
-    wcs = z[n + ny + 1:]
+    wcs = z[n + ny + 1:n + ny + 1 + nc]
+    wps = z[n + ny + 1 + nc:n + ny + 1 + nc + npk]
+    wes = z[n + ny + 1 + nc + npk:]
     g, lbg, ubg = [], [], []
     # nominal stability: coefficient matching, each row scaled by the start's magnitude
     ysx = ca.SX.sym("y", ny)
@@ -249,6 +267,21 @@ def solve_gridded(
         psi = psi0 + ca.atan2(ui, ur)
         g.append(psi - wcs[k] * tau)
         lbg.append([0.0]); ubg.append([np.inf])
+    for k in range(npk):
+        # tracked local maximum of |S| (local reduction of the semi-infinite bound):
+        # frequency v_k with d|1+L|^2/dw = 0 and |1+L(j v_k)|^2 >= 1/M^2
+        fs, slope = model.fS(xs, wps[k])
+        g.append(fs)
+        lbg.append([1.0 / max_sensitivity ** 2]); ubg.append([np.inf])
+        g.append(slope)
+        lbg.append([0.0]); ubg.append([0.0])
+    for k, (we, lo, hi) in enumerate(ext):
+        # tracked local extremum of |L| (frequency u_k, d|L|^2/dw = 0) kept on its side of 1
+        fm, slope = model.fM(xs, wes[k])
+        g.append(fm)
+        lbg.append([lo]); ubg.append([hi])
+        g.append(slope)
+        lbg.append([0.0]); ubg.append([0.0])
     gg = ca.vertcat(*g)
     f = 0 * tau if feasibility_only else -tau
     ylb = np.full(ny, math.log(1e-4))
@@ -257,8 +290,10 @@ def solve_gridded(
         ylb, yub = np.maximum(ylb, y_bounds[0]), np.minimum(yub, y_bounds[1])
     xlb, xub = (par.lb, par.ub) if x_bounds is None else (np.maximum(par.lb, x_bounds[0]), np.minimum(par.ub, x_bounds[1]))
     wc0 = np.array([c[0] for c in cross])
-    lbz = np.concatenate([xlb, ylb, [tau_bounds[0]], wc0 / crossover_box])
-    ubz = np.concatenate([xub, yub, [tau_bounds[1]], wc0 * crossover_box])
+    wp0 = np.array(pk)
+    we0 = np.array([e[0] for e in ext])
+    lbz = np.concatenate([xlb, ylb, [tau_bounds[0]], wc0 / crossover_box, wp0 / peak_box, we0 / peak_box])
+    ubz = np.concatenate([xub, yub, [tau_bounds[1]], wc0 * crossover_box, wp0 * peak_box, we0 * peak_box])
     opts = {
         "ipopt.print_level": PRINT_LEVEL,
         "print_time": False,
@@ -269,15 +304,16 @@ def solve_gridded(
         "ipopt.acceptable_iter": 8,
         "ipopt.mu_strategy": "adaptive",
         "ipopt.max_cpu_time": 30.0,
+        "expand": EXPAND,
     }
     solver = ca.nlpsol("design", "ipopt", {"x": z, "f": f, "g": gg}, opts)
     zz0 = np.concatenate([np.clip(x0, xlb, xub), np.clip(y0, ylb, yub),
-                          [min(max(tau0, tau_bounds[0]), tau_bounds[1])], wc0])
+                          [min(max(tau0, tau_bounds[0]), tau_bounds[1])], wc0, wp0, we0])
     sol = solver(x0=zz0, lbx=lbz, ubx=ubz, lbg=np.concatenate(lbg), ubg=np.concatenate(ubg))
     st = solver.stats()
     zs = np.asarray(sol["x"], float).ravel()
     return NLPSolution(
-        x=zs[:n], y=zs[n:n + ny], tau=float(zs[n + ny]), crossovers=zs[n + ny + 1:], success=bool(st.get("success", False)),
+        x=zs[:n], y=zs[n:n + ny], tau=float(zs[n + ny]), crossovers=zs[n + ny + 1:n + ny + 1 + nc], success=bool(st.get("success", False)),
         return_status=str(st.get("return_status", "")), iterations=int(st.get("iter_count", 0)),
         time=time.perf_counter() - t0, constraints=int(gg.shape[0]),
     )

@@ -137,3 +137,61 @@ def find_violations(Lfun, wgrid: np.ndarray, tau: float, delta: float, M: float 
         if peak is not None and math.isfinite(peak.frequency) and peak.peak > M * (1 - 1e-6):
             sens.append(float(peak.frequency))
     return delay_pairs, roll, sens
+
+
+def _mirror(p: np.ndarray) -> np.ndarray:
+    """Coefficients of ``p(-s)`` (highest power first)."""
+    p = np.asarray(p, float)
+    n = len(p) - 1
+    return p * (-1.0) ** (n - np.arange(n + 1))
+
+
+def level_frequencies(num: np.ndarray, den: np.ndarray, level: float) -> np.ndarray:
+    """Frequencies ``w > 0`` where ``|S(jw)| = level`` for ``S = den / (den + num)``.
+
+    Roots on the imaginary axis of the even polynomial
+    ``level^2 a(s) a(-s) - b(s) b(-s)`` with ``a = den + num``, ``b = den``.
+    """
+    a = np.polyadd(den, num)
+    b = np.asarray(den, float)
+    F = np.polysub(level * level * np.polymul(a, _mirror(a)), np.polymul(b, _mirror(b)))
+    F = np.trim_zeros(F, "f")
+    if len(F) < 2:
+        return np.zeros(0)
+    r = np.roots(F)
+    scale = np.maximum(1.0, np.abs(r))
+    w = np.abs(r.imag[(np.abs(r.real) <= 1e-6 * scale) & (r.imag > 0)])
+    return np.sort(w)
+
+
+def sensitivity_peaks(Sfun, wgrid: np.ndarray, level: float, extra=()) -> list[tuple[float, float]]:
+    """Every local maximum ``(w, |S(jw)|)`` of ``|S|`` with ``|S| >= level``.
+
+    ``Sfun(w) -> |S(jw)|`` (vectorized).  ``extra`` holds frequencies that must
+    be on the search grid (the level crossings from :func:`level_frequencies`
+    and the exact peak), so that narrow resonances between grid points are not
+    missed; each local maximum of the samples is polished by a bounded scalar
+    search between its neighbours.
+    """
+    ex = np.asarray([e for e in extra if math.isfinite(e) and e > 0], float)
+    if ex.size > 1:
+        ex = np.union1d(ex, np.sqrt(ex[:-1] * ex[1:]))  # midpoints (log) between level crossings
+    w = np.union1d(wgrid, ex)
+    v = Sfun(w)
+    out = []
+    for i in _local_minima(-v):
+        if v[i] < 0.9 * level:
+            continue
+        a = w[max(i - 1, 0)]
+        b = w[min(i + 1, len(w) - 1)]
+        if b > a:
+            r = sopt.minimize_scalar(lambda q: -float(Sfun(np.array([q]))[0]), bounds=(a, b),
+                                     method="bounded", options={"xatol": 1e-10 * b})
+            wv, vv = float(r.x), -float(r.fun)
+            if vv < v[i]:
+                wv, vv = float(w[i]), float(v[i])
+        else:
+            wv, vv = float(w[i]), float(v[i])
+        if vv >= level and not any(abs(wv - q) <= 1e-7 * wv for q, _ in out):
+            out.append((wv, vv))
+    return out
