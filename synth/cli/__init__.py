@@ -5,9 +5,20 @@ Each sub-command lives in a module of this package that exposes
 callable ``run(args) -> int``.  Any :class:`~synth.errors.SynthError` (bad
 input, infeasible bound, malformed file) becomes one line on stderr and exit
 status 2, never a traceback.
+
+Only the module of the command being run is imported (``synth --help`` imports
+all of them), so a command pays for its own dependencies only.  The CLI runs
+BLAS single-threaded unless ``OPENBLAS_NUM_THREADS`` / ``OMP_NUM_THREADS`` is
+set: synth's matrices are small, and threading them costs more than it saves.
 """
 
+
 from __future__ import annotations
+
+import os
+
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
 import argparse
 import importlib
@@ -19,20 +30,22 @@ from ._common import OneLineParser, fail
 
 __all__ = ["main", "build_parser"]
 
-# Sub-command modules, in the order ``synth --help`` lists them.
+# Sub-command modules, in the order ``synth --help`` lists them.  A module may
+# register several commands; COMMAND_OWNER maps those to their module.
 COMMAND_MODULES = (
-    "margin",
     "reproduce",
-    "batch",
-    "pareto",
-    "design",
-    "reduce",
+    "margin",
     "hmax",
+    "reduce",
+    "design",
+    "pareto",
+    "batch",
 )
+COMMAND_OWNER = {"hmax-curve": "hmax", "sensor": "hmax", "results": "batch"}
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The top-level parser with every registered sub-command."""
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The top-level parser with every sub-command (or only the module owning ``only``)."""
     parser = OneLineParser(
         prog="synth",
         description="Stable controllers for unstable plants with feedback delay: "
@@ -43,7 +56,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"synth {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineParser)
     sub.required = True
-    for name in COMMAND_MODULES:
+    owner = COMMAND_OWNER.get(only, only)
+    names = (owner,) if owner in COMMAND_MODULES else COMMAND_MODULES
+    for name in names:
         module = importlib.import_module(f"{__name__}.{name}")
         module.register(sub)
     return parser
@@ -51,7 +66,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``synth`` console script."""
-    parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    first = next((a for a in argv if not a.startswith("-")), None)
+    parser = build_parser(first)
     args = parser.parse_args(argv)
     try:
         code = args.func(args)

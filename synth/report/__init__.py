@@ -24,11 +24,11 @@ __all__ = ["SECTIONS", "build_report"]
 
 # Section modules, in report order.
 SECTIONS = (
-    "analysis_section",
-    "design_section",
-    "reduce_section",
-    "pareto_section",
-    "hmax_section",
+    "hmax_section",       # Figs. 3, 4, 5 and the h_max numbers; sensor position; weights
+    "analysis_section",   # C3, kappa C3, Co1; Figs. 6, 8, 9
+    "reduce_section",     # the optimal controller's reductions; Fig. 7
+    "design_section",     # designed low-order controllers beside the paper's and the literature's
+    "pareto_section",     # the sensitivity / delay-margin front against kappa C3
 )
 
 
