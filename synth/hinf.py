@@ -114,6 +114,7 @@ __all__ = [
     "pade_gamma",
     "convex_gamma",
     "METHODS",
+    "min_sensitivity",
 ]
 
 METHODS = ("exact", "pade", "convex")
@@ -1103,3 +1104,14 @@ def convex_gamma(R: SystemLike | OneBlockProblem, h: float, *, N: SystemLike | N
     return GammaResult(peak, h, "convex", P.gamma0, status="upper_bound",
                        details={"basis": basis, "pole": a, "grid": grid, "grid_value": float(t.value),
                                 "q": qv.tolist()})
+
+
+def min_sensitivity(plant: SystemLike, **kwargs):
+    """Nevanlinna-Pick optimum of ``||S||_inf`` over all stabilizing controllers.
+
+    Re-exported from :func:`synth.sensitivity_bound.min_sensitivity` (Pick-matrix
+    SDP in cvxpy + Clarabel), where the parameters are documented.
+    """
+    from .sensitivity_bound import min_sensitivity as _min_sensitivity
+
+    return _min_sensitivity(plant, **kwargs)
