@@ -1,12 +1,23 @@
 """Design benchmark: targets of issue 5 and scipy's differential evolution as the baseline.
 
-    python benchmarks/bench_design.py [--quick] [--budget 60] [--cases nobound,M20,...]
+    python benchmarks/bench_design.py [--quick] [--budget 50] [--runs 1] [--cases nobound,M20,...]
 
 Every margin printed is the exact, verified one (synth.design.verify_controller).
-The baseline runs differential evolution on the same parameterization (general,
-bounds of the log parameters; numerator coefficients within +-10x the C3 seed),
-with the same exact verification as the objective (margin, minus a penalty when
-unstable or over the bound), for the same wall-time budget.
+
+synth: :func:`synth.design.design` (general stable controller, default starts) with
+the wall-time budget ``--budget``.  Columns: verified margin, ||S||_inf, wall time
+and the time at which the returned controller was found ("t best").
+
+Baseline: scipy's differential evolution on the same parameterization
+(``make_parameterization(plant, "general", order)``: the same 2k+1 numbers, the
+same bounds of the log parameters; numerator coefficients within +-10x those of
+the paper's C3, resp. +-1000 when C3 is not representable), with the same exact
+verification as the objective (margin, minus ln(||S||/M) when over the bound, 1
+when unstable), for the same wall time as the synth run.  Columns: best verified
+margin meeting the bound, and the time DE needed to reach 99 % of synth's margin
+(">" the budget when it never did).  "time ratio" = that time / synth's "t best"
+(how much longer DE needs for the same margin; a lower bound when it never got
+there).
 """
 
 from __future__ import annotations
@@ -20,10 +31,12 @@ import time
 import numpy as np
 import scipy.optimize as sopt
 
+from synth.analysis import closed_loop_poles
 from synth.design import design, make_parameterization, paper_seeds, verify_controller
+from synth.lti import series
 from synth.plants import paper_plant
 
-TARGETS = {  # (z, order, M, target margin)
+TARGETS = {  # name: (z, order, M, target margin or None)
     "nobound": (1.281, 3, None, 0.20),
     "M20": (1.281, 3, 20.0, 0.195),
     "M13": (1.281, 3, 13.0, 0.19),
@@ -31,9 +44,15 @@ TARGETS = {  # (z, order, M, target margin)
     "z1.7321-o2": (1.7321, 2, None, 0.141),
     "z1.7321-o3": (1.7321, 3, None, 0.141),
 }
+QUICK = ["nobound", "M20", "M13", "M12", "M11", "M10", "M9", "M8", "M7", "M6", "z1.7321-o2", "z1.7321-o3"]
 
 
-def de_baseline(z, order, M, budget, seed=0):
+class _Budget(Exception):
+    """Raised by the objective when the wall-time budget is used up."""
+
+
+def de_baseline(z, order, M, budget, target, seed=0):
+    """Differential evolution on the same parameterization; returns (margin, peak, time to target, wall)."""
     P = paper_plant(z)
     par = make_parameterization(P, "general", order)
     x3 = par.from_controller(paper_seeds(P)[0][1]) if order == 3 else None
@@ -43,63 +62,75 @@ def de_baseline(z, order, M, budget, seed=0):
             ref = abs(x3[i]) if x3 is not None else 100.0
             lb[i], ub[i] = -10 * max(ref, 1.0), 10 * max(ref, 1.0)
     t0 = time.perf_counter()
-    best = {"dm": 0.0, "peak": math.inf}
+    best = {"dm": 0.0, "peak": math.inf, "t_target": math.inf}
 
     def f(x):
+        if time.perf_counter() - t0 > budget:
+            raise _Budget
         try:
             v = verify_controller(P, par.controller(x), M)
         except Exception:
             return 1.0
         if not v.stable_at_zero or not v.controller_stable:
-            return 1.0
+            # graded: one more per closed-loop pole in the right half plane
+            return 1.0 + float(np.sum(closed_loop_poles(series(P, par.controller(x))).real >= 0))
         pen = 0.0 if M is None or v.peak_sensitivity <= M else math.log(v.peak_sensitivity / M)
         if pen == 0.0 and v.delay_margin > best["dm"]:
             best.update(dm=v.delay_margin, peak=v.peak_sensitivity)
+            if v.delay_margin >= target and not math.isfinite(best["t_target"]):
+                best["t_target"] = time.perf_counter() - t0
         return -v.delay_margin + pen
 
-    def stop(xk, convergence=0.0):
-        return time.perf_counter() - t0 > budget
-
-    init = "latinhypercube"
-    try:
-        sopt.differential_evolution(f, list(zip(lb, ub)), seed=seed, maxiter=10000, popsize=15,
-                                    callback=stop, polish=False, init=init, tol=0)
-    except Exception:
-        pass
-    return best["dm"], best["peak"], time.perf_counter() - t0
+    restart = 0
+    while time.perf_counter() - t0 < budget:
+        # restarted with a new seed if the population converges before the budget is used
+        try:
+            sopt.differential_evolution(f, list(zip(lb, ub)), seed=1000 * seed + restart, maxiter=100000,
+                                        popsize=15, polish=False, init="latinhypercube", tol=0)
+        except _Budget:
+            break
+        restart += 1
+    return best["dm"], best["peak"], best["t_target"], time.perf_counter() - t0
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--quick", action="store_true", help="nobound, M20, M13, M8 and z=1.7321 order 3 only")
-    ap.add_argument("--budget", type=float, default=60.0)
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="every target once (12 cases, 1 run each)")
+    ap.add_argument("--budget", type=float, default=50.0, help="wall-time budget (s) of one design")
     ap.add_argument("--starts", type=int, default=6)
+    ap.add_argument("--runs", type=int, default=1, help="runs per case (seeds 0, 1, ...): median time")
     ap.add_argument("--cases", help="comma-separated case names")
     ap.add_argument("--no-baseline", action="store_true")
     args = ap.parse_args(argv)
-    names = list(TARGETS)
-    if args.quick:
-        names = ["nobound", "M20", "M13", "M8", "z1.7321-o3"]
+    names = QUICK if args.quick else list(TARGETS)
     if args.cases:
         names = args.cases.split(",")
-    print(f"{'case':12s} {'z':>7s} {'ord':>3s} {'M':>6s} {'target':>7s} | {'synth DM':>9s} {'||S||':>8s} "
-          f"{'status':>10s} {'time':>6s} | {'DE DM':>8s} {'DE time':>7s} | {'time ratio':>10s}")
+    head = (f"{'case':11s} {'z':>6s} {'ord':>3s} {'M':>5s} {'target':>6s} | {'synth DM':>8s} {'||S||':>9s} "
+            f"{'status':>8s} {'time':>5s} {'t best':>6s} | {'DE DM':>8s} {'DE t99':>7s} | {'ratio':>6s}")
+    print(head)
+    print("-" * len(head))
     times = []
     for name in names:
         z, order, M, target = TARGETS[name]
-        r = design(paper_plant(z), order=order, max_sensitivity=M, starts=args.starts,
-                   time_limit=args.budget, start_time_limit=args.budget / 3)
-        times.append(r.wall_time)
-        if args.no_baseline:
-            dm_de, t_de = float("nan"), float("nan")
-        else:
-            dm_de, _, t_de = de_baseline(z, order, M, r.wall_time)
-        tgt = "-" if target is None else f"{target:.3f}"
-        ok = "" if target is None else (" ok" if r.delay_margin >= target and r.status == "verified" else " MISS")
-        print(f"{name:12s} {z:7.4f} {order:3d} {('none' if M is None else f'{M:g}'):>6s} {tgt:>7s} | "
-              f"{r.delay_margin:9.5f} {r.peak_sensitivity:8.3g} {r.status:>10s} {r.wall_time:6.1f} | "
-              f"{dm_de:8.5f} {t_de:7.1f} | {t_de / r.wall_time:10.2f}{ok}", flush=True)
-    print(f"median design time {statistics.median(times):.1f} s")
+        for run in range(args.runs):
+            r = design(paper_plant(z), order=order, max_sensitivity=M, starts=args.starts, seed=run,
+                       time_limit=args.budget, start_time_limit=args.budget / 3)
+            times.append(r.wall_time)
+            t_best = r.stats.get("time_to_best", r.wall_time)
+            if args.no_baseline:
+                dm_de, t99, t_de = math.nan, math.nan, math.nan
+            else:
+                dm_de, _, t99, t_de = de_baseline(z, order, M, r.wall_time, 0.99 * r.delay_margin, seed=run)
+            tgt = "-" if target is None else f"{target:.3f}"
+            ok = "" if target is None else ("  ok" if r.delay_margin >= target and r.status == "verified"
+                                            else "  MISS")
+            t99s = f"{t99:7.1f}" if math.isfinite(t99) else f">{t_de:6.1f}"
+            ratio = (t99 if math.isfinite(t99) else t_de) / max(t_best, 1e-9)
+            ratios = f"{ratio:6.1f}" if math.isfinite(t99) else f">{ratio:5.1f}"
+            print(f"{name:11s} {z:6.4f} {order:3d} {('none' if M is None else f'{M:g}'):>5s} {tgt:>6s} | "
+                  f"{r.delay_margin:8.5f} {r.peak_sensitivity:9.4g} {r.status:>8s} {r.wall_time:5.1f} "
+                  f"{t_best:6.1f} | {dm_de:8.5f} {t99s} | {ratios}{ok}", flush=True)
+    print(f"median design time {statistics.median(times):.1f} s over {len(times)} designs")
 
 
 if __name__ == "__main__":

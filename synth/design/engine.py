@@ -19,6 +19,10 @@ from .verify import Verification, verify_controller
 
 __all__ = ["DesignResult", "StartRecord", "design", "paper_seeds"]
 
+PENALTY = 3.0
+HOMOTOPY_RATIO = 1.6   # the homotopy start's first bound, relative to M
+HOMOTOPY_LEVELS = 5    # bounds on its geometric path down to M (M included)
+
 
 @dataclass(frozen=True)
 class StartRecord:
@@ -196,7 +200,10 @@ class _Eval:
         viol = 0.0 if M is None else max(0.0, math.log(self.peak / M))
         if viol == 0.0:
             return (1.0, self.margin)
-        return (0.0, self.margin - 0.3 * viol)
+        # over the bound: an exact penalty whose weight (3 s per unit of ln ||S||) exceeds
+        # the trade-off slope d(margin)/d(ln M) of these designs (measured about 0.3),
+        # so a step that buys feasibility with margin is accepted
+        return (0.0, self.margin - PENALTY * viol)
 
 
 class _Problem:
@@ -461,16 +468,31 @@ def design(
     base.sort(key=lambda nx: ev[nx[0]].merit(M)[1] if ev[nx[0]].stable else -math.inf, reverse=True)
     records, best, best_name, plan, t_best = [], None, "", [], math.nan
     hop = 0
+    # the order of the starts: the best seed, then (with a bound) the homotopy in M from
+    # that seed, then the other seeds, then basin hops around the best point so far
+    kinds = []
+    if base:
+        kinds.append(("seed", 0))
+        if M is not None:
+            kinds.append(("homotopy", 0))
+        kinds += [("seed", i) for i in range(1, len(base))]
     for k in range(starts):
         if time.perf_counter() - t_start > time_limit:
             break
-        if k < len(base):
-            name, x0 = base[k]
+        kind, i = kinds[k] if k < len(kinds) else ("hop", 0)
+        levels = [M]
+        if kind == "seed":
+            name, x0 = base[i]
+        elif kind == "homotopy":
+            # maximize under a looser bound first and tighten it geometrically back to M,
+            # carrying each level's solution on as the next start
+            name, x0 = base[i][0] + " + homotopy in M", base[i][1]
+            levels = list(np.geomspace(HOMOTOPY_RATIO * M, M, HOMOTOPY_LEVELS))
         elif best is not None and best.stable:
             # basin hopping: perturb the best point found so far (log parameters by
             # +-scale, gains by a factor e^{+-scale}), alternating two scales
             hop += 1
-            scale = (0.15, 0.4)[hop % 2]
+            scale = (0.05, 0.15)[hop % 2]
             x0 = None
             for _ in range(30):
                 cand = par.random(rng, best.x, scale)
@@ -478,21 +500,40 @@ def design(
                     x0 = cand
                     break
             name = f"{best_name.split(' + ')[0]} + hop #{hop}"
-        elif base:
-            name, xb = base[k % len(base)]
-            x0 = par.random(rng, xb, 0.3)
-            name = f"{name} + random #{k + 1}"
         else:
-            # no structured seed fits: a random point made stabilizing by a phase-one solve
-            name, x0 = f"random #{k + 1}", _phase_one(prob, rng)
+            x0 = None
+        if x0 is None and kind == "hop":
+            # no stable point near the best one (an unbounded design ends at the edge of
+            # stability): a random perturbation of a seed, or a random point made
+            # stabilizing by a phase-one solve when no structured seed fits
+            if base:
+                name, xb = base[k % len(base)]
+                name = f"{name} + random #{k + 1}"
+                for _ in range(30):
+                    cand = par.random(rng, xb, 0.3)
+                    if prob.evaluate(cand).stable:
+                        x0 = cand
+                        break
+            else:
+                name, x0 = f"random #{k + 1}", _phase_one(prob, rng)
         plan.append(name)
         if x0 is None:
             continue
         t0 = time.perf_counter()
         it0 = prob.iterations
-        budget = min(start_time_limit, time_limit - (time.perf_counter() - t_start))
+        budget = min(start_time_limit * (2 if len(levels) > 1 else 1), time_limit - (time.perf_counter() - t_start))
+        rounds = 0
+        res = prob.evaluate(x0)
+        for j, Mj in enumerate(levels):
+            prob.M = float(Mj) if j < len(levels) - 1 else M
+            left = budget - (time.perf_counter() - t0)
+            if left <= 0 or not res.stable:
+                break
+            r, nr = prob.run(res.x, max_rounds=max_rounds, time_limit=left / (len(levels) - j))
+            rounds += nr
+            res = r
         prob.M = M
-        res, rounds = prob.run(x0, max_rounds=max_rounds, time_limit=budget)
+        res = prob.evaluate(res.x)
         first = prob.evaluate(x0)
         if first.merit(M) > res.merit(M):
             res = first
