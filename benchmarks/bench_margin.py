@@ -1,16 +1,18 @@
 """Delay margin: synth's exact method against python-control's phase-margin shortcut.
 
 Random loops of order 4 to 40 that are stable without delay, built as
-state-space products, alternating two kinds: (a) open-loop stable: a
+state-space products, cycling through three kinds: (a) open-loop stable: a
 first-order lag, lead-lag pairs, lightly damped resonance/anti-resonance pairs
 and fast poles between -100 and -1e4; (b) open-loop unstable: the paper's
 acrobot plant with kappa C3 (kappa in [1, 1.4]) and extra lead-lag and fast
-poles up to -1e4 (order 7 and up). For each loop:
+poles up to -1e4 (order 7 and up); (c) a lag with a lightly damped mode above
+crossover whose peak rises over |L| = 1 (several crossovers). For each loop:
 
 - synth: ``synth.analysis.delay_margin`` (Hamiltonian crossovers, exact);
 - shortcut: ``control.stability_margins(L, returnall=True)`` and the smallest
   ``pm / wgc`` over the gain crossovers with positive phase margin (the common
-  recipe);
+  recipe); where python-control's polynomial method fails (high orders), its
+  frequency-response (FRD) version on 20000 log-spaced frequencies;
 - reference: synth's answer confirmed by the rightmost characteristic root of
   the delayed closed loop (spectral collocation) at 0.99 and 1.01 times it.
 
@@ -89,13 +91,48 @@ def random_unstable_family_loop(rng: np.random.Generator, order: int) -> control
             return sys_
 
 
-def shortcut_margin(L) -> float:
+def random_resonant_loop(rng: np.random.Generator, order: int) -> control.StateSpace:
+    """A lag loop with a lightly damped mode above crossover whose peak rises over |L| = 1.
+
+    The resonance adds a pair of gain crossovers where the phase lag exceeds 180 degrees, so
+    python-control reports a negative phase margin there although the loop is stable; the
+    destabilizing crossing at the resonance can come first.
+    """
+    while True:
+        a = rng.uniform(0.5, 2.0)
+        wr = rng.uniform(3, 30)
+        g = rng.uniform(1.2, 4.0)
+        # resonance peak |L(j wr)| ~ g a / (2 zeta wr) placed between 1.1 and 3
+        zeta = g * a / (2 * wr * rng.uniform(1.1, 3.0))
+        parts = [control.tf([1.0], [1.0, a]), control.tf([1.0], [1 / wr**2, 2 * zeta / wr, 1])]
+        n = 3
+        while n < order:
+            p = rng.uniform(50, 1e4)
+            parts.append(control.tf([1.0], [1 / p, 1]))
+            n += 1
+        sys_ = control.ss(parts[0])
+        for part in parts[1:]:
+            sys_ = control.series(sys_, control.ss(part))
+        sys_ = g * a * sys_
+        Acl = sys_.A - sys_.B @ sys_.C / (1 + sys_.D[0, 0])
+        if sys_.nstates == order and np.all(np.linalg.eigvals(Acl).real < 0):
+            return sys_
+
+
+def shortcut_margin(L) -> tuple[float, str]:
+    """Smallest ``pm / wgc`` from python-control; FRD fallback where its polynomial method fails."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        gm, pm, sm, wpc, wgc, wms = control.stability_margins(L, returnall=True)
+        try:
+            gm, pm, sm, wpc, wgc, wms = control.stability_margins(L, returnall=True)
+            how = "tf"
+        except Exception:  # noqa: BLE001 - high orders overflow its polynomial method
+            w = np.logspace(-3, 5, 20000)
+            gm, pm, sm, wpc, wgc, wms = control.stability_margins(control.frd(L, w), returnall=True)
+            how = "frd"
     pm, wgc = np.atleast_1d(pm), np.atleast_1d(wgc)
     vals = [math.radians(p) / w for p, w in zip(pm, wgc) if w > 0 and p > 0]
-    return min(vals) if vals else math.inf
+    return (min(vals) if vals else math.inf), how
 
 
 def main() -> None:
@@ -105,17 +142,24 @@ def main() -> None:
     args = ap.parse_args()
     rng = np.random.default_rng(args.seed)
     orders = np.linspace(4, 40, args.loops).round().astype(int)
-    t_ours, t_short, wrong, confirmed, rows = [], [], 0, 0, []
+    t_ours, t_short, wrong, confirmed, rows, fallbacks = [], [], 0, 0, [], 0
     for i, n in enumerate(orders):
-        L = random_loop(rng, int(n)) if i % 2 == 0 else random_unstable_family_loop(rng, max(int(n), 7))
+        kind = i % 3
+        if kind == 0:
+            L = random_loop(rng, int(n))
+        elif kind == 1:
+            L = random_unstable_family_loop(rng, max(int(n), 7))
+        else:
+            L = random_resonant_loop(rng, int(n))
         t0 = time.perf_counter()
         ours = delay_margin(L).margin
         t_ours.append(time.perf_counter() - t0)
         t0 = time.perf_counter()
         try:
-            short = shortcut_margin(L)
+            short, how = shortcut_margin(L)
         except Exception:  # noqa: BLE001 - a failure of the baseline counts as wrong
-            short = math.nan
+            short, how = math.nan, "failed"
+        fallbacks += how != "tf"
         t_short.append(time.perf_counter() - t0)
         if math.isfinite(ours):
             A, B, C = np.asarray(L.A), np.asarray(L.B), np.asarray(L.C)
@@ -141,6 +185,11 @@ def main() -> None:
           f"ratio synth/shortcut: {mo / ms:.2f}")
     print(f"synth margin confirmed by characteristic roots at 0.99x / 1.01x: {confirmed}/{len(rows)}")
     print(f"shortcut wrong (relative error > 1e-3 or failed): {wrong}/{len(rows)} ({100 * wrong / len(rows):.0f} %)")
+    print(f"python-control's polynomial method failed on {fallbacks}/{len(rows)} loops "
+          "(its FRD version on 20000 frequencies was used there)")
+    for kind, label in ((0, "open-loop stable"), (1, "open-loop unstable acrobot"), (2, "resonant, several crossovers")):
+        sub = rows[kind::3]
+        print(f"  {label:30s}: shortcut wrong {sum(r[4] for r in sub)}/{len(sub)}")
 
 
 if __name__ == "__main__":

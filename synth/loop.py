@@ -285,13 +285,15 @@ def as_loop(L: SystemLike, name: str = "loop") -> Loop:
     if isinstance(L, Loop):
         return L
     r = as_rational(L, name)
-    d = r.high_frequency_gain
+    A, B, C, dd = _balanced_realization(r)
+    # L(inf) from the realization's feedthrough (exact), not from coefficients that a
+    # state-space-to-polynomial conversion may have polluted with round-off
+    d = dd if r.ss is not None else r.high_frequency_gain
     if abs(d) >= 1.0:
         raise InvalidSystemError(
             f"{name} has |L(inf)| = {abs(d):.6g} >= 1: with any delay the closed loop is a neutral "
             "system with roots on or right of the imaginary axis at high frequency"
         )
-    A, B, C, dd = _balanced_realization(r)
     if r.ss is not None:
         poles, zeros, gain = _ss_zpk(control.StateSpace(A, B.reshape(-1, 1), C.reshape(1, -1), dd))
     else:
