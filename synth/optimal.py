@@ -204,14 +204,43 @@ class OptimalQ:
         """``P C`` (without the delay)."""
         return self.plant(s) * self.C(s, tau)
 
-    def error(self, s, tau: float | None = None) -> np.ndarray:
-        """``E = R - e^{-hs} N Q`` (``= R - e^{-hs} b Qm``; with ``tau``: the rolled-off Q)."""
+    def error(self, s, tau: float | None = None, delay: float | None = None) -> np.ndarray:
+        """``E = R - e^{-hs} N Q`` (``= R - e^{-hs} b Qm``; with ``tau``: the rolled-off Q).
+
+        ``delay`` evaluates the error with another loop delay than the design
+        delay ``h`` (the controller stays the one designed for ``h``).
+        """
         ob = self.problem.one_block
         s = np.asarray(s, dtype=complex)
         qm = self.q_inner(s)
         if tau is not None:
             qm = qm / (tau * s + 1.0) ** 2
-        return ob.R(s) - np.exp(-self.h * s) * ob.blaschke(s) * qm
+        hd = self.h if delay is None else float(delay)
+        return ob.R(s) - np.exp(-hd * s) * ob.blaschke(s) * qm
+
+    def closed_loop_unstable_count(self, delay: float, tau: float = 1e-3) -> int:
+        """Closed-loop poles in the right half plane of the plant with the rolled-off optimal controller.
+
+        With the coprime factors, ``1 + Po Co e^{-h's} = (1 - E_{h'}(s)) / (Wo D)``
+        where ``E_{h'} = R - e^{-h's} N Q`` and ``Wo``, ``D`` have no zeros in
+        the right half plane other than ``D``'s zeros at the plant's poles, which
+        cancel.  So the unstable closed-loop poles at delay ``h'`` are the right-half-
+        plane zeros of ``1 - E_{h'}``, counted exactly by the argument principle
+        (:func:`rhp_zero_count`; ``1 - E -> 1 - R(inf)`` uniformly there because
+        the roll-off makes ``Q`` strictly proper).
+
+        Parameters
+        ----------
+        delay : float
+            Loop delay ``h' >= 0`` (s).
+        tau : float
+            Roll-off of the controller, ``C_opt / (tau s + 1)^2`` (the target of the reductions).
+        """
+        hd = float(delay)
+        if not math.isfinite(hd) or hd < 0:
+            raise InvalidSystemError(f"delay must be finite and >= 0, got {delay!r}")
+        limit = complex(1.0 - self.problem.one_block.R(np.array([1e12j]))[0])
+        return rhp_zero_count(lambda s: 1.0 - self.error(s, tau=tau, delay=hd), limit)
 
     # ------------------------------------------------------------------ validation
     def default_grid(self, points: int = 4000) -> np.ndarray:

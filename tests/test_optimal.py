@@ -72,3 +72,37 @@ def test_errors():
         optimal_q(1.281, dh=5.0)
     with pytest.raises(SynthError):
         optimal_q(strong_problem(1.281), level=1e-9)
+
+
+def test_argument_principle_count_matches_exact_delay_analysis():
+    # A rational delayed loop, where the exact analysis knows the answer: the unstable roots of
+    # 1 + L e^{-hs} are the RHP zeros of g = (den + num e^{-hs}) / (s + 1)^n, analytic in the RHP.
+    import control
+    from synth.analysis import stability_intervals
+    from synth.optimal import rhp_zero_count
+    from synth.plants import paper_plant
+
+    P = paper_plant(1.281)
+    eps = 1e-3
+    C = control.tf(1.09 * 0.6258 * np.polymul([1, 14.6], np.polymul([1, 2.24], [1, 6.101])),
+                   np.polymul([1, 1.281], np.polymul([eps, 1], [eps, 1])))
+    L = P * C
+    num, den = L.num[0][0], L.den[0][0]
+    n = len(den) - 1
+    iv = stability_intervals(L, 0.5)
+    for h in (0.0, 0.1, 0.2, 0.4):
+        def g(s, h=h):
+            return (np.polyval(den, s) + np.polyval(num, s) * np.exp(-h * s)) / (s + 1.0) ** n
+        count = rhp_zero_count(g, complex(den[0]))
+        assert count == iv.unstable_count(h), h
+
+
+def test_infinite_dimensional_optimal_loop_is_unstable_at_small_delays():
+    # the paper's observation, on the optimal controller itself (rolled off, no reduction)
+    from synth.optimal import optimal_q
+
+    opt = optimal_q(1.281)
+    assert opt.closed_loop_unstable_count(0.0) == 2
+    assert opt.closed_loop_unstable_count(0.05) == 2
+    assert opt.closed_loop_unstable_count(0.13) == 0
+    assert opt.closed_loop_unstable_count(0.15) == 0

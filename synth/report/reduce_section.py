@@ -65,6 +65,25 @@ def bode_figure(res: ReductionResult, high: int | None = None, low: int = 3):
     return fig
 
 
+INF_STEP = 0.0025  # delay grid of the infinite-dimensional check (s)
+INF_MAX = 0.2
+
+
+def _sampled_intervals(grid, counts) -> list[list[float]]:
+    """Runs of consecutive grid delays with no unstable pole, as [first, last] pairs."""
+    out, start = [], None
+    for h, c in zip(grid, counts):
+        if c == 0 and start is None:
+            start = float(h)
+        if c != 0 and start is not None:
+            out.append([start, prev])
+            start = None
+        prev = float(h)
+    if start is not None:
+        out.append([start, prev])
+    return out
+
+
 def build(ctx: ReportContext) -> SectionResult:
     ctx.progress("reduce: optimal Q and reductions, orders 1..13")
     res = reduce_optimal(Z, range(1, 14), "fit")
@@ -91,6 +110,14 @@ def build(ctx: ReportContext) -> SectionResult:
                 if best else "none")
     iv13 = ", ".join(f"({x:.4f}, {y:.4f})" for x, y in e13.intervals) or "none"
     iv3 = ", ".join(f"({x:.4f}, {y:.4f})" for x, y in e3.intervals) or "none"
+    ctx.progress("reduce: stability of the infinite-dimensional loop over delay (argument principle)")
+    inf_grid = np.round(np.arange(0.0, INF_MAX + 1e-12, INF_STEP), 6)
+    inf_all = [opt.closed_loop_unstable_count(hd, tau=res.tau) for hd in inf_grid]
+    inf_intervals = _sampled_intervals(inf_grid, inf_all)
+    inf_iv = ", ".join(f"[{a:.4f}, {b:.4f}]" for a, b in inf_intervals) or "no sampled delay"
+    probe = [0.0, 0.05, 0.1, 0.12, 0.15, 0.17]
+    inf_delays = ", ".join(f"{hd:g}" for hd in probe)
+    inf_counts = ", ".join(str(inf_all[int(round(hd / INF_STEP))]) for hd in probe)
     md = f"""
 The exact optimal Q (DESIGN 2.3) at z = {Z}: h_max(1) = {opt.h_max:.6f} s, design delay
 h = h_max - {opt.dh:g} = {opt.h:.6f} s, gamma_h = {opt.gamma:.6f}. The optimal error
@@ -118,8 +145,11 @@ margin of k C subject to ||S|| <= 100.
 **The paper's 13th-order observation.** Our 13th-order reduction is unstable at zero and small delays;
 its stable delay intervals are {iv13} (paper: about (0.1, 0.17), unstable below 0.1). The same happens at
 every order from 3 up: the faithful reductions of the optimal controller ({iv3} at order 3) are
-stable on a window below h_max and unstable at small delays. We read this as a property of the optimal
-controller rather than of the reduction (not yet checked on the infinite-dimensional loop itself): it
+stable on a window below h_max and unstable at small delays. This is a property of the optimal
+controller, not of the reduction: the infinite-dimensional loop with the rolled-off optimal controller
+C_opt/(tau s+1)^2 (no approximation) has {inf_counts} unstable closed-loop poles at the delays
+{inf_delays} s (right-half-plane zeros of 1 - E_h', counted by the argument principle at each delay),
+so, sampled every {INF_STEP:g} s on [0, {INF_MAX:g}], it is stable for h' in {inf_iv}. It
 is designed for the single delay h = {opt.h:.4f} s, where the
 error R - e^(-hs) N Q is all-pass with gain {opt.gamma:.4f}; at a smaller delay h' the error
 R - e^(-h's) N Q_opt is no longer bounded by 1 and the loop loses stability. So h_max is not a delay
@@ -136,6 +166,8 @@ its delay margin is {fmt(e3.tuned.delay_margin if e3.tuned else None)} s. Best s
 found here: {best_txt}, verified by the exact analysis.
 """
     numbers = {
+        "infinite_dimensional_stable_delays": inf_intervals,
+        "infinite_dimensional_counts": dict(zip([float(h) for h in inf_grid], inf_all)),
         "z": Z, "h_max": opt.h_max, "h": opt.h, "dh": opt.dh, "gamma_h": opt.gamma,
         "allpass_residual": opt.allpass_residual(), "rhp_zeros_of_f": opt.rhp_zeros_of_f(),
         "tau": res.tau, "rolled_off_level": res.rolled_off_level, "band": list(res.band),
