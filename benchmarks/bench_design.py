@@ -6,16 +6,20 @@ Every margin printed is the exact, verified one (synth.design.verify_controller)
 
 synth: :func:`synth.design.design` (general stable controller, default starts) with
 the wall-time budget ``--budget``.  Columns: verified margin, ||S||_inf, wall time
-and the time at which the returned controller was found ("t best").
+and the time to 99 % of that margin ("t99": setup plus the starts up to the first
+that reached it).
 
 Baseline: scipy's differential evolution on the same parameterization
 (``make_parameterization(plant, "general", order)``: the same 2k+1 numbers, the
 same bounds of the log parameters; numerator coefficients within +-10x those of
 the paper's C3, resp. +-1000 when C3 is not representable), with the same exact
-verification as the objective (margin, minus ln(||S||/M) when over the bound, 1
-when unstable), for the same wall time as the synth run.  Columns: best verified
+verification as the objective (margin, minus ln(||S||/M) when over the bound,
+1 + the number of unstable closed-loop poles when unstable), for the same wall
+time as the synth run.  Its initial population holds synth's structured seeds
+(the paper's C3, 1.09 C3, Co1, the Nevanlinna-Pick controller, the reductions)
+beside a Latin hypercube; it restarts if the population converges early.  Columns: best verified
 margin meeting the bound, and the time DE needed to reach 99 % of synth's margin
-(">" the budget when it never did).  "time ratio" = that time / synth's "t best"
+(">" the budget when it never did).  "ratio" = that time / synth's "t99"
 (how much longer DE needs for the same margin; a lower bound when it never got
 there).
 """
@@ -45,6 +49,18 @@ TARGETS = {  # name: (z, order, M, target margin or None)
     "z1.7321-o3": (1.7321, 3, None, 0.141),
 }
 QUICK = ["nobound", "M20", "M13", "M12", "M11", "M10", "M9", "M8", "M7", "M6", "z1.7321-o2", "z1.7321-o3"]
+
+
+def synth_seeds(P, order):
+    """The structured seeds synth starts from (paper's controllers, Nevanlinna-Pick, reductions)."""
+    from synth.design.engine import _reduction_seeds
+    from synth.sensitivity_bound import min_sensitivity
+
+    out = list(paper_seeds(P))
+    nps = min_sensitivity(P, rtol=0.01)
+    if nps.controller is not None and nps.controller_stable:
+        out.append(("Nevanlinna-Pick", nps.controller))
+    return out + _reduction_seeds(P, order)
 
 
 class _Budget(Exception):
@@ -81,12 +97,24 @@ def de_baseline(z, order, M, budget, target, seed=0):
                 best["t_target"] = time.perf_counter() - t0
         return -v.delay_margin + pen
 
+    # the initial population holds synth's structured seeds (those representable in the
+    # bounds) beside a Latin hypercube: the baseline starts from the same information
+    seeds = [par.from_controller(C) for _, C in synth_seeds(P, order)]
+    seeds = [x for x in seeds if x is not None and np.all(x >= lb) and np.all(x <= ub)]
     restart = 0
     while time.perf_counter() - t0 < budget:
         # restarted with a new seed if the population converges before the budget is used
+        rng = np.random.default_rng(1000 * seed + restart)
+        n, npop = par.size, 15 * par.size
+        cut = (np.arange(npop)[:, None] + rng.random((npop, n))) / npop
+        for j in range(n):
+            cut[:, j] = cut[rng.permutation(npop), j]
+        pop = lb + cut * (ub - lb)
+        if restart == 0 and seeds:
+            pop[:len(seeds)] = np.array(seeds)[:npop]
         try:
             sopt.differential_evolution(f, list(zip(lb, ub)), seed=1000 * seed + restart, maxiter=100000,
-                                        popsize=15, polish=False, init="latinhypercube", tol=0)
+                                        polish=False, init=pop, tol=0)
         except _Budget:
             break
         restart += 1
@@ -106,7 +134,7 @@ def main(argv=None):
     if args.cases:
         names = args.cases.split(",")
     head = (f"{'case':11s} {'z':>6s} {'ord':>3s} {'M':>5s} {'target':>6s} | {'synth DM':>8s} {'||S||':>9s} "
-            f"{'status':>8s} {'time':>5s} {'t best':>6s} | {'DE DM':>8s} {'DE t99':>7s} | {'ratio':>6s}")
+            f"{'status':>8s} {'time':>5s} {'t99':>6s} | {'DE DM':>8s} {'DE t99':>7s} | {'ratio':>6s}")
     print(head)
     print("-" * len(head))
     times = []
@@ -116,7 +144,15 @@ def main(argv=None):
             r = design(paper_plant(z), order=order, max_sensitivity=M, starts=args.starts, seed=run,
                        time_limit=args.budget, start_time_limit=args.budget / 3)
             times.append(r.wall_time)
-            t_best = r.stats.get("time_to_best", r.wall_time)
+            # synth's time to 99 % of its final margin: setup plus the starts up to the first
+            # one that met the bound with that margin
+            setup = r.wall_time - sum(st.time for st in r.starts)
+            t_best, acc = r.wall_time, setup
+            for st in r.starts:
+                acc += st.time
+                if st.status == "ok" and st.delay_margin >= 0.99 * r.delay_margin:
+                    t_best = acc
+                    break
             if args.no_baseline:
                 dm_de, t99, t_de = math.nan, math.nan, math.nan
             else:

@@ -76,13 +76,40 @@ def test_general_order3_no_bound_beats_paper():
     assert d["ko"] == 1.0 and len(d["controller"]["den"]) == 4
 
 
-def test_bound_is_met_and_verified():
-    # starts: C3 (||S|| = 741, bound not met) and 1.09 C3 (26.5, feasible); the bound must hold exactly
-    res = design(P1281, order=3, max_sensitivity=30.0, starts=2, time_limit=16, start_time_limit=8)
+def test_bound_13_reaches_target_and_verifies():
+    # issue-5 target at ||S|| <= 13 (>= 0.19); one start (the Nevanlinna-Pick controller,
+    # ||S|| = 5.68, margin 0.017) must climb along the bound, which must hold exactly
+    res = design(P1281, order=3, max_sensitivity=13.0, starts=1, time_limit=40, start_time_limit=40)
     assert res.status == "verified"
-    assert res.peak_sensitivity <= 30.0
-    assert res.delay_margin > 0.149  # at least 1.09 C3's margin
-    _reverify(P1281, res, 30.0)
+    assert res.best_seed == "Nevanlinna-Pick"
+    assert res.peak_sensitivity <= 13.0
+    assert res.peak_sensitivity > 12.9  # the bound is active at the optimum
+    assert res.delay_margin >= 0.19
+    _reverify(P1281, res, 13.0)
+
+
+def test_level_frequencies_and_narrow_peaks():
+    # S = den / (den + num) of a loop with a lightly damped resonance: the level crossings must
+    # satisfy |S| = level (checked by evaluating S), and the peak finder must find the Hamiltonian
+    # peak although the grid is far too coarse to resolve it
+    from synth.design.refine import level_frequencies, sensitivity_peaks
+
+    P = control.tf([1.0], [1.0, 0.002, 1.0])  # resonance at 1 rad/s, relative width 1e-3
+    C = control.tf([0.05], [1.0])
+    L = series(P, C)
+    num, den = L.num, L.den
+    S = lambda w: np.abs(np.polyval(den, 1j * w) / np.polyval(np.polyadd(den, num), 1j * w))
+    ps = peak_sensitivity(L)
+    level = 0.5 * ps.peak
+    wl = level_frequencies(num, den, level)
+    assert len(wl) == 2
+    assert np.allclose(S(wl), level, rtol=1e-8)
+    grid = np.logspace(-2, 2, 41)  # 10 points per decade: misses the resonance
+    assert S(grid).max() < 0.5 * ps.peak
+    pk = sensitivity_peaks(S, grid, level, list(wl))
+    assert len(pk) == 1
+    assert pk[0][1] == pytest.approx(ps.peak, rel=1e-8)
+    assert pk[0][0] == pytest.approx(ps.frequency, rel=1e-6)
 
 
 def test_infeasible_bound_raises():

@@ -28,12 +28,34 @@ found by the exact analysis at the current point becomes a decision variable
 where ``psi_k`` is ``pi + atan2`` on a branch centred at its current value
 (the branch cut, ``L(jw_k) = -1``, is excluded by nominal stability).  This is
 exact, not gridded, for the crossovers that exist.  New crossovers can only
-appear through a local extremum of ``|L|`` passing through 1, so each local
-maximum below 1 (minimum above 1) on a dense grid gets a guard row keeping it
-on its side (``|L| <= 0.98``, resp. ``>= 1.02``, or half its current
-distance).  The sensitivity bound is gridded, ``|1 + L(jw)|^2 >= 1/M^2``, on the
-frequencies where ``|S| > M/3`` plus every exact peak found so far (adaptive
-refinement: the exact ``||S||_inf`` of each candidate adds its peak frequency).
+appear through a local extremum of ``|L|`` passing through 1, so
+
+* each local maximum of ``|L|`` below 1 (minimum above 1) becomes a *tracked
+  extremum*: a frequency variable ``u_k`` with ``d ln|L|^2 / d ln w = 0`` at
+  ``u_k`` and ``|L(j u_k)| <= max(0.98, (1 + |L|)/2)`` (resp. ``>=
+  min(1.02, (1 + |L|)/2)``): exact to first order however sharp the extremum
+  (an extremum that vanishes along the step makes that row infeasible; the
+  solve is then repeated without the tracked extrema);
+* an extremum that does not exist yet (it is born from an inflection, and
+  that is how the optimizer slipped a new crossover pair between grid points)
+  is caught by *side guards*: every grid frequency outside the crossover boxes
+  where ``|L|`` is within a factor 1.5 of 1 and the phase would destabilize
+  within ``2 tau`` (``psi(w) < 2 w tau``) keeps ``|L|`` on its side of 1 by
+  half its distance (at most 2 %).
+
+The sensitivity bound is a semi-infinite constraint handled the same way (local
+reduction): every local maximum of ``|S|`` above ``M/2``, found exactly (the
+level crossings ``|S| = M/2`` are the imaginary roots of an even polynomial,
+so narrow resonances between grid points are not missed, then a bounded
+scalar search), is a *tracked peak*: a frequency variable ``v_k`` with
+``d ln|1+L|^2 / d ln w = 0`` and ``|1 + L(j v_k)|^2 >= 1/M^2``.  Grid rows
+``|1 + L(jw)|^2 >= 1/M^2`` where ``|S| > M/3`` plus every exact peak found so
+far back it up.  (With grid rows only, IPOPT moved sharp peaks between the
+rows and every step that raised the margin broke the exact bound; with guards
+on grid extrema only, new crossover pairs slipped between grid points.  Either
+way the bounded designs stalled near 0.145-0.15 at ``M = 13``; with tracked
+peaks and extrema one start from the Nevanlinna-Pick controller reaches
+0.2059 there.)
 
 Nominal stability is imposed smoothly and exactly: the closed-loop
 characteristic polynomial ``phi(s; x)`` (in ``sigma = s / w0``, monic) must equal
@@ -49,17 +71,30 @@ those of the current point, and the step is limited by a trust region on
 frequencies.  After every solve the candidate is checked by the exact
 analysis (:mod:`synth.analysis`): the delay margin from the exact crossovers
 and ``||S||_inf`` by the Hamiltonian method.  The step is accepted only if the
-exact figures improve (lexicographically: first the bound violation
-``max(0, ln(||S||/M))``, then the margin); the radius then grows, otherwise it
-halves.  So the gridded pieces can lie without harm: where they lied the
-exact check rejects the step, the points are added (sensitivity peaks), new
-crossovers enter the tracked set, and the solve is repeated.
+exact figures improve: a point meeting the bound beats one that does not;
+among points meeting it the margin decides; over the bound the exact penalty
+``margin - 3 ln(||S|| / M)`` decides (its weight exceeds the measured
+trade-off slope ``d margin / d ln M``, about 0.3 s, so buying feasibility with
+margin is accepted; with weight 0.3 the continuation from an infeasible point
+stalled).  From an infeasible point the NLP asks for
+``max(M, 0.7 ||S||)`` first (continuation).  The radius grows by 1.5 on
+acceptance and halves on rejection; a start ends when the NLP, solved from a
+point meeting the bound, predicts no gain (a KKT point at the exact
+figures), when the radius falls below 1e-4, or on its time budget.  So the
+gridded pieces can lie without harm: where they lied the exact check rejects
+the step, and the next round tracks the new peaks, extrema and crossovers.
 
-Multistart seeds: the paper's ``C3``, ``1.09 C3`` and ``Co1`` when the plant
-is of the acrobot family, the Nevanlinna-Pick controller
-(:func:`synth.sensitivity_bound.min_sensitivity`), user seeds, reductions
-(hook: ``synth.reduce.seed_controllers(plant, order)``), then random
-perturbations of those (``seed``), or random points made stabilizing by a
+Multistart: the seeds are the paper's ``C3``, ``1.09 C3`` and ``Co1`` when
+the plant is of the acrobot family, the Nevanlinna-Pick controller
+(:func:`synth.sensitivity_bound.min_sensitivity`), user seeds and the reduced
+optimal controllers of :func:`synth.reduce.seeds_for_design` (orders ``k`` and
+``k - 1``, acrobot family; imported lazily, absent is fine), ordered by the
+exact merit.  Starts: the best seed; with a bound, a *homotopy in M* from that
+seed (maximize under ``1.6 M``, then tighten geometrically to ``M`` in 5
+levels, each level starting from the previous solution: it reaches better
+optima below ``M = 10`` than a direct run, e.g. 0.098 against 0.073 at
+``M = 8``); the other seeds; then basin hops (perturbations of the best point
+so far, drawn with ``seed``), or random points made stabilizing by a
 phase-one solve of the pole equalities when no structured seed fits.
 
 Verification and infeasibility

@@ -34,9 +34,10 @@ class Verification:
     delay_margin : float
         Exact delay margin (s); 0 when unstable at zero delay.
     intervals : tuple of (float, float)
-        Delay intervals of stability in ``[0, horizon]``.
+        Delay intervals of stability in ``[0, horizon]`` (empty when the loop
+        is unstable at zero delay).
     horizon : float
-        Horizon of ``intervals``.
+        Horizon of ``intervals`` (0 when they were not computed).
     peak_sensitivity : float
         ``||S||_inf`` at zero delay (inf if unstable).
     max_sensitivity : float or None
@@ -101,9 +102,15 @@ def verify_controller(plant: SystemLike, controller: SystemLike, max_sensitivity
     except InvalidSystemError as exc:
         return Verification(poles, c_stable, False, 0.0, (), 0.0, math.inf, max_sensitivity, False, str(exc))
     margin = float(dm.margin)
-    horizon = 2.0 * margin if math.isfinite(margin) and margin > 0 else 1.0
-    ivs = stability_intervals(L, horizon)
-    intervals = tuple((float(iv.lower), float(iv.upper)) for iv in ivs.intervals)
+    if dm.stable_at_zero:
+        horizon = 2.0 * margin if math.isfinite(margin) and margin > 0 else 1.0
+        ivs = stability_intervals(L, horizon)
+        intervals = tuple((float(iv.lower), float(iv.upper)) for iv in ivs.intervals)
+    else:
+        # not needed to reject the controller, and the interval count grows with
+        # horizon x crossover frequency (a random controller with a crossover near
+        # 1e8 rad/s took 30 s for a horizon of 1 s)
+        horizon, intervals = 0.0, ()
     ps = peak_sensitivity(L) if dm.stable_at_zero else None
     peak = float(ps.peak) if ps is not None else math.inf
     reasons = []
