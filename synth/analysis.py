@@ -37,6 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.optimize as sopt
 
+from .checks import nonnegative
 from .errors import InvalidSystemError, SolverError
 from .loop import Loop, as_loop
 from .lti import SystemLike
@@ -285,7 +286,7 @@ def delay_margin(L: SystemLike, delay: float = 0.0) -> DelayMarginResult:
     >>> round(delay_margin(control.tf([2.0], [1.0, 1.0])).margin, 6)  # (pi - atan(sqrt 3)) / sqrt 3
     1.2092
     """
-    theta = _check_delay(delay, "delay")
+    theta = nonnegative(delay, "delay")
     loop = as_loop(L)
     crossings = _crossings(loop)
     n0 = loop.unstable_count()
@@ -308,16 +309,6 @@ def delay_margin(L: SystemLike, delay: float = 0.0) -> DelayMarginResult:
         return DelayMarginResult(math.inf, True, 0, crossings, None)
     h_next, w_next = min(later)
     return DelayMarginResult(h_next - theta, True, 0, crossings, w_next)
-
-
-def _check_delay(value, name: str) -> float:
-    try:
-        h = float(value)
-    except (TypeError, ValueError):
-        raise InvalidSystemError(f"{name} must be a number, got {value!r}") from None
-    if not math.isfinite(h) or h < 0:
-        raise InvalidSystemError(f"{name} must be finite and >= 0, got {value!r}")
-    return h
 
 
 def _events(crossings: tuple[Crossing, ...], h_max: float) -> list[tuple[float, float, int]]:
@@ -349,7 +340,7 @@ def stability_intervals(L: SystemLike, h_max: float) -> StabilityIntervals:
         Intervals found by counting right-half-plane roots from ``h = 0``
         through every exact switching delay.
     """
-    h_max = _check_delay(h_max, "h_max")
+    h_max = nonnegative(h_max, "h_max")
     loop = as_loop(L)
     crossings = _crossings(loop)
     n0 = loop.unstable_count()
@@ -513,7 +504,7 @@ def peak_sensitivity(L: SystemLike, delay: float = 0.0) -> PeakSensitivity:
         delay's phase) refined by bounded scalar optimization at every local
         maximum.  ``peak = inf`` when the closed loop is unstable.
     """
-    h = _check_delay(delay, "delay")
+    h = nonnegative(delay, "delay")
     loop = as_loop(L)
     if h == 0.0:
         if loop.unstable_count() > 0:
@@ -548,7 +539,7 @@ def encirclements(L: SystemLike, delay: float = 0.0) -> int:
         When ``L`` has poles on the imaginary axis (the contour would need
         indentations) or the curve passes through ``-1``.
     """
-    h = _check_delay(delay, "delay")
+    h = nonnegative(delay, "delay")
     loop = as_loop(L)
     wl, wh = loop.frequency_scale
     if np.any(np.abs(loop.poles.real) <= 1e-12 * max(wh, 1.0)):

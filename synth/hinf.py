@@ -96,6 +96,7 @@ import numpy as np
 import scipy.linalg as sla
 from scipy.optimize import brentq
 
+from .checks import nonnegative, positive
 from .errors import InvalidSystemError, SolverError, SynthError
 from .lti import SystemLike, as_rational
 
@@ -637,23 +638,11 @@ class GammaResult:
 
 
 def _check_level(level: float) -> float:
-    try:
-        level = float(level)
-    except (TypeError, ValueError):
-        raise SynthError(f"level must be a number, got {level!r}") from None
-    if not math.isfinite(level) or level <= 0:
-        raise SynthError(f"level must be a positive finite number, got {level!r}")
-    return level
+    return positive(level, "level")
 
 
 def _check_h(h: float) -> float:
-    try:
-        h = float(h)
-    except (TypeError, ValueError):
-        raise SynthError(f"delay h must be a number, got {h!r}") from None
-    if not math.isfinite(h) or h < 0:
-        raise SynthError(f"delay h must be finite and >= 0, got {h!r}")
-    return h
+    return nonnegative(h, "delay h")
 
 
 def _status(P: OneBlockProblem, level: float):

@@ -41,6 +41,7 @@ import control
 import numpy as np
 
 from . import hinf
+from .checks import nonnegative
 from .errors import InvalidSystemError, SolverError, SynthError
 from .strong import StrongProblem, strong_problem
 
@@ -236,9 +237,7 @@ class OptimalQ:
         tau : float
             Roll-off of the controller, ``C_opt / (tau s + 1)^2`` (the target of the reductions).
         """
-        hd = float(delay)
-        if not math.isfinite(hd) or hd < 0:
-            raise InvalidSystemError(f"delay must be finite and >= 0, got {delay!r}")
+        hd = nonnegative(delay, "delay")
         limit = complex(1.0 - self.problem.one_block.R(np.array([1e12j]))[0])
         return rhp_zero_count(lambda s: 1.0 - self.error(s, tau=tau, delay=hd), limit)
 
