@@ -22,6 +22,7 @@ __all__ = ["DesignResult", "StartRecord", "design", "paper_seeds"]
 PENALTY = 3.0
 HOMOTOPY_RATIO = 1.6   # the homotopy start's first bound, relative to M
 HOMOTOPY_LEVELS = 5    # bounds on its geometric path down to M (M included)
+HOMOTOPY_ROUNDS = 12   # trust-region rounds at each intermediate bound
 
 
 @dataclass(frozen=True)
@@ -529,7 +530,10 @@ def design(
             left = budget - (time.perf_counter() - t0)
             if left <= 0 or not res.stable:
                 break
-            r, nr = prob.run(res.x, max_rounds=max_rounds, time_limit=left / (len(levels) - j))
+            last = j == len(levels) - 1
+            # intermediate levels only carry the point along: a few rounds each
+            r, nr = prob.run(res.x, max_rounds=max_rounds if last else min(max_rounds, HOMOTOPY_ROUNDS),
+                             time_limit=left if last else left / (len(levels) - j))
             rounds += nr
             res = r
         prob.M = M
