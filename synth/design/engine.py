@@ -76,7 +76,9 @@ class DesignResult:
     verification : Verification or None
         The exact checks of the returned controller.
     stats : dict
-        Solver statistics (IPOPT iterations, NLP solves, rounds).
+        Solver statistics: NLP solves, IPOPT iterations, starts run, number
+        of parameters, and ``time_to_best`` (s from the call to the end of the
+        start that produced the returned controller).
     wall_time : float
         Seconds.
     """
@@ -403,8 +405,9 @@ def design(
     max_sensitivity : float, optional
         Bound ``M`` on ``||S||_inf`` at zero delay.
     starts : int
-        Number of starts (the structured seeds first, then random
-        perturbations of them drawn with ``seed``).
+        Number of starts: the best seed, the homotopy in ``M`` from it (with
+        a bound), the other seeds, then basin hops around the best point
+        (random, drawn with ``seed``); see :mod:`synth.design`.
     seed : int
         Seed of the random draws.
     strictly_proper : bool
@@ -412,7 +415,8 @@ def design(
     extra_seeds : sequence of (name, controller)
         More seed controllers (stable; mapped into the parameterization).
     time_limit, start_time_limit : float
-        Wall-time budgets (s) of the whole design and of one start.
+        Wall-time budgets (s) of the whole design and of one start (twice
+        that for the homotopy start).
     max_rounds : int
         Trust-region rounds per start.
     eps : float
