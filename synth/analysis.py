@@ -31,6 +31,7 @@ norm of a transfer function matrix", Systems & Control Letters 14 (1990).
 
 from __future__ import annotations
 
+import heapq
 import math
 from dataclasses import dataclass
 
@@ -162,14 +163,23 @@ class StabilityIntervals:
     unstable_poles_at_zero : int
         Unstable closed-loop poles at ``h = 0``.
     switches : tuple of (float, float, int)
-        Every crossing event ``(delay, frequency, change)`` in the horizon,
-        ``change = +2`` (a pair enters the right half plane) or ``-2``.
+        The crossing events ``(delay, frequency, change)`` walked through,
+        ``change = +2`` (a pair enters the right half plane) or ``-2``: every
+        event in the horizon when ``switches_complete``, otherwise those up to
+        the delay after which the loop can no longer become stable before
+        ``h_max`` (the intervals are complete either way).
+    crossings : tuple of Crossing
+        The gain crossovers the events come from.
+    switches_complete : bool
+        Whether ``switches`` lists every event up to ``h_max``.
     """
 
     intervals: tuple[DelayInterval, ...]
     h_max: float
     unstable_poles_at_zero: int
     switches: tuple[tuple[float, float, int], ...]
+    crossings: tuple[Crossing, ...] = ()
+    switches_complete: bool = True
 
     def is_stable(self, h: float) -> bool:
         """Whether the loop is stable at delay ``h`` (``0 <= h <= h_max``)."""
@@ -178,12 +188,8 @@ class StabilityIntervals:
         )
 
     def unstable_count(self, h: float) -> int:
-        """Closed-loop poles in the right half plane at delay ``h`` (not at a switch)."""
-        n = self.unstable_poles_at_zero
-        for delay, _, change in self.switches:
-            if delay <= h:
-                n += change
-        return n
+        """Closed-loop poles in the right half plane at delay ``h`` (not at a switch), in closed form."""
+        return _unstable_count(self.unstable_poles_at_zero, self.crossings, h)
 
     def to_dict(self) -> dict:
         return {
@@ -191,6 +197,7 @@ class StabilityIntervals:
             "unstable_poles_at_zero": self.unstable_poles_at_zero,
             "intervals": [[iv.lower, iv.upper] for iv in self.intervals],
             "switches": [{"delay": d, "frequency": w, "change": c} for d, w, c in self.switches],
+            "switches_complete": self.switches_complete,
         }
 
 
@@ -298,30 +305,27 @@ def delay_margin(L: SystemLike, delay: float = 0.0) -> DelayMarginResult:
             return DelayMarginResult(math.inf, True, 0, crossings, None)
         first = min(destab, key=lambda c: c.delay)
         return DelayMarginResult(first.delay, True, 0, crossings, first.frequency)
-    # with a nominal delay: count roots at theta, then find the next crossing event
-    horizon = theta + max((c.period for c in crossings), default=0.0) + 1e-9
-    events = _events(crossings, horizon)
-    count = n0 + sum(ch for h, _, ch in events if h <= theta)
+    # with a nominal delay: count roots at theta in closed form, then the next crossing event
+    count = _unstable_count(n0, crossings, theta)
     if count > 0:
         return DelayMarginResult(0.0, False, count, crossings, None)
-    later = [(h, w) for h, w, ch in events if h > theta]
-    if not later:
+    nxt = [(c.delay + _events_up_to(c, theta) * c.period, c.frequency) for c in crossings]
+    if not nxt:
         return DelayMarginResult(math.inf, True, 0, crossings, None)
-    h_next, w_next = min(later)
-    return DelayMarginResult(h_next - theta, True, 0, crossings, w_next)
+    h_next, w_next = min(nxt)
+    return DelayMarginResult(float(h_next - theta), True, 0, crossings, w_next)
 
 
-def _events(crossings: tuple[Crossing, ...], h_max: float) -> list[tuple[float, float, int]]:
-    """Every crossing event ``(delay, frequency, +-2)`` with delay <= h_max, sorted."""
-    events: list[tuple[float, float, int]] = []
-    for c in crossings:
-        if c.delay > h_max:
-            continue
-        k_max = int(math.floor((h_max - c.delay) / c.period + 1e-12))
-        for k in range(k_max + 1):
-            events.append((float(c.delay + k * c.period), c.frequency, 2 * c.direction))
-    events.sort()
-    return events
+def _events_up_to(c: Crossing, h: float) -> int:
+    """How many times the roots ``+-j w_c`` have crossed at delays ``<= h``."""
+    if h < c.delay:
+        return 0
+    return int(math.floor((h - c.delay) / c.period + 1e-12)) + 1
+
+
+def _unstable_count(n0: int, crossings: tuple[Crossing, ...], h: float) -> int:
+    """Right-half-plane roots at delay ``h`` (not at a switch): ``n0 + 2 sum direction * crossings``."""
+    return n0 + sum(2 * c.direction * _events_up_to(c, h) for c in crossings)
 
 
 def stability_intervals(L: SystemLike, h_max: float) -> StabilityIntervals:
@@ -344,18 +348,30 @@ def stability_intervals(L: SystemLike, h_max: float) -> StabilityIntervals:
     loop = as_loop(L)
     crossings = _crossings(loop)
     n0 = loop.unstable_count()
-    events = _events(crossings, h_max)
+    stabilizing = [c for c in crossings if c.direction < 0]
+    # walk the crossing events in order of delay (one heap entry per crossover); stop once
+    # the stabilizing crossings left before h_max cannot bring the count back to zero, so a
+    # fast crossover (short period) never makes this enumerate millions of events
+    heap = [(c.delay, i) for i, c in enumerate(crossings) if c.delay <= h_max]
+    heapq.heapify(heap)
+    k_next = [1] * len(crossings)
+    events: list[tuple[float, float, int]] = []
     intervals: list[DelayInterval] = []
     count = n0
     start = 0.0 if n0 == 0 else None
-    i = 0
-    while i < len(events):
-        h = events[i][0]
+    complete = True
+    while heap:
+        h = heap[0][0]
         change = 0
-        j = i
-        while j < len(events) and events[j][0] - h <= 1e-12 * max(h, 1e-300):
-            change += events[j][2]
-            j += 1
+        while heap and heap[0][0] - h <= 1e-12 * max(h, 1e-300):
+            hh, i = heapq.heappop(heap)
+            c = crossings[i]
+            change += 2 * c.direction
+            events.append((float(hh), c.frequency, 2 * c.direction))
+            t_next = c.delay + k_next[i] * c.period
+            k_next[i] += 1
+            if t_next <= h_max * (1 + 1e-15):
+                heapq.heappush(heap, (t_next, i))
         new = count + change
         if new < 0:
             raise SolverError(
@@ -369,10 +385,14 @@ def stability_intervals(L: SystemLike, h_max: float) -> StabilityIntervals:
         elif count > 0 and new == 0:
             start = h
         count = new
-        i = j
+        if count > 0:
+            left = sum(2 * (_events_up_to(c, h_max) - _events_up_to(c, h)) for c in stabilizing)
+            if count > left:
+                complete = not heap
+                break
     if count == 0 and start is not None and (start < h_max or (start == 0.0 and h_max == 0.0)):
         intervals.append(DelayInterval(start, h_max))
-    return StabilityIntervals(tuple(intervals), h_max, n0, tuple(events))
+    return StabilityIntervals(tuple(intervals), h_max, n0, tuple(events), crossings, complete)
 
 
 def is_stable_with_delay(L: SystemLike, h: float) -> bool:

@@ -297,3 +297,16 @@ def test_bad_delay_arguments():
         peak_sensitivity(([1.0], [1.0, 1.0]), delay=-1.0)
     with pytest.raises(InvalidSystemError):
         stability_intervals(([1.0], [1.0, 1.0]), float("nan"))
+
+
+def test_fast_crossover_does_not_enumerate_every_event():
+    # L = k/(s + 1), k = 1e8: crossings every 2 pi / 1e8 s; the horizon of 1 s holds 1.6e7 of them
+    k = 1e8
+    w = math.sqrt(k * k - 1)
+    iv = stability_intervals(([k], [1.0, 1.0]), 1.0)
+    dm = (math.pi - math.atan(w)) / w
+    assert len(iv.intervals) == 1 and iv.intervals[0].upper == pytest.approx(dm, rel=1e-9)
+    assert len(iv.switches) < 10 and not iv.switches_complete
+    # the root count is still known in closed form anywhere in the horizon
+    h = 0.5
+    assert iv.unstable_count(h) == 2 * (math.floor((h - dm) / (2 * math.pi / w)) + 1)
