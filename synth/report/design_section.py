@@ -10,8 +10,8 @@ from .base import ReportContext, SectionResult, md_table
 # (label, z, order, M) of the designs in the table; small budgets keep `synth reproduce` quick
 CASES = (
     ("order 3, no bound", 1.281, 3, None),
-    ("order 3, ||S|| <= 20", 1.281, 3, 20.0),
-    ("order 3, ||S|| <= 13", 1.281, 3, 13.0),
+    ("order 3, ‖S‖∞ <= 20", 1.281, 3, 20.0),
+    ("order 3, ‖S‖∞ <= 13", 1.281, 3, 13.0),
     ("order 3, no bound", 1.7321, 3, None),
     ("order 2, no bound", 1.7321, 2, None),
 )
@@ -51,6 +51,6 @@ def build(ctx: ReportContext) -> SectionResult:
     md = (f"Exact delay margins (s) and peak sensitivities of stable controllers. The Nevanlinna-Pick "
           f"floor of ||S||_inf at z = 1.281 is {nps.bound:.4f}. Designed controllers are re-verified by "
           f"the exact analysis (controller poles, stability intervals, delay margin, ||S||_inf).\n\n"
-          + md_table(["controller", "z", "order", "bound M", "delay margin", "||S||_inf", "status"], rows))
+          + md_table(["controller", "z", "order", "bound M", "delay margin", "‖S‖∞", "status"], rows))
     numbers["sensitivity_floor"] = nps.bound
     return SectionResult("design", "Designed controllers versus the paper and the literature", md, [], numbers)

@@ -14,7 +14,7 @@ from .paths import problem_path
 BOUNDS = (6.0, 7.0, 8.5, 10.0, 13.0, 20.0, 40.0)
 ORDER = 3
 STARTS = 2
-TIME_LIMIT = 40.0
+TIME_LIMIT = 30.0
 
 
 def build(ctx: ReportContext) -> SectionResult:
