@@ -208,29 +208,7 @@ class VectorFit:
 
 def _vector_fit_once(s: np.ndarray, target: np.ndarray, order: int, *, weight: np.ndarray | None = None,
                band: tuple[float, float] | None = None, iterations: int = 30, proper: bool = True) -> VectorFit:
-    """Fit a stable rational function of ``order`` to samples ``target`` at points ``s``.
-
-    Vector fitting (Gustavsen and Semlyen 1999): Sanathanan-Koerner pole
-    relocation in a partial-fraction basis, real arithmetic, unstable poles
-    reflected at every step.
-
-    Parameters
-    ----------
-    s : array of complex
-        Sample points (``jw``).
-    target : array of complex
-        Values to fit.
-    order : int
-        Number of poles (>= 1).
-    weight : array of float, optional
-        Least-squares weights (default ``1/|target|``: relative error).
-    band : (float, float), optional
-        Where to seed the starting poles (default: the sample range).
-    iterations : int
-        Pole-relocation steps.
-    proper : bool
-        Include the constant term ``d`` (else strictly proper).
-    """
+    """One vector-fitting run from starting poles spread over ``band``; see :func:`vector_fit`."""
     s = np.asarray(s, complex)
     f = np.asarray(target, complex)
     if order < 0:
