@@ -127,10 +127,17 @@ class Loop:
         Candidates are the imaginary-axis eigenvalues of :meth:`hamiltonian`;
         each is refined to machine precision on ``log|L(jw)| = log(level)``.
         Points where ``|L|`` only touches the level (double roots) are kept
-        if the refinement confirms them.
+        if the refinement confirms them.  Results are memoized per level, so the
+        analyses of one :class:`Loop` share them.
         """
         if level <= abs(self.d):
             raise InvalidSystemError(f"level {level} must exceed |L(inf)| = {abs(self.d):.6g}")
+        key = ("level_crossings", float(level))
+        if key not in self._cache:
+            self._cache[key] = self._level_crossings(float(level))
+        return self._cache[key].copy()
+
+    def _level_crossings(self, level: float) -> np.ndarray:
         if self.order == 0:
             return np.zeros(0)
         lam = np.linalg.eigvals(self.hamiltonian(level))

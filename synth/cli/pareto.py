@@ -66,18 +66,6 @@ def _paper_reference(prob):
     """kappa C3 curve and the C3 / Co1 points when the problem is the paper's z = 1.281 case."""
     if prob.family != "paper" or prob.z is None or abs(prob.z - 1.281) > 1e-9:
         return None
-    from ..report.analysis_section import kappa_sweep
-    from ..report.paths import problem_path
-    from ..analysis import delay_margin, peak_sensitivity
-    from ..lti import series
-    from ..problems import load
+    from ..report.pareto_section import paper_reference
 
-    c3 = load(problem_path("c3.toml")).controller
-    co1 = load(problem_path("co1.toml")).controller
-    sw = kappa_sweep(prob.plant, c3)
-    pts = []
-    for label, C in (("C3 (paper)", c3), ("Co1 (paper)", co1)):
-        L = series(prob.plant, C)
-        pts.append((label, delay_margin(L).margin, peak_sensitivity(L).peak))
-    return {"curves": [("kappa C3 (paper, kappa in [1, 1.6])", sw["delay_margin"], sw["peak_sensitivity"])],
-            "points": pts}
+    return paper_reference(prob.plant)

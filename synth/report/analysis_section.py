@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..analysis import delay_margin, encirclements, peak_sensitivity, stability_intervals
+from ..loop import as_loop
 from ..lti import series
 from ..plots import nyquist_plot
 from ..problems import load
@@ -55,7 +56,7 @@ def build(ctx: ReportContext) -> SectionResult:
     fig6, count = nyquist_plot(L3, delay=0.1575, title="Fig. 6: P C3 e^{-0.1575 s}", zoom=2.5)
     fig6.savefig(ctx.figure_path("fig6_nyquist.png"), dpi=120)
     numbers["fig6_encirclements"] = count
-    numbers["fig6_open_loop_rhp_poles"] = 2
+    numbers["fig6_open_loop_rhp_poles"] = as_loop(L3).open_loop_unstable_count()
 
     ctx.progress("analysis: Figs. 8 and 9 (kappa sweep)")
     sweep = kappa_sweep(P, c3.controller)
@@ -89,7 +90,7 @@ The paper's controllers at z = 1.281 (p1 = 2.24, p2 = 6.101, ko = 1), recomputed
 {table}
 
 Fig. 6: the Nyquist curve of `P C3 e^(-0.1575 s)` encircles -1 **{count:+d}** times
-(counter-clockwise); with the two right-half-plane poles of `P C3` the closed loop is stable,
+(counter-clockwise); with the {numbers['fig6_open_loop_rhp_poles']} right-half-plane poles of `P C3` the closed loop is stable,
 as the paper says.
 
 ![Fig. 6: Nyquist plot of P C3 with h = 0.1575 s](fig6_nyquist.png)

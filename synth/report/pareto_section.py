@@ -17,21 +17,30 @@ STARTS = 2
 TIME_LIMIT = 30.0
 
 
-def build(ctx: ReportContext) -> SectionResult:
-    c3p = load(problem_path("c3.toml"))
-    P = c3p.plant
+def paper_reference(plant) -> dict:
+    """The paper's kappa C3 curve and its C3 / Co1 points for ``plant`` (exact), for :func:`pareto_plot`.
+
+    Returns ``{"curves": [...], "points": [...], "kappa_sweep": {...}}``.
+    """
+    c3 = load(problem_path("c3.toml")).controller
     co1 = load(problem_path("co1.toml")).controller
+    sw = kappa_sweep(plant, c3)
+    pts = []
+    for label, C in (("C3 (paper)", c3), ("Co1 (paper)", co1)):
+        L = series(plant, C)
+        pts.append((label, delay_margin(L).margin, peak_sensitivity(L).peak))
+    return {"curves": [("kappa C3, kappa in [1, 1.6] (paper, Figs. 8-9)", sw["delay_margin"],
+                        sw["peak_sensitivity"])], "points": pts, "kappa_sweep": sw}
+
+
+def build(ctx: ReportContext) -> SectionResult:
+    P = load(problem_path("c3.toml")).plant
     ctx.progress(f"pareto: {len(BOUNDS)} designs of order {ORDER} (bounds {BOUNDS[0]:g} to {BOUNDS[-1]:g})")
     res = pareto_sweep(P, BOUNDS, order=ORDER, structure="general", starts=STARTS, seed=0,
                        time_limit=TIME_LIMIT, progress=lambda m: ctx.progress(f"pareto: {m}"))
-    sw = kappa_sweep(P, c3p.controller)
-    pts = []
-    for label, C in (("C3 (paper)", c3p.controller), ("Co1 (paper)", co1)):
-        L = series(P, C)
-        pts.append((label, delay_margin(L).margin, peak_sensitivity(L).peak))
-    fig = pareto_plot(res, reference={"curves": [("kappa C3, kappa in [1, 1.6] (paper, Figs. 8-9)",
-                                                  sw["delay_margin"], sw["peak_sensitivity"])],
-                                      "points": pts},
+    ref = paper_reference(P)
+    sw = ref["kappa_sweep"]
+    fig = pareto_plot(res, reference=ref,
                       title="z = 1.281: synth's third-order front against the paper's kappa C3")
     fig.savefig(ctx.figure_path("pareto_front.png"), dpi=120)
 

@@ -8,19 +8,16 @@ from ..analysis import delay_margin, peak_sensitivity, stability_intervals
 from ..lti import series
 from ..plants import paper_plant
 from ..reduce import ReductionResult, reduce_optimal
+from ..problems import load
+from .paths import problem_path
 from .base import ReportContext, SectionResult, fmt, md_table
 
 Z = 1.281
-EPS = 1e-3
 
 
-def paper_c3(z: float = Z, p1: float = 2.24, p2: float = 6.101, ko: float = 1.0):
-    """The paper's C3, eq. (14)."""
-    import control
-
-    num = 0.6258 * np.polymul([1.0, 14.6], np.polymul([1.0, p1], [1.0, p2]))
-    den = ko * np.polymul([1.0, z], np.polymul([EPS, 1.0], [EPS, 1.0]))
-    return control.tf(num, den)
+def paper_c3():
+    """The paper's C3 (eq. 14) at z = 1.281, from the shipped problem file."""
+    return load(problem_path("c3.toml")).controller
 
 
 def _pick(res: ReductionResult, order: int):
@@ -49,7 +46,7 @@ def bode_figure(res: ReductionResult, high: int | None = None, low: int = 3):
         if el.tuned is not None:
             curves.append((f"order {el.order}, gain {el.tuned.gain:.3f}", el.tuned.controller(1j * w),
                            dict(color="C1", ls="--")))
-    curves.append(("paper C3 (eq. 14)", paper_c3(opt.problem.z)(1j * w), dict(color="C3", ls=":")))
+    curves.append(("paper C3 (eq. 14)", paper_c3()(1j * w), dict(color="C3", ls=":")))
     for lab, G, kw in curves:
         G = np.asarray(G).ravel()
         ax_m.semilogx(w, 20 * np.log10(np.abs(G)), label=lab, **kw)
