@@ -15,6 +15,7 @@ import sqlite3
 from pathlib import Path
 from typing import Any, Iterable
 
+from ..core.serialize import dumps as _dumps
 from ..errors import SynthError
 
 __all__ = ["ResultStore", "COLUMNS", "dumps"]
@@ -88,21 +89,9 @@ CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT);
 """
 
 
-def _jsonable(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if hasattr(obj, "tolist"):
-        return _jsonable(obj.tolist())
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return "nan" if math.isnan(obj) else ("inf" if obj > 0 else "-inf")
-    return obj
-
-
 def dumps(obj: Any) -> str:
     """Strict JSON (``inf`` as the string ``"inf"``), keys sorted, compact."""
-    return json.dumps(_jsonable(obj), sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return _dumps(obj, compact=True)
 
 
 def _loads(text: str | None) -> Any:
