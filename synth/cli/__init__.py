@@ -1,17 +1,20 @@
 """The ``synth`` command line.
 
 Each sub-command lives in a module of this package that exposes
-``register(subparsers)``; the module adds its parser and sets ``func`` to a
-callable ``run(args) -> int``.  Any :class:`~synth.errors.SynthError` (bad
-input, infeasible bound, malformed file) becomes one line on stderr and exit
-status 2, never a traceback.
+``register(subparsers)``; the module adds its parser(s) and sets ``func`` to a
+callable ``run(args) -> int``.  The top-level parser is built from the static
+table :data:`COMMANDS` (name, module, one-line description), so ``synth
+--help`` imports no command module, and ``synth COMMAND ...`` imports only the
+module of that command: a command pays for its own dependencies only.
 
-Only the module of the command being run is imported (``synth --help`` imports
-all of them), so a command pays for its own dependencies only.  The CLI runs
-BLAS single-threaded unless ``OPENBLAS_NUM_THREADS`` / ``OMP_NUM_THREADS`` is
-set: synth's matrices are small, and threading them costs more than it saves.
+Exit statuses: 0 ok, 1 finished but unverified or partial, 2 bad input (any
+:class:`~synth.errors.SynthError`: one line on stderr, never a traceback),
+3 infeasible (:class:`~synth.errors.InfeasibleError`).
+
+The CLI runs BLAS single-threaded unless ``OPENBLAS_NUM_THREADS`` /
+``OMP_NUM_THREADS`` is set: synth's matrices are small, and threading them
+costs more than it saves.
 """
-
 
 from __future__ import annotations
 
@@ -23,55 +26,93 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 import argparse
 import importlib
 import sys
-from typing import Sequence
+from typing import NamedTuple, Sequence
 
-from ..errors import SynthError
-from ._common import OneLineParser, fail
+from ..errors import InfeasibleError, SynthError
+from ._common import EXIT_INFEASIBLE, EXIT_STATUS_HELP, OneLineParser, fail
 
-__all__ = ["main", "build_parser"]
+__all__ = ["main", "build_parser", "COMMANDS", "Command"]
 
-# Sub-command modules, in the order ``synth --help`` lists them.  A module may
-# register several commands; COMMAND_OWNER maps those to their module.
-COMMAND_MODULES = (
-    "reproduce",
-    "margin",
-    "hmax",
-    "reduce",
-    "design",
-    "pareto",
-    "batch",
-)
-COMMAND_OWNER = {"hmax-curve": "hmax", "sensor": "hmax", "results": "batch"}
+
+class Command(NamedTuple):
+    """One row of the command table: the module implementing it and its summary."""
+
+    module: str
+    summary: str
+
+
+# In the order ``synth --help`` lists them.  A module may register several commands.
+COMMANDS: dict[str, Command] = {
+    "reproduce": Command("reproduce", "recompute every number and figure of the paper, beside synth's results"),
+    "margin": Command("margin", "exact delay margin, stability intervals and peak sensitivity of a loop"),
+    "hmax": Command("hmax", "maximal tolerable delay h_max of the paper's construction at a zero z"),
+    "hmax-curve": Command("hmax", "h_max against the zero z (paper Figs. 4 and 5) and the best z"),
+    "sensor": Command("hmax", "h_max against the acrobot sensor position lr and the best position"),
+    "reduce": Command("reduce", "finite-order controllers from the exact delay-maximizing optimal controller"),
+    "design": Command("design", "maximize the delay margin of a low-order stable controller (CasADi/IPOPT)"),
+    "pareto": Command("pareto", "Pareto front of peak sensitivity against delay margin (epsilon-constraint sweep)"),
+    "batch": Command("batch", "run a suite (problems x orders x bounds x seeds) into a resumable SQLite store"),
+    "results": Command("batch", "show or export the runs of a result store (table, CSV or JSON)"),
+}
 
 
 def build_parser(only: str | None = None) -> argparse.ArgumentParser:
-    """The top-level parser with every sub-command (or only the module owning ``only``)."""
+    """The top-level parser.
+
+    Parameters
+    ----------
+    only : str, optional
+        A command name: its module is imported and registers the full parser(s)
+        of its commands. Every other command gets a placeholder carrying its
+        one-line summary, so ``synth --help`` lists all commands without
+        importing any of them.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+    """
     parser = OneLineParser(
         prog="synth",
         description="Stable controllers for unstable plants with feedback delay: "
         "exact delay margins, maximal tolerable delay, sensor placement, design.",
+        epilog=EXIT_STATUS_HELP + ". Run 'synth COMMAND --help' for the options of a command.",
     )
     from .. import __version__
 
     parser.add_argument("--version", action="version", version=f"synth {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineParser)
     sub.required = True
-    owner = COMMAND_OWNER.get(only, only)
-    names = (owner,) if owner in COMMAND_MODULES else COMMAND_MODULES
-    for name in names:
-        module = importlib.import_module(f"{__name__}.{name}")
-        module.register(sub)
+    owner = COMMANDS[only].module if only in COMMANDS else None
+    for name, cmd in COMMANDS.items():
+        if cmd.module == owner:
+            if name == only:
+                importlib.import_module(f"{__name__}.{owner}").register(sub)
+            continue
+        sub.add_parser(name, help=cmd.summary, description=cmd.summary, add_help=False)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``synth`` console script."""
+    """Entry point of the ``synth`` console script.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        Arguments without the program name (default ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        The exit status (see the module docstring).
+    """
     argv = list(sys.argv[1:] if argv is None else argv)
     first = next((a for a in argv if not a.startswith("-")), None)
-    parser = build_parser(first)
-    args = parser.parse_args(argv)
     try:
+        parser = build_parser(first)
+        args = parser.parse_args(argv)
         code = args.func(args)
+    except InfeasibleError as exc:
+        return fail(str(exc), code=EXIT_INFEASIBLE)
     except SynthError as exc:
         return fail(str(exc))
     except KeyboardInterrupt:

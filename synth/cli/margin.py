@@ -4,8 +4,15 @@ from __future__ import annotations
 
 import argparse
 
+import math
+
 from ..errors import SynthError
-from ._common import parse_float_list, print_json
+from ._common import check_outputs, emit, finite_float, output_options, parse_float_list, print_json
+
+#: Most delay crossings (over all crossover frequencies) ``--horizon`` may span: each is an exact
+#: event of the stability-interval walk, and their number, not the horizon in seconds, is what
+#: costs time (so the bound does not depend on the time unit).
+MAX_CROSSING_EVENTS = 100_000
 
 
 def register(sub) -> None:
@@ -15,16 +22,17 @@ def register(sub) -> None:
         description="Analyse the loop P C with a feedback delay: exact delay margin, every delay "
         "interval of stability up to a horizon, and the peak sensitivity. The plant and controller "
         "come from a problem file, or from coefficients on the command line.",
+        parents=[output_options()],
     )
     p.add_argument("problem", nargs="?", help="problem file (TOML) with [plant] and [controller]")
     p.add_argument("--plant-num", help="plant numerator coefficients, highest power first: '1,0,-1.64'")
     p.add_argument("--plant-den", help="plant denominator coefficients")
     p.add_argument("--controller-num", help="controller numerator coefficients")
     p.add_argument("--controller-den", help="controller denominator coefficients")
-    p.add_argument("--scale", type=float, default=1.0, help="analyse kappa * C (default 1)")
-    p.add_argument("--horizon", type=float, help="largest delay for the stability intervals (s)")
-    p.add_argument("--delay", type=float, default=0.0, help="also report ||S|| at this delay (s)")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--scale", type=finite_float(), default=1.0, help="analyse kappa * C (default 1)")
+    p.add_argument("--horizon", type=finite_float(0.0, lo_open=True),
+                   help="largest delay for the stability intervals (s; default the problem's, else 1)")
+    p.add_argument("--delay", type=finite_float(0.0), default=0.0, help="also report ||S|| at this delay (s)")
     p.set_defaults(func=run)
 
 
@@ -36,7 +44,21 @@ def _system(num: str | None, den: str | None, what: str):
     return as_tf((parse_float_list(num, f"--{what}-num"), parse_float_list(den, f"--{what}-den")), what)
 
 
+def _check_horizon(dm, horizon: float, flag: str) -> None:
+    """Refuse a horizon spanning more than MAX_CROSSING_EVENTS exact crossing delays."""
+    events = 0.0
+    for c in dm.crossings:
+        if c.delay <= horizon and c.frequency > 0:
+            events += math.floor((horizon - c.delay) / c.period) + 1
+    if events > MAX_CROSSING_EVENTS:
+        raise SynthError(f"{flag} {horizon:g} s spans {events:.3g} crossing delays of the loop "
+                         f"(at most {MAX_CROSSING_EVENTS} are analysed); give a smaller horizon")
+
+
 def run(args: argparse.Namespace) -> int:
+    check_outputs(args)
+    if args.scale == 0:
+        raise SynthError("--scale must be nonzero (the controller would vanish)")
     from ..analysis import delay_margin, peak_sensitivity, stability_intervals
     from ..lti import coeffs_to_lists, series
     from ..problems import load
@@ -62,6 +84,7 @@ def run(args: argparse.Namespace) -> int:
         horizon = args.horizon
     loop = series(plant, controller)
     dm = delay_margin(loop)
+    _check_horizon(dm, horizon, "--horizon" if args.horizon is not None else f"{name}: analysis.horizon")
     iv = stability_intervals(loop, horizon)
     ps = peak_sensitivity(loop)
     ps_h = peak_sensitivity(loop, args.delay) if args.delay else None
@@ -81,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
         }
         if ps_h is not None:
             out["peak_sensitivity_with_delay"] = ps_h.to_dict()
-        print_json(out)
+        print_json(out, args)
         return 0
     lines = [f"{name}" + (f" (controller scaled by {args.scale:g})" if args.scale != 1.0 else "")]
     if dm.stable_at_zero:
@@ -113,5 +136,5 @@ def run(args: argparse.Namespace) -> int:
             lines.append(f"  peak sensitivity with delay {args.delay:g} s = {ps_h.peak:.6g} at {ps_h.frequency:.6g} rad/s")
         else:
             lines.append(f"  peak sensitivity with delay {args.delay:g} s = inf (unstable at that delay)")
-    print("\n".join(lines))
+    emit("\n".join(lines), args)
     return 0

@@ -13,14 +13,18 @@ import html
 import importlib
 import json
 import re
-import sys
 import time
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Sequence
 
+from ..core.serialize import to_jsonable
+from ..progress import Progress, stderr_progress
 from .base import ReportContext, SectionResult
 
-__all__ = ["SECTIONS", "build_report"]
+__all__ = ["SECTIONS", "build_report", "default_progress"]
+
+#: The progress callback of ``synth reproduce``: ``[reproduce] ...`` lines on stderr.
+default_progress: Progress = stderr_progress("reproduce")
 
 # Section modules, in report order.
 SECTIONS = (
@@ -32,15 +36,10 @@ SECTIONS = (
 )
 
 
-def _stderr_progress(message: str) -> None:
-    sys.stderr.write(f"[reproduce] {message}\n")
-    sys.stderr.flush()
-
-
 def build_report(
     out_dir: str | Path = "reproduce",
     sections: Sequence[str] | None = None,
-    progress: Callable[[str], None] | None = _stderr_progress,
+    progress: Progress | None = default_progress,
 ) -> dict:
     """Recompute every section and write ``report.md``, ``report.html``, ``report.json``.
 
@@ -74,8 +73,6 @@ def build_report(
         say(f"({i}/{len(names)}) {name} done in {timings[name]:.1f} s")
     numbers = {r.key: r.numbers for r in results}
     numbers["_timings_s"] = timings
-    from ..cli._common import to_jsonable
-
     (out / "report.json").write_text(json.dumps(to_jsonable(numbers), indent=2) + "\n")
     md = _markdown(results)
     (out / "report.md").write_text(md)

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
+
+from ..progress import Progress, silent
 
 __all__ = ["ReportContext", "SectionResult", "md_table", "fmt"]
 
@@ -22,7 +24,7 @@ class ReportContext:
     """
 
     out_dir: Path
-    progress: Callable[[str], None] = lambda msg: None
+    progress: Progress = silent
 
     def figure_path(self, name: str) -> Path:
         return self.out_dir / name
