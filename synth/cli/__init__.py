@@ -109,7 +109,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     first = next((a for a in argv if not a.startswith("-")), None)
     try:
         parser = build_parser(first)
-        args = parser.parse_args(argv)
+        try:
+            args = parser.parse_args(argv)
+        except SystemExit as exc:  # usage error (one line already printed), --help, --version
+            return int(exc.code or 0) if not isinstance(exc.code, str) else fail(exc.code)
         code = args.func(args)
     except InfeasibleError as exc:
         return fail(str(exc), code=EXIT_INFEASIBLE)

@@ -9,7 +9,13 @@ import sys
 import numpy as np
 
 from ..errors import SynthError
-from ._common import parse_float_list, parse_range, print_json
+from ._common import (bounded_int, check_outputs, emit, finite_float, output_options, parse_float_list,
+                      parse_range, print_json)
+
+#: Most points of a sweep (``--points``).
+MAX_POINTS = 100_000
+
+POSITIVE = finite_float(0.0, lo_open=True)
 
 LEVEL_HELP = ("level L of the condition gamma_h < L (default 1, the small-gain bound; "
               "the paper's printed numbers match 0.95)")
@@ -22,32 +28,31 @@ def register(sub) -> None:
         description="Exact largest delay h for which gamma_h = inf_Q ||R - e^{-hs} N Q|| stays below the "
         "level (paper eqs. 4-9), for the plant with right-half-plane zero z. The weight is the paper's "
         "(eqs. 10-12) unless --weight A,B gives Wo = (s+A)/(s+B) (or A,B,K for K (s+A)/(s+B)).",
+        parents=[output_options()],
     )
-    p.add_argument("--z", type=float, required=True, help="right-half-plane zero (0 < z < p1 or z > p2)")
-    p.add_argument("--p1", type=float, default=2.24, help="first unstable pole (default 2.24)")
-    p.add_argument("--p2", type=float, default=6.101, help="second unstable pole (default 6.101)")
-    p.add_argument("--level", type=float, default=1.0, help=LEVEL_HELP)
+    p.add_argument("--z", type=POSITIVE, required=True, help="right-half-plane zero (0 < z < p1 or z > p2)")
+    p.add_argument("--p1", type=POSITIVE, default=2.24, help="first unstable pole (default 2.24)")
+    p.add_argument("--p2", type=POSITIVE, default=6.101, help="second unstable pole (default 6.101)")
+    p.add_argument("--level", type=POSITIVE, default=1.0, help=LEVEL_HELP)
     p.add_argument("--weight", help="A,B for Wo = (s+A)/(s+B), or A,B,K for K (s+A)/(s+B)")
     p.add_argument("--optimize-weight", type=int, choices=(1, 2), metavar="ORDER",
                    help="also optimize a monic weight of order 1 or 2 and report its h_max")
     p.add_argument("--method", choices=("exact", "pade", "convex"), default="exact",
                    help="exact (default), pade (Padé-Nehari cross-check) or convex (upper bound on gamma_h, slow)")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run_hmax)
 
     c = sub.add_parser(
         "hmax-curve",
         help="h_max against the zero z (paper Figs. 4 and 5) and the best z",
         description="Sweep h_max(z) over a range of zeros with the paper's weight; report the refined best z.",
+        parents=[output_options(plot=True, plot_help="write the curve h_max(z) to PATH (PNG, PDF, SVG, ...)")],
     )
     c.add_argument("--z-range", default="0.1:2.05", help="START:STOP of the zeros (default 0.1:2.05, Fig. 5)")
-    c.add_argument("--points", type=int, default=200, help="number of zeros (default 200)")
-    c.add_argument("--p1", type=float, default=2.24, help="first unstable pole (default 2.24)")
-    c.add_argument("--p2", type=float, default=6.101, help="second unstable pole (default 6.101)")
-    c.add_argument("--level", type=float, default=1.0, help=LEVEL_HELP)
-    c.add_argument("--plot", nargs="?", const="hmax_curve.png", metavar="PNG",
-                   help="write the curve to a PNG file (default name hmax_curve.png)")
-    c.add_argument("--json", action="store_true", help="print one JSON object")
+    c.add_argument("--points", type=bounded_int(2, MAX_POINTS), default=200,
+                   help=f"number of zeros, 2 to {MAX_POINTS} (default 200)")
+    c.add_argument("--p1", type=POSITIVE, default=2.24, help="first unstable pole (default 2.24)")
+    c.add_argument("--p2", type=POSITIVE, default=6.101, help="second unstable pole (default 6.101)")
+    c.add_argument("--level", type=POSITIVE, default=1.0, help=LEVEL_HELP)
     c.set_defaults(func=run_curve)
 
     s = sub.add_parser(
@@ -56,14 +61,13 @@ def register(sub) -> None:
         description="Map the sensor position lr on link 2 to the plant's zero (Fig. 3) and to h_max "
         "(Figs. 4-5); name the best position. Positions with imaginary zeros or without parity "
         "interlacing are reported as not applicable.",
+        parents=[output_options(plot=True, plot_help="write h_max(lr) and z(lr) to PATH (PNG, PDF, SVG, ...)")],
     )
     s.add_argument("--lr-range", default="0:0.6667", help="START:STOP of lr in metres (default 0:0.6667; "
                    "the whole link is 0:2)")
-    s.add_argument("--points", type=int, default=200, help="number of positions (default 200)")
-    s.add_argument("--level", type=float, default=1.0, help=LEVEL_HELP)
-    s.add_argument("--plot", nargs="?", const="sensor.png", metavar="PNG",
-                   help="write h_max(lr) and z(lr) to a PNG file (default name sensor.png)")
-    s.add_argument("--json", action="store_true", help="print one JSON object")
+    s.add_argument("--points", type=bounded_int(2, MAX_POINTS), default=200,
+                   help=f"number of positions, 2 to {MAX_POINTS} (default 200)")
+    s.add_argument("--level", type=POSITIVE, default=1.0, help=LEVEL_HELP)
     s.set_defaults(func=run_sensor)
 
 
@@ -78,18 +82,23 @@ def _weight(text: str | None):
     return first_order_weight(*vals)
 
 
-def _points(n: int) -> int:
-    if n < 2:
-        raise SynthError(f"--points must be at least 2, got {n}")
-    if n > 100_000:
-        raise SynthError(f"--points must be at most 100000, got {n}")
-    return n
+def _say(args: argparse.Namespace, message: str) -> None:
+    if not args.quiet:
+        sys.stderr.write(message + "\n")
+
+
+def _check_poles(p1: float, p2: float) -> None:
+    if not p1 < p2:
+        raise SynthError(f"--p1 must be below --p2, got p1 = {p1:g}, p2 = {p2:g}")
 
 
 def run_hmax(args: argparse.Namespace) -> int:
+    check_outputs(args)
+    _check_poles(args.p1, args.p2)
+    weight = _weight(args.weight)
     from ..strong import strong_problem
 
-    sp = strong_problem(args.z, args.p1, args.p2, _weight(args.weight))
+    sp = strong_problem(args.z, args.p1, args.p2, weight)
     res = sp.h_max(args.level, method=args.method)
     out = {"z": sp.z, "p1": sp.p1, "p2": sp.p2, "level": res.level, "h_max": res.h_max, "status": res.status,
            "reason": res.reason, "method": res.method, "gamma0": res.gamma0, "R_at_z": sp.r_at_z,
@@ -101,27 +110,28 @@ def run_hmax(args: argparse.Namespace) -> int:
         opt = optimize_weight(sp.z, sp.p1, sp.p2, res.level, args.optimize_weight)
         out["optimized_weight"] = opt.to_dict()
     if args.json:
-        print_json(out)
+        print_json(out, args)
         return 0
     w = sp.weight
     wtxt = ", ".join(f"{k} = {v:.6g}" for k, v in w.params.items()) or "user"
-    print(f"z = {sp.z:g}, p1 = {sp.p1:g}, p2 = {sp.p2:g}; weight {w.label} ({wtxt}); R(z) = {sp.r_at_z:.3g}")
+    lines = [f"z = {sp.z:g}, p1 = {sp.p1:g}, p2 = {sp.p2:g}; weight {w.label} ({wtxt}); R(z) = {sp.r_at_z:.3g}"]
     if res.status == "ok":
-        print(f"h_max = {res.h_max:.6g} s at level {res.level:g} ({res.method})")
+        lines.append(f"h_max = {res.h_max:.6g} s at level {res.level:g} ({res.method})")
     else:
-        print(f"h_max = {res.h_max:g} s at level {res.level:g}: {res.status} ({res.reason})")
+        lines.append(f"h_max = {res.h_max:g} s at level {res.level:g}: {res.status} ({res.reason})")
     if opt is not None:
         wp = ", ".join(f"{k} = {v:.6g}" for k, v in opt.weight.params.items())
-        print(f"optimized order-{opt.order} weight {opt.weight.label} ({wp}): h_max = {opt.h_max:.6g} s "
-              f"(+{opt.gain_s:.4g} s, {100 * opt.relative_gain:.1f}% over the paper's weight)")
+        lines.append(f"optimized order-{opt.order} weight {opt.weight.label} ({wp}): h_max = {opt.h_max:.6g} s "
+                     f"(+{opt.gain_s:.4g} s, {100 * opt.relative_gain:.1f}% over the paper's weight)")
+    emit("\n".join(lines), args)
     return 0
 
 
 def run_curve(args: argparse.Namespace) -> int:
-    from ..placement import hmax_curve
-
+    check_outputs(args)
+    _check_poles(args.p1, args.p2)
     lo, hi = parse_range(args.z_range, "--z-range")
-    n = _points(args.points)
+    n = args.points
     if lo <= 0:
         raise SynthError(f"--z-range must be positive (right-half-plane zeros), got {args.z_range}")
     if lo < args.p1 < hi or lo < args.p2 < hi:
@@ -129,19 +139,23 @@ def run_curve(args: argparse.Namespace) -> int:
                          "sweep (0, p1) and (p2, ...) separately")
     if args.p1 <= lo and hi <= args.p2:
         raise SynthError(f"--z-range {args.z_range} lies between p1 and p2: parity interlacing fails there")
-    sys.stderr.write(f"h_max(z) on {n} zeros in [{lo:g}, {hi:g}] at level {args.level:g} ...\n")
+    from ..placement import hmax_curve
+
+    _say(args, f"h_max(z) on {n} zeros in [{lo:g}, {hi:g}] at level {args.level:g} ...")
     curve = hmax_curve(np.linspace(lo, hi, n), args.p1, args.p2, args.level)
     if args.plot:
         _plot_curve(curve, args.plot)
-        sys.stderr.write(f"wrote {args.plot}\n")
+        _say(args, f"wrote {args.plot}")
     if args.json:
-        print_json(curve.to_dict() | ({"plot": args.plot} if args.plot else {}))
+        print_json(curve.to_dict() | ({"plot": args.plot} if args.plot else {}), args)
         return 0
     b = curve.best
     ok = np.isfinite(curve.h_max)
-    print(f"h_max(z) at level {curve.level:g}: {int(ok.sum())} of {curve.z.size} zeros admissible")
+    lines = [f"h_max(z) at level {curve.level:g}: {int(ok.sum())} of {curve.z.size} zeros admissible"]
     if b is not None:
-        print(f"best z = {b.z:.6g}: h_max = {b.h_max:.6g} s" + (" (at the end of the range)" if b.at_boundary else ""))
+        lines.append(f"best z = {b.z:.6g}: h_max = {b.h_max:.6g} s"
+                     + (" (at the end of the range)" if b.at_boundary else ""))
+    emit("\n".join(lines), args)
     return 0
 
 
@@ -167,24 +181,31 @@ def _plot_curve(curve, path: str) -> None:
 
 
 def run_sensor(args: argparse.Namespace) -> int:
-    from ..placement import sensor_curve
-
+    check_outputs(args)
     lo, hi = parse_range(args.lr_range, "--lr-range")
-    n = _points(args.points)
-    sys.stderr.write(f"h_max(lr) on {n} sensor positions in [{lo:g}, {hi:g}] at level {args.level:g} ...\n")
+    n = args.points
+    from ..placement import sensor_curve
+    from ..plants import AcrobotParams
+
+    l2 = AcrobotParams().l2
+    if lo < 0 or hi > l2:
+        raise SynthError(f"--lr-range {args.lr_range} leaves link 2: positions must lie in [0, {l2:g}] m")
+
+    _say(args, f"h_max(lr) on {n} sensor positions in [{lo:g}, {hi:g}] at level {args.level:g} ...")
     sc = sensor_curve(level=args.level, lr_range=(lo, hi), points=n)
     if args.plot:
         _plot_sensor(sc, args.plot)
-        sys.stderr.write(f"wrote {args.plot}\n")
+        _say(args, f"wrote {args.plot}")
     if args.json:
-        print_json(sc.to_dict() | ({"plot": args.plot} if args.plot else {}))
+        print_json(sc.to_dict() | ({"plot": args.plot} if args.plot else {}), args)
         return 0
     ok = np.isfinite(sc.h_max)
-    print(f"h_max(lr) at level {sc.level:g}: {int(ok.sum())} of {sc.lr.size} positions admissible "
-          f"(p1 = {sc.p1:.5g}, p2 = {sc.p2:.5g})")
     ztxt = "infinity" if math.isinf(sc.best_z) else f"{sc.best_z:.6g}"
     note = " (a supremum at the end of an admissible run)" if sc.best_is_supremum else ""
-    print(f"best sensor position lr = {sc.best_lr:.6g} m (zero z = {ztxt}): h_max = {sc.best_h_max:.6g} s{note}")
+    emit(f"h_max(lr) at level {sc.level:g}: {int(ok.sum())} of {sc.lr.size} positions admissible "
+         f"(p1 = {sc.p1:.5g}, p2 = {sc.p2:.5g})\n"
+         f"best sensor position lr = {sc.best_lr:.6g} m (zero z = {ztxt}): h_max = {sc.best_h_max:.6g} s{note}",
+         args)
     return 0
 
 
