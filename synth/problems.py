@@ -63,6 +63,10 @@ _PLANT_KEYS = {
     "rational": {"family", "num", "den", "ko"},
 }
 _CONTROLLER_KEYS = {"num", "den", "gain", "num_factors", "den_factors", "scale", "name"}
+_ANALYSIS_KEYS = {"horizon"}
+
+#: Most coefficients in one polynomial of a problem file (degree 499).
+MAX_COEFFICIENTS = 500
 
 
 @dataclass(frozen=True)
@@ -168,6 +172,8 @@ class _Reader:
     def coefficients(self, val: Any, key: str) -> np.ndarray:
         if not isinstance(val, list) or not val:
             raise self.error(key, "a non-empty list of numbers (highest power first)", val)
+        if len(val) > MAX_COEFFICIENTS:
+            raise self.error(key, f"at most {MAX_COEFFICIENTS} coefficients", f"{len(val)} coefficients")
         if any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in val):
             raise self.error(key, "a list of numbers", val)
         arr = np.asarray(val, dtype=float)
@@ -179,10 +185,18 @@ class _Reader:
         val = data.get(key.split(".")[-1], [])
         if not isinstance(val, list):
             raise self.error(key, "a list of polynomials such as [[1, 2.24], [0.001, 1]]", val)
+        if len(val) > MAX_COEFFICIENTS:
+            raise self.error(key, f"at most {MAX_COEFFICIENTS} factors", f"{len(val)} factors")
         poly = np.array([1.0])
         for i, f in enumerate(val):
             poly = np.polymul(poly, self.coefficients(f, f"{key}[{i}]"))
         return poly
+
+    def string(self, data: dict, key: str, default: str, nonempty: bool = False) -> str:
+        val = data.get(key.split(".")[-1], default)
+        if not isinstance(val, str) or (nonempty and not val.strip()):
+            raise self.error(key, "a non-empty string" if nonempty else "a string", val)
+        return val
 
     def unknown(self, data: dict, allowed: set, where: str) -> None:
         extra = sorted(set(data) - allowed)
@@ -200,16 +214,12 @@ def loads(text: str, source: str = "<string>") -> Problem:
     except tomllib.TOMLDecodeError as exc:
         raise ProblemFileError(f"{source}: not valid TOML: {exc}") from None
     rd.unknown(data, _TOP_KEYS, "")
-    name = data.get("name", Path(source).stem)
-    if not isinstance(name, str) or not name:
-        raise rd.error("name", "a non-empty string", name)
-    description = data.get("description", "")
-    if not isinstance(description, str):
-        raise rd.error("description", "a string", description)
+    name = rd.string(data, "name", Path(source).stem, nonempty=True)
+    description = rd.string(data, "description", "")
 
     plant_t = rd.table(data, "plant", required=True)
     family = plant_t.get("family")
-    if family not in _PLANT_KEYS:
+    if not isinstance(family, str) or family not in _PLANT_KEYS:
         raise rd.error("plant.family", 'one of "paper", "acrobot", "rational"', family)
     rd.unknown(plant_t, _PLANT_KEYS[family], "plant.")
     z = p1 = p2 = None
@@ -243,6 +253,7 @@ def loads(text: str, source: str = "<string>") -> Problem:
     ctrl_t = rd.table(data, "controller")
     if ctrl_t:
         rd.unknown(ctrl_t, _CONTROLLER_KEYS, "controller.")
+        rd.string(ctrl_t, "controller.name", "controller", nonempty=True)
         if "num" in ctrl_t or "den" in ctrl_t:
             if "num_factors" in ctrl_t or "den_factors" in ctrl_t:
                 raise ProblemFileError(
@@ -250,9 +261,9 @@ def loads(text: str, source: str = "<string>") -> Problem:
                 )
             num = rd.vector(ctrl_t, "controller.num")
             den = rd.vector(ctrl_t, "controller.den")
-            gain = rd.number(ctrl_t, "controller.gain", 1.0)
+            gain = rd.number(ctrl_t, "controller.gain", 1.0, nonzero=True)
         else:
-            gain = rd.number(ctrl_t, "controller.gain", 1.0)
+            gain = rd.number(ctrl_t, "controller.gain", 1.0, nonzero=True)
             num = rd.factors(ctrl_t, "controller.num_factors")
             den = rd.factors(ctrl_t, "controller.den_factors")
         scale = rd.number(ctrl_t, "controller.scale", 1.0, nonzero=True)
@@ -262,7 +273,7 @@ def loads(text: str, source: str = "<string>") -> Problem:
             raise ProblemFileError(f"{source}: [controller]: {exc}") from None
 
     analysis = rd.table(data, "analysis")
-    rd.unknown(analysis, {"horizon"}, "analysis.")
+    rd.unknown(analysis, _ANALYSIS_KEYS, "analysis.")
     if "horizon" in analysis:
         rd.number(analysis, "analysis.horizon", positive=True)
     design = rd.table(data, "design")
@@ -270,6 +281,8 @@ def loads(text: str, source: str = "<string>") -> Problem:
     for k, v in reference.items():
         if isinstance(v, bool) or not isinstance(v, (int, float, str)):
             raise rd.error(f"reference.{k}", "a number or a string", v)
+        if isinstance(v, float) and not math.isfinite(v):
+            raise rd.error(f"reference.{k}", "a finite number or a string", v)
     return Problem(name, description, source, plant, ko, family, z, p1, p2, controller,
                    dict(analysis), dict(design), dict(reference))
 

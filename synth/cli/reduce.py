@@ -5,9 +5,15 @@ from __future__ import annotations
 import argparse
 import sys
 
+from ..errors import SynthError
 from ..reduce import DEFAULT_BAND, DEFAULT_METHOD, METHODS, reduce_optimal
 from ..lti import coeffs_to_lists
-from ._common import parse_range, print_json
+from ._common import check_outputs, emit, finite_float, output_options, parse_range, print_json
+
+#: Highest controller order ``--orders`` accepts.
+MAX_ORDER = 60
+
+POSITIVE = finite_float(0.0, lo_open=True)
 
 
 def register(sub) -> None:
@@ -17,22 +23,23 @@ def register(sub) -> None:
         description="Build the exact optimal Q of the one-block delay problem at h = h_max - dh, the "
         "controller of eq. (2) with a roll-off, and rational approximations of every requested order; "
         "analyse each exactly (controller stability, delay margin, stability intervals, ||S||_inf).",
+        parents=[output_options(plot=True, plot_help="Bode plot of the highest- and 3rd-order controllers "
+                                "(PNG, PDF, SVG, ...)")],
     )
-    p.add_argument("--z", type=float, default=1.281, help="right-half-plane zero (default 1.281)")
-    p.add_argument("--p1", type=float, default=2.24)
-    p.add_argument("--p2", type=float, default=6.101)
-    p.add_argument("--ko", type=float, default=1.0, help="plant gain (controllers are for this ko)")
-    p.add_argument("--orders", default="1:13", help="orders, '1:13' (inclusive) or '3,5,13'")
+    p.add_argument("--z", type=POSITIVE, default=1.281, help="right-half-plane zero (default 1.281)")
+    p.add_argument("--p1", type=POSITIVE, default=2.24, help="first unstable pole (default 2.24)")
+    p.add_argument("--p2", type=POSITIVE, default=6.101, help="second unstable pole (default 6.101)")
+    p.add_argument("--ko", type=finite_float(), default=1.0, help="plant gain (controllers are for this ko)")
+    p.add_argument("--orders", default="1:13", help=f"orders, '1:13' (inclusive) or '3,5,13', each 1 to {MAX_ORDER}")
     p.add_argument("--method", choices=METHODS, default=DEFAULT_METHOD, help=f"reduction (default {DEFAULT_METHOD})")
-    p.add_argument("--h", type=float, help="design delay (default h_max - dh)")
-    p.add_argument("--dh", type=float, default=1e-3, help="distance below h_max (default 1e-3 s)")
-    p.add_argument("--level", type=float, default=1.0, help="level of h_max (default 1)")
-    p.add_argument("--tau", type=float, default=1e-3, help="roll-off 1/(tau s+1)^2 of the target (default 1e-3)")
+    p.add_argument("--h", type=POSITIVE, help="design delay (default h_max - dh)")
+    p.add_argument("--dh", type=POSITIVE, default=1e-3, help="distance below h_max (default 1e-3 s)")
+    p.add_argument("--level", type=POSITIVE, default=1.0, help="level of h_max (default 1)")
+    p.add_argument("--tau", type=POSITIVE, default=1e-3, help="roll-off 1/(tau s+1)^2 of the target (default 1e-3)")
     p.add_argument("--band", default=f"{DEFAULT_BAND[0]:g}:{DEFAULT_BAND[1]:g}", help="fit band W_LO:W_HI (rad/s)")
-    p.add_argument("--s-max", type=float, default=100.0, help="||S|| bound of the gain tuning (default 100)")
+    p.add_argument("--s-max", type=finite_float(1.0), default=100.0,
+                   help="||S|| bound of the gain tuning, >= 1 (default 100)")
     p.add_argument("--no-tune", action="store_true", help="skip the gain tuning")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--plot", metavar="FILE", help="Bode plot (PNG) of the highest- and 3rd-order controllers")
     p.set_defaults(func=run)
 
 
@@ -40,10 +47,54 @@ def _fmt(x: float, d: int = 4) -> str:
     return "inf" if x == float("inf") else f"{x:.{d}g}"
 
 
+def parse_order_list(text: str) -> list[int]:
+    """Parse ``--orders`` (``"1:13"`` inclusive or ``"3,5,13"``) into orders 1 to :data:`MAX_ORDER`.
+
+    Parameters
+    ----------
+    text : str
+        The flag's value.
+
+    Returns
+    -------
+    list of int
+
+    Raises
+    ------
+    SynthError
+        On a malformed value or an order outside ``[1, MAX_ORDER]``.
+    """
+    t = text.strip()
+    try:
+        if ":" in t:
+            a, b = (int(x) for x in t.split(":"))
+            if a > b:
+                raise SynthError(f"--orders {text}: START must not exceed STOP")
+            ends = [a, b]
+        else:
+            ends = [int(x) for x in t.replace(",", " ").split()]
+    except ValueError:
+        raise SynthError(f"--orders must look like 1:13 or 3,5,13 (integers), got {text!r}") from None
+    if not ends:
+        raise SynthError("--orders is empty")
+    if min(ends) < 1 or max(ends) > MAX_ORDER:
+        raise SynthError(f"--orders {text}: every order must be 1 to {MAX_ORDER}")
+    return list(range(ends[0], ends[1] + 1)) if ":" in t else ends
+
+
 def run(args: argparse.Namespace) -> int:
+    check_outputs(args)
+    orders = parse_order_list(args.orders)
     band = parse_range(args.band, "--band")
-    say = (lambda m: None) if args.json else (lambda m: sys.stderr.write(f"[reduce] {m}\n"))
-    res = reduce_optimal(args.z, args.orders, args.method, p1=args.p1, p2=args.p2, ko=args.ko, h=args.h,
+    if band[0] <= 0:
+        raise SynthError(f"--band {args.band}: frequencies must be positive")
+    if not args.p1 < args.p2:
+        raise SynthError(f"--p1 must be below --p2, got p1 = {args.p1:g}, p2 = {args.p2:g}")
+    if args.ko == 0:
+        raise SynthError("--ko must be nonzero")
+    quiet = args.json or args.quiet
+    say = (lambda m: None) if quiet else (lambda m: sys.stderr.write(f"[reduce] {m}\n"))
+    res = reduce_optimal(args.z, orders, args.method, p1=args.p1, p2=args.p2, ko=args.ko, h=args.h,
                          dh=args.dh, level=args.level, tau=args.tau, band=band, tune=not args.no_tune,
                          s_max=args.s_max, progress=say)
     opt = res.optimal
@@ -52,6 +103,7 @@ def run(args: argparse.Namespace) -> int:
 
         fig = bode_figure(res)
         fig.savefig(args.plot, dpi=120)
+        say(f"wrote {args.plot}")
     if args.json:
         entries = []
         for e in res.entries:
@@ -70,22 +122,24 @@ def run(args: argparse.Namespace) -> int:
                     "method": res.method, "h": opt.h, "dh": opt.dh, "h_max": opt.h_max, "level": opt.level,
                     "gamma_h": opt.gamma, "tau": res.tau, "band": list(res.band),
                     "rolled_off_level": res.rolled_off_level, "allpass_residual": opt.allpass_residual(),
-                    "entries": entries})
+                    "entries": entries}, args)
         return 0
-    print(f"z = {args.z:g}: h_max({opt.level:g}) = {opt.h_max:.6f} s, design h = {opt.h:.6f} s (dh = {opt.dh:g}), "
-          f"gamma_h = {opt.gamma:.6f}, all-pass residual {opt.allpass_residual():.1e}")
-    print(f"target C_opt/(tau s+1)^2, tau = {res.tau:g}: level ||R - e^-hs N Q|| = {res.rolled_off_level:.4f}; "
-          f"method {res.method}, band {res.band[0]:g}..{res.band[1]:g} rad/s")
-    print(f"{'order':>5} {'C stable':>8} {'fit err':>9} {'DM':>8} {'||S||':>9}  {'stable delay intervals':<28}"
-          f" {'gain':>6} {'DM tuned':>8} {'||S|| tuned':>11}")
+    lines = []
+    lines.append(f"z = {args.z:g}: h_max({opt.level:g}) = {opt.h_max:.6f} s, design h = {opt.h:.6f} s (dh = {opt.dh:g}), "
+                 f"gamma_h = {opt.gamma:.6f}, all-pass residual {opt.allpass_residual():.1e}")
+    lines.append(f"target C_opt/(tau s+1)^2, tau = {res.tau:g}: level ||R - e^-hs N Q|| = {res.rolled_off_level:.4f}; "
+                 f"method {res.method}, band {res.band[0]:g}..{res.band[1]:g} rad/s")
+    lines.append(f"{'order':>5} {'C stable':>8} {'fit err':>9} {'DM':>8} {'||S||':>9}  {'stable delay intervals':<28}"
+                 f" {'gain':>6} {'DM tuned':>8} {'||S|| tuned':>11}")
     for e in res.entries:
         iv = ", ".join(f"({a:.4f}, {b:.4f})" for a, b in e.intervals) or "-"
         t = e.tuned
         tail = f" {t.gain:6.3f} {_fmt(t.delay_margin):>8} {_fmt(t.peak_sensitivity):>11}" if t else ""
-        print(f"{e.order:>5} {str(e.stable):>8} {_fmt(e.fit_error, 3):>9} {_fmt(e.delay_margin):>8} "
-              f"{_fmt(e.peak_sensitivity):>9}  {iv:<28}{tail}")
+        lines.append(f"{e.order:>5} {str(e.stable):>8} {_fmt(e.fit_error, 3):>9} {_fmt(e.delay_margin):>8} "
+                     f"{_fmt(e.peak_sensitivity):>9}  {iv:<28}{tail}")
     best = res.best(5)
     if best is not None:
-        print(f"best stable controller of order <= 5: order {best.order} ({best.method}), delay margin "
-              f"{best.delay_margin:.4f} s, ||S|| = {_fmt(best.peak_sensitivity)}")
+        lines.append(f"best stable controller of order <= 5: order {best.order} ({best.method}), delay margin "
+                     f"{best.delay_margin:.4f} s, ||S|| = {_fmt(best.peak_sensitivity)}")
+    emit("\n".join(lines), args)
     return 0
