@@ -65,11 +65,12 @@ def run(args: argparse.Namespace) -> int:
 
     cli_plant = args.plant_num is not None or args.plant_den is not None
     cli_ctrl = args.controller_num is not None or args.controller_den is not None
-    name, ko, horizon = "loop", 1.0, 1.0
+    name, ko, horizon, horizon_flag = "loop", 1.0, 1.0, "--horizon"
     plant = controller = None
     if args.problem:
         prob = load(args.problem)
         name, plant, controller, ko, horizon = prob.name, prob.plant, prob.controller, prob.ko, prob.horizon
+        horizon_flag = f"{prob.source}: key 'analysis.horizon':"
     if cli_plant:
         plant = _system(args.plant_num, args.plant_den, "plant")
     if cli_ctrl:
@@ -84,7 +85,7 @@ def run(args: argparse.Namespace) -> int:
         horizon = args.horizon
     loop = series(plant, controller)
     dm = delay_margin(loop)
-    _check_horizon(dm, horizon, "--horizon" if args.horizon is not None else f"{name}: analysis.horizon")
+    _check_horizon(dm, horizon, "--horizon" if args.horizon is not None else horizon_flag)
     iv = stability_intervals(loop, horizon)
     ps = peak_sensitivity(loop)
     ps_h = peak_sensitivity(loop, args.delay) if args.delay else None

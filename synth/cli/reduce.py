@@ -67,16 +67,17 @@ def parse_order_list(text: str) -> list[int]:
     t = text.strip()
     try:
         if ":" in t:
-            a, b = (int(x) for x in t.split(":"))
-            if a > b:
-                raise SynthError(f"--orders {text}: START must not exceed STOP")
-            ends = [a, b]
+            ends = [int(x) for x in t.split(":")]
+            if len(ends) != 2:
+                raise ValueError(text)
         else:
             ends = [int(x) for x in t.replace(",", " ").split()]
     except ValueError:
         raise SynthError(f"--orders must look like 1:13 or 3,5,13 (integers), got {text!r}") from None
     if not ends:
         raise SynthError("--orders is empty")
+    if ":" in t and ends[0] > ends[1]:
+        raise SynthError(f"--orders {text}: START must not exceed STOP")
     if min(ends) < 1 or max(ends) > MAX_ORDER:
         raise SynthError(f"--orders {text}: every order must be 1 to {MAX_ORDER}")
     return list(range(ends[0], ends[1] + 1)) if ":" in t else ends
