@@ -338,3 +338,21 @@ def test_table_covers_every_command():
     commands = {c[1][0] for c in CLI_CASES if c[1]}
     assert {"margin", "hmax", "hmax-curve", "sensor", "reduce", "design", "pareto", "batch", "results",
             "reproduce"} <= commands
+
+
+def test_exit_statuses_of_errors(monkeypatch, capsys):
+    """InfeasibleError exits 3 and any other SynthError 2, each as one line."""
+    from synth.cli import margin
+    from synth.errors import InfeasibleError, SolverError
+
+    def infeasible(args):
+        raise InfeasibleError("bound 5 is below the Nevanlinna-Pick floor 5.62")
+
+    def solver(args):
+        raise SolverError("the solver failed")
+
+    for func, status, text in ((infeasible, 3, "Nevanlinna-Pick"), (solver, 2, "solver failed")):
+        monkeypatch.setattr(margin, "run", func)
+        assert main(["margin", C3]) == status
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and text in err

@@ -124,9 +124,9 @@ def test_verify_controller_flags_violations():
     assert v.delay_margin == pytest.approx(0.1602, abs=5e-5)
 
 
-def test_cli_infeasible_exit_2(tmp_path):
+def test_cli_infeasible_exit_3(tmp_path):
     r = subprocess.run([sys.executable, "-m", "synth.cli", "design", "problems/design_z1281_M20.toml",
                         "--max-sensitivity", "5"], capture_output=True, text=True,
                        cwd=str(__import__("pathlib").Path(__file__).resolve().parents[1]))
-    assert r.returncode == 2
+    assert r.returncode == 3  # InfeasibleError: exit status 3 (2 is bad input)
     assert "Nevanlinna-Pick" in r.stderr

@@ -25,7 +25,6 @@ import sys
 from pathlib import Path
 from typing import Any, Callable
 
-from ..core.serialize import dumps, to_jsonable
 from ..errors import SynthError
 
 __all__ = [
@@ -470,4 +469,24 @@ def print_json(obj: Any, args: argparse.Namespace | None = None) -> None:
     args : argparse.Namespace, optional
         With ``args.out`` set, the JSON goes to that file instead of stdout.
     """
+    from ..core.serialize import dumps
+
     emit(dumps(obj), args)
+
+
+def to_jsonable(obj: Any) -> Any:
+    """:func:`synth.core.serialize.to_jsonable`, imported when first used (NumPy stays unloaded).
+
+    Parameters
+    ----------
+    obj : Any
+        A result, dict, list, NumPy value or enum.
+
+    Returns
+    -------
+    Any
+        Built from dict, list, str, float, int, bool and None only.
+    """
+    from ..core.serialize import to_jsonable as convert
+
+    return convert(obj)
