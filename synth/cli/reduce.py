@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import argparse
-import sys
+import math
 
 from ..errors import SynthError
 from ..reduce import DEFAULT_BAND, DEFAULT_METHOD, METHODS, reduce_optimal
 from ..lti import coeffs_to_lists
+from ..progress import silent, stderr_progress
 from ._common import check_outputs, emit, finite_float, output_options, parse_range, print_json
 
 #: Highest controller order ``--orders`` accepts.
@@ -83,6 +84,20 @@ def parse_order_list(text: str) -> list[int]:
     return list(range(ends[0], ends[1] + 1)) if ":" in t else ends
 
 
+def _check_design_delay(args: argparse.Namespace) -> None:
+    """Refuse a design delay ``--h`` (or ``h_max - dh``) outside ``(0, h_max(level))``."""
+    from ..strong import strong_problem
+
+    res = strong_problem(args.z, args.p1, args.p2, ko=args.ko).h_max(args.level)
+    if not (res.h_max > 0 and math.isfinite(res.h_max)):
+        return  # reduce_optimal reports why no h_max exists
+    if args.h is not None and args.h >= res.h_max:
+        raise SynthError(f"--h {args.h:g} s is not below h_max = {res.h_max:.6g} s at level {args.level:g}: "
+                         "no controller of the construction exists there")
+    if args.h is None and args.dh >= res.h_max:
+        raise SynthError(f"--dh {args.dh:g} s is not below h_max = {res.h_max:.6g} s at level {args.level:g}")
+
+
 def run(args: argparse.Namespace) -> int:
     check_outputs(args)
     orders = parse_order_list(args.orders)
@@ -93,8 +108,8 @@ def run(args: argparse.Namespace) -> int:
         raise SynthError(f"--p1 must be below --p2, got p1 = {args.p1:g}, p2 = {args.p2:g}")
     if args.ko == 0:
         raise SynthError("--ko must be nonzero")
-    quiet = args.json or args.quiet
-    say = (lambda m: None) if quiet else (lambda m: sys.stderr.write(f"[reduce] {m}\n"))
+    _check_design_delay(args)
+    say = silent if (args.json or args.quiet) else stderr_progress("reduce")
     res = reduce_optimal(args.z, orders, args.method, p1=args.p1, p2=args.p2, ko=args.ko, h=args.h,
                          dh=args.dh, level=args.level, tau=args.tau, band=band, tune=not args.no_tune,
                          s_max=args.s_max, progress=say)
