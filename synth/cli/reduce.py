@@ -9,7 +9,7 @@ from ..errors import SynthError
 from ..reduce import DEFAULT_BAND, DEFAULT_METHOD, METHODS, reduce_optimal
 from ..lti import coeffs_to_lists
 from ..progress import silent, stderr_progress
-from ._common import check_outputs, emit, finite_float, output_options, parse_range, print_json
+from ._common import EXIT_OK, EXIT_PARTIAL, check_outputs, emit, finite_float, output_options, parse_range, print_json
 
 #: Highest controller order ``--orders`` accepts.
 MAX_ORDER = 60
@@ -139,7 +139,7 @@ def run(args: argparse.Namespace) -> int:
                     "gamma_h": opt.gamma, "tau": res.tau, "band": list(res.band),
                     "rolled_off_level": res.rolled_off_level, "allpass_residual": opt.allpass_residual(),
                     "entries": entries}, args)
-        return 0
+        return _status(res)
     lines = []
     lines.append(f"z = {args.z:g}: h_max({opt.level:g}) = {opt.h_max:.6f} s, design h = {opt.h:.6f} s (dh = {opt.dh:g}), "
                  f"gamma_h = {opt.gamma:.6f}, all-pass residual {opt.allpass_residual():.1e}")
@@ -158,4 +158,9 @@ def run(args: argparse.Namespace) -> int:
         lines.append(f"best stable controller of order <= 5: order {best.order} ({best.method}), delay margin "
                      f"{best.delay_margin:.4f} s, ||S|| = {_fmt(best.peak_sensitivity)}")
     emit("\n".join(lines), args)
-    return 0
+    return _status(res)
+
+
+def _status(res) -> int:
+    """Exit status 1 when the analysis of some order failed (a partial table), else 0."""
+    return EXIT_PARTIAL if any(e.status != "ok" for e in res.entries) else EXIT_OK
