@@ -142,6 +142,8 @@ CLI_CASES = [
     ("pareto-bounds-nan", ["pareto", C3, "--bounds", "6:nan:3"], "bounds need 1 < START <= STOP"),
     ("pareto-order-word", ["pareto", C3, "--order", "x"], "argument --order"),
     ("pareto-structure", ["pareto", C3, "--structure", "nope"], "unknown structure 'nope'"),
+    ("pareto-starts-zero", ["pareto", C3, "--starts", "0"], "starts must be at least 1"),
+    ("pareto-order-zero", ["pareto", C3, "--order", "0"], "controller order must be an integer in 1..12"),
     # batch
     ("batch-missing-suite", ["batch", "{tmp}/none.toml", "--store", "{tmp}/runs.sqlite"], "not found"),
     ("batch-no-suite", ["batch"], "required: SUITE.toml"),

@@ -54,3 +54,14 @@ def test_sensor(capsys):
 def test_errors_one_line(capsys, argv, text):
     code, out, err = run(capsys, *argv)
     assert code == 2 and text in err and err.count("\n") == 1
+
+
+def test_curve_out_and_quiet(capsys, tmp_path):
+    """--out writes the same JSON that stdout gets; --quiet silences the progress lines."""
+    argv = ["hmax-curve", "--z-range", "1.0:1.7", "--points", "7", "--level", "0.95", "--json"]
+    code, out, err = run(capsys, *argv)
+    assert code == 0 and "h_max(z) on 7 zeros" in err
+    target = tmp_path / "curve.json"
+    code, out2, err2 = run(capsys, *argv, "--out", str(target), "--quiet")
+    assert code == 0 and out2 == "" and err2 == ""
+    assert json.loads(target.read_text()) == json.loads(out)

@@ -61,3 +61,10 @@ def test_bad_input_one_line_exit_2(args, fragment):
     assert len(lines) == 1, r.stderr
     assert fragment in lines[0]
     assert "Traceback" not in r.stderr
+
+
+def test_margin_out_file_matches_stdout(tmp_path):
+    target = tmp_path / "m.txt"
+    r = synth("margin", "problems/c3.toml", "--out", str(target))
+    assert r.returncode == 0 and r.stdout == ""
+    assert "delay margin: 0.1602 s" in target.read_text()
