@@ -9,14 +9,14 @@ call it once per step.
 from __future__ import annotations
 
 import sys
-from typing import Callable
+from collections.abc import Callable
 
 __all__ = ["Progress", "stderr_progress", "silent"]
 
 Progress = Callable[[str], None]
 
 
-def silent(message: str) -> None:  # noqa: ARG001 - the callback signature
+def silent(message: str) -> None:
     """A progress callback that prints nothing.
 
     Parameters

@@ -329,7 +329,7 @@ def test_console_bad_input(argv, fragment, tmp_path):
     import os
 
     env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    r = subprocess.run([sys.executable, "-m", "synth.cli", *argv], capture_output=True, text=True,
+    r = subprocess.run([sys.executable, "-m", "synth.cli", *argv], check=False, capture_output=True, text=True,
                        cwd=tmp_path, env=env, timeout=120)
     lines = r.stderr.strip().splitlines()
     assert r.returncode == 2 and len(lines) == 1 and fragment in lines[0], r.stderr

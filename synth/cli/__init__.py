@@ -26,7 +26,8 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 import argparse
 import importlib
 import sys
-from typing import NamedTuple, Sequence
+from collections.abc import Sequence
+from typing import NamedTuple
 
 from ..errors import InfeasibleError, SynthError
 from ._common import EXIT_INFEASIBLE, EXIT_STATUS_HELP, OneLineParser, fail

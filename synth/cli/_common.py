@@ -22,8 +22,9 @@ import argparse
 import math
 import os
 import sys
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 from ..errors import SynthError
 
@@ -68,7 +69,7 @@ MAX_SEED = 2**32 - 1
 class OneLineParser(argparse.ArgumentParser):
     """An ArgumentParser whose usage errors are one line and exit status 2."""
 
-    def error(self, message: str):  # noqa: D401 - argparse API
+    def error(self, message: str):
         msg = " ".join(str(message).split())
         sys.stderr.write(f"{self.prog}: error: {msg}\n")
         raise SystemExit(EXIT_BAD_INPUT)

@@ -9,8 +9,16 @@ import sys
 import numpy as np
 
 from ..errors import SynthError
-from ._common import (bounded_int, check_outputs, emit, finite_float, output_options, parse_float_list,
-                      parse_range, print_json)
+from ._common import (
+    bounded_int,
+    check_outputs,
+    emit,
+    finite_float,
+    output_options,
+    parse_float_list,
+    parse_range,
+    print_json,
+)
 
 #: Most points of a sweep (``--points``).
 MAX_POINTS = 100_000

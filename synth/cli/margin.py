@@ -3,11 +3,17 @@
 from __future__ import annotations
 
 import argparse
-
 import math
 
 from ..errors import SynthError
-from ._common import check_outputs, emit, finite_float, output_options, parse_float_list, print_json
+from ._common import (
+    check_outputs,
+    emit,
+    finite_float,
+    output_options,
+    parse_float_list,
+    print_json,
+)
 
 #: Most delay crossings (over all crossover frequencies) ``--horizon`` may span: each is an exact
 #: event of the stability-interval walk, and their number, not the horizon in seconds, is what

@@ -6,10 +6,19 @@ import argparse
 import math
 
 from ..errors import SynthError
-from ..reduce import DEFAULT_BAND, DEFAULT_METHOD, METHODS, reduce_optimal
 from ..lti import coeffs_to_lists
 from ..progress import silent, stderr_progress
-from ._common import EXIT_OK, EXIT_PARTIAL, check_outputs, emit, finite_float, output_options, parse_range, print_json
+from ..reduce import DEFAULT_BAND, DEFAULT_METHOD, METHODS, reduce_optimal
+from ._common import (
+    EXIT_OK,
+    EXIT_PARTIAL,
+    check_outputs,
+    emit,
+    finite_float,
+    output_options,
+    parse_range,
+    print_json,
+)
 
 #: Highest controller order ``--orders`` accepts.
 MAX_ORDER = 60
