@@ -54,6 +54,8 @@ CLI_CASES = [
     ("margin-out-missing-folder", ["margin", C3, "--out", "{tmp}/nope/m.json"], "does not exist"),
     ("margin-out-is-folder", ["margin", C3, "--out", "{in}"], "is a folder"),
     ("margin-out-under-file", ["margin", C3, "--out", "{in}/afile.txt/m.json"], "is not a folder"),
+    ("margin-plot-unknown-format", ["margin", C3, "--plot", "{tmp}/n.png2"], "unknown figure format '.png2'"),
+    ("margin-plot-missing-folder", ["margin", C3, "--plot", "{tmp}/nope/n.png"], "does not exist"),
     ("margin-unknown-flag", ["margin", "--nope"], "unrecognized arguments"),
     # hmax
     ("hmax-missing-z", ["hmax"], "--z"),

@@ -68,3 +68,12 @@ def test_margin_out_file_matches_stdout(tmp_path):
     r = synth("margin", "problems/c3.toml", "--out", str(target))
     assert r.returncode == 0 and r.stdout == ""
     assert "delay margin: 0.1602 s" in target.read_text()
+
+
+def test_margin_nyquist_plot(tmp_path):
+    """--plot writes a readable PNG of the Nyquist curve; the JSON names it."""
+    png = tmp_path / "nyquist.png"
+    r = synth("margin", "problems/c3.toml", "--delay", "0.1", "--plot", str(png), "--json")
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["plot"] == str(png)
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 5000

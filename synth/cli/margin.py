@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 
 from ..errors import SynthError
 from ._common import (
@@ -28,7 +29,8 @@ def register(sub) -> None:
         description="Analyse the loop P C with a feedback delay: exact delay margin, every delay "
         "interval of stability up to a horizon, and the peak sensitivity. The plant and controller "
         "come from a problem file, or from coefficients on the command line.",
-        parents=[output_options()],
+        parents=[output_options(plot=True, plot_help="write the Nyquist plot of the loop (at --delay) to PATH "
+                                "(PNG, PDF, SVG, ...)")],
     )
     p.add_argument("problem", nargs="?", help="problem file (TOML) with [plant] and [controller]")
     p.add_argument("--plant-num", help="plant numerator coefficients, highest power first: '1,0,-1.64'")
@@ -48,6 +50,17 @@ def _system(num: str | None, den: str | None, what: str):
     if num is None or den is None:
         raise SynthError(f"give both --{what}-num and --{what}-den")
     return as_tf((parse_float_list(num, f"--{what}-num"), parse_float_list(den, f"--{what}-den")), what)
+
+
+def _nyquist_figure(loop, delay: float, title: str, path: str) -> None:
+    """Save the Nyquist plot of ``loop`` at ``delay`` (drawn by :func:`synth.plots.nyquist_plot`)."""
+    from matplotlib.figure import Figure
+
+    from ..plots import nyquist_plot
+
+    fig = Figure(figsize=(6.0, 5.0), layout="constrained")
+    nyquist_plot(loop, delay=delay, title=title, ax=fig.add_subplot())
+    fig.savefig(path, dpi=120)
 
 
 def _check_horizon(dm, horizon: float, flag: str) -> None:
@@ -95,6 +108,10 @@ def run(args: argparse.Namespace) -> int:
     iv = stability_intervals(loop, horizon)
     ps = peak_sensitivity(loop)
     ps_h = peak_sensitivity(loop, args.delay) if args.delay else None
+    if args.plot:
+        _nyquist_figure(loop, args.delay, name, args.plot)
+        if not args.quiet:
+            sys.stderr.write(f"wrote {args.plot}\n")
     if args.json:
         out = {
             "name": name,
@@ -111,6 +128,8 @@ def run(args: argparse.Namespace) -> int:
         }
         if ps_h is not None:
             out["peak_sensitivity_with_delay"] = ps_h.to_dict()
+        if args.plot:
+            out["plot"] = args.plot
         print_json(out, args)
         return 0
     lines = [f"{name}" + (f" (controller scaled by {args.scale:g})" if args.scale != 1.0 else "")]
