@@ -46,10 +46,12 @@ def register(sub) -> None:
 
 def _system(num: str | None, den: str | None, what: str):
     from ..lti import as_tf
+    from ..problems import MAX_COEFFICIENTS
 
     if num is None or den is None:
         raise SynthError(f"give both --{what}-num and --{what}-den")
-    return as_tf((parse_float_list(num, f"--{what}-num"), parse_float_list(den, f"--{what}-den")), what)
+    return as_tf((parse_float_list(num, f"--{what}-num", MAX_COEFFICIENTS),
+                  parse_float_list(den, f"--{what}-den", MAX_COEFFICIENTS)), what)
 
 
 def _nyquist_figure(loop, delay: float, title: str, path: str) -> None:
