@@ -14,15 +14,16 @@ import time
 import numpy as np
 
 from synth import hinf
-from synth.strong import paper_weight, _residual_coeffs
+from synth.plants import DEFAULT_P1, DEFAULT_P2
+from synth.strong import paper_weight, residual_coeffs
 
-P1, P2, LEVEL = 2.24, 6.101, 0.95
+P1, P2, LEVEL = DEFAULT_P1, DEFAULT_P2, 0.95
 TOL = 1e-7  # target accuracy in h (s) for both methods
 PADE_ORDER = 8  # Padé-8 Nehari agrees with the exact gamma_h to ~1e-10 here
 
 
 def problem(z):
-    num, den = _residual_coeffs(paper_weight(z, P1, P2), P1, P2)
+    num, den = residual_coeffs(paper_weight(z, P1, P2), P1, P2)
     return (num, den)
 
 

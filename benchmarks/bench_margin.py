@@ -36,6 +36,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from independent import dde_rightmost_root  # noqa: E402
 
 from synth.analysis import delay_margin  # noqa: E402
+from synth.plants import DEFAULT_P1, DEFAULT_P2  # noqa: E402
 
 
 def random_loop(rng: np.random.Generator, order: int) -> control.StateSpace:
@@ -71,7 +72,7 @@ def random_unstable_family_loop(rng: np.random.Generator, order: int) -> control
     Open-loop unstable (two right-half-plane poles), with a stabilizing
     crossover below the destabilizing one: the case the shortcut gets wrong.
     """
-    z, p1, p2, eps = 1.281, 2.24, 6.101, 1e-3
+    z, p1, p2, eps = 1.281, DEFAULT_P1, DEFAULT_P2, 1e-3
     P = control.tf([1.0, 0.0, -z * z], np.polymul([1, 0, -p1 * p1], [1, 0, -p2 * p2]))
     while True:
         kappa = rng.uniform(1.0, 1.4)

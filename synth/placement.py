@@ -27,7 +27,7 @@ from scipy.optimize import minimize_scalar
 from . import hinf
 from .errors import InvalidSystemError, NotStronglyStabilizableError, SynthError
 from .plants import AcrobotParams, acrobot_poles, acrobot_zero, sensor_positions_for_zero
-from .strong import DEFAULT_P1, DEFAULT_P2, Weight, _residual_coeffs, check_zero, first_order_weight, strong_problem
+from .strong import DEFAULT_P1, DEFAULT_P2, Weight, residual_coeffs, check_zero, first_order_weight, strong_problem
 
 __all__ = [
     "HmaxCurve",
@@ -59,7 +59,7 @@ def hmax_at_zero(z: float, p1: float = DEFAULT_P1, p2: float = DEFAULT_P2, level
         w = weight(z) if callable(weight) else weight
         if w is None:
             w = first_order_weight(1.0 + 2.0 * (p1 + p2), 1.0)
-        num, den = _residual_coeffs(w, p1, p2)
+        num, den = residual_coeffs(w, p1, p2)
         return hinf.h_max(hinf.one_block_problem((num, den), zeros=[]), level=level, method=method)
     w = weight(z) if callable(weight) else weight
     return strong_problem(z, p1, p2, w).h_max(level, method=method)

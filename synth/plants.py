@@ -30,6 +30,11 @@ import numpy as np
 from .errors import InvalidSystemError
 from .lti import SystemLike, as_rational
 
+DEFAULT_P1 = 2.24
+"""The paper's first unstable plant pole (rad/s), the default of every ``p1`` in synth."""
+DEFAULT_P2 = 6.101
+"""The paper's second unstable plant pole (rad/s), the default of every ``p2`` in synth."""
+
 __all__ = [
     "AcrobotParams",
     "acrobot",
@@ -218,7 +223,7 @@ def sensor_positions_for_zero(z: float, params: AcrobotParams = AcrobotParams())
     return ()
 
 
-def paper_plant(z: float, p1: float = 2.24, p2: float = 6.101, ko: float = 1.0) -> control.TransferFunction:
+def paper_plant(z: float, p1: float = DEFAULT_P1, p2: float = DEFAULT_P2, ko: float = 1.0) -> control.TransferFunction:
     """The paper's plant ``ko (s - z)(s + z) / ((s - p1)(s - p2)(s + p1)(s + p2))`` (eq. 1).
 
     Raises

@@ -47,7 +47,7 @@ import numpy as np
 
 from .errors import InvalidSystemError, ProblemFileError
 from .lti import as_tf
-from .plants import AcrobotParams, acrobot, acrobot_zero, acrobot_poles, paper_plant
+from .plants import DEFAULT_P1, DEFAULT_P2, AcrobotParams, acrobot, acrobot_zero, acrobot_poles, paper_plant
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -216,8 +216,8 @@ def loads(text: str, source: str = "<string>") -> Problem:
     try:
         if family == "paper":
             z = rd.number(plant_t, "plant.z", positive=True)
-            p1 = rd.number(plant_t, "plant.p1", 2.24, positive=True)
-            p2 = rd.number(plant_t, "plant.p2", 6.101, positive=True)
+            p1 = rd.number(plant_t, "plant.p1", DEFAULT_P1, positive=True)
+            p2 = rd.number(plant_t, "plant.p2", DEFAULT_P2, positive=True)
             ko = rd.number(plant_t, "plant.ko", 1.0, nonzero=True)
             plant = paper_plant(z, p1, p2, ko)
         elif family == "acrobot":

@@ -34,6 +34,7 @@ import numpy as np
 from . import hinf
 from .errors import InvalidSystemError, NotStronglyStabilizableError
 from .lti import SystemLike, as_rational, coeffs_to_lists
+from .plants import DEFAULT_P1, DEFAULT_P2
 
 __all__ = [
     "Weight",
@@ -47,13 +48,12 @@ __all__ = [
     "coprime_factors",
     "residual",
     "strong_problem",
-    "gamma_0",
+    "gamma_zero",
+    "residual_coeffs",
     "core_controller",
     "controller",
 ]
 
-DEFAULT_P1 = 2.24
-DEFAULT_P2 = 6.101
 DEFAULT_EPS = 1e-3
 
 
@@ -239,7 +239,20 @@ def coprime_factors(z: float, p1: float = DEFAULT_P1, p2: float = DEFAULT_P2, ep
     return CoprimeFactors(control.tf([1.0, -z], np.polymul(plus, lag)), control.tf(minus, plus))
 
 
-def _residual_coeffs(w: Weight, p1: float, p2: float) -> tuple[np.ndarray, np.ndarray]:
+def residual_coeffs(w: Weight, p1: float, p2: float) -> tuple[np.ndarray, np.ndarray]:
+    """Coefficients ``(num, den)`` of ``R = 1 - Wo (s-p1)(s-p2)/((s+p1)(s+p2))`` (no validation).
+
+    Parameters
+    ----------
+    w : Weight
+        A validated weight ``Wo``.
+    p1, p2 : float
+        The plant's unstable poles.
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray)
+    """
     plus = np.polymul([1.0, p1], [1.0, p2])
     minus = np.polymul([1.0, -p1], [1.0, -p2])
     den = np.polymul(w.den, plus)
@@ -251,7 +264,7 @@ def residual(Wo: SystemLike | Weight, p1: float = DEFAULT_P1, p2: float = DEFAUL
     """``R = 1 - Wo D`` with ``D = (s-p1)(s-p2)/((s+p1)(s+p2))``."""
     w = validate_weight(Wo)
     p1, p2 = _num("p1", p1), _num("p2", p2)
-    num, den = _residual_coeffs(w, p1, p2)
+    num, den = residual_coeffs(w, p1, p2)
     return control.tf(num, den)
 
 
@@ -368,14 +381,28 @@ def strong_problem(
         raise InvalidSystemError("the plant gain ko must not be zero")
     eps = _check_eps(eps)
     w = paper_weight(z, p1, p2) if weight is None else validate_weight(weight)
-    num, den = _residual_coeffs(w, p1, p2)
+    num, den = residual_coeffs(w, p1, p2)
     ob = hinf.one_block_problem((num, den), zeros=[z])
     return StrongProblem(z, p1, p2, ko, eps, w, ob)
 
 
-def gamma_0(z: float, p1: float = DEFAULT_P1, p2: float = DEFAULT_P2,
-            weight: SystemLike | Weight | None = None) -> float:
-    """``gamma_0 = inf_Q ||R - N Q||_inf`` (eq. 4) ``= |R(z)|``; 0 for the paper's weight."""
+def gamma_zero(z: float, p1: float = DEFAULT_P1, p2: float = DEFAULT_P2,
+               weight: SystemLike | Weight | None = None) -> float:
+    """``gamma_0 = inf_Q ||R - N Q||_inf`` (eq. 4) ``= |R(z)|``; 0 for the paper's weight.
+
+    Parameters
+    ----------
+    z : float
+        The plant's right-half-plane zero.
+    p1, p2 : float
+        The plant's unstable poles.
+    weight : SystemLike or Weight, optional
+        ``Wo`` (default: the paper's weight, eqs. 10-12).
+
+    Returns
+    -------
+    float
+    """
     return strong_problem(z, p1, p2, weight).gamma0
 
 

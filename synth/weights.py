@@ -34,7 +34,7 @@ from scipy.optimize import minimize
 
 from . import hinf
 from .errors import InvalidSystemError, SynthError
-from .strong import DEFAULT_P1, DEFAULT_P2, Weight, _residual_coeffs, check_zero, paper_weight
+from .strong import DEFAULT_P1, DEFAULT_P2, Weight, residual_coeffs, check_zero, paper_weight
 
 __all__ = [
     "WeightOptimum",
@@ -75,7 +75,7 @@ MAX_STEPS = 4000  # scan budget per evaluation inside the search
 def weight_hmax(z: float, weight: Weight, p1: float = DEFAULT_P1, p2: float = DEFAULT_P2,
                 level: float = 1.0, h_cap: float = math.inf) -> hinf.HmaxResult:
     """Exact ``h_max(level)`` of the construction with weight ``Wo`` at zero ``z``."""
-    num, den = _residual_coeffs(weight, p1, p2)
+    num, den = residual_coeffs(weight, p1, p2)
     if math.isfinite(h_cap):
         return hinf.h_max((num, den), zeros=[z], level=level, h_cap=h_cap, max_steps=MAX_STEPS)
     return hinf.h_max((num, den), zeros=[z], level=level)
@@ -282,7 +282,7 @@ def optimize_weight(
         w, hbest = pw, paper_h
     if order == 2 and start is None and hbest < o1.h_max:
         w, hbest = o1.weight, o1.h_max
-    num, den = _residual_coeffs(w, p1, p2)
+    num, den = residual_coeffs(w, p1, p2)
     rz = float(np.polyval(num, z) / np.polyval(den, z))
     status = "at_gain_floor" if gain and w.params.get("k", 1.0) <= k_min * 1.0001 else "ok"
     # independent check of the winner (Padé-10 Nehari): guards against a spurious spike of the objective
@@ -294,7 +294,7 @@ def optimize_weight(
         fallback = pw if order == 1 or start is not None else o1.weight
         fh = paper_h if fallback is pw else o1.h_max
         w, hbest, status = fallback, fh, "unverified optimum discarded"
-        num, den = _residual_coeffs(w, p1, p2)
+        num, den = residual_coeffs(w, p1, p2)
         rz = float(np.polyval(num, z) / np.polyval(den, z))
     return WeightOptimum(z, level, order, gain, w, float(hbest), float(paper_h), float(hbest - paper_h), rz,
                          status, evals)

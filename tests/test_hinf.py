@@ -35,13 +35,13 @@ PAPER = [(1.281, 0.172), (1.35, 0.17275), (1.7321, 0.127), (10, 0.035), (20, 0.1
 
 @pytest.mark.parametrize("z, h_paper", PAPER)
 def test_paper_hmax_at_level_095(z, h_paper):
-    r = hinf.h_max(paper_R(z), paper_N(z), level=0.95)
+    r = hinf.h_max(paper_R(z), N=paper_N(z), level=0.95)
     assert r.status == "ok"
     assert abs(r.h_max - h_paper) <= 0.01 * h_paper
 
 
 def test_paper_hmax_at_level_1():
-    r = hinf.h_max(paper_R(1.281), paper_N(1.281), level=1.0)
+    r = hinf.h_max(paper_R(1.281), N=paper_N(1.281), level=1.0)
     assert abs(r.h_max - 0.177) <= 0.0005
 
 

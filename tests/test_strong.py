@@ -23,7 +23,7 @@ def test_paper_weight_gives_gamma0_zero(z):
     sp = strong.strong_problem(z)
     assert abs(sp.r_at_z) < 1e-10
     assert sp.gamma0 < 1e-10
-    assert strong.gamma_0(z) < 1e-10
+    assert strong.gamma_zero(z) < 1e-10
 
 
 def test_paper_weight_formula():

@@ -48,6 +48,7 @@ from datetime import datetime, timezone
 from typing import Any, Callable
 
 from ..errors import SynthError
+from ..plants import DEFAULT_P1, DEFAULT_P2
 
 __all__ = ["TaskInfo", "Param", "TASKS", "register_task", "execute", "package_versions"]
 
@@ -243,8 +244,8 @@ def task_design(spec: dict) -> dict:
     params={
         "z": Param(float, None, required=True, doc="right-half-plane zero of the paper's plant"),
         "level": Param(float, 1.0, doc="level L of gamma_h < L (the paper's numbers match 0.95)"),
-        "p1": Param(float, 2.24, doc="first unstable pole"),
-        "p2": Param(float, 6.101, doc="second unstable pole"),
+        "p1": Param(float, DEFAULT_P1, doc="first unstable pole"),
+        "p2": Param(float, DEFAULT_P2, doc="second unstable pole"),
         "method": Param(str, "exact", doc="synth.hinf.h_max method: exact, pade or convex"),
     },
 )

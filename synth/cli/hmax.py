@@ -9,6 +9,7 @@ import sys
 import numpy as np
 
 from ..errors import SynthError
+from ..plants import DEFAULT_P1, DEFAULT_P2
 from ._common import parse_float_list, parse_range, print_json
 
 LEVEL_HELP = ("level L of the condition gamma_h < L (default 1, the small-gain bound; "
@@ -24,8 +25,8 @@ def register(sub) -> None:
         "(eqs. 10-12) unless --weight A,B gives Wo = (s+A)/(s+B) (or A,B,K for K (s+A)/(s+B)).",
     )
     p.add_argument("--z", type=float, required=True, help="right-half-plane zero (0 < z < p1 or z > p2)")
-    p.add_argument("--p1", type=float, default=2.24, help="first unstable pole (default 2.24)")
-    p.add_argument("--p2", type=float, default=6.101, help="second unstable pole (default 6.101)")
+    p.add_argument("--p1", type=float, default=DEFAULT_P1, help=f"first unstable pole (default {DEFAULT_P1:g})")
+    p.add_argument("--p2", type=float, default=DEFAULT_P2, help=f"second unstable pole (default {DEFAULT_P2:g})")
     p.add_argument("--level", type=float, default=1.0, help=LEVEL_HELP)
     p.add_argument("--weight", help="A,B for Wo = (s+A)/(s+B), or A,B,K for K (s+A)/(s+B)")
     p.add_argument("--optimize-weight", type=int, choices=(1, 2), metavar="ORDER",
@@ -42,8 +43,8 @@ def register(sub) -> None:
     )
     c.add_argument("--z-range", default="0.1:2.05", help="START:STOP of the zeros (default 0.1:2.05, Fig. 5)")
     c.add_argument("--points", type=int, default=200, help="number of zeros (default 200)")
-    c.add_argument("--p1", type=float, default=2.24, help="first unstable pole (default 2.24)")
-    c.add_argument("--p2", type=float, default=6.101, help="second unstable pole (default 6.101)")
+    c.add_argument("--p1", type=float, default=DEFAULT_P1, help=f"first unstable pole (default {DEFAULT_P1:g})")
+    c.add_argument("--p2", type=float, default=DEFAULT_P2, help=f"second unstable pole (default {DEFAULT_P2:g})")
     c.add_argument("--level", type=float, default=1.0, help=LEVEL_HELP)
     c.add_argument("--plot", nargs="?", const="hmax_curve.png", metavar="PNG",
                    help="write the curve to a PNG file (default name hmax_curve.png)")

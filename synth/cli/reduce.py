@@ -7,6 +7,7 @@ import sys
 
 from ..reduce import DEFAULT_BAND, DEFAULT_METHOD, METHODS, reduce_optimal
 from ..lti import coeffs_to_lists
+from ..plants import DEFAULT_P1, DEFAULT_P2
 from ._common import parse_range, print_json
 
 
@@ -19,8 +20,8 @@ def register(sub) -> None:
         "analyse each exactly (controller stability, delay margin, stability intervals, ||S||_inf).",
     )
     p.add_argument("--z", type=float, default=1.281, help="right-half-plane zero (default 1.281)")
-    p.add_argument("--p1", type=float, default=2.24)
-    p.add_argument("--p2", type=float, default=6.101)
+    p.add_argument("--p1", type=float, default=DEFAULT_P1, help=f"first unstable pole (default {DEFAULT_P1:g})")
+    p.add_argument("--p2", type=float, default=DEFAULT_P2, help=f"second unstable pole (default {DEFAULT_P2:g})")
     p.add_argument("--ko", type=float, default=1.0, help="plant gain (controllers are for this ko)")
     p.add_argument("--orders", default="1:13", help="orders, '1:13' (inclusive) or '3,5,13'")
     p.add_argument("--method", choices=METHODS, default=DEFAULT_METHOD, help=f"reduction (default {DEFAULT_METHOD})")

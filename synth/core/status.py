@@ -54,6 +54,8 @@ class SolveStatus(_StrEnum):
         Solved to the stated tolerance.
     CAPPED
         The answer is at least the cap the solver was given (no root below it).
+    UNBOUNDED
+        The answer is infinite (for example ``||R||_inf < level``: every delay works).
     INFEASIBLE
         No solution exists (for example ``|R(z)| >= level``: ``h_max = 0``).
     UPPER_BOUND
@@ -68,6 +70,7 @@ class SolveStatus(_StrEnum):
 
     OK = "ok"
     CAPPED = "capped"
+    UNBOUNDED = "unbounded"
     INFEASIBLE = "infeasible"
     UPPER_BOUND = "upper_bound"
     AT_GAIN_FLOOR = "at_gain_floor"

@@ -46,6 +46,7 @@ import casadi as ca
 import control
 import numpy as np
 
+from ..core import scaling
 from ..errors import InvalidSystemError
 from ..lti import SystemLike, as_rational
 
@@ -84,13 +85,20 @@ def _padd(a, b):
 
 
 def characteristic_frequency(plant: SystemLike) -> float:
-    """Geometric mean of the magnitudes of the plant's nonzero poles and zeros (rad/s)."""
-    r = as_rational(plant, "plant")
-    mags = np.abs(np.concatenate([r.poles(), r.zeros()]))
-    mags = mags[mags > 1e-9]
-    if mags.size == 0:
-        return 1.0
-    return float(np.exp(np.mean(np.log(mags))))
+    """Geometric mean of the magnitudes of the plant's nonzero poles and zeros (rad/s).
+
+    Validates ``plant`` and applies :func:`synth.core.scaling.characteristic_frequency`.
+
+    Parameters
+    ----------
+    plant : SystemLike
+        The plant.
+
+    Returns
+    -------
+    float
+    """
+    return scaling.characteristic_frequency(as_rational(plant, "plant"))
 
 
 def cancel_common_roots(num: np.ndarray, den: np.ndarray, rtol: float = 1e-6):

@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from ..placement import best_zero, hmax_at_zero, hmax_curve, sensor_curve
-from ..plants import AcrobotParams, acrobot_zero
+from ..plants import DEFAULT_P1, DEFAULT_P2, AcrobotParams, acrobot_zero
 from ..weights import optimize_weight
 from .base import ReportContext, SectionResult, fmt, md_table
 
@@ -58,7 +58,7 @@ def build(ctx: ReportContext) -> SectionResult:
         for lv in LEVELS:
             ax.plot(z5, c5[lv].h_max, label=f"exact, level {lv:g}")
             ax.plot([best[lv].z], [best[lv].h_max], "o", ms=5, color="k")
-        pz = [p for p in PAPER if p[0] < 2.24]
+        pz = [p for p in PAPER if p[0] < DEFAULT_P1]
         ax.plot([p[0] for p in pz], [p[1] for p in pz], "s", mfc="none", color="C3", label="paper")
         ax.set_xlabel("zero z (0 < z < p1)")
         ax.set_ylabel("h_max (s)")
@@ -69,7 +69,7 @@ def build(ctx: ReportContext) -> SectionResult:
         for lv in LEVELS:
             ax.plot(z4, c4[lv].h_max, label=f"exact, level {lv:g}")
             ax.axhline(h_inf[lv], ls=":", lw=1, color="gray")
-        pz = [p for p in PAPER if p[0] > 6.101]
+        pz = [p for p in PAPER if p[0] > DEFAULT_P2]
         ax.plot([p[0] for p in pz], [p[1] for p in pz], "s", mfc="none", color="C3", label="paper")
         ax.set_xlabel("zero z (z > p2)")
         ax.set_ylabel("h_max (s)")

@@ -1,0 +1,182 @@
+"""The H-infinity norm of a stable SISO system (Boyd-Balakrishnan-Bruinsma-Steinbuch).
+
+For ``G = d + C (sI - A)^{-1} B`` and a level ``gamma > |d|``, ``|G(jw)| = gamma``
+exactly when ``jw`` is an eigenvalue of the bounded-real Hamiltonian ::
+
+    H(gamma) = [[A + B d C / r,        gamma B B^T / r],
+                [-gamma C^T C / r,  -(A + B d C / r)^T]],     r = gamma^2 - d^2.
+
+The iteration of Boyd and Balakrishnan (1990) and Bruinsma and Steinbuch
+(1990) raises a lower bound ``lb`` (a value ``|G(jw)|`` actually attained) to
+the largest ``|G|`` at the midpoints of the frequency intervals on which
+``|G| > lb (1 + 2 rtol)``, until that level has no imaginary-axis eigenvalue;
+it converges quadratically.  The peak frequency is then polished by a bounded
+scalar search (the value moves by ``O(rtol^2)``).
+
+Imaginary-axis test
+-------------------
+An eigenvalue ``lam`` of a Hamiltonian counts as imaginary when
+``|Re lam| <= IMAG_AXIS_RTOL * max_i |lam_i|``.  The tolerance is relative to
+the spectral radius, so the test is the same for a system and for its
+time-rescaled copy; ``1e-8`` is about ``sqrt(eps)``, the accuracy of a
+(nearly) double eigenvalue, which is what the eigenvalues at a level close to
+the peak are.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Callable
+
+import numpy as np
+import scipy.optimize as sopt
+
+__all__ = ["IMAG_AXIS_RTOL", "NORM_RTOL", "imaginary_axis_frequencies", "has_imaginary_axis_eigenvalues",
+           "bounded_real_hamiltonian", "hinf_norm"]
+
+IMAG_AXIS_RTOL = 1e-8
+"""Relative tolerance of the imaginary-axis test (times the spectral radius)."""
+
+NORM_RTOL = 1e-12
+"""Default relative accuracy of :func:`hinf_norm`."""
+
+
+def _axis_mask(eigenvalues: np.ndarray, rtol: float) -> np.ndarray:
+    e = np.asarray(eigenvalues, dtype=complex).ravel()
+    if e.size == 0:
+        return np.zeros(0, dtype=bool)
+    scale = float(np.max(np.abs(e)))
+    return np.abs(e.real) <= rtol * scale
+
+
+def has_imaginary_axis_eigenvalues(eigenvalues, *, rtol: float = IMAG_AXIS_RTOL) -> bool:
+    """Whether a spectrum has eigenvalues on the imaginary axis (scale-relative test).
+
+    Parameters
+    ----------
+    eigenvalues : array_like of complex
+        A Hamiltonian's spectrum.
+    rtol : float
+        ``|Re lam| <= rtol * max |lam|`` counts as on the axis.
+
+    Returns
+    -------
+    bool
+    """
+    return bool(np.any(_axis_mask(eigenvalues, rtol)))
+
+
+def imaginary_axis_frequencies(eigenvalues, *, rtol: float = IMAG_AXIS_RTOL) -> np.ndarray:
+    """Sorted distinct frequencies ``w >= 0`` of the imaginary-axis eigenvalues ``jw``.
+
+    Parameters
+    ----------
+    eigenvalues : array_like of complex
+        A Hamiltonian's spectrum (symmetric about both axes).
+    rtol : float
+        As in :func:`has_imaginary_axis_eigenvalues`.
+
+    Returns
+    -------
+    numpy.ndarray
+    """
+    e = np.asarray(eigenvalues, dtype=complex).ravel()
+    on = e[_axis_mask(e, rtol)]
+    w = on.imag[on.imag >= 0]
+    return np.unique(np.round(w, 14)) if w.size else np.zeros(0)
+
+
+def bounded_real_hamiltonian(A: np.ndarray, B: np.ndarray, C: np.ndarray, d: float, gamma: float) -> np.ndarray:
+    """``H(gamma)`` above: its imaginary eigenvalues ``jw`` are where ``|G(jw)| = gamma``.
+
+    Parameters
+    ----------
+    A, B, C : numpy.ndarray
+        Realization (``n x n``, ``n x 1``, ``1 x n``).
+    d : float
+        Feedthrough.
+    gamma : float
+        Level, ``> |d|``.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``2n x 2n``.
+    """
+    r = gamma * gamma - d * d
+    Ad = A + B @ C * (d / r)
+    return np.block([[Ad, (gamma / r) * (B @ B.T)], [-(gamma / r) * (C.T @ C), -Ad.T]])
+
+
+def hinf_norm(A: np.ndarray, B: np.ndarray, C: np.ndarray, d: float, *, rtol: float = NORM_RTOL,
+              magnitude: Callable[[np.ndarray], np.ndarray] | None = None) -> tuple[float, float]:
+    """``(||G||_inf, peak frequency)`` of a stable SISO ``G = d + C (sI - A)^{-1} B``.
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        ``n x n``, Hurwitz (not checked; the caller has established stability).
+    B : numpy.ndarray
+        ``n x 1`` (or a length-``n`` vector).
+    C : numpy.ndarray
+        ``1 x n`` (or a length-``n`` vector).
+    d : float
+        Feedthrough ``G(inf)``.
+    rtol : float
+        Relative accuracy of the returned norm (a lower bound within
+        ``2 rtol`` of the supremum).
+    magnitude : callable, optional
+        ``magnitude(w) -> |G(jw)|`` on an array of frequencies, if the caller
+        has a more accurate evaluation than the realization (e.g. a factored
+        form); default: solves with the realization.
+
+    Returns
+    -------
+    (float, float)
+        The norm, a value ``|G(jw)|`` actually attained (or ``|d|``), and its
+        frequency (``inf`` when the supremum is the high-frequency limit).
+    """
+    A = np.asarray(A, dtype=float)
+    n = A.shape[0]
+    d = float(d)
+    if n == 0:
+        return abs(d), math.inf
+    B = np.asarray(B, dtype=float).reshape(n, 1)
+    C = np.asarray(C, dtype=float).reshape(1, n)
+
+    if magnitude is None:
+        eye = np.eye(n)
+
+        def magnitude(w):
+            w = np.atleast_1d(np.asarray(w, dtype=float))
+            return np.array([abs(d + (C @ np.linalg.solve(1j * x * eye - A, B))[0, 0]) for x in w])
+
+    def mag(w) -> np.ndarray:
+        return np.atleast_1d(np.asarray(magnitude(np.atleast_1d(np.asarray(w, dtype=float))), dtype=float))
+
+    poles = np.linalg.eigvals(A)
+    cand = np.unique(np.concatenate([[0.0], np.abs(poles), np.abs(poles.imag[poles.imag != 0])]))
+    vals = mag(cand)
+    i = int(np.argmax(vals))
+    lb, w_best = float(vals[i]), float(cand[i])
+    if abs(d) >= lb:
+        lb, w_best = abs(d), math.inf
+    if lb == 0.0:
+        return 0.0, math.inf  # G vanishes at every candidate and at infinity: the zero function
+    for _ in range(60):
+        gamma = (1.0 + 2.0 * rtol) * lb
+        ws = imaginary_axis_frequencies(np.linalg.eigvals(bounded_real_hamiltonian(A, B, C, d, gamma)))
+        if ws.size == 0:
+            break
+        mids = np.concatenate([[0.5 * ws[0]] if ws.size == 1 else [], 0.5 * (ws[:-1] + ws[1:]), ws])
+        v = mag(mids)
+        j = int(np.argmax(v))
+        if v[j] <= lb:
+            break
+        lb, w_best = float(v[j]), float(mids[j])
+    if math.isfinite(w_best) and w_best > 0:
+        res = sopt.minimize_scalar(lambda w: -mag(w)[0], bounds=(w_best * 0.98, w_best * 1.02), method="bounded",
+                                   options={"xatol": 1e-12 * w_best})
+        if -res.fun > lb:
+            lb, w_best = float(-res.fun), float(res.x)
+    return lb, w_best
