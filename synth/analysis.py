@@ -17,7 +17,7 @@ Crossover frequencies come from the imaginary-axis eigenvalues of a
 Hamiltonian matrix and are refined to machine precision, so nothing here is
 read off a frequency grid.  The peak sensitivity ``||S||_inf`` at zero delay is
 computed by the quadratically convergent Hamiltonian method of Boyd,
-Balakrishnan, Bruinsma and Steinbuch; with a delay, ``S_h`` is irrational and
+Balakrishnan, Bruinsma and Steinbuch (:func:`synth.core.norms.hinf_norm`); with a delay, ``S_h`` is irrational and
 its peak is found by a frequency search with local refinement, after the exact
 stability test has established that ``S_h`` is stable at all.
 
@@ -39,6 +39,7 @@ import numpy as np
 import scipy.optimize as sopt
 
 from .checks import nonnegative
+from .core.norms import hinf_norm
 from .errors import InvalidSystemError, SolverError
 from .loop import Loop, as_loop
 from .lti import SystemLike
@@ -55,8 +56,6 @@ __all__ = [
     "peak_sensitivity",
     "closed_loop_poles",
     "encirclements",
-    "nyquist_plot",
-    "bode_plot",
 ]
 
 TWO_PI = 2.0 * math.pi
@@ -415,56 +414,6 @@ def _sensitivity_realization(loop: Loop):
     return loop.A - np.outer(loop.B, loop.C) * k, loop.B * k, -loop.C * k, k
 
 
-def _hinf_peak(A, B, C, D, loop: Loop, tol: float = 1e-12) -> tuple[float, float]:
-    """BBBS two-step algorithm for a stable SISO system; returns (peak, frequency)."""
-
-    def mag(w):
-        return loop.sensitivity(w)
-
-    n = A.shape[0]
-    if n == 0:
-        return abs(D), math.inf
-    poles = np.linalg.eigvals(A)
-    cand = [0.0]
-    for p in poles:
-        # the test frequency of the most lightly damped poles
-        cand.append(abs(p.imag) if abs(p.imag) > 0 else abs(p))
-    vals = mag(np.array(cand))
-    i = int(np.argmax(vals))
-    lb, w_best = float(vals[i]), float(cand[i])
-    if abs(D) >= lb:
-        lb, w_best = abs(D), math.inf
-    for _ in range(60):
-        gamma = (1 + 2 * tol) * lb
-        r = gamma * gamma - D * D
-        Ad = A + np.outer(B, C) * (D / r)
-        H = np.block([[Ad, np.outer(B, B) / r], [-np.outer(C, C) * (gamma * gamma / r), -Ad.T]])
-        lam = np.linalg.eigvals(H)
-        scale = max(np.max(np.abs(lam)), 1.0)
-        ws = np.sort([abs(x.imag) for x in lam if abs(x.real) <= 1e-8 * scale and x.imag >= 0])
-        if len(ws) < 2:
-            # a single imaginary eigenvalue (tangency) or none: converged
-            if len(ws) == 1:
-                v = float(mag(ws[0])[0])
-                if v > lb:
-                    lb, w_best = v, float(ws[0])
-            break
-        mids = 0.5 * (ws[:-1] + ws[1:])
-        v = mag(mids)
-        j = int(np.argmax(v))
-        if v[j] <= lb * (1 + tol):
-            break
-        lb, w_best = float(v[j]), float(mids[j])
-    # polish the frequency (the value moves by O(tol^2))
-    if math.isfinite(w_best) and w_best > 0:
-        res = sopt.minimize_scalar(lambda w: -mag(w)[0], bracket=None,
-                                   bounds=(w_best * 0.98, w_best * 1.02), method="bounded",
-                                   options={"xatol": 1e-12 * w_best})
-        if -res.fun > lb:
-            lb, w_best = float(-res.fun), float(res.x)
-    return lb, w_best
-
-
 def _delayed_peak(loop: Loop, h: float) -> tuple[float, float]:
     """``sup_w 1/|1 + L(jw) e^{-jwh}|`` by a dense search and local refinement."""
 
@@ -530,7 +479,7 @@ def peak_sensitivity(L: SystemLike, delay: float = 0.0) -> PeakSensitivity:
         if loop.unstable_count() > 0:
             return PeakSensitivity(math.inf, math.nan, 0.0, False, "hamiltonian")
         A, B, C, D = _sensitivity_realization(loop)
-        peak, w = _hinf_peak(A, B, C, D, loop)
+        peak, w = hinf_norm(A, B, C, D, magnitude=loop.sensitivity)
         return PeakSensitivity(peak, w, 0.0, True, "hamiltonian")
     if not stability_intervals(loop, h).is_stable(h):
         return PeakSensitivity(math.inf, math.nan, h, False, "refined-search")
@@ -596,17 +545,3 @@ def encirclements(L: SystemLike, delay: float = 0.0) -> int:
     closing = np.angle(np.conj(vals[-1]) / vals[-1])  # from v(w_end) to v(-w_end) inside the disc
     n = (total + closing) / TWO_PI
     return int(round(n))
-
-
-def nyquist_plot(L: SystemLike, delay: float = 0.0, **kwargs):
-    """Nyquist plot with the encirclement count; see :func:`synth.plots.nyquist_plot`."""
-    from .plots import nyquist_plot as _nyquist
-
-    return _nyquist(L, delay=delay, **kwargs)
-
-
-def bode_plot(*systems: SystemLike, **kwargs):
-    """Bode plot of one or more systems; see :func:`synth.plots.bode_plot`."""
-    from .plots import bode_plot as _bode
-
-    return _bode(*systems, **kwargs)

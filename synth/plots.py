@@ -1,4 +1,8 @@
-"""Nyquist and Bode plots of delayed loops (matplotlib figures, no display needed)."""
+"""Nyquist and Bode plots of delayed loops (matplotlib figures, no display needed).
+
+Plotting lives here only: this module may import the analysis, nothing below it
+imports this module.
+"""
 
 from __future__ import annotations
 
@@ -10,11 +14,22 @@ from .analysis import encirclements
 from .loop import as_loop
 from .lti import SystemLike, as_rational
 
-__all__ = ["nyquist_plot", "bode_plot"]
+__all__ = ["new_figure", "nyquist_plot", "bode_plot"]
 
 
-def _figure(figsize=(6.0, 5.0)):
-    from matplotlib.figure import Figure
+def new_figure(figsize: tuple[float, float] = (6.0, 5.0)):
+    """A matplotlib figure with constrained layout, detached from any GUI backend.
+
+    Parameters
+    ----------
+    figsize : (float, float)
+        Width and height (inches).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from matplotlib.figure import Figure  # deferred: matplotlib is needed only when a figure is drawn
 
     return Figure(figsize=figsize, layout="constrained")
 
@@ -52,7 +67,7 @@ def nyquist_plot(L: SystemLike, delay: float = 0.0, title: str | None = None, ax
     w = np.union1d(np.logspace(math.log10(wl) - 3, math.log10(w_top), 6000), np.linspace(0, w_top, 6000))
     G = loop.freqresp(w) * np.exp(-1j * w * delay)
     if ax is None:
-        fig = _figure()
+        fig = new_figure()
         ax = fig.add_subplot()
     else:
         fig = ax.figure
@@ -97,7 +112,7 @@ def bode_plot(*systems: SystemLike, labels=None, w=None, title: str | None = Non
         hi = math.log10(mags.max()) + 2 if mags.size else 3
         w = np.logspace(lo, hi, 2000)
     w = np.asarray(w, dtype=float)
-    fig = _figure((7.0, 5.5))
+    fig = new_figure((7.0, 5.5))
     ax_m, ax_p = fig.subplots(2, 1, sharex=True)
     for i, r in enumerate(rs):
         G = r.freqresp(w)

@@ -32,7 +32,7 @@ def test_vector_fit_recovers_a_rational_function():
 def test_reductions_converge_to_the_exact_response(opt):
     errs = []
     for n in (3, 5, 7, 9):
-        Cr, _ = rd.reduce_controller(opt, n, "fit")
+        Cr = rd.reduce_controller(opt, n, "fit").controller
         w = rd.band_grid(rd.DEFAULT_BAND, 400)
         target = rd.target_response(opt, w)
         errs.append(float(np.max(np.abs(Cr(1j * w) - target) / np.abs(target))))

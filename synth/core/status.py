@@ -62,6 +62,8 @@ class SolveStatus(_StrEnum):
         A bound, not the exact value (the convex method).
     AT_GAIN_FLOOR
         An optimum on the boundary of the admissible set (a supremum).
+    UNAVAILABLE
+        The method cannot produce this result (for example no Padé controller of so few states).
     DISCARDED
         The optimizer's answer failed its independent check and was replaced by the fallback.
     ERROR
@@ -74,6 +76,7 @@ class SolveStatus(_StrEnum):
     INFEASIBLE = "infeasible"
     UPPER_BOUND = "upper_bound"
     AT_GAIN_FLOOR = "at_gain_floor"
+    UNAVAILABLE = "unavailable"
     DISCARDED = "unverified optimum discarded"
     ERROR = "error"
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import math
 import time
 from dataclasses import dataclass, field
@@ -10,12 +11,15 @@ import control
 import numpy as np
 import scipy.optimize as sopt
 
-from ..errors import InfeasibleError, InvalidSystemError
+from ..errors import InfeasibleError, InvalidSystemError, SynthError
 from ..lti import SystemLike, as_rational, coeffs_to_lists, series
+from ..reduce import seeds_for_design
 from .nlp import LoopModel, Rows, roots_to_y, solve_gridded
 from .parameterize import Parameterization, make_parameterization
 from .refine import dense_grid, level_frequencies, sensitivity_peaks
 from .verify import Verification, verify_controller
+
+_log = logging.getLogger(__name__)
 
 __all__ = ["DesignResult", "StartRecord", "design", "paper_seeds"]
 
@@ -161,21 +165,19 @@ def paper_seeds(plant: SystemLike) -> list[tuple[str, control.TransferFunction]]
 def _reduction_seeds(plant, order) -> list[tuple[str, control.TransferFunction]]:
     """Reduced optimal controllers from :func:`synth.reduce.seeds_for_design` (acrobot-type plants).
 
-    Imported lazily; an absent module, a plant outside the paper's family or a
-    failing reduction give no seeds (never an error).
+    A plant outside the paper's family gives no seeds; so does a reduction that
+    fails with a :class:`~synth.errors.SynthError` (the reason is logged at
+    INFO level on ``synth.design.engine``).  Any other exception propagates.
     """
     fam = _paper_family(plant)
     if fam is None:
-        return []
-    try:
-        from ..reduce import seeds_for_design
-    except Exception:
         return []
     z, p1, p2, ko = fam
     orders = [k for k in (order, order - 1) if k >= 1]
     try:
         seeds = seeds_for_design(z, orders=orders, p1=p1, p2=p2, ko=ko)
-    except Exception:
+    except SynthError as exc:  # e.g. no h_max for this zero: no seeds, and say why
+        _log.info("no reduction seeds for z = %.6g, orders %s: %s", z, orders, exc)
         return []
     out = []
     for C in seeds:

@@ -7,7 +7,8 @@ import numpy as np
 from ..analysis import delay_margin, peak_sensitivity, stability_intervals
 from ..lti import series
 from ..plants import paper_plant
-from ..reduce import ReductionResult, reduce_optimal
+from ..plots import new_figure
+from ..reduce import ReductionResult, reduce_optimal, target_response
 from ..problems import load
 from .paths import problem_path
 from .base import ReportContext, SectionResult, fmt, md_table
@@ -29,13 +30,10 @@ def _pick(res: ReductionResult, order: int):
 
 def bode_figure(res: ReductionResult, high: int | None = None, low: int = 3):
     """Fig. 7: Bode plot of the highest- and the 3rd-order controllers, the exact target and the paper's C3."""
-    from ..plots import _figure
-    from ..reduce import target_response
-
     opt = res.optimal
     high = high or max(e.order for e in res.entries if e.controller is not None)
     w = np.logspace(-2, 4, 1500)
-    fig = _figure((7.0, 5.5))
+    fig = new_figure((7.0, 5.5))
     ax_m, ax_p = fig.subplots(2, 1, sharex=True)
     curves = [("exact C_opt/(tau s+1)^2", target_response(opt, w, res.tau), dict(color="k", lw=2.2, alpha=0.5))]
     eh, el = _pick(res, high), _pick(res, low)
