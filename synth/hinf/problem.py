@@ -21,7 +21,7 @@ __all__ = ["OneBlockProblem", "one_block_problem", "gamma_zero"]
 _MINIMAL_RTOL = 1e-13  # Hankel singular values below this (relative) are numerically uncontrollable/unobservable
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, kw_only=True)
 class OneBlockProblem:
     """Prepared data of ``inf_Q ||R - e^{-hs} N Q||_inf``.
 
