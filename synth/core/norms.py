@@ -9,8 +9,8 @@ exactly when ``jw`` is an eigenvalue of the bounded-real Hamiltonian ::
 The iteration of Boyd and Balakrishnan (1990) and Bruinsma and Steinbuch
 (1990) raises a lower bound ``lb`` (a value ``|G(jw)|`` actually attained) to
 the largest ``|G|`` at the midpoints of the frequency intervals on which
-``|G| > lb (1 + 2 rtol)``, until that level has no imaginary-axis eigenvalue;
-it converges quadratically.  The peak frequency is then polished by a bounded
+``|G| > lb (1 + 2 rtol)``, until that level has no imaginary-axis eigenvalue
+or a step gains less than ``rtol``; it converges quadratically.  The peak frequency is then polished by a bounded
 scalar search (the value moves by ``O(rtol^2)``).
 
 Imaginary-axis test
@@ -171,8 +171,8 @@ def hinf_norm(A: np.ndarray, B: np.ndarray, C: np.ndarray, d: float, *, rtol: fl
         mids = np.concatenate([[0.5 * ws[0]] if ws.size == 1 else [], 0.5 * (ws[:-1] + ws[1:]), ws])
         v = mag(mids)
         j = int(np.argmax(v))
-        if v[j] <= lb:
-            break
+        if v[j] <= lb * (1.0 + rtol):
+            break  # the next step would gain less than rtol
         lb, w_best = float(v[j]), float(mids[j])
     if math.isfinite(w_best) and w_best > 0:
         res = sopt.minimize_scalar(lambda w: -mag(w)[0], bounds=(w_best * 0.98, w_best * 1.02), method="bounded",
