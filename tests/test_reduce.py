@@ -10,6 +10,7 @@ from synth.lti import series
 from synth.optimal import optimal_q
 from synth.plants import paper_plant
 from synth import reduce as rd
+from synth.errors import SynthError
 
 
 @pytest.fixture(scope="module")
@@ -82,3 +83,18 @@ def test_cli_json(capsys):
     assert e["order"] == 3 and len(e["den"]) == 4
     assert out["allpass_residual"] < 1e-6
     assert main(["reduce", "--orders", "0:2"]) == 2
+
+
+def test_reduce_controller_returns_a_frozen_result(opt):
+    import dataclasses
+
+    r = rd.reduce_controller(opt, 4, "fit")
+    assert r.status == "ok" and r.order == 4 and r.requested_order == 4
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        r.method = "pade"
+    # no Padé controller has as few as 2 states: unavailable, with the reason (the Padé-1 order)
+    u = rd.reduce_controller(opt, 2, "pade")
+    full = rd.pade_controller(opt, 1).nstates
+    assert u.controller is None and u.status == "unavailable" and f"{full} states" in u.reason and full > 2
+    with pytest.raises(SynthError):
+        rd.reduce_controller(opt, 4, "fit", structure="eq3")
