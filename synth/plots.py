@@ -99,6 +99,8 @@ def bode_plot(*systems: SystemLike, labels=None, w=None, title: str | None = Non
         Legend entries.
     w : array-like, optional
         Frequencies (rad/s); default spans the systems' dynamics.
+    title : str, optional
+        Title of the magnitude axis.
 
     Returns
     -------

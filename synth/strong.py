@@ -324,11 +324,31 @@ class StrongProblem:
         return float(self.one_block.r_at_zeros[0].real)
 
     def h_max(self, level: float = 1.0, method: str = "exact", **options) -> hinf.HmaxResult:
-        """Maximal delay ``sup {h : gamma_h < level}`` (see :func:`synth.hinf.h_max`)."""
+        """Maximal delay ``sup {h : gamma_h < level}`` (see :func:`synth.hinf.h_max`).
+
+        Parameters
+        ----------
+        level : float
+            Threshold ``L > 0``.
+        method : {"exact", "pade", "convex"}
+            Solver.
+        **options
+            The method's options (:data:`synth.hinf.solve.H_MAX_OPTIONS`); unknown ones raise.
+        """
         return hinf.h_max(self.one_block, level=level, method=method, **options)
 
     def gamma_h(self, h: float, method: str = "exact", **options) -> hinf.GammaResult:
-        """``gamma_h`` (see :func:`synth.hinf.gamma_h`)."""
+        """``gamma_h`` (see :func:`synth.hinf.gamma_h`).
+
+        Parameters
+        ----------
+        h : float
+            Delay ``>= 0`` (s).
+        method : {"exact", "pade", "convex"}
+            Solver.
+        **options
+            The method's options (:data:`synth.hinf.solve.GAMMA_OPTIONS`); unknown ones raise.
+        """
         return hinf.gamma_h(self.one_block, h=h, method=method, **options)
 
     def core_controller(self, Q: SystemLike) -> control.TransferFunction:

@@ -7,6 +7,7 @@ import numpy as np
 from ..analysis import delay_margin, encirclements, peak_sensitivity, stability_intervals
 from ..loop import as_loop
 from ..lti import series
+from ..plants import DEFAULT_P1, DEFAULT_P2
 from ..plots import nyquist_plot
 from ..problems import load
 from .base import ReportContext, SectionResult, fmt, md_table
@@ -85,7 +86,7 @@ def build(ctx: ReportContext) -> SectionResult:
 
     i_best = int(np.argmax(sweep["delay_margin"]))
     md = f"""
-The paper's controllers at z = 1.281 (p1 = 2.24, p2 = 6.101, ko = 1), recomputed exactly.
+The paper's controllers at z = 1.281 (p1 = {DEFAULT_P1:g}, p2 = {DEFAULT_P2:g}, ko = 1), recomputed exactly.
 
 {table}
 
