@@ -9,6 +9,7 @@ import sys
 import numpy as np
 
 from ..errors import SynthError
+from ..plants import DEFAULT_P1, DEFAULT_P2
 from ._common import (
     bounded_int,
     check_outputs,
@@ -39,8 +40,8 @@ def register(sub) -> None:
         parents=[output_options()],
     )
     p.add_argument("--z", type=POSITIVE, required=True, help="right-half-plane zero (0 < z < p1 or z > p2)")
-    p.add_argument("--p1", type=POSITIVE, default=2.24, help="first unstable pole (default 2.24)")
-    p.add_argument("--p2", type=POSITIVE, default=6.101, help="second unstable pole (default 6.101)")
+    p.add_argument("--p1", type=POSITIVE, default=DEFAULT_P1, help=f"first unstable pole (default {DEFAULT_P1:g})")
+    p.add_argument("--p2", type=POSITIVE, default=DEFAULT_P2, help=f"second unstable pole (default {DEFAULT_P2:g})")
     p.add_argument("--level", type=POSITIVE, default=1.0, help=LEVEL_HELP)
     p.add_argument("--weight", help="A,B for Wo = (s+A)/(s+B), or A,B,K for K (s+A)/(s+B)")
     p.add_argument("--optimize-weight", type=int, choices=(1, 2), metavar="ORDER",
@@ -58,8 +59,8 @@ def register(sub) -> None:
     c.add_argument("--z-range", default="0.1:2.05", help="START:STOP of the zeros (default 0.1:2.05, Fig. 5)")
     c.add_argument("--points", type=bounded_int(2, MAX_POINTS), default=200,
                    help=f"number of zeros, 2 to {MAX_POINTS} (default 200)")
-    c.add_argument("--p1", type=POSITIVE, default=2.24, help="first unstable pole (default 2.24)")
-    c.add_argument("--p2", type=POSITIVE, default=6.101, help="second unstable pole (default 6.101)")
+    c.add_argument("--p1", type=POSITIVE, default=DEFAULT_P1, help=f"first unstable pole (default {DEFAULT_P1:g})")
+    c.add_argument("--p2", type=POSITIVE, default=DEFAULT_P2, help=f"second unstable pole (default {DEFAULT_P2:g})")
     c.add_argument("--level", type=POSITIVE, default=1.0, help=LEVEL_HELP)
     c.set_defaults(func=run_curve)
 

@@ -6,6 +6,7 @@ import argparse
 import math
 
 from ..errors import SynthError
+from ..plants import DEFAULT_P1, DEFAULT_P2
 from ..lti import coeffs_to_lists
 from ..progress import silent, stderr_progress
 from ..reduce import DEFAULT_BAND, DEFAULT_METHOD, METHODS, reduce_optimal
@@ -37,8 +38,8 @@ def register(sub) -> None:
                                 "(PNG, PDF, SVG, ...)")],
     )
     p.add_argument("--z", type=POSITIVE, default=1.281, help="right-half-plane zero (default 1.281)")
-    p.add_argument("--p1", type=POSITIVE, default=2.24, help="first unstable pole (default 2.24)")
-    p.add_argument("--p2", type=POSITIVE, default=6.101, help="second unstable pole (default 6.101)")
+    p.add_argument("--p1", type=POSITIVE, default=DEFAULT_P1, help=f"first unstable pole (default {DEFAULT_P1:g})")
+    p.add_argument("--p2", type=POSITIVE, default=DEFAULT_P2, help=f"second unstable pole (default {DEFAULT_P2:g})")
     p.add_argument("--ko", type=finite_float(), default=1.0, help="plant gain (controllers are for this ko)")
     p.add_argument("--orders", default="1:13", help=f"orders, '1:13' (inclusive) or '3,5,13', each 1 to {MAX_ORDER}")
     p.add_argument("--method", choices=METHODS, default=DEFAULT_METHOD, help=f"reduction (default {DEFAULT_METHOD})")

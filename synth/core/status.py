@@ -54,12 +54,16 @@ class SolveStatus(_StrEnum):
         Solved to the stated tolerance.
     CAPPED
         The answer is at least the cap the solver was given (no root below it).
+    UNBOUNDED
+        The answer is infinite (for example ``||R||_inf < level``: every delay works).
     INFEASIBLE
         No solution exists (for example ``|R(z)| >= level``: ``h_max = 0``).
     UPPER_BOUND
         A bound, not the exact value (the convex method).
     AT_GAIN_FLOOR
         An optimum on the boundary of the admissible set (a supremum).
+    UNAVAILABLE
+        The method cannot produce this result (for example no Padé controller of so few states).
     DISCARDED
         The optimizer's answer failed its independent check and was replaced by the fallback.
     ERROR
@@ -68,9 +72,11 @@ class SolveStatus(_StrEnum):
 
     OK = "ok"
     CAPPED = "capped"
+    UNBOUNDED = "unbounded"
     INFEASIBLE = "infeasible"
     UPPER_BOUND = "upper_bound"
     AT_GAIN_FLOOR = "at_gain_floor"
+    UNAVAILABLE = "unavailable"
     DISCARDED = "unverified optimum discarded"
     ERROR = "error"
 
