@@ -1,0 +1,433 @@
+r"""A certified ceiling on the delay margin any LTI controller can reach.
+
+Let a finite-dimensional LTI controller ``C`` (stable or not) keep
+``P e^{-tau s}`` stable for every ``tau in [0, h)``; ``T = PC / (1 + PC)``.
+
+**Lemma 1 (all-pass).**  ``C`` stabilizes ``P A_a``, ``A_a = (1 - a s)/(1 + a s)``,
+for every ``a in [0, h/2]``.  *Proof.* ``A_a(jw) = e^{-j 2 atan(a w)}`` and
+``2 atan(a w) < 2 a w <= w h``, so ``A_a(jw) = e^{-j w tau}`` with ``tau < h``.
+Along ``a`` from 0 (where the extra root ``-1/a`` comes in from ``-inf``), a root
+of the loop ``P A_a`` can reach the closed right half plane only through
+``1 + L(jw) A_a(jw) = 0``, which would be a root of the delayed loop at
+``tau < h``.
+
+**Lemma 2 (the function F).**  The characteristic function of ``P A_a`` with
+``C`` is that of ``P`` times ``1 + a s (1 - 2T(s))``.  By Lemma 1 the factor has
+no zero in the closed right half plane, so ``F(s) = s (2T(s) - 1)`` never takes
+a value in ``[2/h, inf)`` there.
+
+**Lemma 3 (positive real).**  ``G = sqrt(2/h - F)`` (principal root) is analytic
+with ``Re G > 0`` in the open right half plane, and ``G(conj s) = conj G(s)``.
+Since ``T(p_i) = 1`` at unstable poles and ``T(z_j) = 0`` at right-half-plane
+zeros, ``G(p_i) = sqrt(2/h - p_i)`` and ``G(z_j) = sqrt(2/h + z_j)``.  Hence
+
+* **(cut)** ``2/h - p_i`` is not in ``(-inf, 0]``: for a real pole, ``h < 2/p_i``;
+* **(Pick)** ``[(G_i + conj G_k) / (s_i + conj s_k)] >= 0`` over all points.
+
+**Monotonicity.**  If a positive-real ``G_h`` interpolates the data of ``h``,
+``sqrt(G_h^2 + 2/h' - 2/h)`` interpolates those of ``h' < h`` and is positive
+real (``G_h^2`` avoids ``(-inf, 0]``, so does ``G_h^2 + c`` for ``c > 0``).  So
+the Pick test passes on an interval ``(0, h*)``: bisection finds ``h*``.
+
+**Lemma 4 (reweighting).**  For ``w >= 2 pi / h`` every phase ``e^{-j w tau}``
+is reached by some ``tau < h``, so ``|L(jw)| != 1`` there; by continuity and
+``|L(j inf)| < 1``, ``|L(jw)| < 1``, i.e. ``Re T(jw) < 1/2``, and then
+``Im F(jw) < 0`` and ``G(jw)`` lies in the closed first quadrant (its
+conjugate for ``w <= -2 pi/h``).  For ``w0 >= 2 pi / h`` and
+``0 <= kappa <= 1/2`` the weight ``W = (1 + s^2/w0^2)^(-kappa)`` (principal
+power; ``1 + s^2/w0^2`` avoids ``(-inf, 1]`` in the open right half plane) is
+positive on ``|w| < w0`` and has phase ``-/+ pi kappa`` on ``|w| > w0``, so
+``G W`` has boundary values with ``Re >= 0``.  It grows at most like
+``|s|^{1/2}`` at infinity and like ``|s -/+ j w0|^{-1/2}`` at ``+-j w0``, so by
+Phragmén-Lindelöf ``G W`` is positive real: the Pick test with values
+``G_k W(s_k)`` is necessary too.  Each ``(w0, kappa)`` gives its own test; a
+failure of any of them at ``h`` proves ``h`` out of reach.  (The family is not
+known to be monotone in ``h``, so the bisection returns a certified failure
+point ``hi`` and a bracket ``lo < hi`` in which the transition lies.)
+
+**Lemma 5 (with norm bounds, pointwise).**  At real ``sigma > 0``, ``T(sigma)``
+is real and ``T(sigma) = 1/2 + (2/h - G(sigma)^2) / (2 sigma)``.  The
+positive-real extension of each (weighted) Pick problem bounds ``G(sigma)`` to
+an interval, hence ``T(sigma)``.  With ``||S|| <= M``, the Nevanlinna-Pick
+extension of ``S / M`` (``S(p_i) = 0``, ``S(z_j) = 1``) bounds ``S(sigma) = 1 -
+T(sigma)``.  With ``||KS|| <= K``: ``KS = B V`` with ``B`` the Blaschke product
+of the unstable poles, ``||V|| = ||KS||`` and ``V(p_i) = 1 / (P B)(p_i)``
+(``T(p_i) = 1``), so the extension of ``V / K`` bounds
+``T(sigma) = (P B)(sigma) V(sigma)``.  The intervals must intersect at every
+``sigma``; a certain empty intersection (gap above ``1e-9`` relative) proves
+``h`` out of reach under the bound.
+
+Points on the imaginary axis are dropped (fewer conditions: still necessary).
+All computations run in ``s / scale`` with ``scale`` a power of two, so results
+scale exactly: ``ceiling(P(s / alpha)) = ceiling(P) / alpha``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..core.status import SolveStatus
+from ..errors import InvalidSystemError
+from ..lti import SystemLike
+from .pick import bounded_real_floor, bounded_real_interval, positive_real_interval, positive_real_pick
+from .points import InterpolationData, interpolation_data
+
+__all__ = ["CeilingResult", "delay_margin_ceiling", "WEIGHT_GRID"]
+
+_EPS = np.finfo(float).eps
+# (w0 h / (2 pi), kappa) pairs of the reweighted tests
+WEIGHT_GRID: tuple[tuple[float, float], ...] = tuple(
+    (float(f), float(k)) for k in (0.125, 0.25, 0.375, 0.5) for f in np.geomspace(1.0, 16.0, 9))
+# real points sigma / scale of the pointwise test
+_SIGMA = np.geomspace(1e-3, 1e3, 121)
+_RTOL = 1e-11
+_GAP_RTOL = 1e-9
+
+
+@dataclass(frozen=True, kw_only=True)
+class CeilingResult:
+    """A certified upper bound on the delay margin of every LTI controller.
+
+    Attributes
+    ----------
+    ceiling : float
+        No finite-dimensional LTI controller (meeting the bounds, if given)
+        keeps the loop stable for every delay below this (seconds); ``inf``
+        without unstable poles, ``0`` when a bound is below its floor.
+    lower : float
+        The bisection bracket ``[lower, ceiling]``: at ``lower`` no test failed.
+    status : SolveStatus
+        ``OK``; ``INFEASIBLE`` (a bound below its floor: no controller at all);
+        ``CAPPED`` (no test failed up to the cap: ``ceiling`` is ``inf``).
+    binding : str
+        The test that gave ``ceiling``: ``"no unstable poles"``, ``"pick"``,
+        ``"reweighted"``, ``"sensitivity bound"``, ``"control-sensitivity bound"``
+        or ``"infeasible bound"``.
+    pick_ceiling : float
+        The ceiling of the plain Pick test (with the real-pole cut) alone.
+    reweighted_ceiling : float
+        The ceiling with the reweighted tests as well (before norm bounds).
+    weight : dict or None
+        ``{"w0_h": ..., "kappa": ...}`` of the failing weight at ``ceiling``
+        when a reweighted test binds.
+    sigma : float or None
+        The real point where the intervals do not meet, when a bound binds.
+    max_sensitivity, max_control_sensitivity : float or None
+        The bounds the ceiling holds under.
+    reason : str
+        One sentence on how the ceiling was obtained.
+    """
+
+    ceiling: float
+    lower: float
+    status: SolveStatus
+    binding: str
+    pick_ceiling: float
+    reweighted_ceiling: float
+    weight: dict | None = None
+    sigma: float | None = None
+    max_sensitivity: float | None = None
+    max_control_sensitivity: float | None = None
+    reason: str = ""
+    data: InterpolationData | None = field(default=None, repr=False, compare=False)
+
+    def to_dict(self) -> dict:
+        out = {k: getattr(self, k) for k in ("ceiling", "lower", "status", "binding", "pick_ceiling",
+                                                "reweighted_ceiling", "weight", "sigma", "max_sensitivity",
+                                                "max_control_sensitivity", "reason")}
+        out["status"] = self.status.value
+        if self.data is not None:
+            out.update(self.data.to_dict())
+        return out
+
+
+@dataclass(frozen=True)
+class _Problem:
+    """Normalized data: points s / scale and their kinds."""
+
+    poles: np.ndarray
+    zeros: np.ndarray
+    cut: float  # normalized h must stay below this (real poles), inf otherwise
+
+    @property
+    def points(self) -> np.ndarray:
+        return np.concatenate([self.poles, self.zeros])
+
+    def values(self, hn: float) -> tuple[np.ndarray, np.ndarray]:
+        """``G_k`` at normalized ``h`` and their error bounds."""
+        w = 2.0 / hn
+        arg = np.concatenate([w - self.poles, w + self.zeros])
+        g = np.sqrt(arg)
+        mag = w + np.abs(self.points)
+        err = 4.0 * _EPS * (np.abs(g) + mag / np.maximum(2.0 * np.abs(g), 1e-300))
+        return g, err
+
+
+def _weight(s: np.ndarray, w0: float, kappa: float) -> np.ndarray:
+    return np.power(1.0 + (s / w0) ** 2, -kappa)
+
+
+def _plain_fails(pb: _Problem, hn: float) -> bool:
+    if hn >= pb.cut:
+        return True
+    g, err = pb.values(hn)
+    return positive_real_pick(pb.points, g, err).fails
+
+
+def _weighted_failure(pb: _Problem, hn: float) -> tuple[float, float] | None:
+    """The first weight of the grid whose test fails at ``hn`` (``None`` if all pass)."""
+    g, err = pb.values(hn)
+    s = pb.points
+    worst = None
+    for f, kappa in WEIGHT_GRID:
+        w0 = 2.0 * math.pi * f / hn
+        W = _weight(s, w0, kappa)
+        t = positive_real_pick(s, g * W, err * np.abs(W) + 8 * _EPS * np.abs(g * W))
+        if t.fails and (worst is None or t.min_eigenvalue < worst[0]):
+            worst = (t.min_eigenvalue, f, kappa)
+    return None if worst is None else (worst[1], worst[2])
+
+
+@dataclass(frozen=True)
+class _Bounds:
+    """Interpolation data of the norm-bounded maps (normalized points)."""
+
+    M: float | None
+    K: float | None
+    v_points: np.ndarray  # unstable poles (for V = KS / B)
+    v_values: np.ndarray  # V(p_i) / K
+    pb_sigma: np.ndarray  # (P B)(sigma) on the sigma grid
+
+
+def _t_interval_from_g(pb: _Problem, hn: float, sig: np.ndarray, weights) -> tuple[np.ndarray, np.ndarray]:
+    g, _ = pb.values(hn)
+    s = pb.points
+    lo = np.full(sig.shape, -np.inf)
+    hi = np.full(sig.shape, np.inf)
+    w = 2.0 / hn
+    for f, kappa in weights:
+        if kappa == 0.0:
+            W, Ws = np.ones_like(s), np.ones_like(sig)
+        else:
+            w0 = 2.0 * math.pi * f / hn
+            W, Ws = _weight(s, w0, kappa), np.real(_weight(sig.astype(complex), w0, kappa))
+        iv = positive_real_interval(s, g * W, sig)
+        if iv is None:
+            continue
+        glo, ghi = iv[0] / Ws, iv[1] / Ws
+        glo = np.maximum(glo, 0.0)
+        tlo = 0.5 + (w - ghi ** 2) / (2.0 * sig)
+        thi = 0.5 + (w - glo ** 2) / (2.0 * sig)
+        lo = np.fmax(lo, np.where(np.isnan(tlo), np.inf, tlo))
+        hi = np.fmin(hi, np.where(np.isnan(thi), -np.inf, thi))
+    return lo, hi
+
+
+def _pointwise_failure(pb: _Problem, bd: _Bounds, hn: float, sig: np.ndarray, s_iv, v_iv) -> tuple[float, str] | None:
+    lo, hi = _t_interval_from_g(pb, hn, sig, ((1.0, 0.0), (1.0, 0.5), (2.0, 0.5), (4.0, 0.5)))
+    sources = []
+    if s_iv is not None:
+        # T = 1 - M y
+        sources.append(("sensitivity bound", 1.0 - bd.M * s_iv[1], 1.0 - bd.M * s_iv[0]))
+    if v_iv is not None:
+        a = bd.pb_sigma * bd.K * v_iv[0]
+        b = bd.pb_sigma * bd.K * v_iv[1]
+        sources.append(("control-sensitivity bound", np.minimum(a, b), np.maximum(a, b)))
+    worst = None
+    for name, slo, shi in sources:
+        L = np.fmax(lo, slo)
+        H = np.fmin(hi, shi)
+        gap = (L - H) / (1.0 + np.abs(L) + np.abs(H))
+        gap = np.where(np.isnan(gap), np.inf, gap)
+        k = int(np.argmax(gap))
+        if gap[k] > _GAP_RTOL and (worst is None or gap[k] > worst[0]):
+            worst = (gap[k], float(sig[k]), name)
+    return None if worst is None else (worst[1], worst[2])
+
+
+def _bisect(fails, hi: float, lo_start: float) -> tuple[float, float]:
+    """Bracket ``[lo, hi]`` with ``fails(hi)`` certain and ``fails(lo)`` false."""
+    lo = lo_start
+    for _ in range(200):
+        if not fails(lo):
+            break
+        hi, lo = lo, lo / 2.0
+    else:  # pragma: no cover - the tests pass as h -> 0
+        return 0.0, hi
+    while hi - lo > _RTOL * hi:
+        mid = 0.5 * (lo + hi)
+        if fails(mid):
+            hi = mid
+        else:
+            lo = mid
+    return lo, hi
+
+
+def _upper(fails, start: float, cap: float = 2.0 ** 40) -> float:
+    h = start
+    while h <= cap:
+        if fails(h):
+            return h
+        h *= 2.0
+    return math.inf
+
+
+def _check_bound(value: float | None, name: str) -> float | None:
+    if value is None:
+        return None
+    v = float(value)
+    if not math.isfinite(v) or v <= 0:
+        raise InvalidSystemError(f"{name} must be a positive finite number, got {value!r}")
+    return v
+
+
+def _pb_at(data: InterpolationData, s: np.ndarray) -> np.ndarray:
+    """``(P B)(s)`` at points that are not poles; ``B`` the Blaschke product of the unstable poles."""
+    P = data.plant
+    val = P(s)
+    for p in data.poles:
+        val = val * (s - p) / (s + np.conj(p))
+    return val
+
+
+def _pb_at_poles(data: InterpolationData) -> np.ndarray:
+    """``(P B)(p_i)``: the residue of ``P`` at ``p_i`` times the rest of ``B``."""
+    P = data.plant
+    roots = P.poles()
+    out = []
+    for p in data.poles:
+        k = int(np.argmin(np.abs(roots - p)))
+        others = np.delete(roots, k)
+        res = np.polyval(P.num, p) / np.prod(p - others) / P.den[0]
+        rest = np.prod([(p - q) / (p + np.conj(q)) for q in data.poles if q != p]) if len(data.poles) > 1 else 1.0
+        out.append(res * rest / (p + np.conj(p)))
+    return np.array(out, complex)
+
+
+def _normalized(data: InterpolationData) -> _Problem:
+    poles = np.array(data.poles, complex) / data.scale
+    zeros = np.array(data.zeros, complex) / data.scale
+    real = [p.real for p in poles if p.imag == 0.0]
+    cut = 2.0 / max(real) if real else math.inf
+    return _Problem(poles, zeros, cut)
+
+
+def delay_margin_ceiling(plant: SystemLike, *, max_sensitivity: float | None = None,
+                         max_control_sensitivity: float | None = None) -> CeilingResult:
+    """Certified ceiling on the delay margin of every finite-dimensional LTI controller.
+
+    Parameters
+    ----------
+    plant : SystemLike
+        A proper SISO plant; its open right-half-plane poles and zeros must
+        be distinct (imaginary-axis points are allowed and ignored).
+    max_sensitivity : float, optional
+        Only controllers with ``||S||_inf <= max_sensitivity`` (no delay).
+    max_control_sensitivity : float, optional
+        Only controllers with ``||K S||_inf <= max_control_sensitivity``.
+
+    Returns
+    -------
+    CeilingResult
+        ``ceiling`` is certified: the test that binds fails there beyond
+        rounding (see the module docstring for each necessary condition).
+
+    Raises
+    ------
+    InvalidSystemError
+        For an improper plant, repeated right-half-plane poles or zeros, an
+        unstable pole-zero cancellation, or a non-positive bound.
+
+    Examples
+    --------
+    >>> import control
+    >>> round(delay_margin_ceiling(control.tf([1], [1, -2])).ceiling, 9)  # 2 / p
+    1.0
+    """
+    M = _check_bound(max_sensitivity, "max_sensitivity")
+    K = _check_bound(max_control_sensitivity, "max_control_sensitivity")
+    data = interpolation_data(plant)
+    common = dict(max_sensitivity=M, max_control_sensitivity=K, data=data)
+    if not data.poles:
+        return CeilingResult(ceiling=math.inf, lower=math.inf, status=SolveStatus.OK, binding="no unstable poles",
+                             pick_ceiling=math.inf, reweighted_ceiling=math.inf,
+                             reason="no open right-half-plane pole: C = 0 keeps every delay", **common)
+    pb = _normalized(data)
+    sc = data.scale
+    start = pb.cut if math.isfinite(pb.cut) else 1.0
+
+    plain_hi = pb.cut if math.isfinite(pb.cut) else _upper(lambda h: _plain_fails(pb, h), start)
+    if math.isfinite(plain_hi):
+        p_lo, p_hi = _bisect(lambda h: _plain_fails(pb, h), plain_hi, plain_hi * (1 - 1e-12))
+    else:
+        p_lo, p_hi = math.inf, math.inf
+
+    def refined_fails(h):
+        return _plain_fails(pb, h) or _weighted_failure(pb, h) is not None
+
+    r_hi0 = p_hi if math.isfinite(p_hi) else _upper(refined_fails, start)
+    if math.isfinite(r_hi0):
+        r_lo, r_hi = _bisect(refined_fails, r_hi0, r_hi0)
+    else:
+        r_lo, r_hi = math.inf, math.inf
+    lo, hi = (r_lo, r_hi) if r_hi < p_hi else (p_lo, p_hi)
+    binding = "reweighted" if r_hi < p_hi else "pick"
+    weight = None
+    if binding == "reweighted":
+        f, kappa = _weighted_failure(pb, r_hi)
+        weight = {"w0_h": 2 * math.pi * f, "kappa": kappa}
+    sigma = None
+    status = SolveStatus.OK if math.isfinite(hi) else SolveStatus.CAPPED
+
+    if M is not None or K is not None:
+        floors = []
+        pts = pb.points
+        if M is not None:
+            vals = np.concatenate([np.zeros(len(pb.poles)), np.ones(len(pb.zeros))])
+            fl = bounded_real_floor(pts, vals)
+            if data.plant.relative_degree > 0:
+                fl = max(fl, 1.0)
+            if M <= fl * (1 + 1e-9):
+                floors.append(f"max_sensitivity {M:g} is not above the floor {fl:.6g}")
+        vv = np.zeros(0, complex)
+        if K is not None:
+            vv = 1.0 / _pb_at_poles(data)
+            fl = bounded_real_floor(pb.poles, vv)
+            if K <= fl * (1 + 1e-9):
+                floors.append(f"max_control_sensitivity {K:g} is not above the floor {fl:.6g}")
+        if floors:
+            return CeilingResult(ceiling=0.0, lower=0.0, status=SolveStatus.INFEASIBLE, binding="infeasible bound",
+                                 pick_ceiling=p_hi / sc, reweighted_ceiling=min(p_hi, r_hi) / sc,
+                                 reason="; ".join(floors) + ": no stabilizing controller meets it", **common)
+        sig = np.array([x for x in _SIGMA if np.min(np.abs(pts - x)) > 1e-6 * x])
+        s_iv = v_iv = None
+        if M is not None:
+            s_iv = bounded_real_interval(pts, np.concatenate([np.zeros(len(pb.poles)), np.ones(len(pb.zeros))]) / M, sig)
+        pbs = np.zeros(sig.shape)
+        if K is not None:
+            v_iv = bounded_real_interval(pb.poles, vv / K, sig)
+            pbs = np.real(_pb_at(data, sig * sc))
+        bd = _Bounds(M, K, pb.poles, vv / K if K else vv, pbs)
+
+        def bounded_fails(h):
+            return refined_fails(h) or _pointwise_failure(pb, bd, h, sig, s_iv, v_iv) is not None
+
+        b_hi0 = min(hi, r_hi)
+        if math.isfinite(b_hi0):
+            b_lo, b_hi = _bisect(bounded_fails, b_hi0, b_hi0)
+            if b_hi < hi * (1 - 1e-9):
+                sigma, binding = _pointwise_failure(pb, bd, b_hi, sig, s_iv, v_iv) or (None, binding)
+                if sigma is not None:
+                    sigma *= sc
+                    lo, hi, weight = b_lo, b_hi, None
+    ceiling = hi / sc
+    reason = {"pick": "first failure of the Pick test of the positive-real function sqrt(2/h - s(2T - 1))",
+              "reweighted": "a reweighted Pick test (|L| < 1 beyond 2 pi / h) fails",
+              "sensitivity bound": "the Pick interval of T(sigma) misses the Nevanlinna-Pick interval of S(sigma)",
+              "control-sensitivity bound": "the Pick interval of T(sigma) misses the Nevanlinna-Pick interval of KS"}
+    return CeilingResult(ceiling=ceiling, lower=lo / sc, status=status, binding=binding,
+                         pick_ceiling=p_hi / sc, reweighted_ceiling=min(p_hi, r_hi) / sc, weight=weight,
+                         sigma=sigma, reason=reason.get(binding, "no test fails up to the cap"), **common)
