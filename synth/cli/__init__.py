@@ -40,6 +40,7 @@ COMMAND_MODULES = (
     "design",
     "pareto",
     "batch",
+    "limits",
 )
 COMMAND_OWNER = {"hmax-curve": "hmax", "sensor": "hmax", "results": "batch"}
 

@@ -81,7 +81,7 @@ _EPS = np.finfo(float).eps
 # (w0 h / (2 pi), kappa) pairs of the reweighted tests
 WEIGHT_GRID: tuple[tuple[float, float], ...] = tuple(
     (float(f), float(k)) for k in (0.125, 0.25, 0.375, 0.5) for f in np.geomspace(1.0, 16.0, 9))
-# real points sigma / scale of the pointwise test
+# real points sigma / max |s_k| of the pointwise test
 _SIGMA = np.geomspace(1e-3, 1e3, 121)
 _RTOL = 1e-11
 _GAP_RTOL = 1e-9
@@ -402,7 +402,9 @@ def delay_margin_ceiling(plant: SystemLike, *, max_sensitivity: float | None = N
             return CeilingResult(ceiling=0.0, lower=0.0, status=SolveStatus.INFEASIBLE, binding="infeasible bound",
                                  pick_ceiling=p_hi / sc, reweighted_ceiling=min(p_hi, r_hi) / sc,
                                  reason="; ".join(floors) + ": no stabilizing controller meets it", **common)
-        sig = np.array([x for x in _SIGMA if np.min(np.abs(pts - x)) > 1e-6 * x])
+        # the grid follows the points themselves (not the power of two), so it scales with the plant
+        sig = _SIGMA * float(np.max(np.abs(pts)))
+        sig = np.array([x for x in sig if np.min(np.abs(pts - x)) > 1e-6 * x])
         s_iv = v_iv = None
         if M is not None:
             s_iv = bounded_real_interval(pts, np.concatenate([np.zeros(len(pb.poles)), np.ones(len(pb.zeros))]) / M, sig)

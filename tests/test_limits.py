@@ -1,0 +1,434 @@
+"""Tests of synth.limits: closed forms, tightness, falsification by random controllers, floors, scaling."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import control
+import numpy as np
+import pytest
+
+from synth.analysis import delay_margin, peak_sensitivity
+from synth.core.status import SolveStatus
+from synth.errors import InvalidSystemError, SynthError
+from synth.limits import (complementary_floor, control_sensitivity_floor, delay_margin_ceiling, limits,
+                          sensitivity_floor)
+from synth.lti import as_rational, series
+from synth.plants import paper_plant
+from synth.problems import load
+from synth.sensitivity_bound import pick_closed_form
+
+ROOT = Path(__file__).resolve().parents[1]
+COMPLEX_PLANT = control.tf([1.0, 3.0], np.real(np.poly([1 + 3j, 1 - 3j])))  # poles 1 +- 3j, zero -3
+COMPLEX_ZERO_PLANT = control.tf([1.0, -4.0], np.real(np.poly([0.5 + 2j, 0.5 - 2j, -1.0])))
+
+
+# ----------------------------------------------------------------- closed forms
+@pytest.mark.parametrize("p", [0.01, 0.5, 2.0, 37.5, 4e3])
+def test_one_pole_ceiling_is_two_over_p(p):
+    res = delay_margin_ceiling(control.tf([3.0], [1.0, -p]))
+    assert res.status == SolveStatus.OK
+    assert res.ceiling == pytest.approx(2.0 / p, rel=1e-10)
+    assert res.lower <= res.ceiling
+
+
+@pytest.mark.parametrize("p,z", [(1.0, 3.0), (2.0, 5.0), (0.3, 0.31), (10.0, 1e3)])
+def test_one_pole_one_zero_ceiling(p, z):
+    P = control.tf([1.0, -z], np.polymul([1.0, -p], [1.0, 2.0]))
+    res = delay_margin_ceiling(P)
+    assert res.ceiling == pytest.approx(2.0 / p - 2.0 / z, rel=1e-9)
+    assert res.binding == "pick"
+
+
+def _margin_closed_form(p, k, eps):
+    """Delay margin of k (s+p)/((s-p)(eps s+1)^2): |L| = k / (1 + eps^2 w^2), one crossover."""
+    wc = math.sqrt(k - 1.0) / eps
+    return (2 * math.atan(wc / p) - 2 * math.atan(math.sqrt(k - 1.0))) / wc
+
+
+@pytest.mark.parametrize("p", [0.5, 2.0, 30.0])
+def test_controller_family_attains_two_over_p(p):
+    """k (s+p)/(eps s+1)^2 with k -> 1+ then eps -> 0: the margin tends to 2/p - 2 eps -> 2/p."""
+    P = control.tf([1.0], [1.0, -p])
+    ceiling = delay_margin_ceiling(P).ceiling
+    gaps = []
+    for eps in (0.05 / p, 0.02 / p, 0.01 / p):
+        k = 1.0 + (0.05 * eps * p) ** 2  # crossover 0.05 / eps p below the pole
+        C = control.tf([k, k * p], np.polymul([eps, 1.0], [eps, 1.0]))
+        m = delay_margin(series(P, C)).margin
+        assert m == pytest.approx(_margin_closed_form(p, k, eps), rel=1e-6)
+        assert m < ceiling
+        gaps.append(ceiling - m)
+    assert gaps[0] > gaps[1] > gaps[2]
+    assert gaps[-1] < 0.015 * ceiling  # within 1.5 % of the ceiling (2 eps p / 2 = 1 %)
+
+
+# ----------------------------------------------------------------- random controllers
+def _place(N, D, cl_roots, extra_roots):
+    """Controller X / (Y0 R) with D Y0 R + N X = prod (s - cl_roots); R = prod (s - extra_roots)."""
+    n = len(D) - 1
+    R = np.real(np.poly(extra_roots)) if len(extra_roots) else np.ones(1)
+    m = n - 1 + len(extra_roots)
+    deg = n + m
+    DR = np.polymul(D, R)
+
+    def pad(c):
+        return np.concatenate([np.zeros(deg + 1 - len(c)), c])
+
+    cols = [pad(np.polymul(DR, np.eye(n)[i])) for i in range(1, n)]
+    cols += [pad(np.polymul(N, np.eye(m + 1)[i])) for i in range(m + 1)]
+    A = np.array(cols).T[1:]
+    b = (np.real(np.poly(cl_roots)) - pad(np.polymul(DR, np.eye(n)[0])))[1:]
+    x = np.linalg.solve(A, b)
+    return x[n - 1:], np.polymul(np.concatenate([[1.0], x[:n - 1]]), R)
+
+
+def _roots(rng, k, lo, hi, sign=-1.0):
+    out = []
+    while len(out) < k:
+        mag = math.exp(rng.uniform(math.log(lo), math.log(hi)))
+        if k - len(out) >= 2 and rng.random() < 0.5:
+            a = rng.uniform(0.05, 1.5)
+            out += [complex(sign * mag * math.cos(a), mag * math.sin(a)),
+                    complex(sign * mag * math.cos(a), -mag * math.sin(a))]
+        else:
+            out.append(sign * mag)
+    return np.array(out)
+
+
+def _random_controllers(P, count, seed, max_order=8):
+    """Stabilizing controllers (stable and unstable) of orders n-1 .. max_order by random pole placement."""
+    rng = np.random.default_rng(seed)
+    r = as_rational(P)
+    N, D = r.num, r.den
+    n = len(D) - 1
+    scale = float(np.max(np.abs(np.roots(D))))
+    out = []
+    while len(out) < count:
+        m = int(rng.integers(max(n - 1, 0), max_order + 1))
+        cl = _roots(rng, n + m, 0.05 * scale, 20 * scale)
+        extra = _roots(rng, m - (n - 1), 0.1 * scale, 10 * scale, -1.0 if rng.random() < 0.6 else 1.0)
+        try:
+            X, Y = _place(N, D, cl, extra)
+        except np.linalg.LinAlgError:
+            continue
+        if not np.all(np.isfinite(X)):
+            continue
+        out.append(control.tf(X, Y))
+    return out
+
+
+FALSIFY_PLANTS = {
+    "paper z=1.281": paper_plant(1.281),
+    "paper z=1.7321": paper_plant(1.7321),
+    "paper z=0.5": paper_plant(0.5),
+    "paper z=10": paper_plant(10.0),
+    "one pole": control.tf([2.0], [1.0, -1.5]),
+    "pole and zero": control.tf([1.0, -6.0], np.polymul([1.0, -1.0], [1.0, 3.0])),
+    "complex poles": COMPLEX_PLANT,
+    "complex poles, zero": COMPLEX_ZERO_PLANT,
+}
+
+
+def _falsify(name, count, seed):
+    P = FALSIFY_PLANTS[name]
+    ceiling = delay_margin_ceiling(P).ceiling
+    n_stab = 0
+    for C in _random_controllers(P, count, seed):
+        try:
+            dm = delay_margin(series(P, C))
+        except SynthError:  # |L(inf)| >= 1: not a delay-robust loop
+            continue
+        n_stab += dm.stable_at_zero
+        assert dm.margin <= ceiling, (name, dm.margin, ceiling, C)
+    assert n_stab >= count // 2
+    return ceiling
+
+
+@pytest.mark.parametrize("name", sorted(FALSIFY_PLANTS))
+def test_random_controllers_never_beat_the_ceiling(name):
+    _falsify(name, 40, seed=hash(name) % 1000)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(FALSIFY_PLANTS))
+def test_random_controllers_never_beat_the_ceiling_many(name):
+    _falsify(name, 400, seed=1 + hash(name) % 1000)
+
+
+def _hinf(sys) -> float:
+    return float(control.linfnorm(sys)[0])
+
+
+def test_random_controllers_respect_the_bounded_ceilings():
+    P = paper_plant(1.281)
+    bounds_s = (8.0, 13.0, 40.0, 1e3)
+    bounds_ks = (600.0, 1e3, 1e4)
+    cs = {m: delay_margin_ceiling(P, max_sensitivity=m).ceiling for m in bounds_s}
+    cks = {k: delay_margin_ceiling(P, max_control_sensitivity=k).ceiling for k in bounds_ks}
+    checked = 0
+    for C in _random_controllers(P, 60, seed=7, max_order=6):
+        L = series(P, C)
+        try:
+            dm = delay_margin(L)
+        except SynthError:
+            continue
+        if not dm.stable_at_zero:
+            continue
+        ms = peak_sensitivity(L).peak
+        ks = _hinf(control.feedback(C, P))
+        for m, c in cs.items():
+            if ms <= m:
+                checked += 1
+                assert dm.margin <= c
+        for k, c in cks.items():
+            if ks <= k:
+                checked += 1
+                assert dm.margin <= c
+    assert checked >= 10
+
+
+def test_paper_controllers_below_the_ceiling():
+    for f in ("c3.toml", "co1.toml", "kappa_c3.toml"):
+        prob = load(ROOT / "problems" / f)
+        m = delay_margin(series(prob.plant, prob.controller)).margin
+        lim = limits(prob.plant, max_sensitivity=peak_sensitivity(series(prob.plant, prob.controller)).peak * 1.001,
+                     max_control_sensitivity=_hinf(control.feedback(prob.controller, prob.plant)) * 1.001)
+        assert m <= lim.ceiling.ceiling
+        assert m <= lim.bounded_ceiling.ceiling <= lim.ceiling.ceiling
+    c3 = load(ROOT / "problems" / "c3.toml")
+    assert delay_margin(series(c3.plant, c3.controller)).margin == pytest.approx(0.1602, abs=5e-5)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("bound", [None, 13.0])
+def test_designed_controller_below_the_ceiling(bound):
+    from synth.design import design
+
+    P = paper_plant(1.281)
+    res = design(P, order=3, max_sensitivity=bound, starts=1, time_limit=30, start_time_limit=30)
+    ceiling = delay_margin_ceiling(P, max_sensitivity=bound).ceiling
+    assert 0.15 < res.delay_margin <= ceiling
+
+
+# ----------------------------------------------------------------- the tests themselves
+def _pick_min_eig(points, values):
+    s = np.asarray(points, complex)
+    g = np.asarray(values, complex)
+    M = (g[:, None] + g.conj()[None, :]) / (s[:, None] + s.conj()[None, :])
+    d = np.sqrt(np.real(np.diag(M)))
+    return float(np.linalg.eigvalsh(M / d[:, None] / d[None, :])[0])
+
+
+def test_pick_bracket_independently():
+    """At the z = 1.7321 ceiling the plain Pick matrix (computed here) changes sign."""
+    z = 1.7321
+    res = delay_margin_ceiling(paper_plant(z))
+    assert res.binding == "pick"
+    pts = [2.24, 6.101, z]
+
+    def vals(h):
+        return [np.sqrt(2 / h - 2.24 + 0j), np.sqrt(2 / h - 6.101 + 0j), np.sqrt(2 / h + z)]
+
+    assert _pick_min_eig(pts, vals(res.ceiling * (1 - 1e-6))) > 0
+    assert _pick_min_eig(pts, vals(res.ceiling * (1 + 1e-6))) < 0
+    assert res.ceiling - res.lower <= 1e-9 * res.ceiling
+
+
+def test_complex_poles_need_the_reweighted_test():
+    """Poles 1 +- 3j (angle > 60 deg): the plain Pick test never fails; the reweighted one does."""
+    res = delay_margin_ceiling(COMPLEX_PLANT)
+    assert math.isinf(res.pick_ceiling)
+    assert res.binding == "reweighted" and math.isfinite(res.ceiling)
+    assert res.weight["kappa"] == 0.5 and res.weight["w0_h"] == pytest.approx(2 * math.pi)
+    # the failure at the ceiling, recomputed here: values G W with W = (1 + s^2 / w0^2)^(-1/2)
+    h = res.ceiling
+    p = np.array([1 + 3j, 1 - 3j])
+    W = (1 + (p * h / (2 * math.pi)) ** 2) ** -0.5
+    assert _pick_min_eig(p, np.sqrt(2 / h - p) * W) < 0
+    # and the plain Pick matrix stays positive definite there
+    assert _pick_min_eig(p, np.sqrt(2 / h - p)) > 0
+
+
+def test_reweighting_tightens_the_paper_plant():
+    res = delay_margin_ceiling(paper_plant(1.281))
+    assert res.binding == "reweighted"
+    assert res.ceiling < res.pick_ceiling
+    assert res.ceiling == pytest.approx(0.284913, abs=2e-6)
+    assert delay_margin_ceiling(paper_plant(1.7321)).ceiling == pytest.approx(0.186111, abs=2e-6)
+
+
+def test_bounds_lower_the_ceiling_monotonically():
+    P = paper_plant(1.281)
+    free = delay_margin_ceiling(P).ceiling
+    cs = [delay_margin_ceiling(P, max_sensitivity=m).ceiling for m in (6.0, 8.0, 13.0, 100.0)]
+    assert all(a <= b + 1e-12 for a, b in zip(cs, cs[1:]))
+    assert cs[-1] <= free and cs[0] < 0.5 * free
+    ks = delay_margin_ceiling(P, max_control_sensitivity=1000.0)
+    assert ks.binding == "control-sensitivity bound" and ks.ceiling < free
+    both = delay_margin_ceiling(P, max_sensitivity=13.0, max_control_sensitivity=1000.0)
+    assert both.ceiling <= min(ks.ceiling, cs[2]) + 1e-12
+
+
+def test_bound_below_its_floor_is_infeasible():
+    P = paper_plant(1.281)
+    r = delay_margin_ceiling(P, max_sensitivity=5.6)
+    assert r.status == SolveStatus.INFEASIBLE and r.ceiling == 0.0 and "5.62308" in r.reason
+    r = delay_margin_ceiling(P, max_control_sensitivity=500.0)
+    assert r.status == SolveStatus.INFEASIBLE and "503.5" in r.reason
+    with pytest.raises(InvalidSystemError):
+        delay_margin_ceiling(P, max_sensitivity=-1.0)
+
+
+# ----------------------------------------------------------------- floors
+@pytest.mark.parametrize("p,b", [(2.0, 3.0), (0.1, -0.5), (50.0, 7.0)])
+def test_glover_floor_one_pole(p, b):
+    # P = b / (s - p): the mirror -b/(s + p) has Hankel singular value |b| / (2p)
+    assert control_sensitivity_floor(control.tf([b], [1.0, -p])).floor == pytest.approx(2 * p / abs(b), rel=1e-12)
+    # with a stable part and a zero added, only the antistable part counts
+    P = control.tf(np.polymul([b], [1.0, 4.0]), np.polymul([1.0, -p], [1.0, 4.0 + p]))
+    res = (b * (p + 4.0) / (2 * p + 4.0))  # residue at p
+    assert control_sensitivity_floor(P).floor == pytest.approx(2 * p / abs(res), rel=1e-9)
+
+
+def _ks_floor_by_nevanlinna_pick(P):
+    """inf ||KS|| as a Nevanlinna-Pick problem on V = KS / B, V(p_i) = 1 / (P B)(p_i) (B: Blaschke)."""
+    r = as_rational(P)
+    poles = [q for q in np.roots(r.den) if q.real > 0]
+    v = []
+    for p in poles:
+        # (s - p) P(s) at s = p by deflating the denominator
+        q, _ = np.polydiv(r.den, np.real_if_close(np.poly([p])))
+        res = np.polyval(r.num, p) / np.polyval(q, p)
+        blas = np.prod([(p - o) / (p + np.conj(o)) for o in poles if o != p]) / (p + np.conj(p))
+        v.append(1.0 / (res * blas))
+    s = np.array(poles)
+    v = np.array(v)
+    A = 1 / (s[:, None] + s.conj()[None, :])
+    B = A * v[:, None] * v.conj()[None, :]
+    import scipy.linalg as sla
+
+    return math.sqrt(sla.eigh(B, A, eigvals_only=True)[-1])
+
+
+@pytest.mark.parametrize("plant", [paper_plant(1.281), paper_plant(1.7321), COMPLEX_PLANT, COMPLEX_ZERO_PLANT],
+                         ids=["z1.281", "z1.7321", "complex", "complex-zero"])
+def test_glover_floor_against_nevanlinna_pick(plant):
+    assert control_sensitivity_floor(plant).floor == pytest.approx(_ks_floor_by_nevanlinna_pick(plant), rel=1e-8)
+
+
+def test_glover_floor_against_an_sdp():
+    """The Nehari distance as a cvxpy SDP: min g with [[g^2 A - v v^H o A]] >= 0 (one variable t = g^2)."""
+    import cvxpy as cp
+
+    P = paper_plant(1.281)
+    s = np.array([2.24, 6.101])
+    r = as_rational(P)
+    v = []
+    for p in s:
+        q, _ = np.polydiv(r.den, [1.0, -p])
+        other = [o for o in s if o != p][0]
+        v.append(1 / (np.polyval(r.num, p) / np.polyval(q, p) * (p - other) / (p + other) / (2 * p)))
+    v = np.array(v)
+    A = 1 / (s[:, None] + s[None, :])
+    t = cp.Variable()
+    cp.Problem(cp.Minimize(t), [t * A - np.outer(v, v) * A >> 0]).solve(solver=cp.CLARABEL)
+    assert control_sensitivity_floor(P).floor == pytest.approx(math.sqrt(t.value), rel=1e-5)
+
+
+@pytest.mark.parametrize("p,z", [(1.0, 3.0), (2.0, 0.5), (0.2, 40.0)])
+def test_complementary_floor_one_pole_one_zero(p, z):
+    P = control.tf([1.0, -z], np.polymul([1.0, -p], [1.0, 1.0]))
+    assert complementary_floor(P).floor == pytest.approx(abs(z + p) / abs(z - p), rel=1e-10)
+
+
+def test_floors_of_the_paper_plant():
+    P = paper_plant(1.281)
+    assert sensitivity_floor(P).floor == pytest.approx(5.6231, abs=1e-4)
+    # one zero: inf ||T|| = prod |(z + p_i) / (z - p_i)| as for S
+    assert complementary_floor(P).floor == pytest.approx(pick_closed_form(1.281, 2.24, 6.101), rel=1e-9)
+    assert complementary_floor(control.tf([1.0], [1.0, -2.0])).floor == pytest.approx(1.0)
+    assert control_sensitivity_floor(control.tf([1.0], [1.0, 2.0])).floor == 0.0
+
+
+# ----------------------------------------------------------------- scale and input handling
+def _time_scaled(P, alpha):
+    """P(s / alpha)."""
+    r = as_rational(P)
+    num = r.num * alpha ** -np.arange(len(r.num) - 1, -1, -1.0)
+    den = r.den * alpha ** -np.arange(len(r.den) - 1, -1, -1.0)
+    return control.tf(num, den)
+
+
+@pytest.mark.parametrize("alpha", [2.0 ** -7, 0.37, 13.7, 2.0 ** 8])  # (synth.lti trims coefficients below 1e-14 of the largest)
+@pytest.mark.parametrize("plant", [paper_plant(1.281), COMPLEX_PLANT], ids=["paper", "complex"])
+def test_results_scale_exactly(alpha, plant):
+    """Frequencies times alpha: every ceiling divides by alpha, the floors do not change."""
+    rtol = 0.0 if math.log2(alpha).is_integer() else 1e-9
+    for kw in ({}, {"max_sensitivity": 13.0}, {"max_control_sensitivity": 1500.0}):
+        a = delay_margin_ceiling(plant, **kw)
+        b = delay_margin_ceiling(_time_scaled(plant, alpha), **kw)
+        assert b.ceiling * alpha == pytest.approx(a.ceiling, rel=rtol, abs=0)
+    la, lb = limits(plant), limits(_time_scaled(plant, alpha))
+    assert lb.complementary.floor == pytest.approx(la.complementary.floor, rel=1e-9)
+    assert lb.control_sensitivity.floor == pytest.approx(la.control_sensitivity.floor, rel=1e-9)
+    # gain: the ceiling ignores it, the KS floor divides by it
+    g = delay_margin_ceiling(1e6 * plant).ceiling
+    assert g == pytest.approx(la.ceiling.ceiling, rel=1e-12)
+    assert control_sensitivity_floor(1e6 * plant).floor == pytest.approx(la.control_sensitivity.floor / 1e6, rel=1e-9)
+
+
+def test_special_plants():
+    assert math.isinf(delay_margin_ceiling(control.tf([1.0], [1.0, 1.0])).ceiling)  # stable: C = 0
+    # an integrator is not an open right-half-plane pole: 1/(s (s - 2)) has the ceiling of 1/(s - 2)
+    r = delay_margin_ceiling(control.tf([1.0], [1.0, -2.0, 0.0]))
+    assert r.ceiling == pytest.approx(1.0, rel=1e-10) and r.data.axis_poles == (0j,)
+    assert math.isinf(delay_margin_ceiling(control.tf([1.0], [1.0, 0.0, 1.0])).ceiling)
+    with pytest.raises(InvalidSystemError, match="repeated"):
+        delay_margin_ceiling(control.tf([1.0], [1.0, -2.0, 1.0]))
+    with pytest.raises(InvalidSystemError, match="cancellation"):
+        delay_margin_ceiling(control.tf([1.0, -1.0], [1.0, 1.0, -2.0]))
+
+
+def test_result_to_dict_is_json():
+    res = limits(paper_plant(1.281), max_sensitivity=13.0)
+    d = json.loads(json.dumps(__import__("synth.core.serialize", fromlist=["to_jsonable"]).to_jsonable(res)))
+    assert d["status"] == "ok"
+    assert d["ceiling"]["ceiling"] == pytest.approx(res.ceiling.ceiling)
+    assert d["bounded_ceiling"]["max_sensitivity"] == 13.0
+    assert d["floors"]["control_sensitivity"]["floor"] == pytest.approx(503.528, abs=1e-3)
+
+
+# ----------------------------------------------------------------- CLI
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "synth.cli", "limits", *args], capture_output=True, text=True,
+                          cwd=ROOT, env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin",
+                                         "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"})
+
+
+def test_cli_paper_plant_json():
+    out = _cli("--z", "1.281", "--max-sensitivity", "13", "--max-control-sensitivity", "1000", "--json")
+    assert out.returncode == 0, out.stderr
+    d = json.loads(out.stdout)
+    assert d["ceiling"]["ceiling"] == pytest.approx(delay_margin_ceiling(paper_plant(1.281)).ceiling, rel=1e-12)
+    assert d["bounded_ceiling"]["binding"] == "control-sensitivity bound"
+
+
+def test_cli_problem_file_and_coefficients():
+    out = _cli(str(ROOT / "problems" / "c3.toml"))
+    assert out.returncode == 0 and "0.284913 s" in out.stdout
+    out = _cli("--plant-num", "1,-5", "--plant-den", "1,-2")
+    assert out.returncode == 0 and "0.6 s" in out.stdout
+
+
+@pytest.mark.parametrize("args,msg", [(("--z", "2.24"), "cancels"), ((), "exactly one plant"),
+                                      (("--plant-num", "1"), "both"),
+                                      (("--plant-num", "1", "--plant-den", "1,-2,1"), "repeated")])
+def test_cli_errors_are_one_line(args, msg):
+    out = _cli(*args)
+    assert out.returncode == 2
+    assert out.stderr.count("\n") == 1 and msg in out.stderr and "Traceback" not in out.stderr
