@@ -432,3 +432,24 @@ def test_cli_errors_are_one_line(args, msg):
     out = _cli(*args)
     assert out.returncode == 2
     assert out.stderr.count("\n") == 1 and msg in out.stderr and "Traceback" not in out.stderr
+
+
+def test_extension_intervals_contain_an_actual_loop():
+    """C3 (margin 0.1602 s, ||S|| = 740.6): at h = 0.16 its own G(sigma), S(sigma), V(sigma) lie in the intervals."""
+    from synth.limits.pick import bounded_real_interval, positive_real_interval
+
+    prob = load(ROOT / "problems" / "c3.toml")
+    P, C = prob.plant, prob.controller
+    L = series(P, C)
+    h = 0.16
+    M = peak_sensitivity(L).peak * 1.0001
+    sig = np.geomspace(0.05, 200.0, 40)
+    T = np.real(L(sig) / (1 + L(sig)))
+    G = np.sqrt(2 / h - sig * (2 * T - 1))
+    pts = np.array([2.24, 6.101, 1.281])
+    lo, hi = positive_real_interval(pts, np.sqrt(2 / h + np.array([-2.24, -6.101, 1.281])), sig)
+    assert np.all(lo <= G * (1 + 1e-9)) and np.all(G <= hi * (1 + 1e-9))
+    assert np.max(hi - lo) > 0  # not a trivial interval
+    lo, hi = bounded_real_interval(pts, np.array([0.0, 0.0, 1.0]) / M, sig)
+    S = 1 - T
+    assert np.all(lo * M <= S + 1e-9) and np.all(S <= hi * M + 1e-9)

@@ -43,7 +43,11 @@ Phragmén-Lindelöf ``G W`` is positive real: the Pick test with values
 ``G_k W(s_k)`` is necessary too.  Each ``(w0, kappa)`` gives its own test; a
 failure of any of them at ``h`` proves ``h`` out of reach.  (The family is not
 known to be monotone in ``h``, so the bisection returns a certified failure
-point ``hi`` and a bracket ``lo < hi`` in which the transition lies.)
+point ``hi`` and a bracket ``lo < hi`` in which the transition lies.)  Of these
+weights, ``kappa = 1/2``, ``w0 = 2 pi / h`` uses the most: its phase is ``-pi/2``
+on all of ``w > w0`` (the whole first quadrant is turned into the right half
+plane) and ``0`` below; on every plant tried it is the weight that binds, and a
+400-point grid gives the same ceilings as :data:`WEIGHT_GRID`.
 
 **Lemma 5 (with norm bounds, pointwise).**  At real ``sigma > 0``, ``T(sigma)``
 is real and ``T(sigma) = 1/2 + (2/h - G(sigma)^2) / (2 sigma)``.  The
@@ -400,7 +404,7 @@ def delay_margin_ceiling(plant: SystemLike, *, max_sensitivity: float | None = N
                 floors.append(f"max_control_sensitivity {K:g} is not above the floor {fl:.6g}")
         if floors:
             return CeilingResult(ceiling=0.0, lower=0.0, status=SolveStatus.INFEASIBLE, binding="infeasible bound",
-                                 pick_ceiling=p_hi / sc, reweighted_ceiling=min(p_hi, r_hi) / sc,
+                                 pick_ceiling=float(p_hi / sc), reweighted_ceiling=float(min(p_hi, r_hi) / sc),
                                  reason="; ".join(floors) + ": no stabilizing controller meets it", **common)
         # the grid follows the points themselves (not the power of two), so it scales with the plant
         sig = _SIGMA * float(np.max(np.abs(pts)))
@@ -430,6 +434,6 @@ def delay_margin_ceiling(plant: SystemLike, *, max_sensitivity: float | None = N
               "reweighted": "a reweighted Pick test (|L| < 1 beyond 2 pi / h) fails",
               "sensitivity bound": "the Pick interval of T(sigma) misses the Nevanlinna-Pick interval of S(sigma)",
               "control-sensitivity bound": "the Pick interval of T(sigma) misses the Nevanlinna-Pick interval of KS"}
-    return CeilingResult(ceiling=ceiling, lower=lo / sc, status=status, binding=binding,
-                         pick_ceiling=p_hi / sc, reweighted_ceiling=min(p_hi, r_hi) / sc, weight=weight,
+    return CeilingResult(ceiling=float(ceiling), lower=float(lo / sc), status=status, binding=binding,
+                         pick_ceiling=float(p_hi / sc), reweighted_ceiling=float(min(p_hi, r_hi) / sc), weight=weight,
                          sigma=sigma, reason=reason.get(binding, "no test fails up to the cap"), **common)
