@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import control
@@ -15,8 +14,13 @@ import pytest
 from synth.analysis import delay_margin, peak_sensitivity
 from synth.core.status import SolveStatus
 from synth.errors import InvalidSystemError, SynthError
-from synth.limits import (complementary_floor, control_sensitivity_floor, delay_margin_ceiling, limits,
-                          sensitivity_floor)
+from synth.limits import (
+    complementary_floor,
+    control_sensitivity_floor,
+    delay_margin_ceiling,
+    limits,
+    sensitivity_floor,
+)
 from synth.lti import as_rational, series
 from synth.plants import paper_plant
 from synth.problems import load
@@ -31,7 +35,7 @@ COMPLEX_ZERO_PLANT = control.tf([1.0, -4.0], np.real(np.poly([0.5 + 2j, 0.5 - 2j
 @pytest.mark.parametrize("p", [0.01, 0.5, 2.0, 37.5, 4e3])
 def test_one_pole_ceiling_is_two_over_p(p):
     res = delay_margin_ceiling(control.tf([3.0], [1.0, -p]))
-    assert res.status == SolveStatus.OK
+    assert res.status == SolveStatus.OK and res.binding == "pole cut"
     assert res.ceiling == pytest.approx(2.0 / p, rel=1e-10)
     assert res.lower <= res.ceiling
 
@@ -266,7 +270,7 @@ def test_bounds_lower_the_ceiling_monotonically():
     P = paper_plant(1.281)
     free = delay_margin_ceiling(P).ceiling
     cs = [delay_margin_ceiling(P, max_sensitivity=m).ceiling for m in (6.0, 8.0, 13.0, 100.0)]
-    assert all(a <= b + 1e-12 for a, b in zip(cs, cs[1:]))
+    assert all(a <= b + 1e-12 for a, b in itertools.pairwise(cs))
     assert cs[-1] <= free and cs[0] < 0.5 * free
     ks = delay_margin_ceiling(P, max_control_sensitivity=1000.0)
     assert ks.binding == "control-sensitivity bound" and ks.ceiling < free
@@ -331,7 +335,7 @@ def test_glover_floor_against_an_sdp():
     v = []
     for p in s:
         q, _ = np.polydiv(r.den, [1.0, -p])
-        other = [o for o in s if o != p][0]
+        other = next(o for o in s if o != p)
         v.append(1 / (np.polyval(r.num, p) / np.polyval(q, p) * (p - other) / (p + other) / (2 * p)))
     v = np.array(v)
     A = 1 / (s[:, None] + s[None, :])
@@ -404,13 +408,24 @@ def test_result_to_dict_is_json():
 
 
 # ----------------------------------------------------------------- CLI
-def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "synth.cli", "limits", *args], capture_output=True, text=True,
-                          cwd=ROOT, env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin",
-                                         "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"})
+class _Run:
+    def __init__(self, code, out, err):
+        self.returncode, self.stdout, self.stderr = code, out, err
 
 
-def test_cli_paper_plant_json():
+@pytest.fixture
+def _cli(capsys):
+    from synth.cli import main
+
+    def run(*args):
+        code = main(["limits", *args])
+        cap = capsys.readouterr()
+        return _Run(code, cap.out, cap.err)
+
+    return run
+
+
+def test_cli_paper_plant_json(_cli):
     out = _cli("--z", "1.281", "--max-sensitivity", "13", "--max-control-sensitivity", "1000", "--json")
     assert out.returncode == 0, out.stderr
     d = json.loads(out.stdout)
@@ -418,7 +433,7 @@ def test_cli_paper_plant_json():
     assert d["bounded_ceiling"]["binding"] == "control-sensitivity bound"
 
 
-def test_cli_problem_file_and_coefficients():
+def test_cli_problem_file_and_coefficients(_cli):
     out = _cli(str(ROOT / "problems" / "c3.toml"))
     assert out.returncode == 0 and "0.284913 s" in out.stdout
     out = _cli("--plant-num", "1,-5", "--plant-den", "1,-2")
@@ -428,8 +443,11 @@ def test_cli_problem_file_and_coefficients():
 @pytest.mark.parametrize("args,msg", [(("--z", "2.24"), "cancels"), ((), "exactly one plant"),
                                       (("--plant-num", "1"), "both"),
                                       (("--plant-num", "1", "--plant-den", "1,-2,1"), "repeated")])
-def test_cli_errors_are_one_line(args, msg):
-    out = _cli(*args)
+def test_cli_errors_are_one_line(_cli, args, msg):
+    try:
+        out = _cli(*args)
+    except SystemExit as exc:  # argparse usage errors
+        pytest.fail(f"usage error {exc}")
     assert out.returncode == 2
     assert out.stderr.count("\n") == 1 and msg in out.stderr and "Traceback" not in out.stderr
 

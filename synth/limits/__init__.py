@@ -13,7 +13,12 @@ extension intervals), ``ceiling``, ``floors``, ``summary``.
 """
 
 from .ceiling import CeilingResult, delay_margin_ceiling
-from .floors import FloorResult, complementary_floor, control_sensitivity_floor, sensitivity_floor
+from .floors import (
+           FloorResult,
+           complementary_floor,
+           control_sensitivity_floor,
+           sensitivity_floor,
+)
 from .points import InterpolationData, interpolation_data
 from .summary import LimitsResult, limits
 

@@ -76,15 +76,21 @@ import numpy as np
 from ..core.status import SolveStatus
 from ..errors import InvalidSystemError
 from ..lti import SystemLike
-from .pick import bounded_real_floor, bounded_real_interval, positive_real_interval, positive_real_pick
+from .pick import (
+    bounded_real_floor,
+    bounded_real_interval,
+    positive_real_interval,
+    positive_real_pick,
+)
 from .points import InterpolationData, interpolation_data
 
-__all__ = ["CeilingResult", "delay_margin_ceiling", "WEIGHT_GRID"]
+__all__ = ["WEIGHT_GRID", "CeilingResult", "delay_margin_ceiling"]
 
 _EPS = np.finfo(float).eps
 # (w0 h / (2 pi), kappa) pairs of the reweighted tests
 WEIGHT_GRID: tuple[tuple[float, float], ...] = tuple(
     (float(f), float(k)) for k in (0.125, 0.25, 0.375, 0.5) for f in np.geomspace(1.0, 16.0, 9))
+_WEIGHT_ORDER = tuple(sorted(WEIGHT_GRID, key=lambda fk: (-fk[1], fk[0])))
 # real points sigma / max |s_k| of the pointwise test
 _SIGMA = np.geomspace(1e-3, 1e3, 121)
 _RTOL = 1e-11
@@ -181,17 +187,22 @@ def _plain_fails(pb: _Problem, hn: float) -> bool:
     return positive_real_pick(pb.points, g, err).fails
 
 
-def _weighted_failure(pb: _Problem, hn: float) -> tuple[float, float] | None:
-    """The first weight of the grid whose test fails at ``hn`` (``None`` if all pass)."""
+def _weighted_failure(pb: _Problem, hn: float, first: bool = False) -> tuple[float, float] | None:
+    """The weight of the grid whose test fails worst at ``hn`` (``None`` if all pass).
+
+    With ``first``, the first failing weight (the strongest, ``kappa = 1/2``, is tried first).
+    """
     g, err = pb.values(hn)
     s = pb.points
     worst = None
-    for f, kappa in WEIGHT_GRID:
+    for f, kappa in _WEIGHT_ORDER:
         w0 = 2.0 * math.pi * f / hn
         W = _weight(s, w0, kappa)
         t = positive_real_pick(s, g * W, err * np.abs(W) + 8 * _EPS * np.abs(g * W))
         if t.fails and (worst is None or t.min_eigenvalue < worst[0]):
             worst = (t.min_eigenvalue, f, kappa)
+            if first:
+                break
     return None if worst is None else (worst[1], worst[2])
 
 
@@ -354,7 +365,7 @@ def delay_margin_ceiling(plant: SystemLike, *, max_sensitivity: float | None = N
     M = _check_bound(max_sensitivity, "max_sensitivity")
     K = _check_bound(max_control_sensitivity, "max_control_sensitivity")
     data = interpolation_data(plant)
-    common = dict(max_sensitivity=M, max_control_sensitivity=K, data=data)
+    common = {"max_sensitivity": M, "max_control_sensitivity": K, "data": data}
     if not data.poles:
         return CeilingResult(ceiling=math.inf, lower=math.inf, status=SolveStatus.OK, binding="no unstable poles",
                              pick_ceiling=math.inf, reweighted_ceiling=math.inf,
@@ -370,7 +381,7 @@ def delay_margin_ceiling(plant: SystemLike, *, max_sensitivity: float | None = N
         p_lo, p_hi = math.inf, math.inf
 
     def refined_fails(h):
-        return _plain_fails(pb, h) or _weighted_failure(pb, h) is not None
+        return _plain_fails(pb, h) or _weighted_failure(pb, h, first=True) is not None
 
     r_hi0 = p_hi if math.isfinite(p_hi) else _upper(refined_fails, start)
     if math.isfinite(r_hi0):
@@ -378,7 +389,7 @@ def delay_margin_ceiling(plant: SystemLike, *, max_sensitivity: float | None = N
     else:
         r_lo, r_hi = math.inf, math.inf
     lo, hi = (r_lo, r_hi) if r_hi < p_hi else (p_lo, p_hi)
-    binding = "reweighted" if r_hi < p_hi else "pick"
+    binding = "reweighted" if r_hi < p_hi else ("pole cut" if p_hi >= pb.cut else "pick")
     weight = None
     if binding == "reweighted":
         f, kappa = _weighted_failure(pb, r_hi)
@@ -430,7 +441,8 @@ def delay_margin_ceiling(plant: SystemLike, *, max_sensitivity: float | None = N
                     sigma *= sc
                     lo, hi, weight = b_lo, b_hi, None
     ceiling = hi / sc
-    reason = {"pick": "first failure of the Pick test of the positive-real function sqrt(2/h - s(2T - 1))",
+    reason = {"pole cut": "h < 2/p at the largest real unstable pole p (the Pick matrix stays semidefinite below)",
+              "pick": "first failure of the Pick test of the positive-real function sqrt(2/h - s(2T - 1))",
               "reweighted": "a reweighted Pick test (|L| < 1 beyond 2 pi / h) fails",
               "sensitivity bound": "the Pick interval of T(sigma) misses the Nevanlinna-Pick interval of S(sigma)",
               "control-sensitivity bound": "the Pick interval of T(sigma) misses the Nevanlinna-Pick interval of KS"}

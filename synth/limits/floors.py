@@ -29,7 +29,7 @@ from ..sensitivity_bound import min_sensitivity
 from .pick import bounded_real_floor
 from .points import InterpolationData, interpolation_data
 
-__all__ = ["FloorResult", "sensitivity_floor", "complementary_floor", "control_sensitivity_floor"]
+__all__ = ["FloorResult", "complementary_floor", "control_sensitivity_floor", "sensitivity_floor"]
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -31,8 +31,13 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
-__all__ = ["PickTest", "positive_real_pick", "bounded_real_floor", "positive_real_interval",
-           "bounded_real_interval"]
+__all__ = [
+    "PickTest",
+    "bounded_real_floor",
+    "bounded_real_interval",
+    "positive_real_interval",
+    "positive_real_pick",
+]
 
 _EPS = np.finfo(float).eps
 # safety factor on the first-order rounding bounds

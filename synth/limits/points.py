@@ -64,7 +64,7 @@ def _split(roots: np.ndarray, what: str) -> tuple[list[complex], list[complex]]:
     rhp, axis = [], []
     for r in np.asarray(roots, complex):
         if abs(r.real) <= _AXIS_RTOL * abs(r) or r == 0:
-            axis.append(complex(0.0 if abs(r) == 0 else 0.0, r.imag))
+            axis.append(complex(0.0, r.imag))
         elif r.real > 0:
             rhp.append(complex(r))
     # make conjugate pairs exact conjugates (np.roots returns them to rounding)

@@ -7,7 +7,12 @@ from dataclasses import dataclass
 from ..core.status import SolveStatus
 from ..lti import SystemLike
 from .ceiling import CeilingResult, delay_margin_ceiling
-from .floors import FloorResult, complementary_floor, control_sensitivity_floor, sensitivity_floor
+from .floors import (
+    FloorResult,
+    complementary_floor,
+    control_sensitivity_floor,
+    sensitivity_floor,
+)
 from .points import InterpolationData, interpolation_data
 
 __all__ = ["LimitsResult", "limits"]
