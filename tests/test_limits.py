@@ -205,7 +205,9 @@ def test_paper_controllers_below_the_ceiling():
         assert m <= lim.ceiling.ceiling
         assert m <= lim.bounded_ceiling.ceiling <= lim.ceiling.ceiling
     c3 = load(ROOT / "problems" / "c3.toml")
-    assert delay_margin(series(c3.plant, c3.controller)).margin == pytest.approx(0.1602, abs=5e-5)
+    m = delay_margin(series(c3.plant, c3.controller)).margin
+    assert m == pytest.approx(0.1602, abs=5e-5)
+    assert delay_margin_ceiling(c3.plant).fraction(m) == pytest.approx(0.1602 / 0.284913, abs=2e-4)
 
 
 @pytest.mark.slow

@@ -58,8 +58,10 @@ T(sigma)``.  With ``||KS|| <= K``: ``KS = B V`` with ``B`` the Blaschke product
 of the unstable poles, ``||V|| = ||KS||`` and ``V(p_i) = 1 / (P B)(p_i)``
 (``T(p_i) = 1``), so the extension of ``V / K`` bounds
 ``T(sigma) = (P B)(sigma) V(sigma)``.  The intervals must intersect at every
-``sigma``; a certain empty intersection (gap above ``1e-9`` relative) proves
-``h`` out of reach under the bound.
+``sigma``; an empty intersection proves ``h`` out of reach under the bound.
+(Here "empty" means a gap above ``1e-9`` relative to the interval ends: far
+above the rounding of the Cholesky solves for the well-conditioned Pick
+matrices met here, but, unlike the eigenvalue tests, not a proven bound.)
 
 Points on the imaginary axis are dropped (fewer conditions: still necessary).
 All computations run in ``s / scale`` with ``scale`` a power of two, so results
@@ -143,6 +145,24 @@ class CeilingResult:
     max_control_sensitivity: float | None = None
     reason: str = ""
     data: InterpolationData | None = field(default=None, repr=False, compare=False)
+
+    def fraction(self, margin: float) -> float:
+        """``margin / ceiling``: how much of what is possible a design reaches.
+
+        Parameters
+        ----------
+        margin : float
+            A verified delay margin (seconds).
+
+        Returns
+        -------
+        float
+            In ``[0, 1]`` for any valid margin; ``0`` for an infinite ceiling
+            and NaN for an infeasible bound (ceiling 0).
+        """
+        if self.ceiling == 0.0:
+            return math.nan
+        return float(margin) / self.ceiling
 
     def to_dict(self) -> dict:
         out = {k: getattr(self, k) for k in ("ceiling", "lower", "status", "binding", "pick_ceiling",
