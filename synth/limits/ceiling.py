@@ -232,8 +232,6 @@ class _Bounds:
 
     M: float | None
     K: float | None
-    v_points: np.ndarray  # unstable poles (for V = KS / B)
-    v_values: np.ndarray  # V(p_i) / K
     pb_sigma: np.ndarray  # (P B)(sigma) on the sigma grid
 
 
@@ -386,11 +384,31 @@ def delay_margin_ceiling(plant: SystemLike, *, max_sensitivity: float | None = N
     K = _check_bound(max_control_sensitivity, "max_control_sensitivity")
     data = interpolation_data(plant)
     common = {"max_sensitivity": M, "max_control_sensitivity": K, "data": data}
+    pb0 = _normalized(data)
+    pts = pb0.points
+    floors = []
+    if M is not None:
+        vals = np.concatenate([np.zeros(len(pb0.poles)), np.ones(len(pb0.zeros))])
+        fl = bounded_real_floor(pts, vals)
+        if data.plant.relative_degree > 0:
+            fl = max(fl, 1.0)
+        if M <= fl * (1 + 1e-9):
+            floors.append(f"max_sensitivity {M:g} is not above the floor {fl:.6g}")
+    vv = np.zeros(0, complex)
+    if K is not None:
+        vv = 1.0 / _pb_at_poles(data)
+        fl = bounded_real_floor(pb0.poles, vv)
+        if K <= fl * (1 + 1e-9):
+            floors.append(f"max_control_sensitivity {K:g} is not above the floor {fl:.6g}")
+    if floors:
+        return CeilingResult(ceiling=0.0, lower=0.0, status=SolveStatus.INFEASIBLE, binding="infeasible bound",
+                             pick_ceiling=math.nan, reweighted_ceiling=math.nan,
+                             reason="; ".join(floors) + ": no stabilizing controller meets it", **common)
     if not data.poles:
         return CeilingResult(ceiling=math.inf, lower=math.inf, status=SolveStatus.OK, binding="no unstable poles",
                              pick_ceiling=math.inf, reweighted_ceiling=math.inf,
                              reason="no open right-half-plane pole: C = 0 keeps every delay", **common)
-    pb = _normalized(data)
+    pb = pb0
     sc = data.scale
     start = pb.cut if math.isfinite(pb.cut) else 1.0
 
@@ -418,25 +436,6 @@ def delay_margin_ceiling(plant: SystemLike, *, max_sensitivity: float | None = N
     status = SolveStatus.OK if math.isfinite(hi) else SolveStatus.CAPPED
 
     if M is not None or K is not None:
-        floors = []
-        pts = pb.points
-        if M is not None:
-            vals = np.concatenate([np.zeros(len(pb.poles)), np.ones(len(pb.zeros))])
-            fl = bounded_real_floor(pts, vals)
-            if data.plant.relative_degree > 0:
-                fl = max(fl, 1.0)
-            if M <= fl * (1 + 1e-9):
-                floors.append(f"max_sensitivity {M:g} is not above the floor {fl:.6g}")
-        vv = np.zeros(0, complex)
-        if K is not None:
-            vv = 1.0 / _pb_at_poles(data)
-            fl = bounded_real_floor(pb.poles, vv)
-            if K <= fl * (1 + 1e-9):
-                floors.append(f"max_control_sensitivity {K:g} is not above the floor {fl:.6g}")
-        if floors:
-            return CeilingResult(ceiling=0.0, lower=0.0, status=SolveStatus.INFEASIBLE, binding="infeasible bound",
-                                 pick_ceiling=float(p_hi / sc), reweighted_ceiling=float(min(p_hi, r_hi) / sc),
-                                 reason="; ".join(floors) + ": no stabilizing controller meets it", **common)
         # the grid follows the points themselves (not the power of two), so it scales with the plant
         sig = _SIGMA * float(np.max(np.abs(pts)))
         sig = np.array([x for x in sig if np.min(np.abs(pts - x)) > 1e-6 * x])
@@ -447,19 +446,25 @@ def delay_margin_ceiling(plant: SystemLike, *, max_sensitivity: float | None = N
         if K is not None:
             v_iv = bounded_real_interval(pb.poles, vv / K, sig)
             pbs = np.real(_pb_at(data, sig * sc))
-        bd = _Bounds(M, K, pb.poles, vv / K if K else vv, pbs)
+        bd = _Bounds(M, K, pbs)
 
         def bounded_fails(h):
             return refined_fails(h) or _pointwise_failure(pb, bd, h, sig, s_iv, v_iv) is not None
 
-        b_hi0 = min(hi, r_hi)
+        b_hi0 = min(hi, r_hi) if math.isfinite(min(hi, r_hi)) else _upper(bounded_fails, start)
         if math.isfinite(b_hi0):
             b_lo, b_hi = _bisect(bounded_fails, b_hi0, b_hi0)
             if b_hi < hi * (1 - 1e-9):
-                sigma, binding = _pointwise_failure(pb, bd, b_hi, sig, s_iv, v_iv) or (None, binding)
-                if sigma is not None:
-                    sigma *= sc
-                    lo, hi, weight = b_lo, b_hi, None
+                pf = _pointwise_failure(pb, bd, b_hi, sig, s_iv, v_iv)
+                if pf is not None:
+                    sigma, binding, weight = pf[0] * sc, pf[1], None
+                elif _weighted_failure(pb, b_hi) is not None and not _plain_fails(pb, b_hi):
+                    f, kappa = _weighted_failure(pb, b_hi)
+                    binding, weight = "reweighted", {"w0_h": 2 * math.pi * f, "kappa": kappa}
+                else:
+                    binding = "pole cut" if b_hi >= pb.cut else "pick"
+                lo, hi = b_lo, b_hi
+                status = SolveStatus.OK
     ceiling = hi / sc
     reason = {"pole cut": "h < 2/p at the largest real unstable pole p (the Pick matrix stays semidefinite below)",
               "pick": "first failure of the Pick test of the positive-real function sqrt(2/h - s(2T - 1))",
