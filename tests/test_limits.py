@@ -394,6 +394,10 @@ def test_special_plants():
     r = delay_margin_ceiling(control.tf([1.0], [1.0, -2.0, 0.0]))
     assert r.ceiling == pytest.approx(1.0, rel=1e-10) and r.data.axis_poles == (0j,)
     assert math.isinf(delay_margin_ceiling(control.tf([1.0], [1.0, 0.0, 1.0])).ceiling)
+    # a stable strictly proper plant: ||S|| >= 1 (S(inf) = 1) still holds, C = 0 meets any M > 1
+    stable_nmp = control.tf([1.0, -1.0], [1.0, 2.0, 1.0])
+    assert delay_margin_ceiling(stable_nmp, max_sensitivity=0.9).status == SolveStatus.INFEASIBLE
+    assert math.isinf(delay_margin_ceiling(stable_nmp, max_sensitivity=1.1).ceiling)
     with pytest.raises(InvalidSystemError, match="repeated"):
         delay_margin_ceiling(control.tf([1.0], [1.0, -2.0, 1.0]))
     with pytest.raises(InvalidSystemError, match="cancellation"):
