@@ -54,6 +54,7 @@ COMMANDS: dict[str, Command] = {
     "pareto": Command("pareto", "Pareto front of peak sensitivity against delay margin (epsilon-constraint sweep)"),
     "batch": Command("batch", "run a suite (problems x orders x bounds x seeds) into a resumable SQLite store"),
     "results": Command("batch", "show or export the runs of a result store (table, CSV or JSON)"),
+    "limits": Command("limits", "certified limits: the delay-margin ceiling and the floors of ||S||, ||T||, ||KS||"),
 }
 
 
