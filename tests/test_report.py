@@ -15,7 +15,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def analysis_report(tmp_path_factory):
     out = tmp_path_factory.mktemp("rep")
     r = subprocess.run([sys.executable, "-m", "synth.cli", "reproduce", "--out", str(out), "--sections",
-                        "analysis_section"], capture_output=True, text=True, cwd=ROOT, timeout=300)
+                        "analysis_section,kappa_section"], capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert r.returncode == 0, r.stderr
     return out
 
@@ -30,13 +30,14 @@ def test_report_files_exist_and_html_is_self_contained(analysis_report):
 
 
 def test_report_numbers_match_the_paper(analysis_report):
-    numbers = json.loads((analysis_report / "report.json").read_text())["analysis"]
+    report = json.loads((analysis_report / "report.json").read_text())
+    numbers = report["analysis"]
     assert numbers["C3"]["delay_margin"] == pytest.approx(0.1602, abs=1e-4)
     assert 0.147 <= numbers["1.09 C3"]["delay_margin"] <= 0.150
     assert numbers["Co1"]["delay_margin"] == pytest.approx(0.0021, abs=1e-4)
     assert numbers["Co1"]["peak_sensitivity"] == pytest.approx(5.6231, rel=0.01)
     assert numbers["fig6_encirclements"] == 2
-    sweep = numbers["kappa_sweep"]
+    sweep = report["kappa"]["kappa_sweep"]
     assert sweep["kappa"][0] == 1.0 and sweep["delay_margin"][0] == pytest.approx(0.1602, abs=1e-4)
 
 

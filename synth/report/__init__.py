@@ -8,25 +8,25 @@ and ``report.json`` holding every section's machine-readable numbers.
 
 from __future__ import annotations
 
-import base64
-import html
 import importlib
 import json
-import re
 import sys
 import time
 from pathlib import Path
 from typing import Callable, Sequence
 
-from .base import ReportContext, SectionResult
+from .base import ReportContext, SectionResult, md_table
+from .provenance import provenance, provenance_rows
+from .render import TOC_MARKER, render_html
 
-__all__ = ["SECTIONS", "build_report"]
+__all__ = ["SECTIONS", "build_report", "report_markdown", "report_html"]
 
-# Section modules, in report order.
+# Section modules, in report order (the paper's figures in the paper's order).
 SECTIONS = (
     "hmax_section",       # Figs. 3, 4, 5 and the h_max numbers; sensor position; weights
-    "analysis_section",   # C3, kappa C3, Co1; Figs. 6, 8, 9
+    "analysis_section",   # C3, kappa C3, Co1; Fig. 6
     "reduce_section",     # the optimal controller's reductions; Fig. 7
+    "kappa_section",      # kappa C3 over the gain kappa; Figs. 8, 9
     "design_section",     # designed low-order controllers beside the paper's and the literature's
     "pareto_section",     # the sensitivity / delay-margin front against kappa C3
 )
@@ -74,88 +74,74 @@ def build_report(
         say(f"({i}/{len(names)}) {name} done in {timings[name]:.1f} s")
     numbers = {r.key: r.numbers for r in results}
     numbers["_timings_s"] = timings
+    prov = provenance()
+    numbers["_provenance"] = prov
     from ..cli._common import to_jsonable
 
     (out / "report.json").write_text(json.dumps(to_jsonable(numbers), indent=2) + "\n")
-    md = _markdown(results)
+    md = report_markdown(results, prov)
     (out / "report.md").write_text(md)
-    (out / "report.html").write_text(_html(md, out))
+    (out / "report.html").write_text(report_html(md, out))
     say(f"wrote {out / 'report.md'}, {out / 'report.html'}, {out / 'report.json'}")
     return numbers
 
 
-def _markdown(results: list[SectionResult]) -> str:
+def report_markdown(results: Sequence[SectionResult], prov: dict | None = None) -> str:
+    """The report in Markdown: an introduction, the sections in order, the provenance.
+
+    Parameters
+    ----------
+    results : sequence of SectionResult
+        The built sections, in report order.
+    prov : dict, optional
+        Output of :func:`synth.report.provenance.provenance`; computed now if
+        not given.
+
+    Returns
+    -------
+    str
+        The content of ``report.md`` (figures referenced by file name).
+    """
     from .. import __version__
 
+    prov = prov if prov is not None else provenance()
+    commit = prov["git"]["commit"]
     parts = [
         "# synth reproduce",
         "",
         f"Yeğin, Oral, Gündeş, Özbay: *Maximizing Allowable Feedback Delay via Sensor Placement "
-        f"for the Acrobot System*, recomputed by synth {__version__}. Every delay margin, "
+        f"for the Acrobot System*, recomputed by synth {__version__}"
+        + (f" (commit `{commit[:12]}`)" if commit else "")
+        + f" on {prov['date']}. Every delay margin, "
         "stability interval and sensitivity peak below is computed exactly (roots, "
         "Hamiltonian eigenvalues, matrix-exponential determinants), not read off a plot.",
         "",
     ]
     for r in results:
         parts += [f"## {r.title}", "", r.markdown.strip(), ""]
+    parts += ["## Provenance", "",
+              md_table(["item", "value"], provenance_rows(prov),
+                       caption="Date, code version, library versions and machine of this run."), ""]
     return "\n".join(parts)
 
 
-def _html(md: str, out: Path) -> str:
-    """A minimal self-contained HTML rendering of the report (tables, images inlined)."""
-    lines = md.splitlines()
-    body: list[str] = []
-    i = 0
-    in_list = False
-    while i < len(lines):
-        line = lines[i]
-        if line.startswith("|") and i + 1 < len(lines) and set(lines[i + 1].replace("|", "").strip()) <= {"-", ":"}:
-            header = [c.strip() for c in line.strip("|").split("|")]
-            body.append("<table><thead><tr>" + "".join(f"<th>{_inline(c)}</th>" for c in header) + "</tr></thead><tbody>")
-            i += 2
-            while i < len(lines) and lines[i].startswith("|"):
-                cells = [c.strip() for c in lines[i].strip("|").split("|")]
-                body.append("<tr>" + "".join(f"<td>{_inline(c)}</td>" for c in cells) + "</tr>")
-                i += 1
-            body.append("</tbody></table>")
-            continue
-        m = re.match(r"!\[(.*?)\]\((.*?)\)", line.strip())
-        if m:
-            path = out / m.group(2)
-            if path.exists():
-                data = base64.b64encode(path.read_bytes()).decode()
-                body.append(f'<figure><img alt="{html.escape(m.group(1))}" src="data:image/png;base64,{data}"/>'
-                            f"<figcaption>{html.escape(m.group(1))}</figcaption></figure>")
-            i += 1
-            continue
-        if line.startswith("#"):
-            level = len(line) - len(line.lstrip("#"))
-            body.append(f"<h{level}>{_inline(line[level:].strip())}</h{level}>")
-        elif line.startswith("- "):
-            if not in_list:
-                body.append("<ul>")
-                in_list = True
-            body.append(f"<li>{_inline(line[2:])}</li>")
-            i += 1
-            continue
-        elif line.strip():
-            body.append(f"<p>{_inline(line)}</p>")
-        if in_list:
-            body.append("</ul>")
-            in_list = False
-        i += 1
-    if in_list:
-        body.append("</ul>")
-    style = ("body{font-family:sans-serif;max-width:70em;margin:auto;padding:1em}"
-             "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #999;padding:.2em .6em}"
-             "img{max-width:100%}figure{margin:1em 0}")
-    return ("<!DOCTYPE html><html><head><meta charset='utf-8'><title>synth reproduce</title>"
-            f"<style>{style}</style></head><body>\n" + "\n".join(body) + "\n</body></html>\n")
+def report_html(md: str, out: str | Path) -> str:
+    """The self-contained HTML page of the report Markdown ``md``.
 
+    Parameters
+    ----------
+    md : str
+        The report Markdown (as written to ``report.md``).
+    out : str or Path
+        Folder holding the figures; they are embedded as ``data:`` URIs.
 
-def _inline(text: str) -> str:
-    t = html.escape(text)
-    t = re.sub(r"`(.+?)`", r"<code>\1</code>", t)
-    t = re.sub(r"\*\*(.+?)\*\*", r"<b>\1</b>", t)
-    t = re.sub(r"\*(.+?)\*", r"<i>\1</i>", t)
-    return t
+    Returns
+    -------
+    str
+        The content of ``report.html``, with a table of contents after the
+        introduction and an anchor on every heading.
+    """
+    first_section = md.find("\n## ")
+    if first_section >= 0:
+        md = md[:first_section] + f"\n{TOC_MARKER}\n" + md[first_section:]
+    return render_html(md, out)

@@ -1,4 +1,4 @@
-"""Report section: exact analysis of the paper's C3, kappa C3 and Co1 (Figs. 6, 8, 9)."""
+"""Report section: exact analysis of the paper's C3, kappa C3 and Co1 (Fig. 6); the kappa sweep helper."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from ..loop import as_loop
 from ..lti import series
 from ..plots import nyquist_plot
 from ..problems import load
-from .base import ReportContext, SectionResult, fmt, md_table
+from .base import ReportContext, SectionResult, md_figure, md_table
 from .paths import problem_path
 
 KAPPAS = np.round(np.linspace(1.0, 1.6, 61), 4)
@@ -26,8 +26,6 @@ def kappa_sweep(plant, controller, kappas=KAPPAS) -> dict:
 
 
 def build(ctx: ReportContext) -> SectionResult:
-    from matplotlib.figure import Figure
-
     c3 = load(problem_path("c3.toml"))
     kc3 = load(problem_path("kappa_c3.toml"))
     co1 = load(problem_path("co1.toml"))
@@ -49,7 +47,9 @@ def build(ctx: ReportContext) -> SectionResult:
                         "peak_frequency": ps.frequency,
                         "intervals": [[v.lower, v.upper] for v in iv.intervals]}
     table = md_table(["controller", "paper: delay margin (s)", "synth: delay margin (s)",
-                      "paper: ‖S‖∞", "synth: ‖S‖∞", "synth: stable delay intervals (s)"], rows)
+                      "paper: ‖S‖∞", "synth: ‖S‖∞", "synth: stable delay intervals (s)"], rows,
+                     caption="The paper's three controllers: printed values against synth's exact delay margin, "
+                             "peak sensitivity and every delay interval of closed-loop stability.")
 
     ctx.progress("analysis: Fig. 6 (Nyquist of P C3 e^{-0.1575 s})")
     L3 = series(P, c3.controller)
@@ -58,32 +58,6 @@ def build(ctx: ReportContext) -> SectionResult:
     numbers["fig6_encirclements"] = count
     numbers["fig6_open_loop_rhp_poles"] = as_loop(L3).open_loop_unstable_count()
 
-    ctx.progress("analysis: Figs. 8 and 9 (kappa sweep)")
-    sweep = kappa_sweep(P, c3.controller)
-    numbers["kappa_sweep"] = sweep
-    k = np.array(sweep["kappa"])
-    fig8 = Figure(figsize=(6, 4), layout="constrained")
-    ax = fig8.add_subplot()
-    ax.plot(k, sweep["delay_margin"], "C0-")
-    ax.axvline(1.09, color="0.5", ls=":", lw=1)
-    ax.set_xlabel(r"gain $\kappa$")
-    ax.set_ylabel("delay margin of $\\kappa C_3$ (s)")
-    ax.set_title("Fig. 8: delay margin against kappa (exact)")
-    ax.grid(True, lw=0.3)
-    fig8.savefig(ctx.figure_path("fig8_dm_kappa.png"), dpi=120)
-    fig9 = Figure(figsize=(6, 4), layout="constrained")
-    ax = fig9.add_subplot()
-    ax.semilogy(k, sweep["peak_sensitivity"], "C1-")
-    ax.axhline(5.6231, color="C2", ls="--", lw=1, label="Nevanlinna-Pick optimum 5.6231")
-    ax.axvline(1.09, color="0.5", ls=":", lw=1)
-    ax.set_xlabel(r"gain $\kappa$")
-    ax.set_ylabel(r"$\|S_\kappa\|_\infty$")
-    ax.set_title("Fig. 9: peak sensitivity against kappa (exact)")
-    ax.legend(fontsize=8)
-    ax.grid(True, which="both", lw=0.3)
-    fig9.savefig(ctx.figure_path("fig9_s_kappa.png"), dpi=120)
-
-    i_best = int(np.argmax(sweep["delay_margin"]))
     md = f"""
 The paper's controllers at z = 1.281 (p1 = 2.24, p2 = 6.101, ko = 1), recomputed exactly.
 
@@ -93,18 +67,10 @@ Fig. 6: the Nyquist curve of `P C3 e^(-0.1575 s)` encircles -1 **{count:+d}** ti
 (counter-clockwise); with the {numbers['fig6_open_loop_rhp_poles']} right-half-plane poles of `P C3` the closed loop is stable,
 as the paper says.
 
-![Fig. 6: Nyquist plot of P C3 with h = 0.1575 s](fig6_nyquist.png)
+{md_figure("fig6_nyquist.png", "Fig. 6 of the paper, recomputed: the Nyquist curve of the delayed loop "
+           "P C3 e^(-0.1575 s) with the critical point -1 marked; the encirclement count is read off exactly.",
+           "Nyquist plot of P C3 with h = 0.1575 s")}
 
-Figs. 8 and 9: over kappa in [{k[0]:g}, {k[-1]:g}] the delay margin of kappa C3 is largest at
-kappa = {k[i_best]:g} ({fmt(sweep['delay_margin'][i_best])} s) and falls as kappa grows, while the
-peak sensitivity drops steeply from {fmt(sweep['peak_sensitivity'][0])} at kappa = 1. At kappa =
-1.09 the margin is {fmt(numbers['1.09 C3']['delay_margin'])} s with `||S||_inf` =
-{fmt(numbers['1.09 C3']['peak_sensitivity'])}, about {numbers['1.09 C3']['peak_sensitivity'] / 5.6231:.1f}
-times the optimum 5.6231.
-
-![Fig. 8: delay margin against kappa](fig8_dm_kappa.png)
-
-![Fig. 9: peak sensitivity against kappa](fig9_s_kappa.png)
 """
-    return SectionResult("analysis", "Exact analysis of C3, kappa C3 and Co1 (Figs. 6, 8, 9)", md,
-                         ["fig6_nyquist.png", "fig8_dm_kappa.png", "fig9_s_kappa.png"], numbers)
+    return SectionResult("analysis", "Exact analysis of C3, kappa C3 and Co1 (Fig. 6)", md,
+                         ["fig6_nyquist.png"], numbers)

@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
-__all__ = ["ReportContext", "SectionResult", "md_table", "fmt"]
+__all__ = ["ReportContext", "SectionResult", "md_table", "md_figure", "fmt"]
 
 
 @dataclass
@@ -39,8 +39,9 @@ class SectionResult:
     title : str
         Section heading.
     markdown : str
-        Body in Markdown; figures are referenced by file name, e.g.
-        ``![Fig. 6](fig6_nyquist.png)``.
+        Body in Markdown; figures are referenced by file name through
+        :func:`md_figure` (alternative text and a caption), tables are made by
+        :func:`md_table` (optionally with a caption).
     figures : list of str
         File names (inside ``out_dir``) of the PNG figures written.
     numbers : dict
@@ -72,9 +73,50 @@ def fmt(x: Any, digits: int = 4) -> str:
     return f"{xf:.{digits}g}"
 
 
-def md_table(header: list[str], rows: list[list[Any]], digits: int = 4) -> str:
-    """A Markdown table from a header and rows of values."""
+def md_table(header: list[str], rows: list[list[Any]], digits: int = 4, caption: str | None = None) -> str:
+    """A Markdown table from a header and rows of values.
+
+    Parameters
+    ----------
+    header : list of str
+        Column headings.
+    rows : list of list
+        Table rows; each value is formatted by :func:`fmt`.
+    digits : int, optional
+        Significant digits of numbers.
+    caption : str, optional
+        Table caption, written as a ``Table: caption`` line right above the
+        table (pandoc's convention); the HTML renderer turns it into the
+        table's ``<caption>``.
+
+    Returns
+    -------
+    str
+        The table in Markdown.
+    """
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for row in rows:
         lines.append("| " + " | ".join(fmt(v, digits) for v in row) + " |")
-    return "\n".join(lines)
+    table = "\n".join(lines)
+    return f"Table: {caption}\n\n{table}" if caption else table
+
+
+def md_figure(file: str, caption: str, alt: str) -> str:
+    """A figure in Markdown: ``![alt](file "caption")`` on a paragraph of its own.
+
+    Parameters
+    ----------
+    file : str
+        File name of the PNG figure inside the output folder.
+    caption : str
+        What the figure shows and how to read it (shown under the figure as
+        its ``<figcaption>``); should not repeat ``alt``.
+    alt : str
+        Short description of the picture for readers who cannot see it.
+
+    Returns
+    -------
+    str
+        The figure in Markdown (the caption is the image title).
+    """
+    return f'![{alt}]({file} "{caption.replace(chr(34), chr(39))}")'

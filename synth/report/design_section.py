@@ -51,6 +51,7 @@ def build(ctx: ReportContext) -> SectionResult:
     md = (f"Exact delay margins (s) and peak sensitivities of stable controllers. The Nevanlinna-Pick "
           f"floor of ||S||_inf at z = 1.281 is {nps.bound:.4f}. Designed controllers are re-verified by "
           f"the exact analysis (controller poles, stability intervals, delay margin, ||S||_inf).\n\n"
-          + md_table(["controller", "z", "order", "bound M", "delay margin", "‖S‖∞", "status"], rows))
+          + md_table(["controller", "z", "order", "bound M", "delay margin", "‖S‖∞", "status"], rows,
+                     caption="Published controllers beside synth's designs at the same zero, order and bound."))
     numbers["sensitivity_floor"] = nps.bound
     return SectionResult("design", "Designed controllers versus the paper and the literature", md, [], numbers)

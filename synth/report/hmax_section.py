@@ -9,7 +9,7 @@ import numpy as np
 from ..placement import best_zero, hmax_at_zero, hmax_curve, sensor_curve
 from ..plants import AcrobotParams, acrobot_zero
 from ..weights import optimize_weight
-from .base import ReportContext, SectionResult, fmt, md_table
+from .base import ReportContext, SectionResult, fmt, md_figure, md_table
 
 PAPER = [(1.281, 0.172), (1.35, 0.17275), (1.7321, 0.127), (10.0, 0.035), (20.0, 0.103), (30.0, 0.135),
          (50.0, 0.163), (70.0, 0.174)]
@@ -153,18 +153,28 @@ def build(ctx: ReportContext) -> SectionResult:
         "construction, from the first root in h of det M(level, h) (synth.hinf; cross-checked "
         "against Padé-Nehari to ~1e-10). The paper's numbers match level 0.95, not 1 (DESIGN 2.3).",
         "",
-        md_table(["z", "paper h_max", "ours, level 0.95", "rel. diff (%)", "ours, level 1"], rows, digits=5),
+        md_table(["z", "paper h_max", "ours, level 0.95", "rel. diff (%)", "ours, level 1"], rows, digits=5,
+                 caption="The paper's printed h_max against the exact value at small-gain levels 0.95 and 1."),
         "",
         f"Best zero on (0, p1): z = {fmt(best[0.95].z, 5)} with h_max = {fmt(best[0.95].h_max, 5)} s at level 0.95 "
         f"(paper: 0.17275 s at z = 1.35); z = {fmt(best[1.0].z, 5)}, h_max = {fmt(best[1.0].h_max, 5)} s at "
         "level 1. The peak is flat: h_max(1.35) differs from the maximum by less than 2e-5 s.",
         "",
-        f"![Fig. 5](fig5_hmax_z_below_p1.png)\n\n![Fig. 4](fig4_hmax_z_above_p2.png)",
+        md_figure("fig3_zero_vs_lr.png", "Fig. 3 of the paper, recomputed: where the sensor sits decides the "
+                  "plant's right-half-plane zero; the shaded band has imaginary zeros.",
+                  "zero z against sensor position lr"),
+        "",
+        md_figure("fig4_hmax_z_above_p2.png", "Fig. 4 of the paper, recomputed: exact h_max for zeros beyond "
+                  "the second pole p2, at the two small-gain levels.", "h_max against z for z > p2"),
+        "",
+        md_figure("fig5_hmax_z_below_p1.png", "Fig. 5 of the paper, recomputed: exact h_max for zeros below "
+                  "the first pole p1; dots mark the best zero at each level.", "h_max against z for z < p1"),
         "",
         f"For z > p2, h_max increases with z towards the zero-at-infinity limit "
         f"{fmt(h_inf[0.95], 5)} s (level 0.95) / {fmt(h_inf[1.0], 5)} s (level 1).",
         "",
-        "![Fig. 3](fig3_zero_vs_lr.png)\n\n![h_max vs lr](hmax_vs_lr.png)",
+        md_figure("hmax_vs_lr.png", "Figs. 3 and 5 composed: h_max as a function of where the sensor sits; "
+                  "dots mark the best position at each level.", "h_max against sensor position lr"),
         "",
         f"**Best sensor position.** On the first admissible run (0 <= lr < 2/3): lr = {fmt(s1.best_lr, 4)} m "
         f"(z = {fmt(s1.best_z, 4)}), h_max = {fmt(s1.best_h_max, 5)} s at level 1 "
@@ -178,14 +188,16 @@ def build(ctx: ReportContext) -> SectionResult:
         "",
         md_table(["z", "paper weight", "optimized (s+a)/(s+b)", "gain (s)", "a", "b"],
                  [[o.z, o.paper_h_max, o.h_max, o.gain_s, o.weight.params["a"], o.weight.params["b"]] for o in opt],
-                 digits=5),
+                 digits=5, caption="h_max (s, level 1) with the paper's weight and with the best first-order weight."),
         "",
         f"At z = 1.281, level 0.95: paper {fmt(o2.paper_h_max, 5)} s, best first order {fmt(o1_95.h_max, 5)} s, "
         f"best second order (pole/zero damping >= 0.2) {fmt(o2.h_max, 5)} s. The second-order optimum sits on "
         "the damping floor (the search would push the weight's poles to the imaginary axis), and a free gain "
         "k in k (s+a)/(s+b) runs to 0 at level 1 (R -> 1, a positive-real limit); both are suprema, not weights.",
         "",
-        "![weights](hmax_weight_optimization.png)",
+        md_figure("hmax_weight_optimization.png", "What the paper's weight leaves on the table: h_max at level 1 "
+                  "with the paper's weight (line) and with the optimized first-order weight (dots).",
+                  "h_max with the paper's and the optimized weights against z"),
     ]
     return SectionResult(key="hmax", title="Maximal tolerable delay and sensor placement (Figs. 3-5)",
                          markdown="\n".join(md), figures=figures, numbers=numbers)

@@ -7,7 +7,7 @@ from ..lti import series
 from ..pareto import pareto_plot, pareto_sweep
 from ..problems import load
 from .analysis_section import kappa_sweep
-from .base import ReportContext, SectionResult, fmt, md_table
+from .base import ReportContext, SectionResult, fmt, md_figure, md_table
 from .paths import problem_path
 
 # Bounds of the sweep in the report (geometric 6..40 plus the unbounded-ish end)
@@ -53,7 +53,9 @@ def build(ctx: ReportContext) -> SectionResult:
             dominated += 1
     rows = [[f"{p.bound:.3g}", p.peak_sensitivity, p.delay_margin, p.status + (" (front)" if p in front else "")]
             for p in res.points]
-    table = md_table(["bound M", "‖S‖∞ (exact)", "delay margin (s, exact)", "status"], rows, digits=5)
+    table = md_table(["bound M", "‖S‖∞ (exact)", "delay margin (s, exact)", "status"], rows, digits=5,
+                     caption="Each bound of the sweep: the designed controller's exact peak sensitivity and "
+                             "delay margin.")
     numbers = {
         "bounds": list(BOUNDS),
         "points": [p.to_dict() for p in res.points],
@@ -73,7 +75,8 @@ Of the {len(sw['kappa'])} points of the kappa C3 curve, **{dominated}** are domi
 (some front point has no larger `||S||_inf` and no smaller delay margin). Sweep time
 {res.wall_time:.0f} s.
 
-![Pareto front](pareto_front.png)
+{md_figure("pareto_front.png", "synth's verified front of third-order designs against the paper's "
+           "kappa C3 curve (Figs. 8 and 9 combined).", "Pareto front of peak sensitivity against delay margin")}
 """
     return SectionResult("pareto", "Pareto front: peak sensitivity against delay margin", md,
                          ["pareto_front.png"], numbers)

@@ -10,7 +10,7 @@ from ..plants import paper_plant
 from ..reduce import ReductionResult, reduce_optimal
 from ..problems import load
 from .paths import problem_path
-from .base import ReportContext, SectionResult, fmt, md_table
+from .base import ReportContext, SectionResult, fmt, md_figure, md_table
 
 Z = 1.281
 
@@ -100,7 +100,9 @@ def build(ctx: ReportContext) -> SectionResult:
         rows.append([e.order, "yes" if e.stable else "no", e.fit_error, b.fit_error, e.delay_margin, iv,
                      t.gain if t else None, t.delay_margin if t else None, t.peak_sensitivity if t else None])
     table = md_table(["order", "C stable", "fit err (fit)", "fit err (balred)", "DM", "stable delay intervals",
-                      "gain k", "DM of k C", "peak S of k C"], rows)
+                      "gain k", "DM of k C", "peak S of k C"], rows,
+                     caption="Reductions of the optimal controller by order: fit errors, exact delay margin (DM), "
+                             "stable delay intervals, and the same after the best scalar gain k.")
     e13, e3 = _pick(res, 13), _pick(res, 3)
     best = res.best(5)
     best_txt = (f"order {best.order}, delay margin {best.delay_margin:.4f} s, ||S|| = {fmt(best.peak_sensitivity)}"
@@ -137,7 +139,8 @@ margin of k C subject to ||S|| <= 100.
 
 {table}
 
-![Fig. 7](fig7_bode_reduced.png)
+{md_figure("fig7_bode_reduced.png", "Fig. 7 of the paper, recomputed: Bode plot of the optimal controller "
+           "beside its finite-order reductions and the paper's C3.", "Bode plot of the reduced controllers")}
 
 **The paper's 13th-order observation.** Our 13th-order reduction is unstable at zero and small delays;
 its stable delay intervals are {iv13} (paper: about (0.1, 0.17), unstable below 0.1). The same happens at
