@@ -29,7 +29,6 @@ extensions = [
     "sphinx.ext.autodoc",
     "sphinx.ext.autosummary",
     "sphinx.ext.mathjax",
-    "sphinx.ext.intersphinx",
     "sphinx.ext.viewcode",
     "numpydoc",
     "myst_parser",
@@ -52,8 +51,13 @@ numpydoc_show_class_members = False
 numpydoc_class_members_toctree = False
 numpydoc_xref_param_type = False
 numpydoc_attributes_as_param_list = True
-# Checks the current docstrings meet (see docs/contributing.md for the list and how to widen it).
-numpydoc_validation_checks = {"GL06", "GL07", "SS02", "PR10", "RT03", "YD01"}
+# Every numpydoc check except those the current docstrings do not meet yet (remove a code
+# from this set once the docstrings are fixed): SA01/EX01/ES01 (See Also, Examples, extended
+# summary), PR01/PR03/PR04/PR07 (parameters not all documented, in order, typed, described),
+# RT01/RT02/RT03 (Returns section missing, named, described), GL08 (no docstring), SS05
+# (summary in the third person), GL02 (one-line "#:" comments of module constants).
+NUMPYDOC_NOT_YET = {"SA01", "EX01", "ES01", "PR01", "PR03", "PR04", "PR07", "RT01", "RT02", "RT03", "GL08", "SS05", "GL02"}
+numpydoc_validation_checks = {"all", *NUMPYDOC_NOT_YET}
 numpydoc_validation_exclude = {r"\._[a-z]", r"\.__[a-z]+__$"}
 
 # --- Markdown (theory notes)
@@ -76,11 +80,6 @@ sphinx_gallery_conf = {
     "matplotlib_animations": False,
 }
 
-intersphinx_mapping = {
-    "python": ("https://docs.python.org/3", None),
-}
-intersphinx_disabled_reftypes = ["*"]
-intersphinx_timeout = 5
 
 html_theme = "furo"
 html_title = f"synth {release}"

@@ -21,7 +21,7 @@ A frequency grid handles this badly: rows ``|1 + L(jw) e^{-jwh}| >= delta`` on a
 optimizer slip ``-1`` between grid delays (we tried; IPOPT exploits every
 gap).  So the NLP tracks the crossovers themselves: each crossover frequency
 found by the exact analysis at the current point becomes a decision variable
-``w_k`` with the smooth constraints
+``w_k`` with the smooth constraints::
 
     ln |L(j w_k)| = 0,      psi_k(w_k) - w_k tau >= 0,
 

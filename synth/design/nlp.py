@@ -3,7 +3,7 @@
 Decision variables ``(x, y, tau)``: ``x`` the controller parameters, ``y``
 the closed-loop poles (log parameters of stable factors, see below), ``tau``
 the delay to be certified.  With ``G(jw) = P(jw) F(jw)`` precomputed and the
-core ``n/d`` symbolic, ``L(jw) = G(jw) n(jw)/d(jw)``:
+core ``n/d`` symbolic, ``L(jw) = G(jw) n(jw)/d(jw)``::
 
     maximize    tau
     subject to  |1 + L(jw_i) exp(-j w_i theta_i tau)|^2 >= delta^2    (delay rows)
