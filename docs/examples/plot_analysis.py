@@ -9,6 +9,7 @@ interval of stability, the peak sensitivity and the Nyquist plot at a delay.
 """
 
 import control
+import matplotlib.pyplot as plt
 import numpy as np
 
 from synth.analysis import delay_margin, peak_sensitivity, stability_intervals
@@ -44,6 +45,6 @@ print(f"||S||_inf = {peak_sensitivity(L).peak:.1f} without delay, "
 # %%
 # The Nyquist curve at h = 0.1575 s encircles -1 twice counter-clockwise,
 # once for each unstable pole of the loop: the closed loop is stable (Fig. 6).
-fig, count = nyquist_plot(L, delay=0.1575, zoom=2.5)
+fig, ax = plt.subplots(figsize=(5, 5), layout="constrained")
+_, count = nyquist_plot(L, delay=0.1575, zoom=2.5, ax=ax)
 print(f"{count:+d} counter-clockwise encirclements of -1")
-fig

@@ -10,6 +10,8 @@ the delay margin of ``kappa C3`` for four gains, run in this process.
 import tempfile
 from pathlib import Path
 
+import matplotlib.pyplot as plt
+
 from synth.batch.runner import run_batch
 from synth.batch.store import ResultStore
 from synth.report.paths import problem_path
@@ -41,3 +43,11 @@ with ResultStore(work / "runs.sqlite", readonly=True) as store:
     rows = store.rows(suite="tiny-kappa")
 for r in rows:
     print({k: r[k] for k in sorted(r) if k in ("status", "params", "delay_margin")})
+
+# %%
+# The delay margin falls as the gain of C3 grows (the paper's Fig. 8, four points).
+fig, ax = plt.subplots(figsize=(5, 3.5), layout="constrained")
+ax.plot([r["params"]["kappa"] for r in rows], [r["delay_margin"] for r in rows], "o-")
+ax.set_xlabel("gain kappa")
+ax.set_ylabel("delay margin of kappa C3 (s)")
+ax.grid(True, alpha=0.3)

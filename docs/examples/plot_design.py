@@ -28,5 +28,5 @@ print(f"re-checked: delay margin {delay_margin(L).margin:.4f} s, ||S||_inf {peak
 
 # %%
 # Just below its delay margin the loop is still stable.
-fig, count = nyquist_plot(L, delay=0.95 * result.delay_margin, zoom=2.5)
-plt.show()
+fig, ax = plt.subplots(figsize=(5, 5), layout="constrained")
+nyquist_plot(L, delay=0.95 * result.delay_margin, zoom=2.5, ax=ax)
