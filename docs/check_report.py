@@ -71,10 +71,10 @@ window.addEventListener('load', function () {
   r.headings = document.querySelectorAll('h2[id], h3[id]').length;
   r.external = Array.from(document.querySelectorAll('link[href], script[src]')).map(function (e) {
     return e.getAttribute('href') || e.getAttribute('src'); });
-  var pre = document.createElement('pre'); pre.id = '%s'; pre.textContent = JSON.stringify(r);
+  var pre = document.createElement('pre'); pre.id = 'RESULT_ID'; pre.textContent = JSON.stringify(r);
   document.body.appendChild(pre);
 });
-</script>""" % RESULT_ID
+</script>""".replace("RESULT_ID", RESULT_ID)
 
 
 class CheckError(Exception):
@@ -92,7 +92,7 @@ def find_chromium(explicit: str | None = None) -> str:
 def _run_chromium(chromium: str, args: list[str], timeout: float) -> subprocess.CompletedProcess:
     with tempfile.TemporaryDirectory(prefix="synth-chromium-") as profile:
         cmd = [chromium, *CHROMIUM_FLAGS, f"--user-data-dir={profile}", *args]
-        return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+        return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, check=False)
 
 
 def probe(html_path: Path, chromium: str, timeout: float = 120.0) -> dict:
@@ -108,7 +108,7 @@ def probe(html_path: Path, chromium: str, timeout: float = 120.0) -> dict:
         probed.write_text(page, encoding="utf-8")
         r = _run_chromium(chromium, ["--enable-logging=stderr", "--v=0", "--virtual-time-budget=10000",
                                      "--dump-dom", probed.as_uri()], timeout)
-    m = re.search(rf'<pre id="{RESULT_ID}">(.*?)</pre>', r.stdout, re.S)
+    m = re.search(rf'<pre id="{RESULT_ID}">(.*?)</pre>', r.stdout, re.DOTALL)
     if not m:
         raise CheckError(f"chromium printed no probe result (exit {r.returncode}): {r.stderr.strip()[-500:]}")
     import html as _html

@@ -84,11 +84,11 @@ def test_synthetic_report_has_captions_anchors_and_embedded_figures(tmp_path):
 
 
 def test_provenance_names_versions_and_machine():
-    from synth import __version__
-    from synth.report.provenance import provenance, provenance_rows
-
     import numpy
     import scipy
+
+    from synth import __version__
+    from synth.report.provenance import provenance, provenance_rows
 
     prov = provenance()
     assert prov["synth"] == __version__

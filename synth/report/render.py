@@ -22,7 +22,7 @@ import markdown
 from markdown.extensions import Extension
 from markdown.treeprocessors import Treeprocessor
 
-__all__ = ["render_html", "TOC_MARKER"]
+__all__ = ["TOC_MARKER", "render_html"]
 
 TOC_MARKER = "[TOC]"
 _TABLE_PREFIX = "Table: "
@@ -101,7 +101,7 @@ class _ReportExtension(Extension):
         super().__init__()
         self.image_dir = image_dir
 
-    def extendMarkdown(self, md: markdown.Markdown) -> None:  # noqa: N802 (markdown's API name)
+    def extendMarkdown(self, md: markdown.Markdown) -> None:
         # after inline processing (priority 20) so captions keep their inline markup
         md.treeprocessors.register(_FiguresAndCaptions(md, self.image_dir), "synth_figures", 5)
 
