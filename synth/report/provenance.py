@@ -41,6 +41,19 @@ def _git_state() -> dict[str, Any]:
     return {"commit": commit, "dirty": None if status is None else bool(status)}
 
 
+def _processor() -> str | None:
+    """CPU model: ``platform.processor()``, else the first ``model name`` of /proc/cpuinfo (Linux)."""
+    name = platform.processor()
+    if name and name != platform.machine():
+        return name
+    cpuinfo = Path("/proc/cpuinfo")
+    if cpuinfo.is_file():
+        for line in cpuinfo.read_text(errors="replace").splitlines():
+            if line.startswith("model name") and ":" in line:
+                return line.split(":", 1)[1].strip()
+    return name or None
+
+
 def provenance() -> dict[str, Any]:
     """What a reader needs to reproduce a report: when, which code, which libraries, which machine.
 
@@ -63,7 +76,7 @@ def provenance() -> dict[str, Any]:
         "machine": {
             "platform": platform.platform(),
             "machine": platform.machine(),
-            "processor": platform.processor() or None,
+            "processor": _processor(),
             "cpu_count": os.cpu_count(),
         },
     }
