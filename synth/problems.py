@@ -56,10 +56,10 @@ else:  # pragma: no cover
 
 __all__ = ["Problem", "load", "loads", "load_dir"]
 
-_TOP_KEYS = {"name", "description", "plant", "controller", "analysis", "design", "reference"}
+_TOP_KEYS = {"name", "description", "plant", "plants", "controller", "analysis", "design", "reference"}
 _PLANT_KEYS = {
     "paper": {"family", "z", "p1", "p2", "ko"},
-    "acrobot": {"family", "lr", "params"},
+    "acrobot": {"family", "lr", "params", "uncertain"},
     "rational": {"family", "num", "den", "ko"},
 }
 _CONTROLLER_KEYS = {"num", "den", "gain", "num_factors", "den_factors", "scale", "name"}
@@ -100,6 +100,14 @@ class Problem:
     analysis: dict = field(default_factory=dict)
     design: dict = field(default_factory=dict)
     reference: dict = field(default_factory=dict)
+    lr: float | None = None
+    params: AcrobotParams | None = None
+    plant_set: Any = None  # a synth.plantset.PlantSet for [[plants]] or [plant.uncertain]
+
+    @property
+    def plants(self) -> tuple:
+        """The plant set's plants (nominal first), or just ``(plant,)``."""
+        return self.plant_set.plants if self.plant_set is not None else (self.plant,)
 
     @property
     def horizon(self) -> float:
@@ -199,6 +207,11 @@ def loads(text: str, source: str = "<string>") -> Problem:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ProblemFileError(f"{source}: not valid TOML: {exc}") from None
+    return _from_data(data, source)
+
+
+def _from_data(data: dict, source: str) -> Problem:
+    rd = _Reader(source)
     rd.unknown(data, _TOP_KEYS, "")
     name = data.get("name", Path(source).stem)
     if not isinstance(name, str) or not name:
@@ -207,6 +220,15 @@ def loads(text: str, source: str = "<string>") -> Problem:
     if not isinstance(description, str):
         raise rd.error("description", "a string", description)
 
+    plant_set = members = lr = params = None
+    if "plants" in data:  # [[plants]]: each table read like [plant]; the first is the nominal plant
+        plants_v = data["plants"]
+        if "plant" in data or not isinstance(plants_v, list) or not plants_v \
+                or not all(isinstance(t, dict) and "uncertain" not in t for t in plants_v):
+            raise ProblemFileError(f"{source}: key 'plants': expected a non-empty array of tables [[plants]] "
+                                   "(without [plant] beside it or uncertain ranges inside)")
+        members = [_from_data({"plant": t}, f"{source} [[plants]] #{i + 1}") for i, t in enumerate(plants_v)]
+        data = {**data, "plant": plants_v[0]}
     plant_t = rd.table(data, "plant", required=True)
     family = plant_t.get("family")
     if family not in _PLANT_KEYS:
@@ -228,6 +250,10 @@ def loads(text: str, source: str = "<string>") -> Problem:
             params = AcrobotParams(**kw)
             lr = rd.number(plant_t, "plant.lr")
             plant = acrobot(lr, params)
+            if "uncertain" in plant_t:
+                from .plantset import uncertain_from_table
+
+                plant_set = uncertain_from_table(plant_t["uncertain"], lr=lr, params=params, source=source)
             ko = float(plant.num[0][0][0])
             z = acrobot_zero(lr, params)
             p1, p2 = acrobot_poles(params)
@@ -270,8 +296,13 @@ def loads(text: str, source: str = "<string>") -> Problem:
     for k, v in reference.items():
         if isinstance(v, bool) or not isinstance(v, (int, float, str)):
             raise rd.error(f"reference.{k}", "a number or a string", v)
+    if members is not None:
+        from .plantset import plant_set as make_plant_set
+
+        plant_set = make_plant_set([m.plant for m in members], acrobots=[(m.params, m.lr) for m in members])
     return Problem(name, description, source, plant, ko, family, z, p1, p2, controller,
-                   dict(analysis), dict(design), dict(reference))
+                   dict(analysis), dict(design), dict(reference), lr, params if family == "acrobot" else None,
+                   plant_set)
 
 
 def load(path: str | Path) -> Problem:

@@ -11,6 +11,7 @@ enum                      used by
 :class:`SolveStatus`      h_max / gamma_h / floors / weights / reductions
 :class:`RunStatus`        one batch run (a row of the store)
 :class:`SweepStatus`      a whole batch or sweep
+:class:`SimulationStatus` a nonlinear simulation (:mod:`synth.simulate`)
 ========================  =====================================================
 """
 
@@ -18,7 +19,7 @@ from __future__ import annotations
 
 from enum import Enum
 
-__all__ = ["DesignStatus", "SolveStatus", "RunStatus", "SweepStatus"]
+__all__ = ["DesignStatus", "SolveStatus", "RunStatus", "SweepStatus", "SimulationStatus"]
 
 
 class _StrEnum(str, Enum):
@@ -99,3 +100,17 @@ class SweepStatus(_StrEnum):
 
     COMPLETE = "complete"
     INCOMPLETE = "incomplete"
+
+
+class SimulationStatus(_StrEnum):
+    """Verdict of a nonlinear simulation.
+
+    BALANCED
+        No angle left the allowed range and the angles settled within the
+        tolerance over the final window.
+    FELL
+        An angle left the allowed range, or the angles had not settled by the end.
+    """
+
+    BALANCED = "balanced"
+    FELL = "fell"

@@ -1,0 +1,423 @@
+"""Time-domain responses of loops with an exact feedback delay (method of steps).
+
+A loop whose feedback carries a delay ``h`` is a delay differential equation
+
+    x'(t) = f(t, x(t), v(t)),      v(t) = g(t - h, x(t - h))   (t >= h),
+                                   v(t) = history(t - h)        (t <  h),
+
+where ``g`` is the measured signal.  On ``[k h, (k + 1) h]`` the delayed value
+``v`` only involves the solution on the previous interval, which is already
+known, so the equation is an ordinary one there: the *method of steps*
+(Bellen and Zennaro 2003, ch. 3).  Each interval is integrated with
+:func:`scipy.integrate.solve_ivp` and its dense output (the solver's own
+continuous extension) is kept as the history buffer of the next, so the delay
+is exact, not a Padé approximation, and the interval ends are the breakpoints
+where the derivative jumps (for a zero history, ``v`` itself jumps at ``t = h``).
+
+:func:`method_of_steps` is the engine; :func:`step_response` and
+:func:`disturbance_response` apply it to a linear loop ``L`` closed through the
+delay with unity negative feedback, the convention of :mod:`synth.analysis`
+(characteristic function ``1 + L(s) e^{-hs}``):
+
+* step response: ``e(t) = r(t) - y(t - h)``, ``y = L e``, unit step ``r``: the
+  response ``L / (1 + L e^{-hs})`` (it settles to ``L(0) / (1 + L(0))``);
+* disturbance response: a unit step ``d`` added to the loop output,
+  ``y_d = d + L e``, ``e = -y_d(t - h)``: the response of ``S_h = 1 / (1 + L e^{-hs})``
+  (it settles to ``1 / (1 + L(0))``).
+
+References
+----------
+A. Bellen and M. Zennaro, *Numerical Methods for Delay Differential
+Equations*, Oxford University Press, 2003.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable, Sequence
+
+import numpy as np
+import scipy.integrate as sint
+
+from .errors import InvalidSystemError, SolverError
+from .lti import SystemLike, as_rational
+
+__all__ = [
+    "DelayedTrajectory",
+    "method_of_steps",
+    "LoopResponse",
+    "loop_response",
+    "step_response",
+    "disturbance_response",
+]
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class DelayedTrajectory:
+    """The solution of a delayed equation, continuous in time.
+
+    Attributes
+    ----------
+    delay : float
+        The delay ``h`` (s).
+    t_end : float
+        Time at which the integration stopped (the requested duration, or the
+        time of the stop event).
+    stopped : bool
+        True when the stop condition ended the integration before the duration.
+    starts : numpy.ndarray
+        Start time of each method-of-steps interval.
+    pieces : tuple
+        The solver's dense output on each interval.
+    signal, history : callable
+        The measured signal ``g(t, x)`` and its history before ``t = 0``.
+    """
+
+    delay: float
+    t_end: float
+    stopped: bool
+    starts: np.ndarray
+    pieces: tuple
+    signal: Callable[[float, np.ndarray], float] = field(repr=False)
+    history: Callable[[float], float] = field(repr=False)
+
+    def state(self, t: Sequence[float] | np.ndarray) -> np.ndarray:
+        """The state at the times ``t`` (each in ``[0, t_end]``), one column per time."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        idx = np.clip(np.searchsorted(self.starts, t, side="right") - 1, 0, len(self.pieces) - 1)
+        out = np.empty((self.pieces[0](self.starts[0]).shape[0], t.size))
+        for k in np.unique(idx):
+            sel = idx == k
+            out[:, sel] = self.pieces[k](t[sel])
+        return out
+
+    def measured(self, t: Sequence[float] | np.ndarray) -> np.ndarray:
+        """The measured signal ``g(t, x(t))`` (``history(t)`` for ``t < 0``)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        out = np.empty(t.size)
+        past = t < 0
+        for i in np.flatnonzero(past):
+            out[i] = self.history(float(t[i]))
+        if np.any(~past):
+            xs = self.state(t[~past])
+            out[~past] = [self.signal(float(ti), xs[:, j]) for j, ti in enumerate(t[~past])]
+        return out
+
+    def delayed(self, t: Sequence[float] | np.ndarray) -> np.ndarray:
+        """The delayed signal ``v(t) = g(t - h, x(t - h))`` that the loop feeds back."""
+        return self.measured(np.asarray(t, dtype=float) - self.delay)
+
+
+def method_of_steps(
+    rhs: Callable[[float, np.ndarray, float], np.ndarray],
+    signal: Callable[[float, np.ndarray], float],
+    x0: Sequence[float] | np.ndarray,
+    delay: float,
+    duration: float,
+    *,
+    history: Callable[[float], float] | None = None,
+    stop: Callable[[float, np.ndarray], float] | None = None,
+    method: str = "LSODA",
+    rtol: float = 1e-8,
+    atol: float = 1e-11,
+    max_step: float = math.inf,
+) -> DelayedTrajectory:
+    """Integrate ``x' = rhs(t, x, v)`` with ``v(t) = signal(t - h, x(t - h))`` exactly.
+
+    Parameters
+    ----------
+    rhs : callable
+        ``rhs(t, x, v)``: the derivative given the state and the delayed value.
+    signal : callable
+        ``signal(t, x)``: the scalar measured signal that is fed back (delayed).
+    x0 : array_like
+        State at ``t = 0``.
+    delay : float
+        The delay ``h >= 0`` (s); with ``h = 0`` the feedback is instantaneous.
+    duration : float
+        End time (s).
+    history : callable, optional
+        ``history(t)`` for ``t < 0``: the measured signal before the start
+        (default: zero, nothing was measured before ``t = 0``).
+    stop : callable, optional
+        ``stop(t, x)``: the integration ends where it crosses zero (a terminal event).
+    method : str
+        A :func:`scipy.integrate.solve_ivp` method with dense output
+        (``"LSODA"`` by default: it switches to a stiff method where needed).
+    rtol, atol : float
+        Solver tolerances.
+    max_step : float
+        Largest solver step (s).
+
+    Returns
+    -------
+    DelayedTrajectory
+
+    Raises
+    ------
+    InvalidSystemError
+        For a negative or non-finite delay or duration.
+    SolverError
+        When the solver fails on an interval.
+    """
+    h = float(delay)
+    T = float(duration)
+    if not (math.isfinite(h) and h >= 0):
+        raise InvalidSystemError(f"delay must be a finite number >= 0, got {delay!r}")
+    if not (math.isfinite(T) and T > 0):
+        raise InvalidSystemError(f"duration must be a positive finite number, got {duration!r}")
+    past = history if history is not None else (lambda t: 0.0)
+    x = np.asarray(x0, dtype=float).copy()
+    events = None
+    if stop is not None:
+        def event(t, y):
+            return stop(t, y)
+
+        event.terminal = True
+        events = [event]
+    starts: list[float] = []
+    pieces: list = []
+    if h == 0.0:
+        bounds = [(0.0, T)]
+    else:
+        n = max(1, int(math.ceil(T / h - 1e-12)))
+        bounds = [(k * h, min((k + 1) * h, T)) for k in range(n)]
+    previous = None
+    stopped = False
+    t_end = T
+    for t0, t1 in bounds:
+        if h == 0.0:
+            def f(t, y):
+                return rhs(t, y, signal(t, y))
+        elif previous is None:
+            def f(t, y):
+                return rhs(t, y, past(t - h))
+        else:
+            def f(t, y, sol=previous):
+                s = t - h
+                return rhs(t, y, signal(s, sol(s)))
+        res = sint.solve_ivp(f, (t0, t1), x, method=method, rtol=rtol, atol=atol, dense_output=True,
+                             events=events, max_step=max_step)
+        if res.status < 0:
+            raise SolverError(f"the integration failed on [{t0:.6g}, {t1:.6g}] s: {res.message}")
+        starts.append(t0)
+        pieces.append(res.sol)
+        x = res.y[:, -1]
+        if res.status == 1:
+            stopped = True
+            t_end = float(res.t[-1])
+            break
+        previous = res.sol
+    return DelayedTrajectory(delay=h, t_end=t_end, stopped=stopped, starts=np.asarray(starts),
+                             pieces=tuple(pieces), signal=signal, history=past)
+
+
+@dataclass(frozen=True, kw_only=True)
+class LoopResponse:
+    """A time response of a linear loop closed through an exact delay.
+
+    Attributes
+    ----------
+    kind : str
+        ``"step"`` (reference step), ``"disturbance"`` (output disturbance
+        step) or ``"initial"`` (free response from an initial state).
+    delay : float
+        Loop delay ``h`` (s).
+    t : numpy.ndarray
+        Sample times (s).
+    output : numpy.ndarray
+        The loop output: ``y`` for a step or initial response, ``d + y`` for a
+        disturbance response.
+    error : numpy.ndarray
+        The loop error ``e`` (the input of ``L``).
+    final_value : float
+        The value the output settles to if the delayed loop is stable
+        (``L(0)/(1 + L(0))`` for a step, ``1/(1 + L(0))`` for a disturbance, 0
+        for an initial response).
+    """
+
+    kind: str
+    delay: float
+    t: np.ndarray
+    output: np.ndarray
+    error: np.ndarray
+    final_value: float
+
+    @property
+    def peak(self) -> float:
+        """Largest ``|output|`` over the window."""
+        return float(np.max(np.abs(self.output)))
+
+    def to_dict(self) -> dict:
+        return {"kind": self.kind, "delay": self.delay, "final_value": self.final_value, "peak": self.peak,
+                "t": self.t, "output": self.output, "error": self.error}
+
+    def plot(self, ax=None, label: str | None = None):
+        """Plot the output against time.
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+            Draw into this axis (default: a new figure).
+        label : str, optional
+            Legend label of the curve.
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+        """
+        if ax is None:
+            from matplotlib.figure import Figure
+
+            fig = Figure(figsize=(6.0, 3.5), layout="constrained")
+            ax = fig.add_subplot()
+        else:
+            fig = ax.figure
+        ax.plot(self.t, self.output, lw=1.2, label=label or f"h = {self.delay:g} s")
+        if math.isfinite(self.final_value):
+            ax.axhline(self.final_value, color="0.6", lw=0.8, ls="--")
+        names = {"step": "step response", "disturbance": "output disturbance response", "initial": "free response"}
+        ax.set_xlabel("t (s)")
+        ax.set_ylabel("output")
+        ax.set_title(names.get(self.kind, self.kind))
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="best", fontsize="small")
+        return fig
+
+
+def _strictly_proper_realization(L: SystemLike):
+    r = as_rational(L, "loop")
+    if r.relative_degree < 1:
+        raise InvalidSystemError(
+            "time responses need a strictly proper loop L (a biproper L makes the delayed loop neutral)"
+        )
+    ss = r.to_ss()
+    A = np.asarray(ss.A, dtype=float)
+    B = np.asarray(ss.B, dtype=float)[:, 0]
+    C = np.asarray(ss.C, dtype=float)[0, :]
+    dc = float(r.num[-1] / r.den[-1]) if r.den[-1] != 0 else math.inf
+    return A, B, C, dc
+
+
+def loop_response(
+    L: SystemLike,
+    delay: float = 0.0,
+    duration: float | None = None,
+    *,
+    kind: str = "step",
+    x0: Sequence[float] | None = None,
+    samples: int = 1001,
+    rtol: float = 1e-9,
+    atol: float = 1e-12,
+) -> LoopResponse:
+    """Response of the loop ``L`` closed through the delay (see the module docstring).
+
+    Parameters
+    ----------
+    L : SystemLike
+        Open loop ``P C``, strictly proper.
+    delay : float
+        Feedback delay ``h >= 0`` (s).
+    duration : float, optional
+        Length of the window (s); default ``20 / w``, ``w`` the largest
+        magnitude of a pole or zero of ``L`` (at least 1), plus ``10 h``.
+    kind : {"step", "disturbance", "initial"}
+        Reference step, output-disturbance step, or free response from ``x0``.
+    x0 : sequence of float, optional
+        Initial state of ``L``'s realization (``L.to_ss()`` for a state-space
+        ``L``, python-control's realization of the coefficients otherwise);
+        zero by default.  The history of the output before ``t = 0`` is zero.
+    samples : int
+        Number of equally spaced output samples.
+    rtol, atol : float
+        Solver tolerances.
+
+    Returns
+    -------
+    LoopResponse
+
+    Raises
+    ------
+    InvalidSystemError
+        For a biproper loop, a bad delay, duration, kind or initial state.
+    """
+    if kind not in ("step", "disturbance", "initial"):
+        raise InvalidSystemError(f"kind must be 'step', 'disturbance' or 'initial', got {kind!r}")
+    A, B, C, dc = _strictly_proper_realization(L)
+    n = A.shape[0]
+    if x0 is None:
+        x0 = np.zeros(n)
+    x0 = np.asarray(x0, dtype=float).ravel()
+    if x0.shape != (n,) or not np.all(np.isfinite(x0)):
+        raise InvalidSystemError(f"x0 must hold {n} finite numbers (the loop's states), got {x0.shape[0]}")
+    if duration is None:
+        r = as_rational(L, "loop")
+        mags = np.abs(np.concatenate([r.poles(), r.zeros()]))
+        mags = mags[mags > 0]
+        w = max(1.0, float(np.min(mags))) if mags.size else 1.0
+        duration = 20.0 / w + 10.0 * float(delay)
+    ref = 1.0 if kind == "step" else 0.0
+    dist = 1.0 if kind == "disturbance" else 0.0
+
+    def signal(t, x):  # the measured output, fed back through the delay
+        return dist + C @ x
+
+    def rhs(t, x, v):
+        return A @ x + B * (ref - v)
+
+    traj = method_of_steps(rhs, signal, x0, delay, duration, rtol=rtol, atol=atol)
+    t = np.linspace(0.0, traj.t_end, int(samples))
+    output = traj.measured(t)
+    error = ref - traj.delayed(t)
+    if kind == "step":
+        final = dc / (1.0 + dc) if math.isfinite(dc) else 1.0
+    elif kind == "disturbance":
+        final = 1.0 / (1.0 + dc) if math.isfinite(dc) else 0.0
+    else:
+        final = 0.0
+    return LoopResponse(kind=kind, delay=float(delay), t=t, output=output, error=error, final_value=float(final))
+
+
+def step_response(L: SystemLike, delay: float = 0.0, duration: float | None = None, *,
+                  samples: int = 1001) -> LoopResponse:
+    """Reference step response ``L / (1 + L e^{-hs})`` of the delayed loop (exact delay).
+
+    Parameters
+    ----------
+    L : SystemLike
+        Open loop ``P C``, strictly proper.
+    delay : float
+        Feedback delay ``h >= 0`` (s), in the measurement: ``e = r - y(t - h)``.
+    duration : float, optional
+        Window length (s); see :func:`loop_response`.
+    samples : int
+        Number of output samples.
+
+    Returns
+    -------
+    LoopResponse
+    """
+    return loop_response(L, delay, duration, kind="step", samples=samples)
+
+
+def disturbance_response(L: SystemLike, delay: float = 0.0, duration: float | None = None, *,
+                         samples: int = 1001) -> LoopResponse:
+    """Response ``1 / (1 + L e^{-hs})`` to a unit step added to the loop output (exact delay).
+
+    Parameters
+    ----------
+    L : SystemLike
+        Open loop ``P C``, strictly proper.
+    delay : float
+        Feedback delay ``h >= 0`` (s).
+    duration : float, optional
+        Window length (s); see :func:`loop_response`.
+    samples : int
+        Number of output samples.
+
+    Returns
+    -------
+    LoopResponse
+    """
+    return loop_response(L, delay, duration, kind="disturbance", samples=samples)
