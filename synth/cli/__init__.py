@@ -39,6 +39,7 @@ COMMAND_MODULES = (
     "reduce",
     "design",
     "pareto",
+    "simulate",
     "batch",
 )
 COMMAND_OWNER = {"hmax-curve": "hmax", "sensor": "hmax", "results": "batch"}
