@@ -54,6 +54,7 @@ from typing import Sequence
 
 import control
 import numpy as np
+from scipy.interpolate import CubicSpline
 
 from .analysis import delay_margin
 from .core.status import SimulationStatus
@@ -160,7 +161,8 @@ class SimulationResult:
     final_amplitude : float
         ``max(|theta1|, |theta2|)`` over the final window (rad).
     peak_torque : float
-        Largest ``|tau|`` over the samples (N m).
+        Largest ``|tau|`` over the samples and a fine grid after the first
+        measurement arrives (where the torque's fastest transient is) (N m).
     controller : dict
         ``{"num": [...], "den": [...]}`` of the controller simulated.
     t, theta1, theta2, dtheta1, dtheta2, torque, output, measured : numpy.ndarray
@@ -267,8 +269,8 @@ def simulate(
     seed : int, optional
         Seed of the noise generator.
     noise_interval : float
-        Noise samples are drawn every ``noise_interval`` seconds and joined
-        linearly (band-limited noise the solver can follow).
+        Noise samples are drawn every ``noise_interval`` seconds and joined by
+        a cubic spline (smooth, band-limited noise the solver can follow).
     output : {"linear", "horizontal"}
         Sensor model: ``(l1 + lr) theta1 + lr theta2`` or ``l1 sin theta1 + lr sin(theta1 + theta2)``.
     history : {"zero", "constant"}
@@ -324,9 +326,10 @@ def simulate(
         rng = np.random.default_rng(seed)
         grid = np.arange(0.0, duration + 2 * noise_interval, noise_interval)
         values = noise * rng.standard_normal(grid.size)
+        spline = CubicSpline(grid, values)
 
         def sensor_noise(t):
-            return float(np.interp(t, grid, values))
+            return float(spline(t))
     else:
         def sensor_noise(t):
             return 0.0
@@ -364,12 +367,23 @@ def simulate(
 
     X0 = np.concatenate([x0, np.zeros(nc)])
     traj = method_of_steps(rhs, signal, X0, delay, duration, history=past, stop=stop, method=method, rtol=rtol, atol=atol,
-                           max_step=noise_interval if noise > 0 else math.inf)
+                           max_step=noise_interval / 2 if noise > 0 else math.inf)
     t = np.linspace(0.0, traj.t_end, int(samples))
     X = traj.state(t)
     v = traj.delayed(t)
     tau = np.array([torque(X[4:, i], v[i]) for i in range(t.size)])
     y = np.array([sensor(X[:, i]) for i in range(t.size)])
+    # the torque's fastest transient follows the jump of the delayed measurement at t = h (or 0):
+    # resolve it on a fine grid over a few time constants of the controller's fastest pole
+    fast = float(np.max(np.abs(np.linalg.eigvals(Ac)))) if nc else 1.0 / max(traj.t_end, 1e-12)
+    t_jump = float(delay) if history == "zero" else 0.0
+    if t_jump < traj.t_end:
+        tj = np.linspace(t_jump, min(traj.t_end, t_jump + 10.0 / fast), 400)
+        Xj, vj = traj.state(tj), traj.delayed(tj)
+        peak_tau = max(float(np.max(np.abs(tau))),
+                       max(abs(torque(Xj[4:, i], vj[i])) for i in range(tj.size)))
+    else:
+        peak_tau = float(np.max(np.abs(tau)))
     if traj.stopped:
         fall_time = traj.t_end
         final = float(max(abs(X[0, -1]), abs(X[1, -1])))
@@ -391,7 +405,7 @@ def simulate(
         status=status, criterion=criterion, delay=float(delay), lr=lr, duration=duration,
         x0=tuple(float(a) for a in x0), torque_limit=torque_limit, noise=float(noise),
         seed=seed if noise > 0 else None, fall_time=fall_time, final_amplitude=final,
-        peak_torque=float(np.max(np.abs(tau))), controller=coeffs_to_lists(controller),
+        peak_torque=peak_tau, controller=coeffs_to_lists(controller),
         t=t, theta1=X[0], theta2=X[1], dtheta1=X[2], dtheta2=X[3], torque=tau, output=y, measured=v,
     )
 

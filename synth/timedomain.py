@@ -184,6 +184,7 @@ def method_of_steps(
         n = max(1, int(math.ceil(T / h - 1e-12)))
         bounds = [(k * h, min((k + 1) * h, T)) for k in range(n)]
     previous = None
+    first_step = None  # carried over from interval to interval: no step-size ramp-up at each restart
     stopped = False
     t_end = T
     for t0, t1 in bounds:
@@ -198,7 +199,8 @@ def method_of_steps(
                 s = t - h
                 return rhs(t, y, signal(s, sol(s)))
         res = sint.solve_ivp(f, (t0, t1), x, method=method, rtol=rtol, atol=atol, dense_output=True,
-                             events=events, max_step=max_step)
+                             events=events, max_step=max_step,
+                             first_step=None if first_step is None else min(first_step, t1 - t0))
         if res.status < 0:
             raise SolverError(f"the integration failed on [{t0:.6g}, {t1:.6g}] s: {res.message}")
         starts.append(t0)
@@ -209,6 +211,8 @@ def method_of_steps(
             t_end = float(res.t[-1])
             break
         previous = res.sol
+        if len(res.t) > 2:
+            first_step = float(res.t[-2] - res.t[-3])  # the last step may be shortened to hit t1
     return DelayedTrajectory(delay=h, t_end=t_end, stopped=stopped, starts=np.asarray(starts),
                              pieces=tuple(pieces), signal=signal, history=past)
 
