@@ -122,6 +122,7 @@ def method_of_steps(
     rtol: float = 1e-8,
     atol: float = 1e-11,
     max_step: float = math.inf,
+    jac: np.ndarray | None = None,
 ) -> DelayedTrajectory:
     """Integrate ``x' = rhs(t, x, v)`` with ``v(t) = signal(t - h, x(t - h))`` exactly.
 
@@ -149,6 +150,8 @@ def method_of_steps(
         Solver tolerances.
     max_step : float
         Largest solver step (s).
+    jac : numpy.ndarray, optional
+        A constant Jacobian ``d rhs / d x`` for the implicit methods (a linear loop's ``A``).
 
     Returns
     -------
@@ -199,7 +202,7 @@ def method_of_steps(
                 s = t - h
                 return rhs(t, y, signal(s, sol(s)))
         res = sint.solve_ivp(f, (t0, t1), x, method=method, rtol=rtol, atol=atol, dense_output=True,
-                             events=events, max_step=max_step,
+                             events=events, max_step=max_step, **({} if jac is None else {"jac": jac}),
                              first_step=None if first_step is None else min(first_step, t1 - t0))
         if res.status < 0:
             raise SolverError(f"the integration failed on [{t0:.6g}, {t1:.6g}] s: {res.message}")
