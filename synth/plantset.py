@@ -269,7 +269,8 @@ def uncertain_acrobot(
     """
     unknown = sorted(set(ranges) - set(UNCERTAIN_PARAMETERS))
     if unknown:
-        raise InvalidSystemError(f"unknown uncertain quantity {unknown[0]!r} (allowed: {', '.join(UNCERTAIN_PARAMETERS)})")
+        raise InvalidSystemError(f"unknown uncertain quantity {unknown[0]!r} "
+                                 f"(allowed: {', '.join(UNCERTAIN_PARAMETERS)})")
     if isinstance(sample, bool) or not isinstance(sample, (int, np.integer)) or sample < 0:
         raise InvalidSystemError(f"sample must be a whole number >= 0, got {sample!r}")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:

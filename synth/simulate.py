@@ -366,7 +366,8 @@ def simulate(
         return fall_angle - max(abs(x[0]), abs(x[1]))
 
     X0 = np.concatenate([x0, np.zeros(nc)])
-    traj = method_of_steps(rhs, signal, X0, delay, duration, history=past, stop=stop, method=method, rtol=rtol, atol=atol,
+    traj = method_of_steps(rhs, signal, X0, delay, duration, history=past, stop=stop, method=method,
+                           rtol=rtol, atol=atol,
                            max_step=noise_interval / 2 if noise > 0 else math.inf)
     t = np.linspace(0.0, traj.t_end, int(samples))
     X = traj.state(t)

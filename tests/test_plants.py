@@ -1,6 +1,5 @@
 """Plants: the acrobot against a numerical linearization of its nonlinear model; PIP."""
 
-import math
 
 import control
 import numpy as np
@@ -10,21 +9,8 @@ from hypothesis import given, settings, strategies as st
 from synth.errors import InvalidSystemError
 from synth.plants import (AcrobotParams, acrobot, acrobot_poles, acrobot_zero, paper_plant,
                           parity_interlacing, sensor_positions_for_zero)
-
-
-def nonlinear_acrobot(q, qd, tau, p=AcrobotParams()):
-    """Spong's acrobot equations of motion, angles from the upright position."""
-    q1, q2 = q
-    d11 = p.m1 * p.lc1**2 + p.m2 * (p.l1**2 + p.lc2**2 + 2 * p.l1 * p.lc2 * math.cos(q2)) + p.I1 + p.I2
-    d12 = p.m2 * (p.lc2**2 + p.l1 * p.lc2 * math.cos(q2)) + p.I2
-    d22 = p.m2 * p.lc2**2 + p.I2
-    h = -p.m2 * p.l1 * p.lc2 * math.sin(q2)
-    c = np.array([h * qd[1] ** 2 + 2 * h * qd[0] * qd[1], -h * qd[0] ** 2])
-    # potential V = (m1 lc1 + m2 l1) g cos q1 + m2 lc2 g cos(q1 + q2); generalized force -dV/dq
-    g1 = (p.m1 * p.lc1 + p.m2 * p.l1) * p.g * math.sin(q1) + p.m2 * p.lc2 * p.g * math.sin(q1 + q2)
-    g2 = p.m2 * p.lc2 * p.g * math.sin(q1 + q2)
-    D = np.array([[d11, d12], [d12, d22]])
-    return np.linalg.solve(D, np.array([0.0, tau]) - c + np.array([g1, g2]))
+# Spong's equations of motion: the simulator's own (one implementation), linearized here numerically
+from synth.simulate import acrobot_acceleration as nonlinear_acrobot
 
 
 def linearized_by_finite_differences(lr, p=AcrobotParams(), eps=1e-6):

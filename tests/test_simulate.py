@@ -1,7 +1,6 @@
 """The nonlinear acrobot simulator: its model, its delayed loop, and its verdicts at the delay margin."""
 
 import json
-import math
 from pathlib import Path
 
 import control

@@ -79,8 +79,9 @@ def run(args: argparse.Namespace) -> int:
         if args.json:
             print_json({"name": prob.name, **res.to_dict()})
             return 0
-        lines = [f"{prob.name}: largest initial theta1 recovered (lr = {prob.lr:g} m, "
-                 f"linear delay margin {res.delay_margin:.4f} s)"]
+        head = (f"{prob.name}: largest initial theta1 recovered (lr = {prob.lr:g} m, "
+                f"linear delay margin {res.delay_margin:.4f} s)")
+        lines = [head]
         for h, a in zip(res.delays, res.largest_angle):
             mark = ">= " if a >= res.max_angle else ""
             lines.append(f"  h = {h:.4f} s: {mark}{a:.4f} rad")
