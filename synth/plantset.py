@@ -37,8 +37,9 @@ from typing import Any, Sequence
 import control
 import numpy as np
 
+from .analysis import delay_margin
 from .errors import InvalidSystemError, ProblemFileError
-from .lti import SystemLike, as_tf, coeffs_to_lists
+from .lti import SystemLike, as_tf, coeffs_to_lists, series
 from .plants import AcrobotParams, acrobot, acrobot_poles
 
 __all__ = [
@@ -49,6 +50,8 @@ __all__ = [
     "parse_range",
     "uncertain_acrobot",
     "uncertain_from_table",
+    "SetMargins",
+    "set_delay_margins",
 ]
 
 UNCERTAIN_PARAMETERS = ("m1", "m2", "l1", "l2", "lc1", "lc2", "I1", "I2", "lr")
@@ -347,3 +350,58 @@ def uncertain_from_table(table: dict, *, lr: float, params: AcrobotParams, sourc
                                  vertices=settings["vertices"])
     except InvalidSystemError as exc:
         raise ProblemFileError(f"{source}: [{key}]: {exc}") from None
+
+
+@dataclass(frozen=True, kw_only=True)
+class SetMargins:
+    """Exact delay margins of one controller on every plant of a set.
+
+    Attributes
+    ----------
+    labels : tuple of str
+        The members' labels, nominal first.
+    margins : tuple of float
+        Delay margin on each member (s); 0 where the loop is unstable at zero delay.
+    stable_at_zero : tuple of bool
+        Whether each loop is stable without delay.
+    worst : float
+        The smallest margin over the set (s).
+    worst_label : str
+        The member where it occurs (the first such).
+    nominal : float
+        The margin on the nominal (first) member (s).
+    """
+
+    labels: tuple[str, ...]
+    margins: tuple[float, ...]
+    stable_at_zero: tuple[bool, ...]
+    worst: float
+    worst_label: str
+    nominal: float
+
+    def to_dict(self) -> dict:
+        return {"worst": self.worst, "worst_plant": self.worst_label, "nominal": self.nominal,
+                "plants": [{"label": lab, "delay_margin": m, "stable_at_zero": s}
+                           for lab, m, s in zip(self.labels, self.margins, self.stable_at_zero)]}
+
+
+def set_delay_margins(plants: PlantSet, controller: SystemLike) -> SetMargins:
+    """The exact delay margin of ``controller`` on every plant of ``plants`` and the worst case.
+
+    Parameters
+    ----------
+    plants : PlantSet
+        The plant set.
+    controller : SystemLike
+        The controller (negative unity feedback).
+
+    Returns
+    -------
+    SetMargins
+    """
+    results = [delay_margin(series(m.plant, controller)) for m in plants]
+    margins = tuple(float(r.margin) for r in results)
+    k = int(np.argmin(margins))
+    return SetMargins(labels=tuple(m.label for m in plants), margins=margins,
+                      stable_at_zero=tuple(bool(r.stable_at_zero) for r in results), worst=margins[k],
+                      worst_label=plants.members[k].label, nominal=margins[0])

@@ -160,3 +160,47 @@ def test_python_api():
         uncertain_acrobot({"m1": "+-10%"}, lr=0.53, sample=-1)
     with pytest.raises(InvalidSystemError, match="unknown"):
         uncertain_acrobot({"mass": "+-10%"}, lr=0.53)
+
+
+SET_WITH_C3 = """
+name = "acrobot-C3 set"
+[plant]
+family = "acrobot"
+lr = 0.5499
+[plant.uncertain]
+m1 = "+-2%"
+lr = [0.545, 0.555]
+sample = 3
+seed = 1
+[controller]
+gain = -0.461925581
+num_factors = [[1, 14.6], [1, 2.2399970], [1, 6.1011029]]
+den_factors = [[1, 1.2809995], [0.001, 1], [0.001, 1]]
+"""
+
+
+def test_set_margins_are_the_plant_by_plant_margins(tmp_path, capsys):
+    from independent import poly_delay_margin
+    from synth.analysis import closed_loop_poles
+    from synth.cli import main
+    from synth.lti import series
+    from synth.plantset import set_delay_margins
+
+    prob = loads(SET_WITH_C3, "set.toml")
+    sm = set_delay_margins(prob.plant_set, prob.controller)
+    assert len(sm.margins) == 1 + 4 + 3
+    for m, margin in zip(prob.plant_set, sm.margins):
+        L = control.minreal(m.plant * prob.controller, verbose=False)
+        stable = np.all(closed_loop_poles(series(m.plant, prob.controller)).real < 0)
+        ref = poly_delay_margin(L.num[0][0], L.den[0][0]) if stable else 0.0
+        assert margin == pytest.approx(ref, rel=1e-6, abs=1e-12)
+    assert sm.worst == min(sm.margins) and sm.nominal == pytest.approx(0.1602, abs=1e-4)
+    # C3 cancels the plant's zero: moving the sensor 5 mm destabilizes it (its ||S|| is 744)
+    assert sm.worst == 0.0 and sm.worst_label != "nominal"
+    path = tmp_path / "set.toml"
+    path.write_text(SET_WITH_C3)
+    assert main(["margin", str(path), "--json"]) == 0
+    import json
+
+    out = json.loads(capsys.readouterr().out)["plant_set"]
+    assert out["worst"] == sm.worst and out["worst_plant"] == sm.worst_label and len(out["plants"]) == 8

@@ -65,6 +65,11 @@ def run(args: argparse.Namespace) -> int:
     iv = stability_intervals(loop, horizon)
     ps = peak_sensitivity(loop)
     ps_h = peak_sensitivity(loop, args.delay) if args.delay else None
+    set_margins = None
+    if args.problem and not cli_plant and prob.plant_set is not None:  # a plant set: every plant, worst case
+        from ..plantset import set_delay_margins
+
+        set_margins = set_delay_margins(prob.plant_set, controller)
     if args.json:
         out = {
             "name": name,
@@ -81,6 +86,8 @@ def run(args: argparse.Namespace) -> int:
         }
         if ps_h is not None:
             out["peak_sensitivity_with_delay"] = ps_h.to_dict()
+        if set_margins is not None:
+            out["plant_set"] = set_margins.to_dict()
         print_json(out)
         return 0
     lines = [f"{name}" + (f" (controller scaled by {args.scale:g})" if args.scale != 1.0 else "")]
@@ -113,5 +120,9 @@ def run(args: argparse.Namespace) -> int:
             lines.append(f"  peak sensitivity with delay {args.delay:g} s = {ps_h.peak:.6g} at {ps_h.frequency:.6g} rad/s")
         else:
             lines.append(f"  peak sensitivity with delay {args.delay:g} s = inf (unstable at that delay)")
+    if set_margins is not None:
+        lines.append(f"  plant set of {len(set_margins.margins)}: worst-case delay margin {set_margins.worst:.4f} s "
+                     f"({set_margins.worst_label}), nominal {set_margins.nominal:.4f} s")
+        lines += [f"    {lab}: {m:.4f} s" for lab, m in zip(set_margins.labels, set_margins.margins)]
     print("\n".join(lines))
     return 0
