@@ -25,6 +25,10 @@ def register(sub) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise (default 0)")
     p.add_argument("--x0", help="initial theta1,theta2,theta1',theta2' (default 0.01,0,0,0)")
     p.add_argument("--duration", type=float, default=20.0, help="simulated time in seconds (default 20)")
+    p.add_argument("--fall-angle", type=float, default=1.0,
+                   help="fallen once |theta1| or |theta2| exceeds this (rad, default 1)")
+    p.add_argument("--settle-tolerance", type=float, default=1e-3,
+                   help="balanced needs both angles within this over the last tenth of the run (rad, default 1e-3)")
     p.add_argument("--sweep-delay", metavar="START:STOP:COUNT",
                    help="largest recovered initial angle at COUNT delays from START to STOP")
     p.add_argument("--json", action="store_true", help="print one JSON object (with the time series)")
@@ -62,14 +66,17 @@ def run(args: argparse.Namespace) -> int:
                          f"got family = \"{prob.family}\"")
     if prob.controller is None:
         raise SynthError(f"{prob.source}: the problem has no [controller] to simulate")
-    for name in ("delay", "noise", "duration"):
+    for name in ("delay", "noise", "duration", "fall_angle", "settle_tolerance"):
         v = getattr(args, name)
-        if not math.isfinite(v) or v < 0 or (name == "duration" and v == 0):
-            raise SynthError(f"--{name} must be a finite number {'> 0' if name == 'duration' else '>= 0'}, got {v}")
+        positive = name not in ("delay", "noise")
+        if not math.isfinite(v) or v < 0 or (positive and v == 0):
+            flag = name.replace("_", "-")
+            raise SynthError(f"--{flag} must be a finite number {'> 0' if positive else '>= 0'}, got {v}")
     if args.torque_limit is not None and not (math.isfinite(args.torque_limit) and args.torque_limit > 0):
         raise SynthError(f"--torque-limit must be a positive number, got {args.torque_limit}")
     settings = dict(lr=prob.lr, params=prob.params, duration=args.duration, torque_limit=args.torque_limit,
-                    noise=args.noise, seed=args.seed)
+                    noise=args.noise, seed=args.seed, fall_angle=args.fall_angle,
+                    settle_tolerance=args.settle_tolerance)
     if args.sweep_delay is not None:
         if args.x0 is not None:
             raise SynthError("--sweep-delay chooses the initial angles itself: drop --x0")
