@@ -458,6 +458,7 @@ def sweep_delay(
     min_angle: float = 1e-4,
     max_angle: float = 0.5,
     angle_tolerance: float = 1e-3,
+    settle_fraction: float = 0.1,
     **settings,
 ) -> DelaySweepResult:
     """Largest recovered initial angle at each delay (bisection on ``theta1(0)``).
@@ -477,6 +478,10 @@ def sweep_delay(
         falls gets 0; one at which ``max_angle`` is recovered gets ``max_angle``.
     angle_tolerance : float
         Bisection stops when the bracket is narrower than this (rad).
+    settle_fraction : float
+        Unless ``settle_tolerance`` is given, an initial angle ``a`` counts as
+        recovered when the angles end within ``settle_fraction * a`` (and never
+        pass ``fall_angle``).
     **settings
         Passed to :func:`simulate` (``duration``, ``torque_limit``, ``fall_angle``, ...).
 
@@ -496,11 +501,14 @@ def sweep_delay(
         raise InvalidSystemError(f"min_angle must be below max_angle, got {min_angle} and {max_angle}")
     if "x0" in settings:
         raise InvalidSystemError("sweep_delay chooses the initial states itself: do not pass x0")
+    settle_fraction = _positive(settle_fraction, "settle_fraction")
+    fixed_tolerance = settings.pop("settle_tolerance", None)
     dm = delay_margin(series(acrobot(lr, params), controller)).margin
 
     def ok(h, a):
+        tol = fixed_tolerance if fixed_tolerance is not None else settle_fraction * a
         return simulate(controller, lr=lr, params=params, delay=h, x0=(a, 0.0, 0.0, 0.0),
-                        samples=201, **settings).balanced
+                        settle_tolerance=tol, samples=201, **settings).balanced
 
     out = []
     for h in delays:

@@ -27,8 +27,9 @@ def register(sub) -> None:
     p.add_argument("--duration", type=float, default=20.0, help="simulated time in seconds (default 20)")
     p.add_argument("--fall-angle", type=float, default=1.0,
                    help="fallen once |theta1| or |theta2| exceeds this (rad, default 1)")
-    p.add_argument("--settle-tolerance", type=float, default=1e-3,
-                   help="balanced needs both angles within this over the last tenth of the run (rad, default 1e-3)")
+    p.add_argument("--settle-tolerance", type=float,
+                   help="balanced needs both angles within this over the last tenth of the run (rad, default "
+                   "1e-3; with --sweep-delay a tenth of the initial angle)")
     p.add_argument("--sweep-delay", metavar="START:STOP:COUNT",
                    help="largest recovered initial angle at COUNT delays from START to STOP")
     p.add_argument("--json", action="store_true", help="print one JSON object (with the time series)")
@@ -68,6 +69,8 @@ def run(args: argparse.Namespace) -> int:
         raise SynthError(f"{prob.source}: the problem has no [controller] to simulate")
     for name in ("delay", "noise", "duration", "fall_angle", "settle_tolerance"):
         v = getattr(args, name)
+        if v is None:
+            continue
         positive = name not in ("delay", "noise")
         if not math.isfinite(v) or v < 0 or (positive and v == 0):
             flag = name.replace("_", "-")
@@ -75,8 +78,9 @@ def run(args: argparse.Namespace) -> int:
     if args.torque_limit is not None and not (math.isfinite(args.torque_limit) and args.torque_limit > 0):
         raise SynthError(f"--torque-limit must be a positive number, got {args.torque_limit}")
     settings = dict(lr=prob.lr, params=prob.params, duration=args.duration, torque_limit=args.torque_limit,
-                    noise=args.noise, seed=args.seed, fall_angle=args.fall_angle,
-                    settle_tolerance=args.settle_tolerance)
+                    noise=args.noise, seed=args.seed, fall_angle=args.fall_angle)
+    if args.settle_tolerance is not None:
+        settings["settle_tolerance"] = args.settle_tolerance
     if args.sweep_delay is not None:
         if args.x0 is not None:
             raise SynthError("--sweep-delay chooses the initial angles itself: drop --x0")
