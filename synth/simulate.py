@@ -422,7 +422,10 @@ class DelaySweepResult:
     largest_angle : numpy.ndarray
         At each delay the largest initial ``theta1`` (rad, other states zero)
         found to be recovered, within ``angle_tolerance`` (bisection); 0 when
-        even ``min_angle`` falls.
+        even ``min_angle`` is not recovered.
+    unsettled : numpy.ndarray of bool
+        Where ``min_angle`` was not recovered without falling: the motion had
+        not decayed by the end of the run (a slow loop: try a longer duration).
     angle_tolerance : float
         Width of the final bisection bracket (rad).
     max_angle : float
@@ -437,6 +440,7 @@ class DelaySweepResult:
 
     delays: np.ndarray
     largest_angle: np.ndarray
+    unsettled: np.ndarray
     angle_tolerance: float
     max_angle: float
     delay_margin: float
@@ -444,7 +448,7 @@ class DelaySweepResult:
     controller: dict
 
     def to_dict(self) -> dict:
-        return {"delays": self.delays, "largest_angle": self.largest_angle,
+        return {"delays": self.delays, "largest_angle": self.largest_angle, "unsettled": self.unsettled,
                 "angle_tolerance": self.angle_tolerance, "max_angle": self.max_angle,
                 "delay_margin": self.delay_margin, "lr": self.lr, "controller": self.controller}
 
@@ -505,14 +509,19 @@ def sweep_delay(
     fixed_tolerance = settings.pop("settle_tolerance", None)
     dm = delay_margin(series(acrobot(lr, params), controller)).margin
 
-    def ok(h, a):
+    def run(h, a):
         tol = fixed_tolerance if fixed_tolerance is not None else settle_fraction * a
         return simulate(controller, lr=lr, params=params, delay=h, x0=(a, 0.0, 0.0, 0.0),
-                        settle_tolerance=tol, samples=201, **settings).balanced
+                        settle_tolerance=tol, samples=201, **settings)
 
-    out = []
+    def ok(h, a):
+        return run(h, a).balanced
+
+    out, unsettled = [], []
     for h in delays:
-        if not ok(h, min_angle):
+        first = run(h, min_angle)
+        unsettled.append(not first.balanced and first.fall_time is None)
+        if not first.balanced:
             out.append(0.0)
             continue
         if ok(h, max_angle):
@@ -524,6 +533,7 @@ def sweep_delay(
             lo, hi = (mid, hi) if ok(h, mid) else (lo, mid)
         out.append(lo)
     return DelaySweepResult(delays=np.asarray(delays, dtype=float), largest_angle=np.asarray(out),
+                            unsettled=np.asarray(unsettled, dtype=bool),
                             angle_tolerance=angle_tolerance, max_angle=max_angle, delay_margin=float(dm),
                             lr=float(lr), controller=coeffs_to_lists(controller))
 
@@ -588,6 +598,9 @@ def plot_delay_sweep(result: DelaySweepResult, title: str | None = None):
     fig = _figure((6.5, 4.0))
     ax = fig.add_subplot()
     ax.plot(result.delays, result.largest_angle, "o-", ms=3, label="largest recovered $\\theta_1(0)$")
+    if np.any(result.unsettled):
+        ax.plot(result.delays[result.unsettled], result.largest_angle[result.unsettled], "o", ms=7, mfc="none",
+                color="C1", label="not settled by the end (slow, did not fall)")
     if math.isfinite(result.delay_margin):
         ax.axvline(result.delay_margin, color="C3", ls="--",
                    label=f"linear delay margin {result.delay_margin:.4f} s")

@@ -167,6 +167,7 @@ def test_sweep_delay_brackets_the_margin():
     assert res.delay_margin == pytest.approx(dm)
     assert res.largest_angle[0] >= 1e-3
     assert res.largest_angle[1] == 0.0  # beyond the linear margin not even a small angle is recovered
+    assert not res.unsettled[0]
 
 
 def test_cli_simulate(tmp_path, capsys):

@@ -93,9 +93,10 @@ def run(args: argparse.Namespace) -> int:
         head = (f"{prob.name}: largest initial theta1 recovered (lr = {prob.lr:g} m, "
                 f"linear delay margin {res.delay_margin:.4f} s)")
         lines = [head]
-        for h, a in zip(res.delays, res.largest_angle):
+        for h, a, slow in zip(res.delays, res.largest_angle, res.unsettled):
             mark = ">= " if a >= res.max_angle else ""
-            lines.append(f"  h = {h:.4f} s: {mark}{a:.4f} rad")
+            note = f" (not settled within {args.duration:g} s, did not fall)" if slow else ""
+            lines.append(f"  h = {h:.4f} s: {mark}{a:.4f} rad{note}")
         print("\n".join(lines))
         return 0
     x0 = (0.01, 0.0, 0.0, 0.0)
