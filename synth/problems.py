@@ -13,6 +13,8 @@ settings of a design run::
     p2 = 6.101
     ko = 1.0
     # acrobot: lr = 0.53 and optionally [plant.params] m1 = ..., g = ...
+    #   and optionally [plant.uncertain] ranges (a plant set: see synth.plantset)
+    # or, instead of [plant], several [[plants]] tables (a plant set, the first nominal)
     # rational: num = [...], den = [...]  (highest power first)
 
     [controller]              # optional
