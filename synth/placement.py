@@ -18,7 +18,7 @@ right-half-plane zero in ``N``) is used; ``h_max(z)`` increases towards it.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable, Sequence
 
 import numpy as np

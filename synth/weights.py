@@ -26,7 +26,7 @@ with a cancelling pole-zero pair added (so it can only do better).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np

@@ -52,6 +52,7 @@ COMMANDS: dict[str, Command] = {
     "reduce": Command("reduce", "finite-order controllers from the exact delay-maximizing optimal controller"),
     "design": Command("design", "maximize the delay margin of a low-order stable controller (CasADi/IPOPT)"),
     "pareto": Command("pareto", "Pareto front of peak sensitivity against delay margin (epsilon-constraint sweep)"),
+    "simulate": Command("simulate", "simulate the nonlinear acrobot under a controller through an exact feedback delay"),
     "batch": Command("batch", "run a suite (problems x orders x bounds x seeds) into a resumable SQLite store"),
     "results": Command("batch", "show or export the runs of a result store (table, CSV or JSON)"),
     "limits": Command("limits", "certified limits: the delay-margin ceiling and the floors of ||S||, ||T||, ||KS||"),
