@@ -1,8 +1,9 @@
 """Executors: where the runs of a batch are computed.
 
 Every executor yields ``(spec, result)`` pairs as runs finish; the parent
-process stores them.  All of them call the same top-level worker function
-:func:`synth.batch.tasks.execute`, so their results are identical.
+process stores each one as it arrives.  All of them call the same top-level
+worker function :func:`synth.batch.tasks.execute`, so their results are
+identical.
 
 - :class:`SerialExecutor`: in this process (``--workers 0``; debugging).
 - :class:`ProcessExecutor`: a local :class:`concurrent.futures.ProcessPoolExecutor`
@@ -11,28 +12,81 @@ process stores them.  All of them call the same top-level worker function
   (``--scheduler tcp://host:8786``) or a :class:`distributed.LocalCluster`
   started for the batch (``--dask-local N``).  Workers need synth installed;
   problem files travel inside the run specs.
+
+Chunks
+------
+Dispatching one run costs about a millisecond in a process pool and several
+in Dask, as much as a margin or ``h_max`` run itself.  The pool and Dask
+executors therefore send runs in *chunks* (:func:`synth.batch.tasks.execute_chunk`)
+sized by a :class:`ChunkPlanner` from the run times measured so far: about
+:data:`CHUNK_SECONDS` of work per chunk, never fewer chunks than keep every
+worker busy to the end, and single runs for anything slow (designs).  The
+first runs go out alone, so a suite of slow runs is never grouped.  Each
+result of a chunk is still a row of its own, committed by the parent when the
+chunk arrives; a ``kill -9`` loses at most the chunks in flight.
+
+Failures of the executor itself
+-------------------------------
+:func:`~synth.batch.tasks.execute` turns every exception of the task code into
+an ``error`` row, so whatever a future raises comes from the pool, the cluster
+or the connection (a dead worker process, a lost scheduler, a broken pipe).
+Those runs have no result: nothing is stored for them, the executor yields
+every result that did arrive and then raises :class:`InfrastructureError`;
+the next run of the same suite computes them.
 """
 
 from __future__ import annotations
 
 import concurrent.futures as cf
 import logging
+import math
 import multiprocessing
 import os
+import uuid
+from dataclasses import dataclass, field
 from typing import Iterable, Iterator
 
 from ..errors import SynthError
-from .tasks import execute, worker_init
+from .tasks import execute, execute_chunk, worker_init
 
-__all__ = ["SerialExecutor", "ProcessExecutor", "DaskExecutor", "make_executor", "PRELOAD"]
+__all__ = [
+    "SerialExecutor",
+    "ProcessExecutor",
+    "DaskExecutor",
+    "make_executor",
+    "ChunkPlanner",
+    "InfrastructureError",
+    "PRELOAD",
+    "CHUNK_SECONDS",
+]
 
 #: Modules the process-pool workers import at start-up (cheap if already loaded).
 PRELOAD = ("numpy", "scipy.linalg", "control", "synth.lti", "synth.analysis", "synth.problems", "synth.placement")
 
+#: Work (seconds of measured run time) the planner puts into one chunk.
+CHUNK_SECONDS = 0.2
 
 #: Environment variables that size the BLAS / OpenMP thread pools of a worker.
 BLAS_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "VECLIB_MAXIMUM_THREADS",
                     "NUMEXPR_NUM_THREADS")
+
+
+class InfrastructureError(SynthError):
+    """The executor failed (worker process killed, pool broken, scheduler or connection lost).
+
+    Not a result of any run: the runs it affected are not stored and the next
+    resume computes them.  Raised by an executor's ``run`` after it has
+    yielded every result that arrived.
+
+    Attributes
+    ----------
+    lost : int
+        Runs dispatched to the executor whose results did not arrive.
+    """
+
+    def __init__(self, message: str, lost: int = 0):
+        super().__init__(message)
+        self.lost = int(lost)
 
 
 def limit_blas_threads() -> None:
@@ -54,9 +108,77 @@ def _preload(modules: tuple[str, ...]) -> list[str]:
     for mod in modules:
         try:
             importlib.import_module(mod)
-        except Exception:  # noqa: BLE001
+        except ImportError:
             failed.append(mod)
     return failed
+
+
+def _describe(exc: BaseException) -> str:
+    """``Type: message`` of an executor's exception, on one line."""
+    text = " ".join(str(exc).split())
+    name = type(exc).__name__
+    return f"{name}: {text}" if text else name
+
+
+@dataclass
+class ChunkPlanner:
+    """How many runs the next chunk gets, from the run times measured so far.
+
+    Parameters
+    ----------
+    workers : int
+        Workers (process-pool processes or Dask threads) the chunks are spread over.
+    target_seconds : float
+        Measured work per chunk to aim for (default :data:`CHUNK_SECONDS`).
+    fixed : int, optional
+        Always this many runs per chunk (``1`` disables chunking).
+    max_size : int
+        Upper bound of a chunk.
+
+    Notes
+    -----
+    Before any run time is known a chunk holds one run, so slow runs are never
+    grouped.  Afterwards ``target_seconds / mean run time``, capped so that at
+    least two chunks per worker remain for the runs not yet sent (the tail of
+    the batch stays balanced).
+    """
+
+    workers: int
+    target_seconds: float = CHUNK_SECONDS
+    fixed: int | None = None
+    max_size: int = 512
+    _runs: int = field(default=0, init=False)
+    _seconds: float = field(default=0.0, init=False)
+
+    def __post_init__(self) -> None:
+        if self.fixed is not None and self.fixed < 1:
+            raise SynthError(f"chunk size must be at least 1, got {self.fixed}")
+        self.workers = max(1, int(self.workers))
+
+    def observe(self, result: dict) -> None:
+        """Account the measured wall time of one finished run."""
+        wall = result.get("wall_time")
+        if isinstance(wall, (int, float)) and math.isfinite(wall) and wall >= 0:
+            self._runs += 1
+            self._seconds += float(wall)
+
+    @property
+    def mean_seconds(self) -> float | None:
+        """Mean measured run time so far (``None`` before the first result)."""
+        return self._seconds / self._runs if self._runs else None
+
+    def size(self, remaining: int) -> int:
+        """Runs in the next chunk when ``remaining`` runs are still to be sent."""
+        if remaining <= 0:
+            return 0
+        if self.fixed is not None:
+            return min(self.fixed, remaining)
+        mean = self.mean_seconds
+        if mean is None:
+            return 1
+        wanted = int(self.target_seconds / max(mean, 1e-6))
+        balanced = remaining // (2 * self.workers)
+        return max(1, min(wanted, balanced, self.max_size, remaining))
 
 
 class SerialExecutor:
@@ -65,11 +187,18 @@ class SerialExecutor:
     description = "serial"
 
     def run(self, specs: Iterable[dict]) -> Iterator[tuple[dict, dict]]:
+        """Yield ``(spec, result)`` for every spec, in order.
+
+        Parameters
+        ----------
+        specs : iterable of dict
+            Run specs (:func:`synth.batch.suite.expand`).
+        """
         for spec in specs:
             yield spec, execute(spec)
 
     def close(self) -> None:
-        pass
+        """Release the executor's resources (nothing to release here)."""
 
     def abort(self) -> None:
         """Stop without waiting for runs in flight (default: same as close)."""
@@ -83,7 +212,7 @@ class SerialExecutor:
 
 
 class ProcessExecutor(SerialExecutor):
-    """A local process pool (``spawn``), at most ``4 * workers`` runs in flight.
+    """A local process pool (``spawn``) fed with chunks of runs.
 
     Parameters
     ----------
@@ -91,12 +220,18 @@ class ProcessExecutor(SerialExecutor):
         Number of worker processes (default: ``os.cpu_count()``).
     preload : tuple of str
         Modules each worker imports when it starts.
+    chunk_size : int, optional
+        Runs per chunk; default: sized from the measured run times (:class:`ChunkPlanner`).
     """
 
-    def __init__(self, workers: int | None = None, preload: tuple[str, ...] = PRELOAD):
+    def __init__(self, workers: int | None = None, preload: tuple[str, ...] = PRELOAD,
+                 chunk_size: int | None = None):
         self.workers = int(workers or os.cpu_count() or 1)
         if self.workers < 1:
             raise SynthError(f"--workers must be at least 1 for a process pool, got {workers}")
+        if chunk_size is not None and chunk_size < 1:
+            raise SynthError(f"--chunk-size must be at least 1, got {chunk_size}")
+        self.chunk_size = chunk_size
         limit_blas_threads()
         self.description = f"process pool ({self.workers} worker{'s' if self.workers > 1 else ''})"
         self._pool = cf.ProcessPoolExecutor(
@@ -107,46 +242,95 @@ class ProcessExecutor(SerialExecutor):
         )
 
     def run(self, specs: Iterable[dict]) -> Iterator[tuple[dict, dict]]:
-        pending: dict[cf.Future, dict] = {}
-        it = iter(specs)
-        window = 4 * self.workers
-        exhausted = False
+        """Yield ``(spec, result)`` as chunks finish (at most ``3 * workers`` chunks in flight).
+
+        Parameters
+        ----------
+        specs : iterable of dict
+            Run specs (:func:`synth.batch.suite.expand`).
+
+        Raises
+        ------
+        InfrastructureError
+            A worker process died (the pool is broken); raised after every
+            result that arrived has been yielded.
+        """
+        todo = list(specs)
+        planner = ChunkPlanner(self.workers, fixed=self.chunk_size)
+        pending: dict[cf.Future, list[dict]] = {}
+        sent = yielded = 0
+        window = 3 * self.workers
+        failure: BaseException | None = None
         try:
             while True:
-                while not exhausted and len(pending) < window:
+                while failure is None and sent < len(todo) and len(pending) < window:
+                    n = planner.size(len(todo) - sent)
+                    chunk = todo[sent:sent + n]
                     try:
-                        spec = next(it)
-                    except StopIteration:
-                        exhausted = True
+                        fut = self._pool.submit(execute_chunk, chunk)
+                    except (cf.process.BrokenProcessPool, RuntimeError) as exc:  # broken or shut down
+                        failure = exc
                         break
-                    pending[self._pool.submit(execute, spec)] = spec
+                    pending[fut] = chunk
+                    sent += n
                 if not pending:
-                    return
+                    break
                 done, _ = cf.wait(pending, return_when=cf.FIRST_COMPLETED)
                 for fut in done:
-                    spec = pending.pop(fut)
+                    chunk = pending.pop(fut)
                     try:
-                        result = fut.result()
-                    except cf.process.BrokenProcessPool:
-                        raise SynthError(
-                            "a worker process died (out of memory or a crash in native code); "
-                            "the finished results are stored, re-run the batch to resume"
-                        ) from None
-                    yield spec, result
+                        results = fut.result()
+                    except (cf.process.BrokenProcessPool, cf.CancelledError, OSError, EOFError) as exc:
+                        # the pool's failure, not the task's (execute_chunk returns task errors as rows):
+                        # no result for these runs, and no further runs can go to this pool
+                        failure = failure or exc
+                        continue
+                    for spec, result in zip(chunk, results):
+                        planner.observe(result)
+                        yielded += 1
+                        yield spec, result
         finally:
             for fut in pending:
                 fut.cancel()
+        if failure is not None:
+            raise InfrastructureError(
+                f"the process pool broke, a worker process was killed or crashed ({_describe(failure)})",
+                lost=len(todo) - yielded,
+            )
 
     def close(self) -> None:
+        """Wait for the workers to finish and shut the pool down."""
         self._pool.shutdown(wait=True, cancel_futures=True)
 
     def abort(self) -> None:
-        """Stop now (Ctrl-C): cancel queued runs and terminate the workers."""
-        procs = list(getattr(self._pool, "_processes", {}).values())
+        """Stop now (Ctrl-C, a broken pool): cancel queued runs and terminate the workers."""
+        procs = list((getattr(self._pool, "_processes", None) or {}).values())
         self._pool.shutdown(wait=False, cancel_futures=True)
         for proc in procs:
             if proc.is_alive():
                 proc.terminate()
+
+
+class _QuietLogs:
+    """Silence the loggers of ``packages`` until :meth:`restore` (Dask's tracebacks on a lost scheduler)."""
+
+    def __init__(self, packages: tuple[str, ...]):
+        names = set(packages) | {n for n in logging.root.manager.loggerDict if n.split(".")[0] in packages}
+        self._saved = {name: logging.getLogger(name).level for name in names}
+        for name in names:
+            logging.getLogger(name).setLevel(logging.CRITICAL + 1)
+
+    def restore(self) -> None:
+        for name, level in self._saved.items():
+            logging.getLogger(name).setLevel(level)
+        self._saved = {}
+
+
+def _connection_lost(exc: BaseException) -> bool:
+    """Whether a future's exception means the client lost its scheduler (nothing more can run)."""
+    from distributed.comm import CommClosedError
+
+    return isinstance(exc, (cf.CancelledError, CommClosedError, OSError, TimeoutError))
 
 
 class DaskExecutor(SerialExecutor):
@@ -160,87 +344,176 @@ class DaskExecutor(SerialExecutor):
         Start a LocalCluster with this many single-threaded workers.
     processes : bool
         LocalCluster workers as processes (default) or threads of this process.
+    chunk_size : int, optional
+        Runs per task; default: sized from the measured run times (:class:`ChunkPlanner`).
+    quiet_logs : bool
+        Silence the ``distributed`` loggers of this process while the executor
+        lives (default), so that a lost scheduler is reported in one line by
+        synth instead of Dask's tracebacks.
     """
 
-    def __init__(self, scheduler: str | None = None, local: int | None = None, processes: bool = True):
+    def __init__(self, scheduler: str | None = None, local: int | None = None, processes: bool = True,
+                 chunk_size: int | None = None, quiet_logs: bool = True):
         if (scheduler is None) == (local is None):
             raise SynthError("give exactly one of a scheduler address or a LocalCluster size")
+        if local is not None and local < 1:
+            raise SynthError(f"--dask-local needs at least 1 worker, got {local}")
+        if chunk_size is not None and chunk_size < 1:
+            raise SynthError(f"--chunk-size must be at least 1, got {chunk_size}")
         try:
             from distributed import Client, LocalCluster
         except ImportError:
             raise SynthError("the Dask executors need dask and distributed: pip install 'synth[dask]'") from None
+        self.chunk_size = chunk_size
         self._cluster = None
+        self._client = None
+        self._quiet = _QuietLogs(("distributed", "tornado")) if quiet_logs else None
+        self.address = scheduler
         try:
             if scheduler is not None:
                 self._client = Client(scheduler, timeout="20s")
                 self.description = f"dask scheduler {scheduler}"
             else:
-                if local < 1:
-                    raise SynthError(f"--dask-local needs at least 1 worker, got {local}")
                 self._cluster = LocalCluster(
                     n_workers=int(local),
                     threads_per_worker=1,
                     processes=processes,
                     dashboard_address=None,
-                    silence_logs=logging.ERROR,
+                    silence_logs=logging.CRITICAL,
                 )
                 self._client = Client(self._cluster)
+                self.address = self._cluster.scheduler_address
                 self.description = f"dask LocalCluster ({local} worker{'s' if local > 1 else ''})"
+            if not self._client.nthreads():
+                try:
+                    self._client.wait_for_workers(1, timeout=30)
+                except TimeoutError:
+                    raise SynthError(f"the Dask scheduler {scheduler} has no workers (waited 30 s)") from None
+            # import synth and the numerical modules on every worker now, not in the first runs
+            failed = self._client.run(_preload, PRELOAD)
         except (OSError, TimeoutError) as exc:
             self.close()
-            raise SynthError(f"cannot reach the Dask scheduler {scheduler}: {exc}") from None
-        # import synth and the numerical modules on every worker now, not in the first runs
-        failed = self._client.run(_preload, PRELOAD)
+            raise SynthError(f"cannot reach the Dask scheduler {scheduler}: {_describe(exc)}") from None
+        except SynthError:
+            self.close()
+            raise
         broken = sorted({m for mods in failed.values() for m in mods if m.startswith("synth")})
         if broken:
             self.close()
             raise SynthError(f"Dask workers cannot import {', '.join(broken)}: install synth on the workers")
 
+    def _threads(self) -> int:
+        try:
+            return max(1, sum(self._client.nthreads().values()))
+        except (OSError, TimeoutError):  # lost already: the first submission reports it
+            return 1
+
     def run(self, specs: Iterable[dict]) -> Iterator[tuple[dict, dict]]:
+        """Yield ``(spec, result)`` as chunks finish (at most three chunks per worker thread in flight).
+
+        Parameters
+        ----------
+        specs : iterable of dict
+            Run specs (:func:`synth.batch.suite.expand`).
+
+        Raises
+        ------
+        InfrastructureError
+            The scheduler connection was lost (raised at once), or a worker
+            died with some chunks (raised after the other runs finished); every
+            result that arrived has been yielded first.
+        """
         from distributed import as_completed
 
-        futures = {}
-        for spec in specs:
-            fut = self._client.submit(execute, spec, key=f"synth-run-{spec['inputs_hash'][:20]}", pure=False)
-            futures[fut] = spec
-        if not futures:
-            return
-        try:
-            for fut in as_completed(list(futures)):
-                spec = futures[fut]
-                try:
-                    result = fut.result()
-                except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker: the run becomes an error row
-                    from .tasks import _last_line  # local: private helper
+        todo = list(specs)
+        threads = self._threads()
+        planner = ChunkPlanner(threads, fixed=self.chunk_size)
+        window = 3 * threads
+        batch_id = uuid.uuid4().hex[:10]
+        pending: dict = {}
+        done_iter = as_completed()
+        sent = yielded = 0
+        failure: BaseException | None = None
+        fatal = False
 
-                    result = {
-                        "inputs_hash": spec["inputs_hash"],
-                        "status": "error",
-                        "error": f"dask: {_last_line(exc)}",
-                        "error_type": type(exc).__name__,
-                        "figures": {},
-                        "controller": None,
-                    }
-                yield spec, result
+        def refill() -> None:
+            nonlocal sent
+            while sent < len(todo) and len(pending) < window:
+                n = planner.size(len(todo) - sent)
+                chunk = todo[sent:sent + n]
+                fut = self._client.submit(execute_chunk, chunk, key=f"synth-{batch_id}-{sent}-{n}", pure=False)
+                pending[fut] = chunk
+                done_iter.add(fut)
+                sent += n
+
+        try:
+            try:
+                refill()
+            except (OSError, TimeoutError) as exc:
+                failure, fatal = exc, True
+            while pending and not fatal:
+                fut = next(done_iter)
+                chunk = pending.pop(fut)
+                try:
+                    results = fut.result()
+                except Exception as exc:  # noqa: BLE001 - the cluster's failure (execute_chunk returns task errors as rows): no row
+                    failure = failure or exc
+                    fatal = _connection_lost(exc)
+                    continue
+                for spec, result in zip(chunk, results):
+                    planner.observe(result)
+                    yielded += 1
+                    yield spec, result
+                try:
+                    refill()
+                except (OSError, TimeoutError) as exc:
+                    failure, fatal = exc, True
         finally:
-            for fut in futures:
-                if not fut.done():
-                    fut.cancel()
+            if pending and self._client.status == "running":
+                self._client.cancel(list(pending), force=True)
+        if failure is not None:
+            if fatal:
+                why = getattr(failure, "reason", None) or _describe(failure)
+                msg = f"the connection to the Dask scheduler {self.address} was lost ({why})"
+            else:
+                msg = f"a Dask worker died running some of the runs ({_describe(failure)})"
+            raise InfrastructureError(msg, lost=len(todo) - yielded)
 
     def close(self) -> None:
-        client = getattr(self, "_client", None)
-        if client is not None:
-            client.close()
-        if self._cluster is not None:
-            self._cluster.close()
+        """Close the client (and the LocalCluster started for the batch)."""
+        try:
+            if self._client is not None:
+                self._client.close(timeout=10)
+            if self._cluster is not None:
+                self._cluster.close(timeout=10)
+        except (OSError, TimeoutError):  # the scheduler is gone already: nothing left to close
+            pass
+        finally:
+            self._client = self._cluster = None
+            if self._quiet is not None:
+                self._quiet.restore()
+                self._quiet = None
 
 
-def make_executor(workers: int | None = None, scheduler: str | None = None, dask_local: int | None = None):
-    """The executor the CLI options select (process pool unless a Dask option is given)."""
+def make_executor(workers: int | None = None, scheduler: str | None = None, dask_local: int | None = None,
+                  chunk_size: int | None = None):
+    """The executor the CLI options select (process pool unless a Dask option is given).
+
+    Parameters
+    ----------
+    workers : int, optional
+        Process-pool size (default: all cores); ``0`` runs in this process.
+    scheduler : str, optional
+        Address of a running Dask scheduler.
+    dask_local : int, optional
+        Size of a Dask LocalCluster started for the batch.
+    chunk_size : int, optional
+        Runs per chunk (default: sized from the measured run times).
+    """
     if scheduler is not None and dask_local is not None:
         raise SynthError("--scheduler and --dask-local are mutually exclusive")
     if scheduler is not None or dask_local is not None:
-        return DaskExecutor(scheduler=scheduler, local=dask_local)
+        return DaskExecutor(scheduler=scheduler, local=dask_local, chunk_size=chunk_size)
     if workers == 0:
         return SerialExecutor()
-    return ProcessExecutor(workers)
+    return ProcessExecutor(workers, chunk_size=chunk_size)

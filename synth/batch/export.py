@@ -1,15 +1,25 @@
-"""Export stored runs to CSV (one flat row per run) and JSON."""
+"""Export stored runs to CSV (one flat row per run), JSON and pandas."""
 
 from __future__ import annotations
 
 import csv
 import io
 import json
+import math
 from typing import Any, TextIO
 
-from .store import dumps
+from ..core.serialize import dumps as _dumps
+from ..errors import SynthError
 
-__all__ = ["flatten", "to_csv", "to_json"]
+__all__ = ["flatten", "to_csv", "to_json", "to_pandas"]
+
+#: How the store writes non-finite numbers inside its JSON columns (strict JSON).
+_NON_FINITE = {"inf": math.inf, "-inf": -math.inf, "nan": math.nan}
+
+
+def dumps(obj: Any) -> str:
+    """Strict JSON (``inf`` as the string ``"inf"``), keys sorted, compact: the store's form."""
+    return _dumps(obj, compact=True)
 
 _FIRST = ("inputs_hash", "suite", "task", "problem", "status", "error", "error_type")
 _LAST = ("controller_num", "controller_den", "controller_ko", "wall_time", "cpu_time", "started_at",
@@ -60,3 +70,50 @@ def to_json(rows: list[dict], store: str = "") -> str:
     """``{"store": ..., "count": n, "runs": [...]}`` as strict JSON (``inf`` as ``"inf"``)."""
     text = dumps({"store": store, "count": len(rows), "runs": rows})
     return json.dumps(json.loads(text), indent=2) + "\n"
+
+
+def _number(v: Any) -> Any:
+    """``"inf"``, ``"-inf"`` and ``"nan"`` (the store's JSON spelling) back to floats."""
+    if isinstance(v, str) and v in _NON_FINITE:
+        return _NON_FINITE[v]
+    return v
+
+
+def to_pandas(rows: list[dict]):
+    """Stored runs as a :class:`pandas.DataFrame`, one flat row per run.
+
+    Parameters
+    ----------
+    rows : list of dict
+        Rows of :meth:`synth.batch.store.ResultStore.rows`.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns as in :func:`flatten`: ``inputs_hash``, ``suite``, ``task``,
+        ``problem``, ``status``, ``error``, ``error_type``, one
+        ``param.<name>`` per parameter, one ``fig.<name>`` per figure, then the
+        controller, timing and provenance columns.  Non-finite figures stored as
+        ``"inf"`` / ``"nan"`` are floats again; list-valued figures (stability
+        intervals) and the controller coefficients stay Python lists.
+
+    Raises
+    ------
+    SynthError
+        pandas is not installed (``pip install 'synth[pandas]'``).
+    """
+    try:
+        import pandas as pd
+    except ImportError:
+        raise SynthError("to_pandas() needs pandas, which is not installed: pip install 'synth[pandas]'") from None
+    flat = [{k: _number(v) for k, v in flatten(r).items()} for r in rows]
+    columns: list[str] = []
+    seen: set[str] = set()
+    for f in flat:
+        for k in f:
+            if k not in seen:
+                seen.add(k)
+                columns.append(k)
+    if not columns:
+        columns = list(_FIRST) + list(_LAST)
+    return pd.DataFrame.from_records(flat, columns=columns)

@@ -49,7 +49,7 @@ from typing import Any, Callable
 
 from ..errors import SynthError
 
-__all__ = ["TaskInfo", "Param", "TASKS", "register_task", "execute", "package_versions"]
+__all__ = ["TaskInfo", "Param", "TASKS", "register_task", "execute", "execute_chunk", "package_versions"]
 
 
 @dataclass(frozen=True)
@@ -338,6 +338,23 @@ def execute(spec: dict) -> dict:
         "pid": os.getpid(),
         "versions": package_versions(),
     }
+
+
+def execute_chunk(specs: list[dict]) -> list[dict]:
+    """Run several specs one after the other in a worker (one dispatch for many short runs).
+
+    Parameters
+    ----------
+    specs : list of dict
+        Run specs from :func:`synth.batch.suite.expand`.
+
+    Returns
+    -------
+    list of dict
+        The :func:`execute` row of each spec, in the same order; like
+        :func:`execute` it never raises for a failing task.
+    """
+    return [execute(spec) for spec in specs]
 
 
 def _watch_parent(parent_pid: int, interval: float = 0.5) -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import shlex
 import sys
 from pathlib import Path
 
@@ -30,7 +31,9 @@ def register(subparsers) -> None:
         "batch",
         help="run a suite (problems x orders x bounds x seeds) into a resumable SQLite store",
         description="Run every run of a suite file that is not yet in the store. Each result is "
-        "committed on its own, so an interrupted batch resumes where it stopped.",
+        "committed on its own, so an interrupted batch resumes where it stopped. Exit status: 0 every run "
+        "stored, 1 stopped early (a worker or the Dask scheduler lost, the store full): run the same command "
+        "again to resume, 2 bad input.",
     )
     p.add_argument("suite", metavar="SUITE.toml", help="suite file (see benchmarks/suites/)")
     p.add_argument("--store", default="runs.sqlite", help="SQLite result store (default: runs.sqlite)")
@@ -39,6 +42,9 @@ def register(subparsers) -> None:
     g = p.add_mutually_exclusive_group()
     g.add_argument("--scheduler", metavar="ADDRESS", default=None, help="run on a Dask scheduler, e.g. tcp://host:8786")
     g.add_argument("--dask-local", metavar="N", type=str, default=None, help="run on a Dask LocalCluster of N workers")
+    p.add_argument("--chunk-size", metavar="N", type=str, default=None,
+                   help="runs sent to a worker at once (default: sized from the measured run times, "
+                   "about 0.2 s of work; 1 sends every run alone)")
     p.add_argument("--retry-errors", action="store_true", help="rerun runs stored with status 'error'")
     p.add_argument("--dry-run", action="store_true", help="only count the runs (total, stored, to run)")
     p.add_argument("--quiet", action="store_true", help="no progress line")
@@ -66,6 +72,9 @@ def run_batch_cmd(args) -> int:
 
     workers = _positive_int("--workers")(args.workers) if args.workers is not None else None
     dask_local = _positive_int("--dask-local")(args.dask_local) if args.dask_local is not None else None
+    chunk_size = _positive_int("--chunk-size")(args.chunk_size) if args.chunk_size is not None else None
+    if chunk_size == 0:
+        raise SynthError("--chunk-size must be at least 1, got 0")
     suite = load_suite(args.suite)
     if args.dry_run:
         specs = expand(suite)
@@ -83,7 +92,7 @@ def run_batch_cmd(args) -> int:
         return 0
     try:
         summary = run_batch(suite, args.store, workers=workers, scheduler=args.scheduler, dask_local=dask_local,
-                            retry_errors=args.retry_errors, progress=not args.quiet)
+                            chunk_size=chunk_size, retry_errors=args.retry_errors, progress=not args.quiet)
     except KeyboardInterrupt:
         sys.stderr.write(f"synth batch: stopped; the finished runs are in {args.store}, "
                          "run the same command again to resume\n")
@@ -94,7 +103,24 @@ def run_batch_cmd(args) -> int:
         print(f"{summary.suite}: {summary.total} runs ({summary.skipped} already stored, {summary.ran} run now: "
               f"{summary.ok} ok, {summary.errors} error) in {summary.wall_time:.1f} s on {summary.executor}; "
               f"store {summary.store}")
+    if summary.left:
+        why = summary.failure or "some runs were not stored"
+        sys.stderr.write(f"synth batch: stopped: {' '.join(why.split())}; {summary.left} of {summary.total} runs "
+                         f"left (not stored): run `{_resume_command(args)}` again to resume them\n")
+        return 1
     return 0
+
+
+def _resume_command(args) -> str:
+    """The ``synth batch`` command line that resumes this batch."""
+    words = ["synth", "batch", args.suite, "--store", args.store]
+    for flag, value in (("--workers", args.workers), ("--scheduler", args.scheduler),
+                        ("--dask-local", args.dask_local), ("--chunk-size", args.chunk_size)):
+        if value is not None:
+            words += [flag, str(value)]
+    if args.retry_errors:
+        words.append("--retry-errors")
+    return " ".join(shlex.quote(str(w)) for w in words)
 
 
 def _fmt(v) -> str:
