@@ -1,4 +1,4 @@
-"""Benchmark of ``synth batch``: the same suite on 1 and 2 local workers (and Dask).
+"""Benchmark of ``synth batch``: the same suite in one process, on 1 and 2 local workers (and Dask).
 
 Usage::
 
@@ -6,13 +6,17 @@ Usage::
     python benchmarks/bench_batch.py --suite benchmarks/suites/design_small.toml --repeat 1   # minutes
     python benchmarks/bench_batch.py --suite benchmarks/suites/kappa_c3.toml --dask
 
-Each executor is started and warmed up (its workers spawned and the numerical
-modules imported) before the clock starts, so the "run" column measures the
-batch itself: expansion, dispatch, the tasks, one SQLite commit per result.
-The start-up time is shown beside it.  Each suite runs ``--repeat`` times per
-executor (fresh store each time) and the best time counts, since the machine
-may be shared.  Every configuration must store exactly
-the figures of the 1-worker baseline ("same" column).
+The baseline is one process: the runs computed in the benchmark's own
+process (``--workers 0``), which pays no dispatch at all.  Each executor is
+started and warmed up (its workers spawned and the numerical modules
+imported; for the baseline, the same modules imported here) before the clock
+starts, so the "best s" column measures the batch itself: expansion, dispatch
+(chunks of runs, see ``synth.batch.executors.ChunkPlanner``), the tasks, one
+SQLite commit per result.  The start-up time is shown beside it.  ``--chunk-size 1``
+times the executors without chunks (every run dispatched alone).  Each suite
+runs ``--repeat`` times per executor (fresh store each time) and the best time
+counts, since the machine may be shared.  Every configuration must store
+exactly the figures of the baseline ("same" column).
 """
 
 from __future__ import annotations
@@ -25,7 +29,10 @@ import tempfile
 import time
 from pathlib import Path
 
-from synth.batch import DaskExecutor, ProcessExecutor, ResultStore, expand, load_suite, run_batch
+import importlib
+
+from synth.batch import DaskExecutor, ProcessExecutor, ResultStore, SerialExecutor, expand, load_suite, run_batch
+from synth.batch.executors import PRELOAD
 
 HERE = Path(__file__).resolve().parent
 DEFAULT_SUITES = (
@@ -37,6 +44,10 @@ DEFAULT_SUITES = (
 
 def _warm_up(ex, workers: int) -> None:
     """Make every worker start and import its modules (selftest runs that sleep)."""
+    if type(ex) is SerialExecutor:  # the baseline: this process imports what the workers preload
+        for mod in PRELOAD:
+            importlib.import_module(mod)
+        return
     warm = [
         {"inputs_hash": f"warm{i}", "task": "selftest", "params": {"x": float(i), "seed": 0, "sleep": 0.3, "fail": ""}}
         for i in range(workers)
@@ -102,17 +113,21 @@ def main(argv=None) -> int:
     ap.add_argument("--suite", action="append", type=Path, help="suite file(s) (default: the suites in benchmarks/suites)")
     ap.add_argument("--dask", action="store_true", help="also time a Dask LocalCluster with 2 worker processes")
     ap.add_argument("--repeat", type=int, default=2, help="runs per configuration; the best time counts (default 2)")
+    ap.add_argument("--chunk-size", type=int, default=None,
+                    help="runs per chunk for the pool and Dask (default: adaptive; 1 = no chunks)")
     args = ap.parse_args(argv)
     suites = args.suite
     if not suites:
         suites = [HERE / "suites" / name for name, need in DEFAULT_SUITES
                   if (HERE / "suites" / name).exists() and (need is None or importlib.util.find_spec(need))]
+    chunk = args.chunk_size
     configs = [
-        ("pool 1 worker", lambda: ProcessExecutor(1), 1),
-        ("pool 2 workers", lambda: ProcessExecutor(2), 2),
+        ("one process", SerialExecutor, 0),
+        ("pool 1 worker", lambda: ProcessExecutor(1, chunk_size=chunk), 1),
+        ("pool 2 workers", lambda: ProcessExecutor(2, chunk_size=chunk), 2),
     ]
     if args.dask:
-        configs.append(("dask local 2", lambda: DaskExecutor(local=2), 2))
+        configs.append(("dask local 2", lambda: DaskExecutor(local=2, chunk_size=chunk), 2))
     rows = []
     load0 = os.getloadavg()[0]
     with tempfile.TemporaryDirectory(prefix="bench-batch-") as tmp:
@@ -124,7 +139,8 @@ def main(argv=None) -> int:
     for r in rows:
         print(f"{r['suite']:<14} {r['runs']:>5} {r['errors']:>4} {r['executor']:<16} {r['startup']:>10.2f} {r['run']:>8.2f} {r['median']:>8.2f} "
               f"{r['task_time']:>10.2f} {r['task_cpu']:>9.2f} {r['runs'] / r['run']:>8.1f} {r['speedup']:>7.2f}x  {'yes' if r['same'] else 'NO'}")
-    print(f"baseline: pool 1 worker; speed-up = best baseline time / best time over {args.repeat} runs "
+    print(f"baseline: one process (runs in the benchmark's process); chunks: {chunk or 'adaptive'}; "
+          f"speed-up = best baseline time / best time over {args.repeat} runs "
           "(same process, executors warmed up before timing; sum task s / sum cpu s = wall / CPU time inside the tasks; "
           "sum task s above sum cpu s means the workers waited for a core)")
     print(f"machine: {os.cpu_count()} cores, load average {load0:.1f} before, {os.getloadavg()[0]:.1f} after "

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import json
@@ -19,6 +20,7 @@ import pytest
 from synth.analysis import delay_margin, peak_sensitivity
 from synth.batch import (
     DaskExecutor,
+    ProcessExecutor,
     ResultStore,
     SerialExecutor,
     expand,
@@ -360,3 +362,355 @@ def test_runs_shared_between_suites_are_stored_once(tmp_path):
         assert db.count() == 4
         assert sorted(r["params"]["x"] for r in db.rows(suite="b")) == [2.0, 3.0, 4.0]
         assert sorted(r["params"]["x"] for r in db.rows(suite="a")) == [1.0, 2.0, 3.0]
+
+
+# ----------------------------------------------------------------------------- chunks
+
+
+def test_chunk_planner_sizes():
+    from synth.batch.executors import ChunkPlanner
+
+    planner = ChunkPlanner(2, target_seconds=0.2)
+    assert planner.size(100) == 1  # nothing measured yet: one run at a time (slow runs are never grouped)
+    for _ in range(10):
+        planner.observe({"wall_time": 0.002})
+    assert planner.mean_seconds == pytest.approx(0.002)
+    assert planner.size(1000) == 100  # 0.2 s of work
+    assert planner.size(100) == 25  # two chunks per worker remain for the tail
+    assert planner.size(3) == 1 and planner.size(0) == 0
+    slow = ChunkPlanner(2)
+    slow.observe({"wall_time": 30.0})
+    assert slow.size(1000) == 1  # a design is sent alone
+    assert ChunkPlanner(4, fixed=7).size(5) == 5
+
+
+def test_chunked_pool_stores_what_one_process_stores(tmp_path):
+    path = _selftest_suite(tmp_path, n=40, sleep=0.0)
+    serial, fixed, adaptive = tmp_path / "serial.sqlite", tmp_path / "fixed.sqlite", tmp_path / "adaptive.sqlite"
+    run_batch(path, serial, executor=SerialExecutor(), progress=False)
+    with ProcessExecutor(2, preload=(), chunk_size=7) as pool:
+        run_batch(path, fixed, executor=pool, progress=False)
+        pool.chunk_size = None  # sized from the measured run times
+        run_batch(path, adaptive, executor=pool, progress=False)
+    a = _figures(serial)
+    assert len(a) == 40 and all(v[0] == "ok" for v in a.values())
+    assert _figures(fixed) == a and _figures(adaptive) == a
+    with ResultStore(fixed, readonly=True) as db:  # one row per run, each with its worker's pid
+        pids = [pid for (pid,) in db._conn.execute("SELECT pid FROM runs ORDER BY id")]
+    assert len(pids) == 40 and os.getpid() not in pids
+
+
+# ----------------------------------------------------------------------------- infrastructure failures
+
+
+def _one_line(stderr: str) -> str:
+    lines = [l for l in stderr.strip().splitlines() if l.strip()]
+    assert len(lines) == 1, stderr
+    return lines[0]
+
+
+def _statuses(store: Path) -> dict:
+    with ResultStore(store, readonly=True) as db:
+        return {s: n for s, n in db._conn.execute("SELECT status, COUNT(*) FROM runs GROUP BY status")}
+
+
+def _wait_stored(store: Path, n: int, proc, timeout: float = 60.0) -> None:
+    deadline = time.monotonic() + timeout
+    while _count(store) < n:
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() < deadline, f"fewer than {n} runs stored in {timeout} s"
+        time.sleep(0.02)
+
+
+def _assert_stopped_line(line: str, left: int, total: int, store: Path) -> None:
+    assert line.startswith("synth batch: stopped: ")
+    assert f"{left} of {total} runs left (not stored)" in line
+    assert f"--store {store}" in line and line.endswith("again to resume them")
+    assert "Traceback" not in line
+
+
+def test_killed_pool_worker_stores_nothing_for_lost_runs_and_resumes(tmp_path):
+    suite = _selftest_suite(tmp_path, n=24, sleep=0.1)
+    store = tmp_path / "pool.sqlite"
+    cmd = CLI + ["batch", str(suite), "--store", str(store), "--workers", "2", "--quiet"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    _wait_stored(store, 4, proc)
+    with ResultStore(store, readonly=True) as db:
+        victim = db.rows()[0]["pid"]
+    os.kill(victim, signal.SIGKILL)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 1, err
+    stored = _count(store)
+    _assert_stopped_line(_one_line(err), 24 - stored, 24, store)
+    assert "process pool broke" in err
+    assert _statuses(store) == {"ok": stored} and 4 <= stored < 24  # no error row for a lost run
+
+    resumed = run_batch(suite, store, executor=SerialExecutor(), progress=False)  # the next resume runs them
+    assert (resumed.skipped, resumed.ran, resumed.status) == (stored, 24 - stored, "complete")
+    clean = tmp_path / "clean.sqlite"
+    run_batch(suite, clean, executor=SerialExecutor(), progress=False)
+    assert _figures(store) == _figures(clean)
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class _DaskCluster:
+    """A dask-scheduler and two single-threaded workers, as subprocesses on 127.0.0.1."""
+
+    def __init__(self):
+        self.port = _free_port()
+        self.address = f"tcp://127.0.0.1:{self.port}"
+        quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
+        self.scheduler = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host",
+                                           "127.0.0.1", "--port", str(self.port), "--no-dashboard"], **quiet)
+        self.workers = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", self.address,
+                                         "--nthreads", "1", "--nworkers", "2", "--no-dashboard"], **quiet)
+
+    def stop(self):
+        for p in (self.workers, self.scheduler):
+            if p.poll() is None:
+                p.kill()
+            p.wait(timeout=30)
+
+
+def test_lost_dask_scheduler_is_not_a_result_and_resume_completes(tmp_path):
+    pytest.importorskip("distributed")
+    suite = _selftest_suite(tmp_path, n=40, sleep=0.1)
+    store = tmp_path / "dask.sqlite"
+    cluster = _DaskCluster()
+    try:
+        cmd = CLI + ["batch", str(suite), "--store", str(store), "--scheduler", cluster.address, "--quiet"]
+        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        _wait_stored(store, 6, proc, timeout=90)
+        cluster.scheduler.kill()  # SIGKILL mid-run
+        out, err = proc.communicate(timeout=60)
+    finally:
+        cluster.stop()
+    assert proc.returncode == 1, err
+    stored = _count(store)
+    line = _one_line(err)
+    _assert_stopped_line(line, 40 - stored, 40, store)
+    assert f"connection to the Dask scheduler {cluster.address} was lost" in line
+    assert _statuses(store) == {"ok": stored} and 6 <= stored < 40  # no false error rows
+
+    # the next resume (here in this process) runs exactly the lost runs
+    resumed = run_batch(suite, store, executor=SerialExecutor(), progress=False)
+    assert (resumed.skipped, resumed.ran, resumed.left, resumed.status) == (stored, 40 - stored, 0, "complete")
+    clean = tmp_path / "clean.sqlite"
+    run_batch(suite, clean, executor=SerialExecutor(), progress=False)
+    assert _figures(store) == _figures(clean)
+
+
+def test_rows_of_runs_an_older_synth_lost_to_dask_are_rerun(tmp_path):
+    suite = load_suite(_selftest_suite(tmp_path, n=4, sleep=0.0))
+    specs = expand(suite)
+    store = tmp_path / "legacy.sqlite"
+    with ResultStore(store) as db:  # what the old Dask executor stored for a run lost with the scheduler
+        db.put(specs[0], {"inputs_hash": specs[0]["inputs_hash"], "status": "error", "figures": {},
+                          "error": "dask: FutureCancelledError: synth-run-1 cancelled", "error_type": "FutureCancelledError"})
+        db.put(specs[1], {"inputs_hash": specs[1]["inputs_hash"], "status": "error", "figures": {},
+                          "error": "a real task error", "error_type": "SynthError"})
+    summary = run_batch(suite, store, executor=SerialExecutor(), progress=False)
+    assert (summary.skipped, summary.ran) == (1, 3)
+    with ResultStore(store) as db:
+        rows = {r["inputs_hash"]: r for r in db.rows()}
+    assert len(rows) == 4 and rows[specs[0]["inputs_hash"]]["status"] == "ok"
+    assert rows[specs[1]["inputs_hash"]]["error"] == "a real task error"  # a result: kept
+
+
+# ----------------------------------------------------------------------------- store failures
+
+
+def test_full_disk_keeps_what_was_stored_and_resumes(tmp_path):
+    suite = _selftest_suite(tmp_path, n=60, sleep=0.0)
+    store = tmp_path / "full.sqlite"
+    with ResultStore(store) as db:
+        pages = db._conn.execute("PRAGMA page_count").fetchone()[0]
+        db._conn.execute(f"PRAGMA max_page_count = {pages + 4}")  # a disk with room for a few rows
+        summary = run_batch(suite, db, executor=SerialExecutor(), progress=False)
+    assert summary.status == "incomplete" and "database or disk is full" in summary.failure
+    assert str(store) in summary.failure
+    kept = _figures(store)
+    assert 0 < len(kept) < 60 and summary.left == 60 - len(kept) and summary.ran == len(kept)
+    clean = tmp_path / "clean.sqlite"
+    run_batch(suite, clean, executor=SerialExecutor(), progress=False)
+    full = _figures(clean)
+    assert all(kept[h] == full[h] for h in kept)  # what was committed is intact
+    resumed = run_batch(suite, store, executor=SerialExecutor(), progress=False)
+    assert (resumed.skipped, resumed.status) == (len(kept), "complete")
+    assert _figures(store) == full
+
+
+def test_full_disk_in_the_cli_is_one_line_exit_1(tmp_path, monkeypatch, capsys):
+    from synth.cli import main
+
+    real_connect = sqlite3.connect
+
+    def small_disk(*args, **kwargs):
+        conn = real_connect(*args, **kwargs)
+        conn.execute("PRAGMA max_page_count = 14")
+        return conn
+
+    monkeypatch.setattr(sqlite3, "connect", small_disk)
+    store = tmp_path / "full.sqlite"
+    suite = _selftest_suite(tmp_path, n=60, sleep=0.0)
+    assert main(["batch", str(suite), "--store", str(store), "--workers", "0", "--quiet"]) == 1
+    captured = capsys.readouterr()
+    line = _one_line(captured.err)
+    monkeypatch.undo()
+    stored = _count(store)
+    assert 0 < stored < 60
+    _assert_stopped_line(line, 60 - stored, 60, store)
+    assert "database or disk is full" in line
+
+
+def _foreign(path: Path, tables: str) -> Path:
+    con = sqlite3.connect(path)
+    con.executescript(tables)
+    con.commit()
+    con.close()
+    return path
+
+
+def _synth_store_without(path: Path, table: str) -> Path:
+    with ResultStore(path):
+        pass
+    con = sqlite3.connect(path)
+    con.execute(f"DROP TABLE {table}")
+    con.commit()
+    con.close()
+    return path
+
+
+def _damaged_store(folder: Path) -> Path:
+    store = _synth_store_without(folder / "damaged.sqlite", "suite_runs")  # a real store ...
+    con = sqlite3.connect(store)
+    con.execute("CREATE TABLE suite_runs (suite TEXT NOT NULL, inputs_hash TEXT NOT NULL, PRIMARY KEY (suite, inputs_hash))")
+    con.executemany("INSERT INTO runs (inputs_hash, task, params, status, figures) VALUES (?, 'selftest', '{}', 'ok', ?)",
+                    [(f"h{i:05d}", "x" * 200) for i in range(400)])
+    con.commit()
+    con.execute("PRAGMA wal_checkpoint(TRUNCATE)")
+    con.close()
+    data = bytearray(store.read_bytes())  # ... with a page in the middle overwritten
+    page = 4096
+    data[10 * page:11 * page] = bytes(range(256)) * (page // 256)
+    store.write_bytes(bytes(data))
+    return store
+
+
+@contextlib.contextmanager
+def _read_only(folder: Path):
+    """Make ``folder`` read-only (``chattr +i`` for root, for whom permission bits do not count)."""
+    if os.geteuid() == 0:
+        if subprocess.run(["chattr", "+i", str(folder)], capture_output=True).returncode != 0:
+            pytest.skip("cannot make a folder read-only for root (chattr +i failed)")
+        undo = ["chattr", "-i", str(folder)]
+    else:
+        folder.chmod(0o555)
+        undo = ["chmod", "755", str(folder)]
+    try:
+        yield folder
+    finally:
+        subprocess.run(undo, check=True)
+
+
+STORE_CASES = [
+    ("garbage", lambda t: _write(t / "junk.sqlite", "this is not a database\n" * 200), "not a database"),
+    ("foreign", lambda t: _foreign(t / "app.db", "CREATE TABLE people (name TEXT); INSERT INTO people VALUES ('ada');"),
+     "not a synth result store"),
+    ("foreign-meta", lambda t: _foreign(t / "app2.db", "CREATE TABLE meta (key TEXT, value TEXT); "
+                                        "INSERT INTO meta VALUES ('owner', 'someone');"), "not a synth result store"),
+    ("missing-table", lambda t: _synth_store_without(t / "norun.sqlite", "runs"), "damaged: table runs is missing"),
+    ("damaged", _damaged_store, "damaged"),
+    ("directory", lambda t: t, "is a directory"),
+    ("missing-folder", lambda t: t / "no" / "such" / "s.sqlite", "does not exist"),
+]
+
+
+@pytest.mark.parametrize("name, make, needle", STORE_CASES, ids=[c[0] for c in STORE_CASES])
+def test_bad_store_is_one_line_exit_2_and_untouched(tmp_path, capsys, name, make, needle):
+    from synth.cli import main
+
+    suite = _selftest_suite(tmp_path, n=2, sleep=0.0)
+    target = make(tmp_path)
+    before = {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()}
+    commands = [["batch", str(suite), "--store", str(target), "--workers", "0", "--quiet"]]
+    if name != "missing-folder":  # a dry run or `synth results` of a missing store: "not found" (tested elsewhere)
+        commands += [["batch", str(suite), "--store", str(target), "--dry-run"], ["results", "--store", str(target)]]
+    for argv in commands:
+        code = main(argv)
+        captured = capsys.readouterr()
+        assert code == 2, (argv, captured)
+        line = _one_line(captured.err)
+        assert line.startswith("synth: error: ") and needle in line and str(target) in line, line
+        assert captured.out == ""
+    after = {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()}
+    assert after == before  # nothing written: no table added, no -wal or -shm file left behind
+
+
+def test_new_store_in_read_only_folder_is_one_line_exit_2(tmp_path, capsys):
+    from synth.cli import main
+
+    suite = _selftest_suite(tmp_path, n=2, sleep=0.0)
+    folder = tmp_path / "ro"
+    folder.mkdir()
+    with _read_only(folder):
+        assert main(["batch", str(suite), "--store", str(folder / "s.sqlite"), "--workers", "0", "--quiet"]) == 2
+        line = _one_line(capsys.readouterr().err)
+        assert list(folder.iterdir()) == []
+    assert str(folder / "s.sqlite") in line and ("not writable" in line or "unable to open" in line), line
+
+
+def test_existing_store_in_read_only_folder_is_one_line_and_kept(tmp_path, capsys):
+    from synth.cli import main
+
+    folder = tmp_path / "ro"
+    folder.mkdir()
+    store = folder / "s.sqlite"
+    small = _selftest_suite(tmp_path, n=4, sleep=0.0)
+    assert main(["batch", str(small), "--store", str(store), "--workers", "0", "--quiet"]) == 0
+    capsys.readouterr()
+    before = _figures(store)
+    large = _write(tmp_path / "large.toml", small.read_text().replace("num = 2", "num = 4"))
+    with _read_only(folder):
+        assert main(["batch", str(large), "--store", str(store), "--workers", "0", "--quiet"]) == 2
+        line = _one_line(capsys.readouterr().err)
+    assert str(store) in line and ("not writable" in line or "unable to open" in line or "read-only" in line), line
+    assert _figures(store) == before
+
+
+# ----------------------------------------------------------------------------- pandas
+
+
+def test_to_pandas_matches_rows(tmp_path):
+    pd = pytest.importorskip("pandas")
+    store = tmp_path / "p.sqlite"
+    run_batch(_margin_suite(tmp_path), store, executor=SerialExecutor(), progress=False)
+    with ResultStore(store) as db:
+        rows = db.rows()
+        spec = dict(expand(load_suite(_selftest_suite(tmp_path, n=2, sleep=0.0)))[0])
+        db.put(spec, {"inputs_hash": spec["inputs_hash"], "status": "ok", "figures": {"value": math.inf}})
+        df = db.to_pandas(suite="kappa-c3")
+        every = db.to_pandas()
+    assert isinstance(df, pd.DataFrame) and len(df) == 6 and len(every) == 7
+    assert list(df["inputs_hash"]) == [r["inputs_hash"] for r in rows]
+    assert list(df["param.kappa"]) == [r["params"]["kappa"] for r in rows]
+    assert list(df["fig.delay_margin"]) == [r["delay_margin"] for r in rows]
+    assert df["fig.delay_margin"].dtype.kind == "f" and (df["status"] == "ok").all()
+    assert df["fig.stability_intervals"].iloc[0] == rows[0]["figures"]["stability_intervals"]
+    assert every["fig.value"].iloc[-1] == math.inf  # stored as "inf" in the JSON column
+
+
+def test_to_pandas_without_pandas_names_the_extra(tmp_path, monkeypatch):
+    from synth.errors import SynthError
+
+    with ResultStore(tmp_path / "e.sqlite") as db:
+        monkeypatch.setitem(sys.modules, "pandas", None)  # import pandas raises ImportError
+        with pytest.raises(SynthError, match=r"pip install 'synth\[pandas\]'"):
+            db.to_pandas()

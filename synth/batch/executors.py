@@ -47,7 +47,7 @@ from dataclasses import dataclass, field
 from typing import Iterable, Iterator
 
 from ..errors import SynthError
-from .tasks import execute, execute_chunk, worker_init
+from .tasks import DEFAULT_PRELOAD, execute, execute_chunk, worker_init
 
 __all__ = [
     "SerialExecutor",
@@ -60,8 +60,8 @@ __all__ = [
     "CHUNK_SECONDS",
 ]
 
-#: Modules the process-pool workers import at start-up (cheap if already loaded).
-PRELOAD = ("numpy", "scipy.linalg", "control", "synth.lti", "synth.analysis", "synth.problems", "synth.placement")
+#: Modules the workers import at start-up unless told otherwise (cheap if already loaded).
+PRELOAD = DEFAULT_PRELOAD
 
 #: Work (seconds of measured run time) the planner puts into one chunk.
 CHUNK_SECONDS = 0.2
@@ -176,7 +176,7 @@ class ChunkPlanner:
         mean = self.mean_seconds
         if mean is None:
             return 1
-        wanted = int(self.target_seconds / max(mean, 1e-6))
+        wanted = int(round(self.target_seconds / max(mean, 1e-6)))
         balanced = remaining // (2 * self.workers)
         return max(1, min(wanted, balanced, self.max_size, remaining))
 
@@ -350,10 +350,13 @@ class DaskExecutor(SerialExecutor):
         Silence the ``distributed`` loggers of this process while the executor
         lives (default), so that a lost scheduler is reported in one line by
         synth instead of Dask's tracebacks.
+    preload : tuple of str
+        Modules each worker imports before the first run (``synth.batch.tasks``
+        always: a worker without synth is reported before anything runs).
     """
 
     def __init__(self, scheduler: str | None = None, local: int | None = None, processes: bool = True,
-                 chunk_size: int | None = None, quiet_logs: bool = True):
+                 chunk_size: int | None = None, quiet_logs: bool = True, preload: tuple[str, ...] = PRELOAD):
         if (scheduler is None) == (local is None):
             raise SynthError("give exactly one of a scheduler address or a LocalCluster size")
         if local is not None and local < 1:
@@ -390,7 +393,7 @@ class DaskExecutor(SerialExecutor):
                 except TimeoutError:
                     raise SynthError(f"the Dask scheduler {scheduler} has no workers (waited 30 s)") from None
             # import synth and the numerical modules on every worker now, not in the first runs
-            failed = self._client.run(_preload, PRELOAD)
+            failed = self._client.run(_preload, ("synth.batch.tasks",) + tuple(preload))
         except (OSError, TimeoutError) as exc:
             self.close()
             raise SynthError(f"cannot reach the Dask scheduler {scheduler}: {_describe(exc)}") from None
@@ -496,7 +499,7 @@ class DaskExecutor(SerialExecutor):
 
 
 def make_executor(workers: int | None = None, scheduler: str | None = None, dask_local: int | None = None,
-                  chunk_size: int | None = None):
+                  chunk_size: int | None = None, preload: tuple[str, ...] = PRELOAD):
     """The executor the CLI options select (process pool unless a Dask option is given).
 
     Parameters
@@ -509,11 +512,13 @@ def make_executor(workers: int | None = None, scheduler: str | None = None, dask
         Size of a Dask LocalCluster started for the batch.
     chunk_size : int, optional
         Runs per chunk (default: sized from the measured run times).
+    preload : tuple of str
+        Modules the workers import at start-up (the task's :attr:`~synth.batch.tasks.TaskInfo.preload`).
     """
     if scheduler is not None and dask_local is not None:
         raise SynthError("--scheduler and --dask-local are mutually exclusive")
     if scheduler is not None or dask_local is not None:
-        return DaskExecutor(scheduler=scheduler, local=dask_local, chunk_size=chunk_size)
+        return DaskExecutor(scheduler=scheduler, local=dask_local, chunk_size=chunk_size, preload=preload)
     if workers == 0:
         return SerialExecutor()
-    return ProcessExecutor(workers, chunk_size=chunk_size)
+    return ProcessExecutor(workers, preload=preload, chunk_size=chunk_size)

@@ -11,6 +11,7 @@ from .executors import InfrastructureError, make_executor
 from .progress import Progress
 from .store import ResultStore, StoreError
 from .suite import Suite, expand, load_suite
+from .tasks import TASKS
 
 __all__ = ["BatchSummary", "run_batch"]
 
@@ -137,7 +138,8 @@ def run_batch(
         own = executor is None
         ex = None
         if todo:
-            ex = executor if executor is not None else make_executor(workers, scheduler, dask_local, chunk_size)
+            ex = executor if executor is not None else make_executor(workers, scheduler, dask_local, chunk_size,
+                                                                     preload=TASKS[suite.task].preload)
         desc = ex.description if ex is not None else "none"
         if progress:
             bar.stream.write(

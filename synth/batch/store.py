@@ -190,8 +190,13 @@ class ResultStore:
         created = not self.path.exists()
         self._conn = None
         try:
-            if readonly:
+            if readonly and not os.access(self.path, os.W_OK):
                 self._conn = sqlite3.connect(f"file:{self.path}?mode=ro", uri=True, timeout=30.0)
+            elif readonly:
+                # a normal connection that refuses writes: unlike mode=ro it removes the -wal and -shm
+                # files of a WAL database when it closes
+                self._conn = sqlite3.connect(str(self.path), timeout=30.0)
+                self._conn.execute("PRAGMA query_only = ON")
             else:
                 self._conn = sqlite3.connect(str(self.path), timeout=30.0)
             self._open()

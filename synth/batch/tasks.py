@@ -49,7 +49,8 @@ from typing import Any, Callable
 
 from ..errors import SynthError
 
-__all__ = ["TaskInfo", "Param", "TASKS", "register_task", "execute", "execute_chunk", "package_versions"]
+__all__ = ["TaskInfo", "Param", "TASKS", "DEFAULT_PRELOAD", "register_task", "execute", "execute_chunk",
+           "package_versions"]
 
 
 @dataclass(frozen=True)
@@ -74,25 +75,52 @@ class Param:
     doc: str = ""
 
 
+#: Modules a worker imports before its first run when a task names none of its own.
+DEFAULT_PRELOAD = ("numpy", "scipy.linalg", "control", "synth.lti", "synth.analysis", "synth.problems",
+                   "synth.placement")
+
+
 @dataclass(frozen=True)
 class TaskInfo:
-    """A registered task: its function, whether it needs a problem, its parameters."""
+    """A registered task: its function, whether it needs a problem, its parameters.
+
+    ``preload`` lists the modules a worker imports when it starts, so that the
+    import cost is not paid inside the first runs (and a worker without synth
+    is found before any run).
+    """
 
     name: str
     func: Callable[[dict], dict]
     needs_problem: bool
     params: dict = field(default_factory=dict)
     doc: str = ""
+    preload: tuple = DEFAULT_PRELOAD
 
 
 TASKS: dict[str, TaskInfo] = {}
 
 
-def register_task(name: str, *, needs_problem: bool, params: dict[str, Param], doc: str = ""):
-    """Decorator adding a top-level task function to :data:`TASKS`."""
+def register_task(name: str, *, needs_problem: bool, params: dict[str, Param], doc: str = "",
+                  preload: tuple[str, ...] = DEFAULT_PRELOAD):
+    """Decorator adding a top-level task function to :data:`TASKS`.
+
+    Parameters
+    ----------
+    name : str
+        The task's name in suite files (``task = "..."``).
+    needs_problem : bool
+        Whether the suite must list problem files.
+    params : dict of str to Param
+        The parameters the task accepts.
+    doc : str
+        One line describing the task (default: the first line of its docstring).
+    preload : tuple of str
+        Modules a worker imports at start-up (default :data:`DEFAULT_PRELOAD`).
+    """
 
     def deco(func: Callable[[dict], dict]) -> Callable[[dict], dict]:
-        TASKS[name] = TaskInfo(name, func, needs_problem, dict(params), doc or (func.__doc__ or "").strip().splitlines()[0])
+        TASKS[name] = TaskInfo(name, func, needs_problem, dict(params),
+                               doc or (func.__doc__ or "").strip().splitlines()[0], tuple(preload))
         return func
 
     return deco
@@ -140,6 +168,7 @@ def _num(x) -> Any:
 @register_task(
     "selftest",
     needs_problem=False,
+    preload=(),
     params={
         "x": Param(float, 0.0, doc="input value"),
         "seed": Param(int, 0, doc="seed"),
@@ -166,6 +195,7 @@ def task_selftest(spec: dict) -> dict:
 @register_task(
     "margin",
     needs_problem=True,
+    preload=("numpy", "scipy.linalg", "control", "synth.lti", "synth.analysis", "synth.problems"),
     params={
         "kappa": Param(float, 1.0, doc="gain applied to the problem's controller"),
         "delay": Param(float, 0.0, doc="delay (s) at which the peak sensitivity is computed"),
