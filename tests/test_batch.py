@@ -377,7 +377,8 @@ def test_chunk_planner_sizes():
     assert planner.mean_seconds == pytest.approx(0.002)
     assert planner.size(1000) == 100  # 0.2 s of work
     assert planner.size(100) == 25  # two chunks per worker remain for the tail
-    assert planner.size(3) == 1 and planner.size(0) == 0
+    assert planner.size(30) == 10  # ... but never less than 0.02 s of work at once
+    assert planner.size(3) == 3 and planner.size(0) == 0
     slow = ChunkPlanner(2)
     slow.observe({"wall_time": 30.0})
     assert slow.size(1000) == 1  # a design is sent alone

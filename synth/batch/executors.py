@@ -140,7 +140,8 @@ class ChunkPlanner:
     Before any run time is known a chunk holds one run, so slow runs are never
     grouped.  Afterwards ``target_seconds / mean run time``, capped so that at
     least two chunks per worker remain for the runs not yet sent (the tail of
-    the batch stays balanced).
+    the batch stays balanced), but never below a tenth of the target's worth
+    of runs (so the tail is not dispatched one millisecond run at a time).
     """
 
     workers: int
@@ -176,9 +177,12 @@ class ChunkPlanner:
         mean = self.mean_seconds
         if mean is None:
             return 1
-        wanted = int(round(self.target_seconds / max(mean, 1e-6)))
+        per_run = max(mean, 1e-6)
+        wanted = max(1, min(int(round(self.target_seconds / per_run)), self.max_size))
+        # the tail: a share of what is left, but never below a tenth of the target (dispatch stays cheap)
+        floor = max(1, min(wanted, int(round(0.1 * self.target_seconds / per_run))))
         balanced = remaining // (2 * self.workers)
-        return max(1, min(wanted, balanced, self.max_size, remaining))
+        return max(1, min(max(balanced, floor), wanted, remaining))
 
 
 class SerialExecutor:
