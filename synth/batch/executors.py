@@ -108,7 +108,7 @@ def _preload(modules: tuple[str, ...]) -> list[str]:
     for mod in modules:
         try:
             importlib.import_module(mod)
-        except ImportError:
+        except Exception:  # noqa: BLE001 - reported: the caller names the synth modules that failed
             failed.append(mod)
     return failed
 

@@ -210,7 +210,8 @@ class ResultStore:
     def _discard(self, created: bool) -> None:
         """Close after a failed open; remove the file if this call created it (it holds no store)."""
         self.close()
-        if created:
+        # only a file still empty: another process may have created a store in it meanwhile
+        if created and self.path.is_file() and self.path.stat().st_size == 0:
             for suffix in ("", "-wal", "-shm", "-journal"):
                 with contextlib.suppress(FileNotFoundError):
                     Path(f"{self.path}{suffix}").unlink()
@@ -294,7 +295,7 @@ class ResultStore:
         conn.execute(f"PRAGMA application_id = {APPLICATION_ID}")
         # tables and marker in one transaction: a failure leaves no half-made store
         conn.executescript(
-            "BEGIN;\n" + _DDL + f"\nINSERT INTO meta (key, value) VALUES ('format', '{FORMAT}'), "
+            "BEGIN;\n" + _DDL + f"\nINSERT OR IGNORE INTO meta (key, value) VALUES ('format', '{FORMAT}'), "
             f"('schema_version', '{SCHEMA_VERSION}');\nCOMMIT;"
         )
 
