@@ -715,3 +715,14 @@ def test_to_pandas_without_pandas_names_the_extra(tmp_path, monkeypatch):
         monkeypatch.setitem(sys.modules, "pandas", None)  # import pandas raises ImportError
         with pytest.raises(SynthError, match=r"pip install 'synth\[pandas\]'"):
             db.to_pandas()
+
+
+@pytest.mark.parametrize("value, needle", [("0", "at least 1"), ("-3", ">= 0"), ("two", "an integer")])
+def test_bad_chunk_size_is_one_line_exit_2(tmp_path, capsys, value, needle):
+    from synth.cli import main
+
+    store = tmp_path / "c.sqlite"
+    assert main(["batch", str(_selftest_suite(tmp_path, n=2, sleep=0.0)), "--store", str(store), "--chunk-size",
+                 value, "--quiet"]) == 2
+    line = _one_line(capsys.readouterr().err)
+    assert "--chunk-size" in line and needle in line and not store.exists()
