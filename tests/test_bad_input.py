@@ -159,7 +159,7 @@ CLI_CASES = [
     ("batch-two-executors", ["batch", SUITE, "--scheduler", "tcp://x:1", "--dask-local", "1"], "not allowed with"),
     # results
     ("results-missing-store", ["results", "--store", "{tmp}/none.sqlite"], "not found"),
-    ("results-not-a-database", ["results", "--store", "{in}/notdb.sqlite"], "not a usable SQLite database"),
+    ("results-not-a-database", ["results", "--store", "{in}/notdb.sqlite"], "not an SQLite database"),
     ("results-status", ["results", "--status", "bogus"], "argument --status: invalid choice"),
     ("results-two-formats", ["results", "--csv", "--json"], "not allowed with"),
 ]
