@@ -26,7 +26,7 @@ import scipy.optimize as sopt
 import scipy.signal as ssig
 
 from .errors import InvalidSystemError
-from .lti import Rational, SystemLike, as_rational
+from .lti import Rational, SystemLike, as_rational, ss_relative_degree, zpk_eval, zpk_realization
 
 __all__ = ["Loop", "as_loop"]
 
@@ -54,12 +54,28 @@ class Loop:
 
     @cached_property
     def frequency_scale(self) -> tuple[float, float]:
-        """``(w_low, w_high)``: the smallest and largest nonzero pole/zero magnitude."""
+        """``(w_low, w_high)``: the smallest and largest nonzero pole/zero magnitude.
+
+        "Nonzero" is relative to the largest magnitude (an integrator computed
+        as an eigenvalue is zero only to round-off).  A loop without nonzero
+        poles or zeros (a constant, or integrators only) gets the frequency
+        where ``|L| = 1`` or, failing that, ``1``.
+        """
         mags = np.abs(np.concatenate([self.poles, self.zeros]))
-        mags = mags[mags > 1e-12]
+        if mags.size:
+            mags = mags[mags > 1e-12 * mags.max()]
         if mags.size == 0:
-            return 1.0, 1.0
+            # k / s^m: |L(jw)| = 1 at w = |k|^(1/m)
+            m = self.poles.size - self.zeros.size
+            w = abs(self.gain) ** (1.0 / m) if m > 0 and self.gain != 0.0 else 1.0
+            return w, w
         return float(mags.min()), float(mags.max())
+
+    @cached_property
+    def characteristic_frequency(self) -> float:
+        """``sqrt(w_low w_high)``: the unit every solver of this loop measures frequency in."""
+        wl, wh = self.frequency_scale
+        return math.sqrt(wl * wh)
 
     def __call__(self, s) -> np.ndarray:
         """``L(s)`` at complex points, from the factored form ``k prod(s - z) / prod(s - p)``.
@@ -67,24 +83,7 @@ class Loop:
         Zeros and poles are paired by magnitude so that the running products
         neither overflow nor underflow for high orders and far poles.
         """
-        s = np.asarray(s, dtype=complex)
-        flat = s.ravel()
-        if self.gain == 0.0:
-            return np.zeros(s.shape, dtype=complex)
-        z, p = self._paired
-        m = z.size
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            out = np.full(flat.shape, self.gain, dtype=complex)
-            if m:
-                out *= np.prod((flat[:, None] - z[None, :]) / (flat[:, None] - p[None, :m]), axis=1)
-            if p.size > m:
-                out /= np.prod(flat[:, None] - p[None, m:], axis=1)
-        return out.reshape(s.shape)
-
-    @cached_property
-    def _paired(self) -> tuple[np.ndarray, np.ndarray]:
-        """Zeros and poles sorted by magnitude (a validated loop has no more zeros than poles)."""
-        return self.zeros[np.argsort(np.abs(self.zeros))], self.poles[np.argsort(np.abs(self.poles))]
+        return zpk_eval(self.zeros, self.poles, self.gain, s)
 
     def freqresp(self, w) -> np.ndarray:
         """``L(jw)`` for real ``w``."""
@@ -109,12 +108,22 @@ class Loop:
             acc -= 1.0 / (s - p)
         return 1j * acc
 
-    def hamiltonian(self, level: float) -> np.ndarray:
+    def hamiltonian(self, level: float, normalized: bool = False) -> np.ndarray:
         """Hamiltonian whose imaginary eigenvalues ``jw`` are the points with ``|L(jw)| = level``.
 
-        Requires ``level > |d|``.
+        Parameters
+        ----------
+        level : float
+            The level, ``> |L(inf)|``.
+        normalized : bool
+            Build it for ``L(w0 s)`` with ``w0`` the :attr:`characteristic_frequency`
+            (imaginary eigenvalues ``j w / w0``): what the solvers use, so that
+            their eigenvalue tests do not depend on the time unit.
         """
         A, B, C, d = self.A, self.B, self.C, self.d
+        if normalized:
+            w0 = self.characteristic_frequency
+            A, B = A / w0, B / w0
         r = level * level - d * d
         Ad = A + np.outer(B, C) * (d / r)
         top = np.hstack([Ad, np.outer(B, B) / r])
@@ -140,14 +149,17 @@ class Loop:
     def _level_crossings(self, level: float) -> np.ndarray:
         if self.order == 0:
             return np.zeros(0)
-        lam = np.linalg.eigvals(self.hamiltonian(level))
-        wl, wh = self.frequency_scale
+        # eigenvalues of the frequency-normalized Hamiltonian: every test below is in units
+        # of the loop's own characteristic frequency w0, so none depends on the time unit
+        w0 = self.characteristic_frequency
+        lam = np.linalg.eigvals(self.hamiltonian(level, normalized=True))
+        wl = self.frequency_scale[0] / w0
         cand = []
         for x in lam:
             mag = abs(x)
-            if abs(x.real) <= 1e-6 * max(mag, wl) and x.imag >= -1e-12 * max(mag, 1.0):
+            if abs(x.real) <= 1e-6 * max(mag, wl) and x.imag >= -1e-12 * max(mag, wl):
                 cand.append(abs(x.imag))
-        cand = np.unique(np.round(np.sort(cand), 14)) if cand else np.zeros(0)
+        cand = w0 * np.unique(np.round(np.sort(cand), 14)) if cand else np.zeros(0)
         logl = math.log(level)
 
         def g(w):
@@ -160,7 +172,7 @@ class Loop:
                 continue
             if abs(g(w)) > 1e-6:
                 continue
-            if out and abs(w - out[-1]) <= 1e-9 * max(w, 1.0):
+            if out and abs(w - out[-1]) <= 1e-9 * max(w, wl * w0):
                 continue
             out.append(w)
         # A cheap safety net: sign changes of g on a dense grid that the
@@ -169,7 +181,7 @@ class Loop:
         vals = np.log(np.abs(self.freqresp(grid))) - logl
         for i in np.flatnonzero(np.sign(vals[:-1]) * np.sign(vals[1:]) < 0):
             w = sopt.brentq(g, grid[i], grid[i + 1], xtol=1e-15, rtol=4 * np.finfo(float).eps)
-            if not any(abs(w - o) <= 1e-7 * max(w, 1.0) for o in out):
+            if not any(abs(w - o) <= 1e-7 * max(w, wl * w0) for o in out):
                 out.append(w)
         return np.array(sorted(out))
 
@@ -216,17 +228,26 @@ class Loop:
         return np.linalg.eigvals(Acl)
 
     def unstable_count(self) -> int:
-        """Closed-loop poles at zero delay in the closed right half plane."""
+        """Closed-loop poles at zero delay in the closed right half plane.
+
+        A pole counts as on the axis when its real part is within ``1e-10`` of
+        its own magnitude (or of the loop's lowest pole/zero frequency, for
+        poles at the origin): a relative test, the same in every time unit.
+        """
         p = self.closed_loop_poles()
-        return int(np.sum(p.real >= -1e-10 * np.maximum(np.abs(p), 1.0)))
+        floor = self.frequency_scale[0]
+        return int(np.sum(p.real >= -1e-10 * np.maximum(np.abs(p), floor)))
 
     def open_loop_unstable_count(self) -> int:
-        """Poles of ``L`` in the open right half plane."""
-        return int(np.sum(self.poles.real > 1e-12 * np.maximum(np.abs(self.poles), 1.0)))
+        """Poles of ``L`` in the open right half plane (relative test, as :meth:`unstable_count`)."""
+        floor = self.frequency_scale[0]
+        return int(np.sum(self.poles.real > 1e-12 * np.maximum(np.abs(self.poles), floor)))
 
 
 def _balanced_realization(r: Rational):
-    if r.ss is not None:
+    if r.zpk is not None:
+        A, B, C, d = zpk_realization(*r.zpk)
+    elif r.ss is not None:
         A = np.asarray(r.ss.A, dtype=float)
         B = np.asarray(r.ss.B, dtype=float)[:, 0]
         C = np.asarray(r.ss.C, dtype=float)[0, :]
@@ -249,33 +270,43 @@ def _balanced_realization(r: Rational):
 
 
 def _ss_zpk(sys) -> tuple[np.ndarray, np.ndarray, float]:
-    """Poles, invariant zeros and gain of a SISO state-space model, without forming coefficients."""
+    """Poles, invariant zeros and gain of a SISO state-space model, without forming coefficients.
+
+    The number of finite zeros is ``n - r`` with ``r`` the structural relative
+    degree (:func:`synth.lti.ss_relative_degree`); with ``D != 0`` they are the
+    eigenvalues of ``A - B C / D``, otherwise the ``n - r`` finite generalized
+    eigenvalues of the Rosenbrock pencil (computed in normalized frequency).
+    The gain is the first nonzero Markov parameter ``C A^{r-1} B`` (``D`` when
+    ``r = 0``), exact, not matched at a sample point.
+    """
     A = np.asarray(sys.A, dtype=float)
-    B = np.asarray(sys.B, dtype=float)
-    C = np.asarray(sys.C, dtype=float)
-    D = np.asarray(sys.D, dtype=float)
     n = A.shape[0]
+    B = np.asarray(sys.B, dtype=float).reshape(n)
+    C = np.asarray(sys.C, dtype=float).reshape(n)
+    d = float(np.asarray(sys.D, dtype=float)[0, 0])
     poles = np.linalg.eigvals(A) if n else np.zeros(0, complex)
     if n == 0:
-        return poles, np.zeros(0, complex), float(D[0, 0])
-    # Rosenbrock pencil: finite generalized eigenvalues are the invariant zeros
-    M = np.block([[A, B], [C, D]])
+        return poles, np.zeros(0, complex), d
+    r = ss_relative_degree(A, B, C, d)
+    if r > n:
+        return poles, np.zeros(0, complex), 0.0
+    if r == 0:
+        return poles, np.linalg.eigvals(A - np.outer(B, C) / d), d
+    gain = float(C @ np.linalg.matrix_power(A, r - 1) @ B)
+    if r == n:
+        return poles, np.zeros(0, complex), gain
+    w0 = max(float(np.max(np.abs(poles))), np.finfo(float).tiny)
+    M = np.zeros((n + 1, n + 1))
+    M[:n, :n] = A / w0
+    M[:n, n] = B / np.linalg.norm(B)
+    M[n, :n] = C / np.linalg.norm(C)
     N = np.zeros((n + 1, n + 1))
     N[:n, :n] = np.eye(n)
-    ev = sla.eigvals(M, N)
-    # Infinite eigenvalues of the pencil come out as huge finite numbers; a zero
-    # beyond 1e6 times the largest pole only scales L in the band that matters,
-    # and the gain below is matched at a point, so such zeros are dropped.
-    limit = 1e6 * max(1.0, float(np.max(np.abs(poles))))
-    zeros = ev[np.isfinite(ev) & (np.abs(ev) < limit)]
-    # gain from one evaluation of the realization at a point away from poles and zeros
-    scale = max(1.0, float(np.max(np.abs(poles))))
-    s0 = 1j * 1.2345 * scale + 0.5 * scale
-    Ls0 = (C @ np.linalg.solve(s0 * np.eye(n) - A, B) + D)[0, 0]
-    if Ls0 == 0:
-        return poles, np.zeros(0, complex), 0.0
-    ratio = np.prod(s0 - poles) / np.prod(s0 - zeros)
-    gain = float((Ls0 * ratio).real)
+    alpha, beta = sla.eigvals(M, N, homogeneous_eigvals=True)
+    # the n - r eigenvalues of largest |beta| / |alpha| are the finite ones
+    ratio = np.abs(beta) / np.maximum(np.abs(alpha), np.finfo(float).tiny)
+    keep = np.argsort(-ratio)[: n - r]
+    zeros = w0 * alpha[keep] / beta[keep]
     return poles, zeros, gain
 
 
@@ -301,7 +332,11 @@ def as_loop(L: SystemLike, name: str = "loop") -> Loop:
             f"{name} has |L(inf)| = {abs(d):.6g} >= 1: with any delay the closed loop is a neutral "
             "system with roots on or right of the imaginary axis at high frequency"
         )
-    if r.ss is not None:
+    if r.zpk is not None:
+        zeros, poles, gain = r.zpk
+        zeros = zeros.copy()
+        d = r.high_frequency_gain
+    elif r.ss is not None:
         poles, zeros, gain = _ss_zpk(control.StateSpace(A, B.reshape(-1, 1), C.reshape(1, -1), dd))
     else:
         poles = np.roots(r.den) if len(r.den) > 1 else np.zeros(0, complex)

@@ -9,11 +9,14 @@ with :class:`~synth.errors.InvalidSystemError` naming what is wrong.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from typing import Sequence, Union
 
 import control
 import numpy as np
+import scipy.linalg as sla
+import scipy.signal as ssig
 
 from .errors import InvalidSystemError
 
@@ -26,31 +29,70 @@ __all__ = [
     "tf_from_coeffs",
     "coeffs_to_lists",
     "series",
+    "zpk",
+    "zpk_eval",
+    "zpk_realization",
+    "ss_relative_degree",
 ]
 
 SystemLike = Union[control.TransferFunction, control.StateSpace, tuple, list, "Rational"]
 
 
 def _trim(c: np.ndarray) -> np.ndarray:
-    """Strip leading zeros (relative to the largest coefficient) of a polynomial."""
+    """Strip the leading coefficients that are exactly zero (never by magnitude)."""
     c = np.atleast_1d(np.asarray(c, dtype=float)).ravel()
-    if c.size == 0:
+    nz = np.flatnonzero(c != 0.0)
+    if nz.size == 0:
         return np.zeros(1)
-    scale = np.max(np.abs(c))
-    if scale == 0.0:
-        return np.zeros(1)
-    nz = np.flatnonzero(np.abs(c) > 1e-14 * scale)
     return c[nz[0]:]
+
+
+def _real_array(values, what: str) -> np.ndarray:
+    """A finite real float array; complex input only if every imaginary part is exactly zero."""
+    try:
+        arr = np.atleast_1d(np.asarray(values))
+        if arr.dtype == object:
+            arr = arr.astype(complex)
+    except (TypeError, ValueError) as exc:
+        raise InvalidSystemError(f"{what} are not real numbers: {exc}") from None
+    if np.iscomplexobj(arr):
+        if np.any(arr.imag != 0.0):
+            raise InvalidSystemError(f"{what} are complex (a real system has real coefficients)")
+        arr = arr.real
+    try:
+        arr = arr.astype(float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidSystemError(f"{what} are not real numbers: {exc}") from None
+    if not np.all(np.isfinite(arr)):
+        raise InvalidSystemError(f"{what} have NaN or infinite entries")
+    return arr
+
+
+def _conjugate_closed(roots: np.ndarray) -> bool:
+    """Whether a set of roots is closed under conjugation (exactly, after pairing)."""
+    cplx = roots[roots.imag != 0.0]
+    upper = np.sort_complex(cplx[cplx.imag > 0])
+    lower = np.sort_complex(np.conj(cplx[cplx.imag < 0]))
+    return upper.shape == lower.shape and bool(np.all(upper == lower))
+
+
+def _realify(roots: np.ndarray) -> np.ndarray:
+    """Roots as a conjugate-symmetric array: exact pairs ``(r, conj r)`` for every complex root."""
+    real = roots[roots.imag == 0.0].real.astype(complex)
+    upper = roots[roots.imag > 0]
+    return np.concatenate([real, upper, np.conj(upper)])
 
 
 @dataclass(frozen=True, eq=False)
 class Rational:
     """A validated real-rational SISO transfer function ``num(s) / den(s)``.
 
-    Coefficients are highest power first, leading zeros removed, and the
-    denominator is monic.  When the system came in as a state-space model the
-    matrices are kept (``ss``) because they are numerically better than the
-    coefficients for high orders.
+    Coefficients are highest power first, exactly-zero leading coefficients
+    removed, and the denominator is monic.  When the system came in as a
+    state-space model the matrices are kept (``ss``), and when it came in as
+    zeros, poles and gain (:func:`zpk`) those are kept (``zpk``): both are
+    numerically better than the coefficients for high orders and far poles,
+    and every computation uses them when present.
 
     Attributes
     ----------
@@ -58,26 +100,35 @@ class Rational:
         Numerator and (monic) denominator coefficients.
     ss : control.StateSpace or None
         The state-space model the system was given as, if any.
+    zpk : tuple of (numpy.ndarray, numpy.ndarray, float) or None
+        ``(zeros, poles, gain)`` the system was given as, if any.
     """
 
     num: np.ndarray
     den: np.ndarray
     ss: control.StateSpace | None = None
+    zpk: tuple | None = None
 
     @property
     def order(self) -> int:
-        """Degree of the denominator."""
+        """Degree of the denominator (number of poles)."""
+        if self.zpk is not None:
+            return len(self.zpk[1])
         return len(self.den) - 1
 
     @property
     def relative_degree(self) -> int:
-        """``deg den - deg num`` (negative for an improper system)."""
+        """``deg den - deg num`` (negative for an improper system), decided structurally."""
+        if self.zpk is not None:
+            z, p, k = self.zpk
+            return len(p) + 1 if k == 0.0 else len(p) - len(z)
         if not np.any(self.num):
             return self.order + 1
         return len(self.den) - len(self.num)
 
     @property
     def is_proper(self) -> bool:
+        """Whether ``deg num <= deg den``."""
         return self.relative_degree >= 0
 
     @property
@@ -85,11 +136,17 @@ class Rational:
         """``lim_{s -> inf} num(s)/den(s)`` (0 for strictly proper systems)."""
         if self.relative_degree > 0:
             return 0.0
+        if self.ss is not None:
+            return float(np.asarray(self.ss.D, dtype=float)[0, 0])
+        if self.zpk is not None:
+            return float(self.zpk[2])
         return float(self.num[0] / self.den[0])
 
     def __call__(self, s):
         """Evaluate at complex points ``s`` (array-like)."""
         s = np.asarray(s, dtype=complex)
+        if self.zpk is not None:
+            return zpk_eval(*self.zpk, s)
         if self.ss is not None:
             return _ss_eval(self.ss, s)
         return np.polyval(self.num, s) / np.polyval(self.den, s)
@@ -99,21 +156,38 @@ class Rational:
         return self(1j * np.asarray(w, dtype=float))
 
     def poles(self) -> np.ndarray:
+        """Poles (eigenvalues of the state matrix, the given poles, or roots of ``den``)."""
+        if self.zpk is not None:
+            return self.zpk[1].copy()
         if self.ss is not None:
             return np.linalg.eigvals(self.ss.A) if self.ss.nstates else np.zeros(0, complex)
-        return np.roots(self.den)
+        return np.roots(self.den) if len(self.den) > 1 else np.zeros(0, complex)
 
     def zeros(self) -> np.ndarray:
-        return np.roots(self.num) if np.any(self.num) else np.zeros(0, complex)
+        """Finite zeros (the given zeros, or roots of ``num``)."""
+        if self.zpk is not None:
+            return self.zpk[0].copy() if self.zpk[2] != 0.0 else np.zeros(0, complex)
+        return np.roots(self.num) if np.any(self.num) and len(self.num) > 1 else np.zeros(0, complex)
+
+    def gain(self) -> float:
+        """``k`` in ``k prod(s - z) / prod(s - p)`` (the leading numerator coefficient)."""
+        if self.zpk is not None:
+            return float(self.zpk[2])
+        return float(self.num[0]) if np.any(self.num) else 0.0
 
     def to_tf(self) -> control.TransferFunction:
+        """A :class:`control.TransferFunction` (coefficients: may lose digits at high order)."""
         return control.tf(self.num, self.den)
 
     def to_ss(self) -> control.StateSpace:
+        """A state-space realization (a cascade of first/second-order sections for zpk input)."""
         if self.ss is not None:
             return self.ss
         if not self.is_proper:
             raise InvalidSystemError("an improper transfer function has no state-space realization")
+        if self.zpk is not None:
+            A, B, C, D = zpk_realization(*self.zpk)
+            return control.StateSpace(A, B.reshape(-1, 1), C.reshape(1, -1), D)
         return control.ss(control.tf(self.num, self.den))
 
     def scaled(self, k: float) -> "Rational":
@@ -121,7 +195,146 @@ class Rational:
         ss = None
         if self.ss is not None:
             ss = control.StateSpace(self.ss.A, self.ss.B, k * self.ss.C, k * self.ss.D)
-        return Rational(k * self.num, self.den, ss)
+        zpk_ = None
+        if self.zpk is not None:
+            zpk_ = (self.zpk[0], self.zpk[1], float(k * self.zpk[2]))
+        return Rational(k * self.num, self.den, ss, zpk_)
+
+
+def zpk_eval(zeros: np.ndarray, poles: np.ndarray, gain: float, s) -> np.ndarray:
+    """``k prod(s - z) / prod(s - p)`` at complex points, factored (no overflow at high order).
+
+    Zeros and poles are paired by magnitude so that the running products
+    neither overflow nor underflow for high orders and far poles.
+    """
+    s = np.asarray(s, dtype=complex)
+    flat = s.ravel()
+    if gain == 0.0:
+        return np.zeros(s.shape, dtype=complex)
+    z = zeros[np.argsort(np.abs(zeros))]
+    p = poles[np.argsort(np.abs(poles))]
+    m = min(z.size, p.size)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        out = np.full(flat.shape, gain, dtype=complex)
+        if m:
+            out *= np.prod((flat[:, None] - z[None, :m]) / (flat[:, None] - p[None, :m]), axis=1)
+        if p.size > m:
+            out /= np.prod(flat[:, None] - p[None, m:], axis=1)
+        if z.size > m:
+            out *= np.prod(flat[:, None] - z[None, m:], axis=1)
+    return out.reshape(s.shape)
+
+
+def _sections(roots: np.ndarray) -> list[np.ndarray]:
+    """Real monic factors of degree 2 (complex pairs, then real pairs) and at most one of degree 1."""
+    cplx = np.sort_complex(roots[roots.imag > 0])
+    real = np.sort(roots[roots.imag == 0.0].real)
+    out = [np.array([1.0, -2.0 * r.real, abs(r) ** 2]) for r in cplx]
+    for i in range(0, len(real) - 1, 2):
+        out.append(np.array([1.0, -(real[i] + real[i + 1]), real[i] * real[i + 1]]))
+    if len(real) % 2:
+        out.append(np.array([1.0, -real[-1]]))
+    return out
+
+
+def zpk_realization(zeros: np.ndarray, poles: np.ndarray, gain: float):
+    """A real state-space realization ``(A, B, C, d)`` of a proper zpk system as a cascade.
+
+    Each section is a first- or second-order factor of the denominator with at
+    most as many zeros; sections are matched by natural frequency and chained,
+    so no polynomial of high degree is ever formed.
+    """
+    den_s = sorted(_sections(poles), key=lambda c: abs(c[-1]) ** (1.0 / (len(c) - 1)))
+    num_s = sorted(_sections(zeros), key=lambda c: abs(c[-1]) ** (1.0 / (len(c) - 1)))
+    # assign numerator sections to denominator sections of enough degree, in order of frequency
+    slots = [[] for _ in den_s]
+    room = [len(c) - 1 for c in den_s]
+    for ns in sorted(num_s, key=lambda c: -(len(c) - 1)):
+        deg = len(ns) - 1
+        j = next((j for j in range(len(den_s)) if room[j] >= deg), None)
+        if j is None:
+            raise InvalidSystemError("improper zpk system: more zeros than poles")
+        slots[j].append(ns)
+        room[j] -= deg
+    n = len(poles)
+    A = np.zeros((n, n))
+    B = np.zeros(n)
+    C = np.zeros(n)
+    d = float(gain)
+    if n == 0:
+        return A, B, C, d
+    m = len(den_s)
+    g = abs(gain) ** (1.0 / m) if gain != 0.0 else 0.0
+    pos = 0
+    first = True
+    for den, nums in zip(den_s, slots):
+        num = np.array([1.0])
+        for ns in nums:
+            num = np.polymul(num, ns)
+        k = g * (np.sign(gain) if first else 1.0)
+        first = False
+        num = k * np.concatenate([np.zeros(len(den) - len(num)), num])
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ssig.BadCoefficients)
+            a, b, c, dd = ssig.tf2ss(num, den)
+        q = a.shape[0]
+        b, c, dd = b[:, 0], c[0, :], float(dd[0, 0])
+        # x' = A x + B u ; chain: new section input = previous output y = C x + d u
+        sl = slice(pos, pos + q)
+        A[sl, sl] = a
+        if pos:
+            A[sl, :pos] = np.outer(b, C[:pos])
+            B[sl] = b * d_prev
+            C[:pos] = dd * C[:pos]
+        else:
+            B[sl] = b
+        C[sl] = c
+        d_prev = dd * (d_prev if pos else 1.0)
+        pos += q
+    return A, B, C, float(d_prev)
+
+
+def zpk(zeros: Sequence[complex], poles: Sequence[complex], gain: float) -> Rational:
+    """A validated system ``gain * prod(s - z) / prod(s - p)`` kept in factored form.
+
+    Parameters
+    ----------
+    zeros, poles : sequence of complex
+        Finite zeros and poles; complex ones in exactly conjugate pairs.
+    gain : float
+        Real gain ``k`` (the leading coefficient of the numerator).
+
+    Returns
+    -------
+    Rational
+        With ``zpk`` set: evaluation, poles, zeros, realizations and every
+        analysis of synth use the factors, never the expanded coefficients.
+
+    Raises
+    ------
+    InvalidSystemError
+        For NaN/inf entries, complex roots without their conjugate, a complex
+        gain, or more zeros than poles.
+    """
+    try:
+        z = np.atleast_1d(np.asarray(zeros, dtype=complex)).ravel()
+        p = np.atleast_1d(np.asarray(poles, dtype=complex)).ravel()
+    except (TypeError, ValueError) as exc:
+        raise InvalidSystemError(f"zeros and poles must be numbers: {exc}") from None
+    if not (np.all(np.isfinite(z)) and np.all(np.isfinite(p))):
+        raise InvalidSystemError("zeros and poles must be finite (no NaN or inf)")
+    k = _real_array([gain], "the gain")[0]
+    for roots, what in ((z, "zeros"), (p, "poles")):
+        if not _conjugate_closed(roots):
+            raise InvalidSystemError(f"the complex {what} must come in exact conjugate pairs")
+    z, p = _realify(z), _realify(p)
+    if k == 0.0:
+        z = np.zeros(0, complex)
+    if len(z) > len(p):
+        raise InvalidSystemError(f"system is improper ({len(z)} zeros > {len(p)} poles)")
+    num = (k * np.real(np.poly(z))) if len(z) else np.array([k])
+    den = np.real(np.poly(p)) if len(p) else np.array([1.0])
+    return Rational(np.atleast_1d(num), np.atleast_1d(den), None, (z, p, float(k)))
 
 
 def _ss_eval(sys: control.StateSpace, s: np.ndarray) -> np.ndarray:
@@ -133,9 +346,6 @@ def _ss_eval(sys: control.StateSpace, s: np.ndarray) -> np.ndarray:
     if n == 0:
         out[:] = D[0, 0]
         return out.reshape(s.shape)
-    # Reduce A to Hessenberg form once so each solve is O(n^2).
-    import scipy.linalg as sla
-
     H, Q = sla.hessenberg(A, calc_q=True)
     Bh = Q.T @ B[:, 0]
     Ch = C[0, :] @ Q
@@ -146,9 +356,29 @@ def _ss_eval(sys: control.StateSpace, s: np.ndarray) -> np.ndarray:
     return out.reshape(s.shape)
 
 
-def _check_finite(name: str, arr: np.ndarray) -> None:
-    if not np.all(np.isfinite(arr)):
-        raise InvalidSystemError(f"{name} has NaN or infinite coefficients")
+def ss_relative_degree(A: np.ndarray, B: np.ndarray, C: np.ndarray, d: float) -> int:
+    """Relative degree of ``C (sI - A)^{-1} B + d`` from its structure.
+
+    ``0`` when ``d != 0``; otherwise the index of the first Markov parameter
+    ``C A^{k-1} B`` that is not zero relative to ``|C| |A|^{k-1} |B|``, computed
+    on the realization scaled to unit frequency (so the test does not depend
+    on the time unit); ``n + 1`` for the zero system.
+    """
+    n = A.shape[0]
+    if d != 0.0:
+        return 0
+    if n == 0 or not np.any(B) or not np.any(C):
+        return n + 1
+    An = A / max(float(np.max(np.abs(A))), np.finfo(float).tiny)
+    v = B / np.linalg.norm(B)
+    c = C / np.linalg.norm(C)
+    for k in range(1, n + 1):
+        if abs(c @ v) > 1e-12 * np.linalg.norm(v):
+            return k
+        v = An @ v
+        if not np.any(v):
+            break
+    return n + 1
 
 
 def as_rational(sys: SystemLike, name: str = "system", allow_improper: bool = False) -> Rational:
@@ -157,7 +387,8 @@ def as_rational(sys: SystemLike, name: str = "system", allow_improper: bool = Fa
     Parameters
     ----------
     sys : control.TransferFunction, control.StateSpace, Rational or (num, den)
-        The system.  Coefficient sequences are highest power first.
+        The system.  Coefficient sequences are highest power first.  Use
+        :func:`zpk` for a system in factored form.
     name : str
         What to call the system in error messages (``"plant"``, ``"loop"``...).
     allow_improper : bool
@@ -170,10 +401,19 @@ def as_rational(sys: SystemLike, name: str = "system", allow_improper: bool = Fa
     Raises
     ------
     InvalidSystemError
-        For MIMO or discrete-time systems, NaN/inf coefficients, a zero
+        For MIMO or discrete-time systems, NaN/inf coefficients, complex
+        coefficients (unless every imaginary part is exactly zero), a zero
         denominator, or an improper system unless ``allow_improper``.
+
+    Notes
+    -----
+    Degrees are decided structurally: only leading coefficients that are
+    exactly zero are removed, and for a state-space model the numerator
+    degree follows from ``D`` and the Markov parameters.
     """
     if isinstance(sys, Rational):
+        if not allow_improper and not sys.is_proper:
+            raise InvalidSystemError(f"{name} is improper")
         return sys
     ss = None
     if isinstance(sys, control.StateSpace):
@@ -181,11 +421,23 @@ def as_rational(sys: SystemLike, name: str = "system", allow_improper: bool = Fa
             raise InvalidSystemError(f"{name} must be SISO, got {sys.noutputs}x{sys.ninputs}")
         if not sys.isctime():
             raise InvalidSystemError(f"{name} must be continuous-time")
+        mats = {}
         for m, label in ((sys.A, "A"), (sys.B, "B"), (sys.C, "C"), (sys.D, "D")):
-            _check_finite(f"{name} (matrix {label})", np.asarray(m, dtype=float))
-        ss = sys
-        tf = control.ss2tf(sys)
-        num, den = tf.num[0][0], tf.den[0][0]
+            mats[label] = _real_array(m, f"{name} (matrix {label}) entries").reshape(np.shape(m))
+        ss = control.StateSpace(mats["A"], mats["B"], mats["C"], mats["D"])
+        n = ss.nstates
+        A = np.asarray(ss.A, dtype=float).reshape(n, n)
+        d = float(np.asarray(ss.D, dtype=float)[0, 0])
+        rd = ss_relative_degree(A, np.asarray(ss.B, float).reshape(n), np.asarray(ss.C, float).reshape(n), d)
+        if n == 0:
+            num, den = np.array([d]), np.array([1.0])
+        else:
+            tf = control.ss2tf(ss)
+            den = np.atleast_1d(np.asarray(tf.den[0][0], dtype=float))
+            num = np.atleast_1d(np.asarray(tf.num[0][0], dtype=float))
+            num = np.concatenate([np.zeros(len(den) - len(num)), num]) if len(num) < len(den) else num
+            # the structural numerator degree n - rd: drop the round-off above it
+            num = num[rd:] if rd <= n else np.zeros(1)
     elif isinstance(sys, control.TransferFunction):
         if sys.ninputs != 1 or sys.noutputs != 1:
             raise InvalidSystemError(f"{name} must be SISO, got {sys.noutputs}x{sys.ninputs}")
@@ -199,13 +451,8 @@ def as_rational(sys: SystemLike, name: str = "system", allow_improper: bool = Fa
             f"{name} must be a control.TransferFunction, a control.StateSpace or (num, den); "
             f"got {type(sys).__name__}"
         )
-    try:
-        num = np.atleast_1d(np.asarray(num, dtype=float)).ravel()
-        den = np.atleast_1d(np.asarray(den, dtype=float)).ravel()
-    except (TypeError, ValueError) as exc:
-        raise InvalidSystemError(f"{name} coefficients are not real numbers: {exc}") from None
-    _check_finite(f"{name} numerator", num)
-    _check_finite(f"{name} denominator", den)
+    num = _real_array(num, f"{name} numerator coefficients").ravel()
+    den = _real_array(den, f"{name} denominator coefficients").ravel()
     num, den = _trim(num), _trim(den)
     if not np.any(den):
         raise InvalidSystemError(f"{name} has a zero denominator")
@@ -246,12 +493,19 @@ def coeffs_to_lists(sys: SystemLike) -> dict:
 
 
 def series(*systems: SystemLike) -> Rational:
-    """Product ``G1 G2 ...`` of SISO systems, by polynomial multiplication.
+    """Product ``G1 G2 ...`` of SISO systems.
 
-    State-space inputs are multiplied as state-space models so that their
-    numerical advantages survive.
+    Factored (zpk) inputs are multiplied as factors (any coefficient or
+    state-space factor then joins by its poles and zeros), state-space inputs
+    as state-space models, and only all-coefficient products by polynomial
+    multiplication, so the numerically better form survives.
     """
     rs = [as_rational(s, allow_improper=True) for s in systems]
+    if any(r.zpk is not None for r in rs):
+        z = np.concatenate([r.zeros() for r in rs])
+        p = np.concatenate([r.poles() for r in rs])
+        k = float(np.prod([r.gain() for r in rs]))
+        return zpk(z, p, k) if k != 0.0 else zpk([], p, 0.0)
     if all(r.ss is not None for r in rs):
         out = rs[0].ss
         for r in rs[1:]:
