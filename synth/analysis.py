@@ -151,15 +151,15 @@ class DelayInterval:
 
 @dataclass(frozen=True)
 class StabilityIntervals:
-    """Every delay interval in ``[0, h_max]`` on which ``1 + L e^{-hs}`` is stable.
+    """Every delay interval in ``[0, horizon]`` on which ``1 + L e^{-hs}`` is stable.
 
     Attributes
     ----------
     intervals : tuple of DelayInterval
         Stable intervals, increasing; empty when the loop is stable for no
         delay in the horizon.
-    h_max : float
-        The horizon analysed.
+    horizon : float
+        The largest delay analysed (s).
     unstable_poles_at_zero : int
         Unstable closed-loop poles at ``h = 0``.
     switches : tuple of (float, float, int)
@@ -167,24 +167,24 @@ class StabilityIntervals:
         ``change = +2`` (a pair enters the right half plane) or ``-2``: every
         event in the horizon when ``switches_complete``, otherwise those up to
         the delay after which the loop can no longer become stable before
-        ``h_max`` (the intervals are complete either way).
+        ``horizon`` (the intervals are complete either way).
     crossings : tuple of Crossing
         The gain crossovers the events come from.
     switches_complete : bool
-        Whether ``switches`` lists every event up to ``h_max``.
+        Whether ``switches`` lists every event up to ``horizon``.
     """
 
     intervals: tuple[DelayInterval, ...]
-    h_max: float
+    horizon: float
     unstable_poles_at_zero: int
     switches: tuple[tuple[float, float, int], ...]
     crossings: tuple[Crossing, ...] = ()
     switches_complete: bool = True
 
     def is_stable(self, h: float) -> bool:
-        """Whether the loop is stable at delay ``h`` (``0 <= h <= h_max``)."""
+        """Whether the loop is stable at delay ``h`` (``0 <= h <= horizon``)."""
         return any(h in iv for iv in self.intervals) or any(
-            iv.upper == self.h_max and h == self.h_max and iv.lower < h for iv in self.intervals
+            iv.upper == self.horizon and h == self.horizon and iv.lower < h for iv in self.intervals
         )
 
     def unstable_count(self, h: float) -> int:
@@ -193,7 +193,7 @@ class StabilityIntervals:
 
     def to_dict(self) -> dict:
         return {
-            "h_max": self.h_max,
+            "horizon": self.horizon,
             "unstable_poles_at_zero": self.unstable_poles_at_zero,
             "intervals": [[iv.lower, iv.upper] for iv in self.intervals],
             "switches": [{"delay": d, "frequency": w, "change": c} for d, w, c in self.switches],
@@ -238,7 +238,7 @@ class PeakSensitivity:
 def _crossings(loop: Loop) -> tuple[Crossing, ...]:
     out = []
     for w in loop.level_crossings(1.0):
-        if w <= 1e-12 * max(loop.frequency_scale[0], 1.0):
+        if w <= 1e-12 * loop.frequency_scale[0]:
             continue  # a crossing at w = 0 cannot move with the delay (e^0 = 1)
         Lw = loop.freqresp(w)[()]
         phase = float(np.angle(Lw))
@@ -328,14 +328,18 @@ def _unstable_count(n0: int, crossings: tuple[Crossing, ...], h: float) -> int:
     return n0 + sum(2 * c.direction * _events_up_to(c, h) for c in crossings)
 
 
-def stability_intervals(L: SystemLike, h_max: float) -> StabilityIntervals:
-    """Every interval of delays in ``[0, h_max]`` on which ``1 + L e^{-hs}`` is stable.
+MAX_CROSSING_EVENTS = 200_000
+"""Most crossing events :func:`stability_intervals` walks before refusing the horizon."""
+
+
+def stability_intervals(L: SystemLike, horizon: float) -> StabilityIntervals:
+    """Every interval of delays in ``[0, horizon]`` on which ``1 + L e^{-hs}`` is stable.
 
     Parameters
     ----------
     L : SystemLike
         Open loop, proper with ``|L(inf)| < 1``.
-    h_max : float
+    horizon : float
         Largest delay to analyse (seconds, finite, ``>= 0``).
 
     Returns
@@ -343,16 +347,23 @@ def stability_intervals(L: SystemLike, h_max: float) -> StabilityIntervals:
     StabilityIntervals
         Intervals found by counting right-half-plane roots from ``h = 0``
         through every exact switching delay.
+
+    Raises
+    ------
+    InvalidSystemError
+        For an invalid loop or horizon, or when the horizon would need more
+        than :data:`MAX_CROSSING_EVENTS` crossing events (the message gives the
+        largest horizon within that budget).
     """
-    h_max = nonnegative(h_max, "h_max")
+    horizon = nonnegative(horizon, "horizon")
     loop = as_loop(L)
     crossings = _crossings(loop)
     n0 = loop.unstable_count()
     stabilizing = [c for c in crossings if c.direction < 0]
     # walk the crossing events in order of delay (one heap entry per crossover); stop once
-    # the stabilizing crossings left before h_max cannot bring the count back to zero, so a
+    # the stabilizing crossings left before the horizon cannot bring the count back to zero, so a
     # fast crossover (short period) never makes this enumerate millions of events
-    heap = [(c.delay, i) for i, c in enumerate(crossings) if c.delay <= h_max]
+    heap = [(c.delay, i) for i, c in enumerate(crossings) if c.delay <= horizon]
     heapq.heapify(heap)
     k_next = [1] * len(crossings)
     events: list[tuple[float, float, int]] = []
@@ -362,6 +373,12 @@ def stability_intervals(L: SystemLike, h_max: float) -> StabilityIntervals:
     complete = True
     while heap:
         h = heap[0][0]
+        if len(events) >= MAX_CROSSING_EVENTS:
+            raise InvalidSystemError(
+                f"horizon {horizon:g} s needs more than {MAX_CROSSING_EVENTS} crossing events "
+                f"(the loop switches stability up to every {min(c.period for c in crossings):.3g} s); "
+                f"use a horizon of at most {h:.6g} s"
+            )
         change = 0
         while heap and heap[0][0] - h <= 1e-12 * max(h, 1e-300):
             hh, i = heapq.heappop(heap)
@@ -370,7 +387,7 @@ def stability_intervals(L: SystemLike, h_max: float) -> StabilityIntervals:
             events.append((float(hh), c.frequency, 2 * c.direction))
             t_next = c.delay + k_next[i] * c.period
             k_next[i] += 1
-            if t_next <= h_max * (1 + 1e-15):
+            if t_next <= horizon * (1 + 1e-15):
                 heapq.heappush(heap, (t_next, i))
         new = count + change
         if new < 0:
@@ -386,13 +403,13 @@ def stability_intervals(L: SystemLike, h_max: float) -> StabilityIntervals:
             start = h
         count = new
         if count > 0:
-            left = sum(2 * (_events_up_to(c, h_max) - _events_up_to(c, h)) for c in stabilizing)
+            left = sum(2 * (_events_up_to(c, horizon) - _events_up_to(c, h)) for c in stabilizing)
             if count > left:
                 complete = not heap
                 break
-    if count == 0 and start is not None and (start < h_max or (start == 0.0 and h_max == 0.0)):
-        intervals.append(DelayInterval(start, h_max))
-    return StabilityIntervals(tuple(intervals), h_max, n0, tuple(events), crossings, complete)
+    if count == 0 and start is not None and (start < horizon or (start == 0.0 and horizon == 0.0)):
+        intervals.append(DelayInterval(start, horizon))
+    return StabilityIntervals(tuple(intervals), horizon, n0, tuple(events), crossings, complete)
 
 
 def is_stable_with_delay(L: SystemLike, h: float) -> bool:
@@ -408,6 +425,22 @@ def closed_loop_poles(L: SystemLike) -> np.ndarray:
 # ----------------------------------------------------------------------------
 # peak sensitivity
 # ----------------------------------------------------------------------------
+
+class _NormalizedMagnitude:
+    """``|G(j w0 x)|`` as a function of the normalized frequency ``x`` (the solvers' unit).
+
+    The Hamiltonian peak search receives the realization of ``G(w0 s)`` and
+    this magnitude, so its eigenvalue tests are relative to the loop's own
+    frequency scale (``w0`` its characteristic frequency).
+    """
+
+    def __init__(self, magnitude, w0: float):
+        self._magnitude = magnitude
+        self._w0 = w0
+
+    def sensitivity(self, x) -> np.ndarray:
+        return self._magnitude(self._w0 * np.atleast_1d(np.asarray(x, dtype=float)))
+
 
 def _sensitivity_realization(loop: Loop):
     """``S = 1/(1 + L)``: ``(A - B C/(1+d), B/(1+d), -C/(1+d), 1/(1+d))``."""
@@ -494,7 +527,7 @@ def _delayed_peak(loop: Loop, h: float) -> tuple[float, float]:
         if hi <= lo:
             continue
         res = sopt.minimize_scalar(lambda w: -mag(w)[0], bounds=(lo, hi), method="bounded",
-                                   options={"xatol": 1e-13 * max(hi, 1.0)})
+                                   options={"xatol": 1e-13 * hi})
         if -res.fun > best:
             best, w_best = float(-res.fun), float(res.x)
     if w_best > 0 and vals[0] >= best * (1 - 1e-10):
@@ -530,8 +563,9 @@ def peak_sensitivity(L: SystemLike, delay: float = 0.0) -> PeakSensitivity:
         if loop.unstable_count() > 0:
             return PeakSensitivity(math.inf, math.nan, 0.0, False, "hamiltonian")
         A, B, C, D = _sensitivity_realization(loop)
-        peak, w = _hinf_peak(A, B, C, D, loop)
-        return PeakSensitivity(peak, w, 0.0, True, "hamiltonian")
+        w0 = loop.characteristic_frequency
+        peak, w = _hinf_peak(A / w0, B / w0, C, D, _NormalizedMagnitude(loop.sensitivity, w0))
+        return PeakSensitivity(peak, w * w0, 0.0, True, "hamiltonian")
     if not stability_intervals(loop, h).is_stable(h):
         return PeakSensitivity(math.inf, math.nan, h, False, "refined-search")
     peak, w = _delayed_peak(loop, h)
@@ -562,11 +596,11 @@ def encirclements(L: SystemLike, delay: float = 0.0) -> int:
     h = nonnegative(delay, "delay")
     loop = as_loop(L)
     wl, wh = loop.frequency_scale
-    if np.any(np.abs(loop.poles.real) <= 1e-12 * max(wh, 1.0)):
+    if np.any(np.abs(loop.poles.real) <= 1e-12 * wh):
         raise InvalidSystemError("the loop has poles on the imaginary axis: the Nyquist count needs an indented contour")
     gamma = max(0.5, (1.0 + abs(loop.d)) / 2)
     wg = loop.level_crossings(gamma)
-    w_end = 1.05 * max(wg.max() if wg.size else 0.0, wh) + 1.0
+    w_end = 1.05 * max(wg.max() if wg.size else 0.0, wh) + 0.05 * wh
 
     def v(w):
         w = np.asarray(w, dtype=float)

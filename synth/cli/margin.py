@@ -22,7 +22,10 @@ def register(sub) -> None:
     p.add_argument("--controller-num", help="controller numerator coefficients")
     p.add_argument("--controller-den", help="controller denominator coefficients")
     p.add_argument("--scale", type=float, default=1.0, help="analyse kappa * C (default 1)")
-    p.add_argument("--horizon", type=float, help="largest delay for the stability intervals (s)")
+    p.add_argument("--horizon", type=float,
+                   help="largest delay (s) analysed for the stability intervals (default: the problem's "
+                   "analysis.horizon, else 1); refused when it would need more than "
+                   "synth.analysis.MAX_CROSSING_EVENTS crossing events")
     p.add_argument("--delay", type=float, default=0.0, help="also report ||S|| at this delay (s)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
