@@ -40,7 +40,7 @@ import scipy.optimize as sopt
 
 from .checks import nonnegative
 from .errors import InvalidSystemError, SolverError
-from .loop import Loop, as_loop
+from .loop import Loop, as_loop, ss_zpk
 from .lti import SystemLike
 
 __all__ = [
@@ -55,6 +55,13 @@ __all__ = [
     "peak_sensitivity",
     "closed_loop_poles",
     "encirclements",
+    "LoopMargins",
+    "LoopNorms",
+    "margins",
+    "loop_norms",
+    "hinf_norm_stable",
+    "MAX_CROSSING_EVENTS",
+    "GAIN_MARGIN_FLOOR",
     "nyquist_plot",
     "bode_plot",
 ]
@@ -570,6 +577,376 @@ def peak_sensitivity(L: SystemLike, delay: float = 0.0) -> PeakSensitivity:
         return PeakSensitivity(math.inf, math.nan, h, False, "refined-search")
     peak, w = _delayed_peak(loop, h)
     return PeakSensitivity(peak, w, h, True, "refined-search")
+
+
+# ----------------------------------------------------------------------------
+# loop figures: allmargin's vocabulary beside synth's exact delay margin
+# ----------------------------------------------------------------------------
+
+GAIN_MARGIN_FLOOR = 1e-3
+"""With a delay, phase crossovers are listed only where ``|L| >= max(this, 2 |L(inf)|)``."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class LoopMargins:
+    """Classical margins of ``L(s) e^{-s theta}`` beside synth's exact delay margin.
+
+    The vocabulary of MATLAB's ``allmargin`` and python-control's
+    ``stability_margins(..., returnall=True)``.
+
+    Attributes
+    ----------
+    delay : float
+        The delay ``theta`` the loop carries (s).
+    stable : bool
+        Whether the closed loop is stable with that delay.
+    delay_margin : float
+        Additional delay tolerated (s), exact (:func:`delay_margin`).
+    delay_margin_frequency : float or None
+        Frequency (rad/s) of the crossing that ends the delay margin.
+    gain_crossover_frequencies : tuple of float
+        Every ``w > 0`` with ``|L(jw)| = 1`` (rad/s), increasing.
+    phase_margins_deg : tuple of float
+        ``mod(angle(L(jw) e^{-jw theta}), 360) - 180`` at each gain crossover (degrees).
+    phase_crossover_frequencies : tuple of float
+        Frequencies ``w >= 0`` where ``L(jw) e^{-jw theta}`` is real and negative (rad/s).
+    gain_margins : tuple of float
+        ``1 / |L(jw)|`` at each phase crossover (absolute gain factors).
+    gain_margins_db : tuple of float
+        The same in decibels, ``20 log10``.
+    stability_margin : float
+        ``min_w |1 + L(jw) e^{-jw theta}| = 1 / ||S||_inf`` (``0`` when unstable).
+    """
+
+    delay: float
+    stable: bool
+    delay_margin: float
+    delay_margin_frequency: float | None
+    gain_crossover_frequencies: tuple[float, ...]
+    phase_margins_deg: tuple[float, ...]
+    phase_crossover_frequencies: tuple[float, ...]
+    gain_margins: tuple[float, ...]
+    gain_margins_db: tuple[float, ...]
+    stability_margin: float
+
+    def to_dict(self) -> dict:
+        return {
+            "delay": self.delay,
+            "stable": self.stable,
+            "delay_margin": self.delay_margin,
+            "delay_margin_frequency": self.delay_margin_frequency,
+            "gain_crossover_frequencies": list(self.gain_crossover_frequencies),
+            "phase_margins_deg": list(self.phase_margins_deg),
+            "phase_crossover_frequencies": list(self.phase_crossover_frequencies),
+            "gain_margins": list(self.gain_margins),
+            "gain_margins_db": list(self.gain_margins_db),
+            "stability_margin": self.stability_margin,
+        }
+
+
+def _refine_root(f, lo: float, hi: float) -> float:
+    return sopt.brentq(f, lo, hi, xtol=1e-15 * hi, rtol=4 * np.finfo(float).eps)
+
+
+def _phase_crossovers_no_delay(loop: Loop) -> np.ndarray:
+    """``w >= 0`` with ``L(jw)`` real and negative: imaginary-axis zeros of ``L(s) - L(-s)``.
+
+    ``L(s) - L(-s)`` has the realization ``(diag(A, -A), [B; B], [C, C], 0)``
+    (built in normalized frequency); its imaginary zeros are the real-axis
+    crossings of the Nyquist curve, refined on ``Im L(jw) / |L(jw)|``.
+    """
+    import control
+
+    w0 = loop.characteristic_frequency
+    wl = loop.frequency_scale[0] / w0
+    n = loop.order
+    out: list[float] = []
+    L0 = loop.freqresp(0.0)[()]
+    if np.isfinite(L0) and L0.real < 0 and L0.imag == 0.0:
+        out.append(0.0)
+    if n == 0:
+        return np.array(out)
+
+    def f(w):
+        v = loop.freqresp(w)[()]
+        return float(v.imag / abs(v))
+
+    A = loop.A / w0
+    B = loop.B / w0
+    A2 = np.block([[A, np.zeros((n, n))], [np.zeros((n, n)), -A]])
+    sys2 = control.StateSpace(A2, np.concatenate([B, B]).reshape(-1, 1),
+                              np.concatenate([loop.C, loop.C]).reshape(1, -1), 0.0)
+    _, zeros, _ = ss_zpk(sys2)
+    cand = sorted(w0 * abs(z.imag) for z in zeros
+                  if abs(z.real) <= 1e-6 * max(abs(z), wl) and z.imag > 0)
+    for w in cand:
+        got = None
+        for rel in (1e-10, 1e-8, 1e-6, 1e-4, 1e-3):
+            lo, hi = w * (1 - rel), w * (1 + rel)
+            if f(lo) * f(hi) < 0:
+                got = _refine_root(f, lo, hi)
+                break
+        if got is None:
+            continue
+        if loop.freqresp(got)[()].real < 0 and not any(abs(got - o) <= 1e-9 * got for o in out):
+            out.append(got)
+    # safety net, as for the level crossings: sign changes on a dense grid
+    grid = loop.frequency_grid(400)
+    vals = np.array([f(w) for w in grid])
+    for i in np.flatnonzero(np.sign(vals[:-1]) * np.sign(vals[1:]) < 0):
+        w = _refine_root(f, grid[i], grid[i + 1])
+        if loop.freqresp(w)[()].real < 0 and not any(abs(w - o) <= 1e-7 * w for o in out):
+            out.append(w)
+    return np.array(sorted(out))
+
+
+def _unwrapped_phase(loop: Loop, w: np.ndarray, theta: float) -> np.ndarray:
+    """Continuous phase of ``L(jw) e^{-jw theta}``, factor by factor (no wrapping)."""
+    s = 1j * np.asarray(w, dtype=float)
+    ph = np.full(s.shape, float(np.angle(loop.gain)))
+    for z in loop.zeros:
+        ph += np.angle(s - z)
+    for p in loop.poles:
+        ph -= np.angle(s - p)
+    return ph - np.asarray(w, dtype=float) * theta
+
+
+def _phase_crossovers_delay(loop: Loop, theta: float) -> np.ndarray:
+    """Phase crossovers of ``L e^{-s theta}`` up to where ``|L|`` falls below the floor.
+
+    The phase is continuous in ``w``; it is sampled until no step turns it by
+    more than ``pi/16`` and every odd multiple of ``pi`` it passes is solved for
+    by bracketing root finding.
+    """
+    floor = max(GAIN_MARGIN_FLOOR, 2.0 * abs(loop.d))
+    wf = loop.level_crossings(floor)
+    if wf.size == 0:
+        return np.zeros(0)
+    w_end = float(wf.max())
+    wl, wh = loop.frequency_scale
+    step = (math.pi / 16) / theta
+    grid = np.union1d(loop.frequency_grid(200), np.linspace(0.0, w_end, int(min(w_end / step, 2e6)) + 2))
+    grid = grid[grid <= w_end]
+    for _ in range(30):
+        ph = _unwrapped_phase(loop, grid, theta)
+        bad = np.flatnonzero(np.abs(np.diff(ph)) > math.pi / 16)
+        if bad.size == 0:
+            break
+        grid = np.union1d(grid, 0.5 * (grid[bad] + grid[bad + 1]))
+    ph = _unwrapped_phase(loop, grid, theta)
+    out: list[float] = []
+    for i in range(len(grid) - 1):
+        a, b = ph[i], ph[i + 1]
+        lo_k = math.ceil((min(a, b) - math.pi) / TWO_PI)
+        hi_k = math.floor((max(a, b) - math.pi) / TWO_PI)
+        for k in range(lo_k, hi_k + 1):
+            target = math.pi + TWO_PI * k
+            if a == target:
+                w = float(grid[i])
+            elif (a - target) * (b - target) < 0:
+                w = sopt.brentq(lambda x: float(_unwrapped_phase(loop, np.array([x]), theta)[0]) - target,
+                                grid[i], grid[i + 1], xtol=1e-15 * grid[i + 1], rtol=4 * np.finfo(float).eps)
+            else:
+                continue
+            if not out or abs(w - out[-1]) > 1e-12 * max(w, wl):
+                out.append(w)
+    return np.array(out)
+
+
+def margins(L: SystemLike, delay: float = 0.0) -> LoopMargins:
+    """Every classical margin of ``L(s) e^{-s theta}`` and the exact delay margin.
+
+    Parameters
+    ----------
+    L : SystemLike
+        Open loop ``P C``, proper with ``|L(inf)| < 1``.
+    delay : float
+        Delay ``theta >= 0`` the loop carries (s).
+
+    Returns
+    -------
+    LoopMargins
+        Gain crossovers (exact, Hamiltonian), the phase margin at each, phase
+        crossovers with the gain margin at each, the stability margin
+        ``1 / ||S||_inf`` and the delay margin.  Without delay the phase
+        crossovers are exact (imaginary zeros of ``L(s) - L(-s)``); with a
+        delay there are infinitely many, and those where ``|L(jw)|`` is
+        below ``max(GAIN_MARGIN_FLOOR, 2 |L(inf)|)`` (gain margins above
+        ``1 / GAIN_MARGIN_FLOOR`` = 1000, 60 dB) are not listed.
+
+    Raises
+    ------
+    InvalidSystemError
+        For an invalid loop or delay.
+    """
+    theta = nonnegative(delay, "delay")
+    loop = as_loop(L)
+    dm = delay_margin(loop, theta)
+    wc = loop.level_crossings(1.0)
+    wc = wc[wc > 0]
+    Lc = loop.freqresp(wc) * np.exp(-1j * wc * theta)
+    pm = np.remainder(np.angle(Lc, deg=True), 360.0) - 180.0
+    wpc = _phase_crossovers_no_delay(loop) if theta == 0.0 else _phase_crossovers_delay(loop, theta)
+    with np.errstate(divide="ignore"):
+        gm = 1.0 / np.abs(loop.freqresp(wpc)) if wpc.size else np.zeros(0)
+        gm_db = 20.0 * np.log10(gm) if wpc.size else np.zeros(0)
+    ps = peak_sensitivity(loop, theta)
+    return LoopMargins(
+        delay=theta,
+        stable=bool(ps.stable),
+        delay_margin=float(dm.margin),
+        delay_margin_frequency=dm.critical_frequency,
+        gain_crossover_frequencies=tuple(float(w) for w in wc),
+        phase_margins_deg=tuple(float(p) for p in pm),
+        phase_crossover_frequencies=tuple(float(w) for w in wpc),
+        gain_margins=tuple(float(g) for g in gm),
+        gain_margins_db=tuple(float(g) for g in gm_db),
+        stability_margin=float(1.0 / ps.peak) if ps.stable else 0.0,
+    )
+
+
+# ----------------------------------------------------------------------------
+# closed-loop norms of P and C
+# ----------------------------------------------------------------------------
+
+@dataclass(frozen=True, kw_only=True)
+class LoopNorms:
+    """H-infinity norms of the closed loop ``e = S r``, ``y = T r``, ``u = K S r`` (zero delay).
+
+    Attributes
+    ----------
+    sensitivity : float
+        ``||S||_inf`` with ``S = 1 / (1 + P C)`` (``inf`` when the loop is unstable).
+    complementary_sensitivity : float
+        ``||T||_inf`` with ``T = P C / (1 + P C)``.
+    control_sensitivity : float
+        ``||K S||_inf = ||C / (1 + P C)||_inf``.
+    controller : float
+        ``||C||_inf`` (``inf`` for a controller with poles in the closed right half plane).
+    controller_high_frequency_gain : float
+        ``|C(inf)|``.
+    controller_pole_magnitude : float
+        Largest ``|p|`` over the poles of ``C`` (``0`` for a static gain).
+    stable : bool
+        Whether the closed loop is stable.
+    frequencies : dict
+        Frequency (rad/s) of each peak, keyed like the attributes.
+    """
+
+    sensitivity: float
+    complementary_sensitivity: float
+    control_sensitivity: float
+    controller: float
+    controller_high_frequency_gain: float
+    controller_pole_magnitude: float
+    stable: bool
+    frequencies: dict
+
+    def to_dict(self) -> dict:
+        return {
+            "sensitivity": self.sensitivity,
+            "complementary_sensitivity": self.complementary_sensitivity,
+            "control_sensitivity": self.control_sensitivity,
+            "controller": self.controller,
+            "controller_high_frequency_gain": self.controller_high_frequency_gain,
+            "controller_pole_magnitude": self.controller_pole_magnitude,
+            "stable": self.stable,
+            "frequencies": dict(self.frequencies),
+        }
+
+
+def _realization(sys) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """``(A, B, C, d)`` of a validated proper system (state space, zpk cascade or companion)."""
+    ss = sys.to_ss()
+    n = ss.nstates
+    return (np.asarray(ss.A, float).reshape(n, n), np.asarray(ss.B, float).reshape(n),
+            np.asarray(ss.C, float).reshape(n), float(np.asarray(ss.D, float)[0, 0]))
+
+
+def hinf_norm_stable(A: np.ndarray, B: np.ndarray, C: np.ndarray, d: float, magnitude, w0: float) -> tuple[float, float]:
+    """``(||G||_inf, peak frequency)`` of a stable SISO ``G = C (sI - A)^{-1} B + d``.
+
+    The Hamiltonian (BBBS) iteration runs on ``G(w0 s)``, so its tests are in
+    units of ``w0``; ``magnitude(w)`` evaluates ``|G(jw)|`` in rad/s (the
+    accurate form: factored or Hessenberg).  The caller has established
+    stability.
+    """
+    if A.shape[0] == 0:
+        return abs(d), math.inf
+    peak, w = _hinf_peak(A / w0, B / w0, C, d, _NormalizedMagnitude(magnitude, w0))
+    return float(peak), float(w * w0)
+
+
+def loop_norms(P: SystemLike, C: SystemLike) -> LoopNorms:
+    """Exact closed-loop and controller norms of the feedback loop of ``P`` and ``C`` at zero delay.
+
+    Parameters
+    ----------
+    P : SystemLike
+        Plant, proper.
+    C : SystemLike
+        Controller, proper.
+
+    Returns
+    -------
+    LoopNorms
+        ``||S||``, ``||T||``, ``||K S||`` and ``||C||`` by the Hamiltonian
+        method on realizations of the interconnection (no frequency grid),
+        ``|C(inf)|`` and the largest controller pole magnitude.  Closed-loop
+        norms are ``inf`` when the closed loop is unstable, ``||C||`` when
+        ``C`` has poles in the closed right half plane.
+
+    Raises
+    ------
+    InvalidSystemError
+        For invalid systems, or a loop with ``|P(inf) C(inf)| >= 1``.
+    """
+    from .lti import as_rational, series
+
+    Pr = as_rational(P, "plant")
+    Cr = as_rational(C, "controller")
+    loop = as_loop(series(Pr, Cr))
+    w0 = loop.characteristic_frequency
+    c_poles = Cr.poles()
+    c_pole_mag = float(np.max(np.abs(c_poles))) if c_poles.size else 0.0
+    c_inf = abs(Cr.high_frequency_gain)
+    freqs: dict = {}
+    # ||C||: its own characteristic frequency (a controller without poles is a gain)
+    if c_poles.size == 0:
+        c_norm, freqs["controller"] = abs(Cr.high_frequency_gain), math.inf
+    else:
+        mags = np.abs(np.concatenate([c_poles, Cr.zeros()]))
+        mags = mags[mags > 1e-12 * mags.max()] if mags.size and mags.max() > 0 else mags
+        wc0 = math.sqrt(mags.min() * mags.max()) if mags.size else w0
+        floor = mags.min() if mags.size else wc0
+        if np.any(c_poles.real >= -1e-10 * np.maximum(np.abs(c_poles), floor)):
+            c_norm, freqs["controller"] = math.inf, math.nan
+        else:
+            c_norm, freqs["controller"] = hinf_norm_stable(*_realization(Cr), lambda w: np.abs(Cr.freqresp(w)), wc0)
+    stable = loop.unstable_count() == 0
+    if not stable:
+        return LoopNorms(sensitivity=math.inf, complementary_sensitivity=math.inf, control_sensitivity=math.inf,
+                         controller=c_norm, controller_high_frequency_gain=c_inf,
+                         controller_pole_magnitude=c_pole_mag, stable=False,
+                         frequencies={**freqs, "sensitivity": math.nan,
+                                      "complementary_sensitivity": math.nan, "control_sensitivity": math.nan})
+    As, Bs, Cs, ds = _sensitivity_realization(loop)
+    Lw = loop.freqresp
+    Sm = lambda w: np.abs(1.0 / (1.0 + Lw(w)))  # noqa: E731
+    Tm = lambda w: np.abs(Lw(w) / (1.0 + Lw(w)))  # noqa: E731
+    KSm = lambda w: np.abs(Cr.freqresp(w) / (1.0 + Lw(w)))  # noqa: E731
+    s_norm, freqs["sensitivity"] = hinf_norm_stable(As, Bs, Cs, ds, Sm, w0)
+    t_norm, freqs["complementary_sensitivity"] = hinf_norm_stable(As, Bs, -Cs, 1.0 - ds, Tm, w0)
+    # K S: u = C e with e the output of S; realized as the cascade S -> C
+    Ak, Bk, Ck, dk = _realization(Cr)
+    nk, ns = Ak.shape[0], As.shape[0]
+    A_ks = np.block([[As, np.zeros((ns, nk))], [np.outer(Bk, Cs), Ak]])
+    B_ks = np.concatenate([Bs, Bk * ds])
+    C_ks = np.concatenate([dk * Cs, Ck])
+    ks_norm, freqs["control_sensitivity"] = hinf_norm_stable(A_ks, B_ks, C_ks, dk * ds, KSm, w0)
+    return LoopNorms(sensitivity=s_norm, complementary_sensitivity=t_norm, control_sensitivity=ks_norm,
+                     controller=c_norm, controller_high_frequency_gain=c_inf,
+                     controller_pole_magnitude=c_pole_mag, stable=True, frequencies=freqs)
 
 
 # ----------------------------------------------------------------------------

@@ -28,7 +28,7 @@ import scipy.signal as ssig
 from .errors import InvalidSystemError
 from .lti import Rational, SystemLike, as_rational, ss_relative_degree, zpk_eval, zpk_realization
 
-__all__ = ["Loop", "as_loop"]
+__all__ = ["Loop", "as_loop", "ss_zpk"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -269,7 +269,7 @@ def _balanced_realization(r: Rational):
     return A, B, C, d
 
 
-def _ss_zpk(sys) -> tuple[np.ndarray, np.ndarray, float]:
+def ss_zpk(sys) -> tuple[np.ndarray, np.ndarray, float]:
     """Poles, invariant zeros and gain of a SISO state-space model, without forming coefficients.
 
     The number of finite zeros is ``n - r`` with ``r`` the structural relative
@@ -337,7 +337,7 @@ def as_loop(L: SystemLike, name: str = "loop") -> Loop:
         zeros = zeros.copy()
         d = r.high_frequency_gain
     elif r.ss is not None:
-        poles, zeros, gain = _ss_zpk(control.StateSpace(A, B.reshape(-1, 1), C.reshape(1, -1), dd))
+        poles, zeros, gain = ss_zpk(control.StateSpace(A, B.reshape(-1, 1), C.reshape(1, -1), dd))
     else:
         poles = np.roots(r.den) if len(r.den) > 1 else np.zeros(0, complex)
         zeros = r.zeros()
