@@ -61,15 +61,7 @@ class Loop:
         poles or zeros (a constant, or integrators only) gets the frequency
         where ``|L| = 1`` or, failing that, ``1``.
         """
-        mags = np.abs(np.concatenate([self.poles, self.zeros]))
-        if mags.size:
-            mags = mags[mags > 1e-12 * mags.max()]
-        if mags.size == 0:
-            # k / s^m: |L(jw)| = 1 at w = |k|^(1/m)
-            m = self.poles.size - self.zeros.size
-            w = abs(self.gain) ** (1.0 / m) if m > 0 and self.gain != 0.0 else 1.0
-            return w, w
-        return float(mags.min()), float(mags.max())
+        return _frequency_scale(self.poles, self.zeros, self.gain)
 
     @cached_property
     def characteristic_frequency(self) -> float:
@@ -244,9 +236,29 @@ class Loop:
         return int(np.sum(self.poles.real > 1e-12 * np.maximum(np.abs(self.poles), floor)))
 
 
+def _frequency_scale(poles: np.ndarray, zeros: np.ndarray, gain: float) -> tuple[float, float]:
+    """Smallest and largest pole/zero magnitude that is nonzero relative to the largest one."""
+    mags = np.abs(np.concatenate([poles, zeros]))
+    if mags.size:
+        mags = mags[mags > 1e-12 * mags.max()]
+    if mags.size == 0:
+        # k / s^m: |L(jw)| = 1 at w = |k|^(1/m)
+        m = poles.size - zeros.size
+        w = abs(gain) ** (1.0 / m) if m > 0 and gain != 0.0 else 1.0
+        return w, w
+    return float(mags.min()), float(mags.max())
+
+
 def _balanced_realization(r: Rational):
     if r.zpk is not None:
-        A, B, C, d = zpk_realization(*r.zpk)
+        # realize L(w0 s) from the normalized factors and scale back (A = w0 An, B = w0 Bn):
+        # the solvers' normalized realization (A / w0, B / w0) is then the same, to rounding,
+        # whatever the time unit of the loop
+        z, p, k = r.zpk
+        wl, wh = _frequency_scale(p, z, k)
+        w0 = math.sqrt(wl * wh)
+        An, Bn, C, d = zpk_realization(z / w0, p / w0, k * w0 ** (len(z) - len(p)))
+        A, B = w0 * An, w0 * Bn
     elif r.ss is not None:
         A = np.asarray(r.ss.A, dtype=float)
         B = np.asarray(r.ss.B, dtype=float)[:, 0]
