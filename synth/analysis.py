@@ -40,7 +40,7 @@ import scipy.optimize as sopt
 
 from .checks import nonnegative
 from .errors import InvalidSystemError, SolverError
-from .loop import Loop, as_loop, ss_zpk
+from .loop import Loop, as_loop
 from .lti import SystemLike
 
 __all__ = [
@@ -649,55 +649,9 @@ def _refine_root(f, lo: float, hi: float) -> float:
 
 
 def _phase_crossovers_no_delay(loop: Loop) -> np.ndarray:
-    """``w >= 0`` with ``L(jw)`` real and negative: imaginary-axis zeros of ``L(s) - L(-s)``.
-
-    ``L(s) - L(-s)`` has the realization ``(diag(A, -A), [B; B], [C, C], 0)``
-    (built in normalized frequency); its imaginary zeros are the real-axis
-    crossings of the Nyquist curve, refined on ``Im L(jw) / |L(jw)|``.
-    """
-    import control
-
-    w0 = loop.characteristic_frequency
-    wl = loop.frequency_scale[0] / w0
-    n = loop.order
-    out: list[float] = []
-    L0 = loop.freqresp(0.0)[()]
-    if np.isfinite(L0) and L0.real < 0 and L0.imag == 0.0:
-        out.append(0.0)
-    if n == 0:
-        return np.array(out)
-
-    def f(w):
-        v = loop.freqresp(w)[()]
-        return float(v.imag / abs(v))
-
-    A = loop.A / w0
-    B = loop.B / w0
-    A2 = np.block([[A, np.zeros((n, n))], [np.zeros((n, n)), -A]])
-    sys2 = control.StateSpace(A2, np.concatenate([B, B]).reshape(-1, 1),
-                              np.concatenate([loop.C, loop.C]).reshape(1, -1), 0.0)
-    _, zeros, _ = ss_zpk(sys2)
-    cand = sorted(w0 * abs(z.imag) for z in zeros
-                  if abs(z.real) <= 1e-6 * max(abs(z), wl) and z.imag > 0)
-    for w in cand:
-        got = None
-        for rel in (1e-10, 1e-8, 1e-6, 1e-4, 1e-3):
-            lo, hi = w * (1 - rel), w * (1 + rel)
-            if f(lo) * f(hi) < 0:
-                got = _refine_root(f, lo, hi)
-                break
-        if got is None:
-            continue
-        if loop.freqresp(got)[()].real < 0 and not any(abs(got - o) <= 1e-9 * got for o in out):
-            out.append(got)
-    # safety net, as for the level crossings: sign changes on a dense grid
-    grid = loop.frequency_grid(400)
-    vals = np.array([f(w) for w in grid])
-    for i in np.flatnonzero(np.sign(vals[:-1]) * np.sign(vals[1:]) < 0):
-        w = _refine_root(f, grid[i], grid[i + 1])
-        if loop.freqresp(w)[()].real < 0 and not any(abs(w - o) <= 1e-7 * w for o in out):
-            out.append(w)
-    return np.array(sorted(out))
+    """``w >= 0`` with ``L(jw)`` real and negative (from :meth:`Loop.real_axis_crossings`)."""
+    w = loop.real_axis_crossings()
+    return w[loop.freqresp(w).real < 0] if w.size else w
 
 
 def _unwrapped_phase(loop: Loop, w: np.ndarray, theta: float) -> np.ndarray:

@@ -222,13 +222,106 @@ class Loop:
     def unstable_count(self) -> int:
         """Closed-loop poles at zero delay in the closed right half plane.
 
-        A pole counts as on the axis when its real part is within ``1e-10`` of
-        its own magnitude (or of the loop's lowest pole/zero frequency, for
-        poles at the origin): a relative test, the same in every time unit.
+        Decided by the Nyquist criterion counted exactly, ``Z = P - N``: ``P``
+        the open-loop right-half-plane poles, ``N`` the encirclements of
+        ``-1`` summed over the exact real-axis crossings of ``L(jw)`` left of
+        ``-1`` (:meth:`real_axis_crossings`).  It depends only on the factored
+        evaluation of ``L``, which stays accurate where the eigenvalues of a
+        closed-loop state matrix do not (clustered or repeated poles at high
+        order).  When ``L`` has poles on or next to the imaginary axis, or the
+        curve passes through ``-1``, the eigenvalues of the closed-loop state
+        matrix decide, with a pole counted as on the axis when its real part is
+        within ``1e-10`` of its magnitude (or of the lowest pole/zero frequency).
         """
-        p = self.closed_loop_poles()
-        floor = self.frequency_scale[0]
-        return int(np.sum(p.real >= -1e-10 * np.maximum(np.abs(p), floor)))
+        key = ("unstable_count",)
+        if key not in self._cache:
+            n = self._nyquist_count()
+            if n is None:
+                p = self.closed_loop_poles()
+                floor = self.frequency_scale[0]
+                n = int(np.sum(p.real >= -1e-10 * np.maximum(np.abs(p), floor)))
+            self._cache[key] = n
+        return self._cache[key]
+
+    def _nyquist_count(self) -> int | None:
+        wl = self.frequency_scale[0]
+        if self.order == 0 or np.any(np.abs(self.poles.real) <= 1e-8 * np.maximum(np.abs(self.poles), wl)):
+            return None
+        enc = 0  # counterclockwise encirclements of -1 over w in (-inf, inf)
+        for w in self.real_axis_crossings():
+            v = self.freqresp(w)[()]
+            if not v.real < -1.0:
+                if abs(v.real + 1.0) <= 1e-9:
+                    return None  # through -1: a closed-loop pole on the axis
+                continue
+            dv = complex(self.log_derivative(w)[0]) * v  # d L(jw) / dw
+            if dv.imag == 0.0:
+                return None  # tangent to the real axis: not a crossing we can sign
+            sign = 1 if dv.imag < 0 else -1
+            enc += sign if w == 0.0 else 2 * sign  # w and -w cross alike (conjugate symmetry)
+        z = self.open_loop_unstable_count() - enc
+        return z if z >= 0 else None
+
+    def real_axis_crossings(self) -> np.ndarray:
+        """Every ``w >= 0`` where ``L(jw)`` is real (finite), sorted.
+
+        Candidates are the imaginary-axis zeros of ``L(s) - L(-s)``, whose
+        realization ``(diag(A, -A), [B; B], [C, C], 0)`` is built in normalized
+        frequency; each is refined on ``Im L(jw) / |L(jw)|`` by bracketing,
+        and sign changes on a dense grid are added (as for the level
+        crossings).  Memoized.
+        """
+        key = ("real_axis_crossings",)
+        if key not in self._cache:
+            self._cache[key] = self._real_axis_crossings()
+        return self._cache[key].copy()
+
+    def _real_axis_crossings(self) -> np.ndarray:
+        out: list[float] = []
+        if self.gain == 0.0:
+            return np.zeros(0)
+        L0 = self.freqresp(0.0)[()]
+        if np.isfinite(L0) and L0.imag == 0.0:
+            out.append(0.0)
+        n = self.order
+        if n == 0:
+            return np.array(out)
+        w0 = self.characteristic_frequency
+        wl = self.frequency_scale[0] / w0
+
+        def f(w):
+            v = self.freqresp(w)[()]
+            return float(v.imag / abs(v))
+
+        A = self.A / w0
+        B = self.B / w0
+        A2 = np.block([[A, np.zeros((n, n))], [np.zeros((n, n)), -A]])
+        sys2 = control.StateSpace(A2, np.concatenate([B, B]).reshape(-1, 1),
+                                  np.concatenate([self.C, self.C]).reshape(1, -1), 0.0)
+        _, zeros, _ = ss_zpk(sys2)
+        cand = sorted(w0 * abs(z.imag) for z in zeros
+                      if abs(z.real) <= 1e-6 * max(abs(z), wl) and z.imag > 0)
+
+        def bracket(lo, hi):
+            return sopt.brentq(f, lo, hi, xtol=1e-15 * hi, rtol=4 * np.finfo(float).eps)
+
+        for w in cand:
+            for rel in (1e-10, 1e-8, 1e-6, 1e-4, 1e-3):
+                lo, hi = w * (1 - rel), w * (1 + rel)
+                if f(lo) * f(hi) < 0:
+                    got = bracket(lo, hi)
+                    if not any(abs(got - o) <= 1e-9 * got for o in out):
+                        out.append(got)
+                    break
+        grid = self.frequency_grid(400)
+        Lg = self.freqresp(grid)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            vals = Lg.imag / np.abs(Lg)
+        for i in np.flatnonzero(np.sign(vals[:-1]) * np.sign(vals[1:]) < 0):
+            got = bracket(grid[i], grid[i + 1])
+            if not any(abs(got - o) <= 1e-7 * got for o in out):
+                out.append(got)
+        return np.array(sorted(out))
 
     def open_loop_unstable_count(self) -> int:
         """Poles of ``L`` in the open right half plane (relative test, as :meth:`unstable_count`)."""
