@@ -570,9 +570,9 @@ def peak_sensitivity(L: SystemLike, delay: float = 0.0) -> PeakSensitivity:
         if loop.unstable_count() > 0:
             return PeakSensitivity(math.inf, math.nan, 0.0, False, "hamiltonian")
         A, B, C, D = _sensitivity_realization(loop)
-        w0 = loop.characteristic_frequency
-        peak, w = _hinf_peak(A / w0, B / w0, C, D, _NormalizedMagnitude(loop.sensitivity, w0))
-        return PeakSensitivity(peak, w * w0, 0.0, True, "hamiltonian")
+        peak, w = hinf_norm_stable(A, B, C, D, loop.sensitivity, loop.characteristic_frequency,
+                                   grid=loop.frequency_grid(100, extra=loop.level_crossings(1.0)))
+        return PeakSensitivity(peak, w, 0.0, True, "hamiltonian")
     if not stability_intervals(loop, h).is_stable(h):
         return PeakSensitivity(math.inf, math.nan, h, False, "refined-search")
     peak, w = _delayed_peak(loop, h)
@@ -817,18 +817,67 @@ def _realization(sys) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
             np.asarray(ss.C, float).reshape(n), float(np.asarray(ss.D, float)[0, 0]))
 
 
-def hinf_norm_stable(A: np.ndarray, B: np.ndarray, C: np.ndarray, d: float, magnitude, w0: float) -> tuple[float, float]:
+def hinf_norm_stable(A: np.ndarray, B: np.ndarray, C: np.ndarray, d: float, magnitude, w0: float,
+                     grid: np.ndarray | None = None) -> tuple[float, float]:
     """``(||G||_inf, peak frequency)`` of a stable SISO ``G = C (sI - A)^{-1} B + d``.
 
-    The Hamiltonian (BBBS) iteration runs on ``G(w0 s)``, so its tests are in
-    units of ``w0``; ``magnitude(w)`` evaluates ``|G(jw)|`` in rad/s (the
-    accurate form: factored or Hessenberg).  The caller has established
-    stability.
+    Parameters
+    ----------
+    A, B, C, d : numpy.ndarray, numpy.ndarray, numpy.ndarray, float
+        A realization of ``G`` (``B`` and ``C`` as vectors); the caller has
+        established that ``G`` is stable.
+    magnitude : callable
+        ``|G(jw)|`` at an array of frequencies in rad/s, in its accurate form
+        (factored or Hessenberg evaluation).
+    w0 : float
+        Characteristic frequency: the Hamiltonian (BBBS) iteration runs on
+        ``G(w0 s)``, so its eigenvalue tests are in units of ``w0``.
+    grid : numpy.ndarray, optional
+        Frequencies (rad/s) of a safety net: the local maxima of ``|G|`` on it
+        are refined too, for realizations whose Hamiltonian eigenvalues are
+        ill-conditioned (repeated poles at high order).
+
+    Returns
+    -------
+    tuple of float
+        The peak value and its frequency (``inf`` for a supremum at infinity).
     """
     if A.shape[0] == 0:
         return abs(d), math.inf
     peak, w = _hinf_peak(A / w0, B / w0, C, d, _NormalizedMagnitude(magnitude, w0))
-    return float(peak), float(w * w0)
+    peak, w = _polish_peak(magnitude, float(peak), float(w * w0))
+    if grid is not None and len(grid) > 2:
+        vals = magnitude(np.asarray(grid, dtype=float))
+        inner = np.flatnonzero((vals[1:-1] >= vals[:-2]) & (vals[1:-1] >= vals[2:])) + 1
+        for i in sorted(inner, key=lambda i: -vals[i])[:8]:
+            if vals[i] <= peak * (1 - 1e-3):
+                break
+            res = sopt.minimize_scalar(lambda x: -float(magnitude(np.array([x]))[0]),
+                                       bounds=(grid[i - 1], grid[i + 1]), method="bounded",
+                                       options={"xatol": 1e-15 * grid[i + 1]})
+            p2, w2 = _polish_peak(magnitude, float(-res.fun), float(res.x))
+            if p2 > peak:
+                peak, w = p2, w2
+    return peak, w
+
+
+def _polish_peak(magnitude, peak: float, w: float) -> tuple[float, float]:
+    """Maximize ``magnitude`` in nested brackets around ``w`` (sharp resonances need tight ones).
+
+    The peak frequency of a lightly damped closed loop is known from the
+    Hamiltonian iteration to a few digits only; the value then lies below the
+    true peak by ``(error / width)^2``.  Bounded Brent searches on brackets of
+    relative size 1e-3, 1e-5 and 1e-7 recover it to rounding.
+    """
+    if not (math.isfinite(w) and w > 0):
+        return peak, w
+    for rel in (1e-3, 1e-5, 1e-7):
+        lo, hi = w * (1 - rel), w * (1 + rel)
+        res = sopt.minimize_scalar(lambda x: -float(magnitude(np.array([x]))[0]), bounds=(lo, hi),
+                                   method="bounded", options={"xatol": 1e-15 * w})
+        if -res.fun > peak:
+            peak, w = float(-res.fun), float(res.x)
+    return peak, w
 
 
 def loop_norms(P: SystemLike, C: SystemLike) -> LoopNorms:
@@ -889,15 +938,16 @@ def loop_norms(P: SystemLike, C: SystemLike) -> LoopNorms:
     Sm = lambda w: np.abs(1.0 / (1.0 + Lw(w)))  # noqa: E731
     Tm = lambda w: np.abs(Lw(w) / (1.0 + Lw(w)))  # noqa: E731
     KSm = lambda w: np.abs(Cr.freqresp(w) / (1.0 + Lw(w)))  # noqa: E731
-    s_norm, freqs["sensitivity"] = hinf_norm_stable(As, Bs, Cs, ds, Sm, w0)
-    t_norm, freqs["complementary_sensitivity"] = hinf_norm_stable(As, Bs, -Cs, 1.0 - ds, Tm, w0)
+    grid = loop.frequency_grid(100, extra=loop.level_crossings(1.0))
+    s_norm, freqs["sensitivity"] = hinf_norm_stable(As, Bs, Cs, ds, Sm, w0, grid)
+    t_norm, freqs["complementary_sensitivity"] = hinf_norm_stable(As, Bs, -Cs, 1.0 - ds, Tm, w0, grid)
     # K S: u = C e with e the output of S; realized as the cascade S -> C
     Ak, Bk, Ck, dk = _realization(Cr)
     nk, ns = Ak.shape[0], As.shape[0]
     A_ks = np.block([[As, np.zeros((ns, nk))], [np.outer(Bk, Cs), Ak]])
     B_ks = np.concatenate([Bs, Bk * ds])
     C_ks = np.concatenate([dk * Cs, Ck])
-    ks_norm, freqs["control_sensitivity"] = hinf_norm_stable(A_ks, B_ks, C_ks, dk * ds, KSm, w0)
+    ks_norm, freqs["control_sensitivity"] = hinf_norm_stable(A_ks, B_ks, C_ks, dk * ds, KSm, w0, grid)
     return LoopNorms(sensitivity=s_norm, complementary_sensitivity=t_norm, control_sensitivity=ks_norm,
                      controller=c_norm, controller_high_frequency_gain=c_inf,
                      controller_pole_magnitude=c_pole_mag, stable=True, frequencies=freqs)

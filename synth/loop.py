@@ -281,8 +281,8 @@ class Loop:
         if self.gain == 0.0:
             return np.zeros(0)
         L0 = self.freqresp(0.0)[()]
-        if np.isfinite(L0) and L0.imag == 0.0:
-            out.append(0.0)
+        if np.isfinite(L0):
+            out.append(0.0)  # L(0) of a real system is real (its computed imaginary part is round-off)
         n = self.order
         if n == 0:
             return np.array(out)
