@@ -310,3 +310,202 @@ def test_fast_crossover_does_not_enumerate_every_event():
     # the root count is still known in closed form anywhere in the horizon
     h = 0.5
     assert iv.unstable_count(h) == 2 * (math.floor((h - dm) / (2 * math.pi / w)) + 1)
+
+
+# --------------------------------------------------------------------------- scale, order, structure
+
+
+def test_scaled_fourth_order_loop_against_closed_form():
+    # 2e16 / (s + 1e4)^4 = 2 / (s'/1 + 1)^4 with s = 1e4 s': |L| = 1 at w'^2 = sqrt(2) - 1
+    wp = math.sqrt(math.sqrt(2.0) - 1.0)
+    dm = (math.pi - 4.0 * math.atan(wp)) / wp / 1e4
+    r = delay_margin(([2e16], [1.0, 4e4, 6e8, 4e12, 1e16]))
+    assert r.stable_at_zero and r.margin == pytest.approx(dm, rel=1e-12)
+    assert r.critical_frequency == pytest.approx(1e4 * wp, rel=1e-13)
+    from synth.lti import zpk
+    assert delay_margin(zpk([], [-1e4] * 4, 2e16)).margin == pytest.approx(dm, rel=1e-12)
+
+
+def test_cli_scaled_loop_prints_the_closed_form_margin():
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    wp = math.sqrt(math.sqrt(2.0) - 1.0)
+    dm = (math.pi - 4.0 * math.atan(wp)) / wp / 1e4
+    r = subprocess.run([sys.executable, "-m", "synth.cli", "margin", "--plant-num", "2e16", "--plant-den",
+                        "1,4e4,6e8,4e12,1e16", "--controller-num", "1", "--controller-den", "1", "--json"],
+                       capture_output=True, text=True, cwd=Path(__file__).resolve().parents[1], timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["delay_margin"] == pytest.approx(dm, rel=1e-12)
+
+
+@pytest.mark.parametrize("form", ["zpk", "coefficients"])
+def test_36th_order_loop_against_closed_form(form):
+    # K/(s+3)^36 with |L(0)| = 1.1: crossover (w^2 + 9)^18 = K, phase -36 atan(w/3); closed-loop
+    # roots -3 + K^(1/36) e^{j pi (2k+1)/36}, the rightmost at -3 + 3 * 1.1^(1/36) cos(pi/36) < 0
+    from synth.lti import zpk
+    K = 1.1 * 3.0 ** 36
+    w = 3.0 * math.sqrt(1.1 ** (1.0 / 18.0) - 1.0)
+    dm = (math.pi - 36.0 * math.atan(w / 3.0)) / w
+    assert -3.0 + 3.0 * 1.1 ** (1.0 / 36.0) * math.cos(math.pi / 36.0) < 0
+    L = zpk([], [-3.0] * 36, K) if form == "zpk" else ([K], np.poly([-3.0] * 36))
+    r = delay_margin(L)
+    assert r.stable_at_zero and r.unstable_poles_at_zero == 0
+    assert r.margin == pytest.approx(dm, rel=1e-9)
+    assert r.margin == pytest.approx(2.39, abs=0.01)
+
+
+def test_no_relative_trimming_of_coefficients():
+    from synth.lti import as_rational
+    # degree 40 with roots near 1e2: the leading coefficient is 1e-80 of the largest
+    den = np.poly(-np.linspace(50.0, 150.0, 40))
+    num = np.array([1e-3, 1.0])
+    r = as_rational((num, den / den[-1]))
+    assert r.order == 40 and r.relative_degree == 39
+    # only exact zeros are removed
+    assert as_rational(([0.0, 0.0, 1.0], [0.0, 1.0, 2.0])).order == 1
+
+
+def test_state_space_degrees_are_structural():
+    from synth.lti import as_rational
+    sys_ = control.ss(control.tf([1.0, 3.0], [1.0, 2e3, 1e6, 0.5]))
+    r = as_rational(sys_)
+    assert r.relative_degree == 2 and r.is_proper
+    assert as_rational(control.ss(control.tf([2.0, 1.0], [1.0, 1.0]))).relative_degree == 0
+
+
+def test_complex_coefficients_refused_unless_exactly_real():
+    from synth.lti import as_rational, zpk
+    with pytest.raises(InvalidSystemError, match="complex"):
+        as_rational((np.array([1.0 + 1e-9j]), np.array([1.0, 1.0])))
+    with pytest.raises(InvalidSystemError, match="complex"):
+        delay_margin((np.array([1.0]), np.array([1.0, 1.0 + 2j])))
+    r = as_rational((np.array([2.0 + 0j]), np.array([1.0 + 0j, 1.0 + 0j])))
+    assert r.num.dtype == float and r.num[0] == 2.0
+    with pytest.raises(InvalidSystemError, match="NaN"):
+        as_rational(([1.0], [1.0, float("inf")]))
+    with pytest.raises(InvalidSystemError, match="conjugate"):
+        zpk([], [-1.0 + 1.0j], 1.0)
+    with pytest.raises(InvalidSystemError):
+        zpk([], [-1.0, float("nan")], 1.0)
+
+
+def test_horizon_keyword_and_bounded_work(monkeypatch):
+    import synth.analysis as analysis
+
+    L = series(plant(), c3())
+    assert stability_intervals(L, horizon=0.2).horizon == 0.2
+    monkeypatch.setattr(analysis, "MAX_CROSSING_EVENTS", 500)
+    with pytest.raises(InvalidSystemError, match="500 crossing events") as exc:
+        stability_intervals(L, 1e8)
+    # the message names a horizon that fits the budget
+    suggested = float(str(exc.value).rsplit("at most ", 1)[1].split(" s")[0])
+    assert stability_intervals(L, 0.999 * suggested).horizon == pytest.approx(0.999 * suggested)
+
+
+# --------------------------------------------------------------------------- margins, loop norms
+
+MARGIN_LOOPS = {
+    "c3": lambda: series(plant(), c3()),
+    "co1": lambda: series(plant(), co1()),
+    "third_order": lambda: ([4.0], [1.0, 3.0, 3.0, 1.0]),
+    "lead": lambda: ([20.0, 10.0], np.polymul([1.0, 0.5], np.polymul([1.0, 5.0], [1.0, 20.0]))),
+}
+
+
+@pytest.mark.parametrize("name", sorted(MARGIN_LOOPS))
+def test_margins_against_python_control(name):
+    from synth.analysis import margins
+    from synth.lti import as_rational
+
+    L = MARGIN_LOOPS[name]()
+    r = as_rational(L)
+    gm, pm, sm, wpc, wgc, _ = control.stability_margins(control.tf(r.num, r.den), returnall=True)
+    m = margins(L)
+    np.testing.assert_allclose(m.gain_crossover_frequencies, np.sort(wgc), rtol=1e-8)
+    np.testing.assert_allclose(m.phase_margins_deg, np.asarray(pm)[np.argsort(wgc)], rtol=1e-8, atol=1e-8)
+    order = np.argsort(wpc)
+    np.testing.assert_allclose(m.phase_crossover_frequencies, np.asarray(wpc)[order], rtol=1e-8, atol=1e-12)
+    np.testing.assert_allclose(m.gain_margins, np.asarray(gm)[order], rtol=1e-8)
+    np.testing.assert_allclose(m.gain_margins_db, 20 * np.log10(np.asarray(gm)[order]), rtol=1e-8, atol=1e-9)
+    if m.stable:
+        assert m.stability_margin == pytest.approx(float(np.min(sm)), rel=1e-6)
+    assert m.delay_margin == delay_margin(L).margin
+
+
+def test_margins_with_delay_against_frequency_data():
+    import scipy.optimize as sopt
+    from synth.analysis import margins
+
+    num, den = [4.0], [1.0, 3.0, 3.0, 1.0]
+    theta = 0.3
+    m = margins((num, den), delay=theta)
+
+    def resp(w):
+        return np.polyval(num, 1j * w) / np.polyval(den, 1j * w) * np.exp(-1j * w * theta)
+    # second method: sign changes of Im and |L| - 1 on a dense linear grid, brentq on the exact response
+    w = np.linspace(1e-6, 20.0, 200001)
+    im = resp(w).imag
+    wpc = [sopt.brentq(lambda x: resp(x).imag, w[i], w[i + 1], xtol=1e-14)
+           for i in np.flatnonzero(np.sign(im[:-1]) != np.sign(im[1:]))]
+    wpc = [x for x in wpc if resp(x).real < 0 and abs(resp(x)) >= 1e-3]
+    mag = np.abs(resp(w)) - 1.0
+    wgc = [sopt.brentq(lambda x: abs(resp(x)) - 1.0, w[i], w[i + 1], xtol=1e-14)
+           for i in np.flatnonzero(np.sign(mag[:-1]) != np.sign(mag[1:]))]
+    assert len(m.gain_crossover_frequencies) == len(wgc) == 1
+    assert m.gain_crossover_frequencies[0] == pytest.approx(wgc[0], rel=1e-10)
+    pm = np.remainder(np.angle(resp(wgc[0]), deg=True), 360.0) - 180.0
+    assert m.phase_margins_deg[0] == pytest.approx(pm, abs=1e-8)
+    np.testing.assert_allclose(m.phase_crossover_frequencies, wpc, rtol=1e-10)
+    np.testing.assert_allclose(m.gain_margins, [1.0 / abs(resp(x)) for x in wpc], rtol=1e-9)
+    # the delay margin left: from the exact analysis with the delay added
+    assert m.delay_margin == pytest.approx(delay_margin((num, den)).margin - theta, rel=1e-12)
+
+
+def _grid_peak(f, lo, hi):
+    """Dense log grid plus bounded refinement at the best point: an independent peak search."""
+    import scipy.optimize as sopt
+
+    w = np.logspace(math.log10(lo), math.log10(hi), 200001)
+    v = f(w)
+    i = int(np.argmax(v))
+    res = sopt.minimize_scalar(lambda x: -f(np.array([x]))[0], bounds=(w[max(i - 1, 0)], w[min(i + 1, len(w) - 1)]),
+                               method="bounded", options={"xatol": 1e-14 * w[i]})
+    return max(float(v[i]), float(-res.fun))
+
+
+@pytest.mark.parametrize("which", ["c3", "co1"])
+def test_loop_norms_against_python_control_and_grid(which):
+    from synth.analysis import loop_norms
+    from synth.lti import as_rational
+
+    P = as_rational(plant())
+    C = as_rational(c3() if which == "c3" else co1())
+    n = loop_norms(P, C)
+    Pt, Ct = control.tf(P.num, P.den), control.tf(C.num, C.den)
+    S = control.feedback(1, Pt * Ct)
+    T = control.feedback(Pt * Ct, 1)
+    KS = control.feedback(Ct, Pt)
+    assert n.stable
+    assert n.sensitivity == pytest.approx(control.norm(S, "inf", tol=1e-12), rel=1e-8)
+    assert n.complementary_sensitivity == pytest.approx(control.norm(T, "inf", tol=1e-12), rel=1e-8)
+
+    def mag(sys):
+        return lambda w: np.abs(sys(1j * w))
+    for value, sys_ in ((n.sensitivity, S), (n.complementary_sensitivity, T), (n.control_sensitivity, KS),
+                        (n.controller, Ct)):
+        grid = _grid_peak(mag(sys_), 1e-3, 1e7)
+        assert value >= grid * (1 - 1e-9)
+        assert value == pytest.approx(max(grid, abs(sys_(1j * 1e9))), rel=1e-6)
+    assert n.controller_high_frequency_gain == pytest.approx(abs(C.num[0] / C.den[0]) if len(C.num) == len(C.den) else 0.0)
+    assert n.controller_pole_magnitude == pytest.approx(float(np.max(np.abs(np.roots(C.den)))), rel=1e-9)
+
+
+def test_loop_norms_of_an_unstable_loop_are_infinite():
+    from synth.analysis import loop_norms
+
+    n = loop_norms(([1.0], [1.0, -1.0]), ([0.5], [1.0]))
+    assert not n.stable and math.isinf(n.sensitivity) and math.isinf(n.control_sensitivity)
+    assert n.controller == 0.5 and n.controller_pole_magnitude == 0.0
