@@ -170,7 +170,8 @@ class Loop:
         # A cheap safety net: sign changes of g on a dense grid that the
         # eigenvalues missed (never seen in tests, but the cost is small).
         grid = self.frequency_grid(400)
-        vals = np.log(np.abs(self.freqresp(grid))) - logl
+        with np.errstate(divide="ignore"):  # |L| may underflow to 0 far above the band
+            vals = np.log(np.abs(self.freqresp(grid))) - logl
         for i in np.flatnonzero(np.sign(vals[:-1]) * np.sign(vals[1:]) < 0):
             w = sopt.brentq(g, grid[i], grid[i + 1], xtol=1e-15, rtol=4 * np.finfo(float).eps)
             if not any(abs(w - o) <= 1e-7 * max(w, wl * w0) for o in out):
