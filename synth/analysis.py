@@ -21,6 +21,11 @@ Balakrishnan, Bruinsma and Steinbuch; with a delay, ``S_h`` is irrational and
 its peak is found by a frequency search with local refinement, after the exact
 stability test has established that ``S_h`` is stable at all.
 
+Every solver works in normalized frequency (the loop's characteristic frequency
+``sqrt(w_low w_high)``), so no test or tolerance depends on the time unit.
+:func:`margins` gives the classical figures (allmargin's vocabulary) beside the
+exact delay margin, :func:`loop_norms` the closed-loop and controller norms.
+
 References
 ----------
 K. L. Cooke and P. van den Driessche, "On zeroes of some transcendental
@@ -642,10 +647,6 @@ class LoopMargins:
             "gain_margins_db": list(self.gain_margins_db),
             "stability_margin": self.stability_margin,
         }
-
-
-def _refine_root(f, lo: float, hi: float) -> float:
-    return sopt.brentq(f, lo, hi, xtol=1e-15 * hi, rtol=4 * np.finfo(float).eps)
 
 
 def _phase_crossovers_no_delay(loop: Loop) -> np.ndarray:

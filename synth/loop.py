@@ -6,8 +6,10 @@ of ``L``; it evaluates ``L(jw)`` and ``dL/dw`` and finds every frequency where
 Hamiltonian matrix (Boyd, Balakrishnan and Kabamba 1989), refined to machine
 precision by bracketing root finding on ``log|L(jw)| - log(level)``.
 
-The realization comes from the coefficients as given (controllable canonical
-form, diagonally balanced) and is never minimized: a common factor of the
+The realization comes from the system as given (a zpk system: a cascade of
+first/second-order sections of its frequency-normalized factors; coefficients:
+controllable canonical form; state space: as is), diagonally balanced, and is
+never minimized: a common factor of the
 numerator and denominator stays a root of ``den + num e^{-hs}`` for every
 delay, which is what internal stability of the interconnection requires.
 """

@@ -260,13 +260,13 @@ def zpk_realization(zeros: np.ndarray, poles: np.ndarray, gain: float):
     A = np.zeros((n, n))
     B = np.zeros(n)
     C = np.zeros(n)
-    d = float(gain)
     if n == 0:
-        return A, B, C, d
+        return A, B, C, float(gain)
     m = len(den_s)
     g = abs(gain) ** (1.0 / m) if gain != 0.0 else 0.0
     pos = 0
     first = True
+    d_prev = 1.0  # feedthrough of the sections chained so far
     for den, nums in zip(den_s, slots):
         num = np.array([1.0])
         for ns in nums:
@@ -289,7 +289,7 @@ def zpk_realization(zeros: np.ndarray, poles: np.ndarray, gain: float):
         else:
             B[sl] = b
         C[sl] = c
-        d_prev = dd * (d_prev if pos else 1.0)
+        d_prev = dd * d_prev
         pos += q
     return A, B, C, float(d_prev)
 
