@@ -324,6 +324,19 @@ def test_scaled_fourth_order_loop_against_closed_form():
     assert r.critical_frequency == pytest.approx(1e4 * wp, rel=1e-13)
     from synth.lti import zpk
     assert delay_margin(zpk([], [-1e4] * 4, 2e16)).margin == pytest.approx(dm, rel=1e-12)
+    ss = control.ss(control.tf([2e16], [1.0, 4e4, 6e8, 4e12, 1e16]))
+    assert delay_margin(ss).margin == pytest.approx(dm, rel=1e-9)
+
+
+def test_proper_loop_with_tiny_leading_coefficients_stays_proper():
+    # L = 0.1 (s/1e8)^2 / (s/1e8 + 1)^2: both leading coefficients are 1e-16 of the largest
+    from synth.loop import as_loop
+    L = ([1e-17, 0.0, 0.0], [1e-16, 2e-8, 1.0])
+    loop = as_loop(L)
+    assert loop.order == 2 and loop.d == pytest.approx(0.1, rel=1e-14)
+    # |L(jw)| = 0.1 x^2 / (1 + x^2) < 1 for every w: no crossover, stable for every delay
+    r = delay_margin(L)
+    assert r.stable_at_zero and math.isinf(r.margin)
 
 
 def test_cli_scaled_loop_prints_the_closed_form_margin():
