@@ -21,6 +21,11 @@ Balakrishnan, Bruinsma and Steinbuch (:func:`synth.core.norms.hinf_norm`); with 
 its peak is found by a frequency search with local refinement, after the exact
 stability test has established that ``S_h`` is stable at all.
 
+Every solver works in normalized frequency (the loop's characteristic frequency
+``sqrt(w_low w_high)``), so no test or tolerance depends on the time unit.
+:func:`margins` gives the classical figures (allmargin's vocabulary) beside the
+exact delay margin, :func:`loop_norms` the closed-loop and controller norms.
+
 References
 ----------
 K. L. Cooke and P. van den Driessche, "On zeroes of some transcendental
@@ -56,6 +61,13 @@ __all__ = [
     "peak_sensitivity",
     "closed_loop_poles",
     "encirclements",
+    "LoopMargins",
+    "LoopNorms",
+    "margins",
+    "loop_norms",
+    "hinf_norm_stable",
+    "MAX_CROSSING_EVENTS",
+    "GAIN_MARGIN_FLOOR",
 ]
 
 TWO_PI = 2.0 * math.pi
@@ -150,15 +162,15 @@ class DelayInterval:
 
 @dataclass(frozen=True)
 class StabilityIntervals:
-    """Every delay interval in ``[0, h_max]`` on which ``1 + L e^{-hs}`` is stable.
+    """Every delay interval in ``[0, horizon]`` on which ``1 + L e^{-hs}`` is stable.
 
     Attributes
     ----------
     intervals : tuple of DelayInterval
         Stable intervals, increasing; empty when the loop is stable for no
         delay in the horizon.
-    h_max : float
-        The horizon analysed.
+    horizon : float
+        The largest delay analysed (s).
     unstable_poles_at_zero : int
         Unstable closed-loop poles at ``h = 0``.
     switches : tuple of (float, float, int)
@@ -166,24 +178,24 @@ class StabilityIntervals:
         ``change = +2`` (a pair enters the right half plane) or ``-2``: every
         event in the horizon when ``switches_complete``, otherwise those up to
         the delay after which the loop can no longer become stable before
-        ``h_max`` (the intervals are complete either way).
+        ``horizon`` (the intervals are complete either way).
     crossings : tuple of Crossing
         The gain crossovers the events come from.
     switches_complete : bool
-        Whether ``switches`` lists every event up to ``h_max``.
+        Whether ``switches`` lists every event up to ``horizon``.
     """
 
     intervals: tuple[DelayInterval, ...]
-    h_max: float
+    horizon: float
     unstable_poles_at_zero: int
     switches: tuple[tuple[float, float, int], ...]
     crossings: tuple[Crossing, ...] = ()
     switches_complete: bool = True
 
     def is_stable(self, h: float) -> bool:
-        """Whether the loop is stable at delay ``h`` (``0 <= h <= h_max``)."""
+        """Whether the loop is stable at delay ``h`` (``0 <= h <= horizon``)."""
         return any(h in iv for iv in self.intervals) or any(
-            iv.upper == self.h_max and h == self.h_max and iv.lower < h for iv in self.intervals
+            iv.upper == self.horizon and h == self.horizon and iv.lower < h for iv in self.intervals
         )
 
     def unstable_count(self, h: float) -> int:
@@ -192,7 +204,7 @@ class StabilityIntervals:
 
     def to_dict(self) -> dict:
         return {
-            "h_max": self.h_max,
+            "horizon": self.horizon,
             "unstable_poles_at_zero": self.unstable_poles_at_zero,
             "intervals": [[iv.lower, iv.upper] for iv in self.intervals],
             "switches": [{"delay": d, "frequency": w, "change": c} for d, w, c in self.switches],
@@ -237,7 +249,7 @@ class PeakSensitivity:
 def _crossings(loop: Loop) -> tuple[Crossing, ...]:
     out = []
     for w in loop.level_crossings(1.0):
-        if w <= 1e-12 * max(loop.frequency_scale[0], 1.0):
+        if w <= 1e-12 * loop.frequency_scale[0]:
             continue  # a crossing at w = 0 cannot move with the delay (e^0 = 1)
         Lw = loop.freqresp(w)[()]
         phase = float(np.angle(Lw))
@@ -327,14 +339,18 @@ def _unstable_count(n0: int, crossings: tuple[Crossing, ...], h: float) -> int:
     return n0 + sum(2 * c.direction * _events_up_to(c, h) for c in crossings)
 
 
-def stability_intervals(L: SystemLike, h_max: float) -> StabilityIntervals:
-    """Every interval of delays in ``[0, h_max]`` on which ``1 + L e^{-hs}`` is stable.
+MAX_CROSSING_EVENTS = 200_000
+"""Most crossing events :func:`stability_intervals` walks before refusing the horizon."""
+
+
+def stability_intervals(L: SystemLike, horizon: float) -> StabilityIntervals:
+    """Every interval of delays in ``[0, horizon]`` on which ``1 + L e^{-hs}`` is stable.
 
     Parameters
     ----------
     L : SystemLike
         Open loop, proper with ``|L(inf)| < 1``.
-    h_max : float
+    horizon : float
         Largest delay to analyse (seconds, finite, ``>= 0``).
 
     Returns
@@ -342,16 +358,23 @@ def stability_intervals(L: SystemLike, h_max: float) -> StabilityIntervals:
     StabilityIntervals
         Intervals found by counting right-half-plane roots from ``h = 0``
         through every exact switching delay.
+
+    Raises
+    ------
+    InvalidSystemError
+        For an invalid loop or horizon, or when the horizon would need more
+        than :data:`MAX_CROSSING_EVENTS` crossing events (the message gives the
+        largest horizon within that budget).
     """
-    h_max = nonnegative(h_max, "h_max")
+    horizon = nonnegative(horizon, "horizon")
     loop = as_loop(L)
     crossings = _crossings(loop)
     n0 = loop.unstable_count()
     stabilizing = [c for c in crossings if c.direction < 0]
     # walk the crossing events in order of delay (one heap entry per crossover); stop once
-    # the stabilizing crossings left before h_max cannot bring the count back to zero, so a
+    # the stabilizing crossings left before the horizon cannot bring the count back to zero, so a
     # fast crossover (short period) never makes this enumerate millions of events
-    heap = [(c.delay, i) for i, c in enumerate(crossings) if c.delay <= h_max]
+    heap = [(c.delay, i) for i, c in enumerate(crossings) if c.delay <= horizon]
     heapq.heapify(heap)
     k_next = [1] * len(crossings)
     events: list[tuple[float, float, int]] = []
@@ -361,6 +384,12 @@ def stability_intervals(L: SystemLike, h_max: float) -> StabilityIntervals:
     complete = True
     while heap:
         h = heap[0][0]
+        if len(events) >= MAX_CROSSING_EVENTS:
+            raise InvalidSystemError(
+                f"horizon {horizon:g} s needs more than {MAX_CROSSING_EVENTS} crossing events "
+                f"(the loop switches stability up to every {min(c.period for c in crossings):.3g} s); "
+                f"use a horizon of at most {h:.6g} s"
+            )
         change = 0
         while heap and heap[0][0] - h <= 1e-12 * max(h, 1e-300):
             hh, i = heapq.heappop(heap)
@@ -369,7 +398,7 @@ def stability_intervals(L: SystemLike, h_max: float) -> StabilityIntervals:
             events.append((float(hh), c.frequency, 2 * c.direction))
             t_next = c.delay + k_next[i] * c.period
             k_next[i] += 1
-            if t_next <= h_max * (1 + 1e-15):
+            if t_next <= horizon * (1 + 1e-15):
                 heapq.heappush(heap, (t_next, i))
         new = count + change
         if new < 0:
@@ -385,13 +414,13 @@ def stability_intervals(L: SystemLike, h_max: float) -> StabilityIntervals:
             start = h
         count = new
         if count > 0:
-            left = sum(2 * (_events_up_to(c, h_max) - _events_up_to(c, h)) for c in stabilizing)
+            left = sum(2 * (_events_up_to(c, horizon) - _events_up_to(c, h)) for c in stabilizing)
             if count > left:
                 complete = not heap
                 break
-    if count == 0 and start is not None and (start < h_max or (start == 0.0 and h_max == 0.0)):
-        intervals.append(DelayInterval(start, h_max))
-    return StabilityIntervals(tuple(intervals), h_max, n0, tuple(events), crossings, complete)
+    if count == 0 and start is not None and (start < horizon or (start == 0.0 and horizon == 0.0)):
+        intervals.append(DelayInterval(start, horizon))
+    return StabilityIntervals(tuple(intervals), horizon, n0, tuple(events), crossings, complete)
 
 
 def is_stable_with_delay(L: SystemLike, h: float) -> bool:
@@ -443,7 +472,7 @@ def _delayed_peak(loop: Loop, h: float) -> tuple[float, float]:
         if hi <= lo:
             continue
         res = sopt.minimize_scalar(lambda w: -mag(w)[0], bounds=(lo, hi), method="bounded",
-                                   options={"xatol": 1e-13 * max(hi, 1.0)})
+                                   options={"xatol": 1e-13 * hi})
         if -res.fun > best:
             best, w_best = float(-res.fun), float(res.x)
     if w_best > 0 and vals[0] >= best * (1 - 1e-10):
@@ -479,12 +508,385 @@ def peak_sensitivity(L: SystemLike, delay: float = 0.0) -> PeakSensitivity:
         if loop.unstable_count() > 0:
             return PeakSensitivity(math.inf, math.nan, 0.0, False, "hamiltonian")
         A, B, C, D = _sensitivity_realization(loop)
-        peak, w = hinf_norm(A, B, C, D, magnitude=loop.sensitivity)
+        peak, w = hinf_norm_stable(A, B, C, D, loop.sensitivity, loop.characteristic_frequency,
+                                   grid=loop.frequency_grid(100, extra=loop.level_crossings(1.0)))
         return PeakSensitivity(peak, w, 0.0, True, "hamiltonian")
     if not stability_intervals(loop, h).is_stable(h):
         return PeakSensitivity(math.inf, math.nan, h, False, "refined-search")
     peak, w = _delayed_peak(loop, h)
     return PeakSensitivity(peak, w, h, True, "refined-search")
+
+
+# ----------------------------------------------------------------------------
+# loop figures: allmargin's vocabulary beside synth's exact delay margin
+# ----------------------------------------------------------------------------
+
+GAIN_MARGIN_FLOOR = 1e-3
+"""With a delay, phase crossovers are listed only where ``|L| >= max(this, 2 |L(inf)|)``."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class LoopMargins:
+    """Classical margins of ``L(s) e^{-s theta}`` beside synth's exact delay margin.
+
+    The vocabulary of MATLAB's ``allmargin`` and python-control's
+    ``stability_margins(..., returnall=True)``.
+
+    Attributes
+    ----------
+    delay : float
+        The delay ``theta`` the loop carries (s).
+    stable : bool
+        Whether the closed loop is stable with that delay.
+    delay_margin : float
+        Additional delay tolerated (s), exact (:func:`delay_margin`).
+    delay_margin_frequency : float or None
+        Frequency (rad/s) of the crossing that ends the delay margin.
+    gain_crossover_frequencies : tuple of float
+        Every ``w > 0`` with ``|L(jw)| = 1`` (rad/s), increasing.
+    phase_margins_deg : tuple of float
+        ``mod(angle(L(jw) e^{-jw theta}), 360) - 180`` at each gain crossover (degrees).
+    phase_crossover_frequencies : tuple of float
+        Frequencies ``w >= 0`` where ``L(jw) e^{-jw theta}`` is real and negative (rad/s).
+    gain_margins : tuple of float
+        ``1 / |L(jw)|`` at each phase crossover (absolute gain factors).
+    gain_margins_db : tuple of float
+        The same in decibels, ``20 log10``.
+    stability_margin : float
+        ``min_w |1 + L(jw) e^{-jw theta}| = 1 / ||S||_inf`` (``0`` when unstable).
+    """
+
+    delay: float
+    stable: bool
+    delay_margin: float
+    delay_margin_frequency: float | None
+    gain_crossover_frequencies: tuple[float, ...]
+    phase_margins_deg: tuple[float, ...]
+    phase_crossover_frequencies: tuple[float, ...]
+    gain_margins: tuple[float, ...]
+    gain_margins_db: tuple[float, ...]
+    stability_margin: float
+
+    def to_dict(self) -> dict:
+        return {
+            "delay": self.delay,
+            "stable": self.stable,
+            "delay_margin": self.delay_margin,
+            "delay_margin_frequency": self.delay_margin_frequency,
+            "gain_crossover_frequencies": list(self.gain_crossover_frequencies),
+            "phase_margins_deg": list(self.phase_margins_deg),
+            "phase_crossover_frequencies": list(self.phase_crossover_frequencies),
+            "gain_margins": list(self.gain_margins),
+            "gain_margins_db": list(self.gain_margins_db),
+            "stability_margin": self.stability_margin,
+        }
+
+
+def _phase_crossovers_no_delay(loop: Loop) -> np.ndarray:
+    """``w >= 0`` with ``L(jw)`` real and negative (from :meth:`Loop.real_axis_crossings`)."""
+    w = loop.real_axis_crossings()
+    return w[loop.freqresp(w).real < 0] if w.size else w
+
+
+def _unwrapped_phase(loop: Loop, w: np.ndarray, theta: float) -> np.ndarray:
+    """Continuous phase of ``L(jw) e^{-jw theta}``, factor by factor (no wrapping)."""
+    s = 1j * np.asarray(w, dtype=float)
+    ph = np.full(s.shape, float(np.angle(loop.gain)))
+    for z in loop.zeros:
+        ph += np.angle(s - z)
+    for p in loop.poles:
+        ph -= np.angle(s - p)
+    return ph - np.asarray(w, dtype=float) * theta
+
+
+def _phase_crossovers_delay(loop: Loop, theta: float) -> np.ndarray:
+    """Phase crossovers of ``L e^{-s theta}`` up to where ``|L|`` falls below the floor.
+
+    The phase is continuous in ``w``; it is sampled until no step turns it by
+    more than ``pi/16`` and every odd multiple of ``pi`` it passes is solved for
+    by bracketing root finding.
+    """
+    floor = max(GAIN_MARGIN_FLOOR, 2.0 * abs(loop.d))
+    wf = loop.level_crossings(floor)
+    if wf.size == 0:
+        return np.zeros(0)
+    w_end = float(wf.max())
+    wl, wh = loop.frequency_scale
+    step = (math.pi / 16) / theta
+    grid = np.union1d(loop.frequency_grid(200), np.linspace(0.0, w_end, int(min(w_end / step, 2e6)) + 2))
+    grid = grid[grid <= w_end]
+    for _ in range(30):
+        ph = _unwrapped_phase(loop, grid, theta)
+        bad = np.flatnonzero(np.abs(np.diff(ph)) > math.pi / 16)
+        if bad.size == 0:
+            break
+        grid = np.union1d(grid, 0.5 * (grid[bad] + grid[bad + 1]))
+    ph = _unwrapped_phase(loop, grid, theta)
+    out: list[float] = []
+    for i in range(len(grid) - 1):
+        a, b = ph[i], ph[i + 1]
+        lo_k = math.ceil((min(a, b) - math.pi) / TWO_PI)
+        hi_k = math.floor((max(a, b) - math.pi) / TWO_PI)
+        for k in range(lo_k, hi_k + 1):
+            target = math.pi + TWO_PI * k
+            if a == target:
+                w = float(grid[i])
+            elif (a - target) * (b - target) < 0:
+                w = sopt.brentq(lambda x: float(_unwrapped_phase(loop, np.array([x]), theta)[0]) - target,
+                                grid[i], grid[i + 1], xtol=1e-15 * grid[i + 1], rtol=4 * np.finfo(float).eps)
+            else:
+                continue
+            if not out or abs(w - out[-1]) > 1e-12 * max(w, wl):
+                out.append(w)
+    return np.array(out)
+
+
+def margins(L: SystemLike, delay: float = 0.0) -> LoopMargins:
+    """Every classical margin of ``L(s) e^{-s theta}`` and the exact delay margin.
+
+    Parameters
+    ----------
+    L : SystemLike
+        Open loop ``P C``, proper with ``|L(inf)| < 1``.
+    delay : float
+        Delay ``theta >= 0`` the loop carries (s).
+
+    Returns
+    -------
+    LoopMargins
+        Gain crossovers (exact, Hamiltonian), the phase margin at each, phase
+        crossovers with the gain margin at each, the stability margin
+        ``1 / ||S||_inf`` and the delay margin.  Without delay the phase
+        crossovers are exact (imaginary zeros of ``L(s) - L(-s)``); with a
+        delay there are infinitely many, and those where ``|L(jw)|`` is
+        below ``max(GAIN_MARGIN_FLOOR, 2 |L(inf)|)`` (gain margins above
+        ``1 / GAIN_MARGIN_FLOOR`` = 1000, 60 dB) are not listed.
+
+    Raises
+    ------
+    InvalidSystemError
+        For an invalid loop or delay.
+    """
+    theta = nonnegative(delay, "delay")
+    loop = as_loop(L)
+    dm = delay_margin(loop, theta)
+    wc = loop.level_crossings(1.0)
+    wc = wc[wc > 0]
+    Lc = loop.freqresp(wc) * np.exp(-1j * wc * theta)
+    pm = np.remainder(np.angle(Lc, deg=True), 360.0) - 180.0
+    wpc = _phase_crossovers_no_delay(loop) if theta == 0.0 else _phase_crossovers_delay(loop, theta)
+    with np.errstate(divide="ignore"):
+        gm = 1.0 / np.abs(loop.freqresp(wpc)) if wpc.size else np.zeros(0)
+        gm_db = 20.0 * np.log10(gm) if wpc.size else np.zeros(0)
+    ps = peak_sensitivity(loop, theta)
+    return LoopMargins(
+        delay=theta,
+        stable=bool(ps.stable),
+        delay_margin=float(dm.margin),
+        delay_margin_frequency=dm.critical_frequency,
+        gain_crossover_frequencies=tuple(float(w) for w in wc),
+        phase_margins_deg=tuple(float(p) for p in pm),
+        phase_crossover_frequencies=tuple(float(w) for w in wpc),
+        gain_margins=tuple(float(g) for g in gm),
+        gain_margins_db=tuple(float(g) for g in gm_db),
+        stability_margin=float(1.0 / ps.peak) if ps.stable else 0.0,
+    )
+
+
+# ----------------------------------------------------------------------------
+# closed-loop norms of P and C
+# ----------------------------------------------------------------------------
+
+@dataclass(frozen=True, kw_only=True)
+class LoopNorms:
+    """H-infinity norms of the closed loop ``e = S r``, ``y = T r``, ``u = K S r`` (zero delay).
+
+    Attributes
+    ----------
+    sensitivity : float
+        ``||S||_inf`` with ``S = 1 / (1 + P C)`` (``inf`` when the loop is unstable).
+    complementary_sensitivity : float
+        ``||T||_inf`` with ``T = P C / (1 + P C)``.
+    control_sensitivity : float
+        ``||K S||_inf = ||C / (1 + P C)||_inf``.
+    controller : float
+        ``||C||_inf`` (``inf`` for a controller with poles in the closed right half plane).
+    controller_high_frequency_gain : float
+        ``|C(inf)|``.
+    controller_pole_magnitude : float
+        Largest ``|p|`` over the poles of ``C`` (``0`` for a static gain).
+    stable : bool
+        Whether the closed loop is stable.
+    frequencies : dict
+        Frequency (rad/s) of each peak, keyed like the attributes.
+    """
+
+    sensitivity: float
+    complementary_sensitivity: float
+    control_sensitivity: float
+    controller: float
+    controller_high_frequency_gain: float
+    controller_pole_magnitude: float
+    stable: bool
+    frequencies: dict
+
+    def to_dict(self) -> dict:
+        return {
+            "sensitivity": self.sensitivity,
+            "complementary_sensitivity": self.complementary_sensitivity,
+            "control_sensitivity": self.control_sensitivity,
+            "controller": self.controller,
+            "controller_high_frequency_gain": self.controller_high_frequency_gain,
+            "controller_pole_magnitude": self.controller_pole_magnitude,
+            "stable": self.stable,
+            "frequencies": dict(self.frequencies),
+        }
+
+
+def _realization(sys) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """``(A, B, C, d)`` of a validated proper system (state space, zpk cascade or companion)."""
+    ss = sys.to_ss()
+    n = ss.nstates
+    return (np.asarray(ss.A, float).reshape(n, n), np.asarray(ss.B, float).reshape(n),
+            np.asarray(ss.C, float).reshape(n), float(np.asarray(ss.D, float)[0, 0]))
+
+
+def hinf_norm_stable(A: np.ndarray, B: np.ndarray, C: np.ndarray, d: float, magnitude, w0: float,
+                     grid: np.ndarray | None = None) -> tuple[float, float]:
+    """``(||G||_inf, peak frequency)`` of a stable SISO ``G = C (sI - A)^{-1} B + d``.
+
+    Parameters
+    ----------
+    A, B, C, d : numpy.ndarray, numpy.ndarray, numpy.ndarray, float
+        A realization of ``G`` (``B`` and ``C`` as vectors); the caller has
+        established that ``G`` is stable.
+    magnitude : callable
+        ``|G(jw)|`` at an array of frequencies in rad/s, in its accurate form
+        (factored or Hessenberg evaluation).
+    w0 : float
+        Characteristic frequency: the Hamiltonian (BBBS) iteration runs on
+        ``G(w0 s)``, so its eigenvalue tests are in units of ``w0``.
+    grid : numpy.ndarray, optional
+        Frequencies (rad/s) of a safety net: the local maxima of ``|G|`` on it
+        are refined too, for realizations whose Hamiltonian eigenvalues are
+        ill-conditioned (repeated poles at high order).
+
+    Returns
+    -------
+    tuple of float
+        The peak value and its frequency (``inf`` for a supremum at infinity).
+    """
+    if A.shape[0] == 0:
+        return abs(d), math.inf
+    # the Hamiltonian iteration on G(w0 s): its eigenvalue tests are relative to the loop's own scale
+    peak, w = hinf_norm(A / w0, B / w0, C, d,
+                        magnitude=lambda x: magnitude(w0 * np.atleast_1d(np.asarray(x, dtype=float))))
+    peak, w = _polish_peak(magnitude, float(peak), float(w * w0))
+    if grid is not None and len(grid) > 2:
+        vals = magnitude(np.asarray(grid, dtype=float))
+        inner = np.flatnonzero((vals[1:-1] >= vals[:-2]) & (vals[1:-1] >= vals[2:])) + 1
+        for i in sorted(inner, key=lambda i: -vals[i])[:8]:
+            if vals[i] <= peak * (1 - 1e-3):
+                break
+            res = sopt.minimize_scalar(lambda x: -float(magnitude(np.array([x]))[0]),
+                                       bounds=(grid[i - 1], grid[i + 1]), method="bounded",
+                                       options={"xatol": 1e-15 * grid[i + 1]})
+            p2, w2 = _polish_peak(magnitude, float(-res.fun), float(res.x))
+            if p2 > peak:
+                peak, w = p2, w2
+    return peak, w
+
+
+def _polish_peak(magnitude, peak: float, w: float) -> tuple[float, float]:
+    """Maximize ``magnitude`` in nested brackets around ``w`` (sharp resonances need tight ones).
+
+    The peak frequency of a lightly damped closed loop is known from the
+    Hamiltonian iteration to a few digits only; the value then lies below the
+    true peak by ``(error / width)^2``.  Bounded Brent searches on brackets of
+    relative size 1e-3, 1e-5 and 1e-7 recover it to rounding.
+    """
+    if not (math.isfinite(w) and w > 0):
+        return peak, w
+    for rel in (1e-3, 1e-5, 1e-7):
+        lo, hi = w * (1 - rel), w * (1 + rel)
+        res = sopt.minimize_scalar(lambda x: -float(magnitude(np.array([x]))[0]), bounds=(lo, hi),
+                                   method="bounded", options={"xatol": 1e-15 * w})
+        if -res.fun > peak:
+            peak, w = float(-res.fun), float(res.x)
+    return peak, w
+
+
+def loop_norms(P: SystemLike, C: SystemLike) -> LoopNorms:
+    """Exact closed-loop and controller norms of the feedback loop of ``P`` and ``C`` at zero delay.
+
+    Parameters
+    ----------
+    P : SystemLike
+        Plant, proper.
+    C : SystemLike
+        Controller, proper.
+
+    Returns
+    -------
+    LoopNorms
+        ``||S||``, ``||T||``, ``||K S||`` and ``||C||`` by the Hamiltonian
+        method on realizations of the interconnection (no frequency grid),
+        ``|C(inf)|`` and the largest controller pole magnitude.  Closed-loop
+        norms are ``inf`` when the closed loop is unstable, ``||C||`` when
+        ``C`` has poles in the closed right half plane.
+
+    Raises
+    ------
+    InvalidSystemError
+        For invalid systems, or a loop with ``|P(inf) C(inf)| >= 1``.
+    """
+    from .lti import as_rational, series
+
+    Pr = as_rational(P, "plant")
+    Cr = as_rational(C, "controller")
+    loop = as_loop(series(Pr, Cr))
+    w0 = loop.characteristic_frequency
+    c_poles = Cr.poles()
+    c_pole_mag = float(np.max(np.abs(c_poles))) if c_poles.size else 0.0
+    c_inf = abs(Cr.high_frequency_gain)
+    freqs: dict = {}
+    # ||C||: its own characteristic frequency (a controller without poles is a gain)
+    if c_poles.size == 0:
+        c_norm, freqs["controller"] = abs(Cr.high_frequency_gain), math.inf
+    else:
+        mags = np.abs(np.concatenate([c_poles, Cr.zeros()]))
+        mags = mags[mags > 1e-12 * mags.max()] if mags.size and mags.max() > 0 else mags
+        wc0 = math.sqrt(mags.min() * mags.max()) if mags.size else w0
+        floor = mags.min() if mags.size else wc0
+        if np.any(c_poles.real >= -1e-10 * np.maximum(np.abs(c_poles), floor)):
+            c_norm, freqs["controller"] = math.inf, math.nan
+        else:
+            c_norm, freqs["controller"] = hinf_norm_stable(*_realization(Cr), lambda w: np.abs(Cr.freqresp(w)), wc0)
+    stable = loop.unstable_count() == 0
+    if not stable:
+        return LoopNorms(sensitivity=math.inf, complementary_sensitivity=math.inf, control_sensitivity=math.inf,
+                         controller=c_norm, controller_high_frequency_gain=c_inf,
+                         controller_pole_magnitude=c_pole_mag, stable=False,
+                         frequencies={**freqs, "sensitivity": math.nan,
+                                      "complementary_sensitivity": math.nan, "control_sensitivity": math.nan})
+    As, Bs, Cs, ds = _sensitivity_realization(loop)
+    Lw = loop.freqresp
+    Sm = lambda w: np.abs(1.0 / (1.0 + Lw(w)))  # noqa: E731
+    Tm = lambda w: np.abs(Lw(w) / (1.0 + Lw(w)))  # noqa: E731
+    KSm = lambda w: np.abs(Cr.freqresp(w) / (1.0 + Lw(w)))  # noqa: E731
+    grid = loop.frequency_grid(100, extra=loop.level_crossings(1.0))
+    s_norm, freqs["sensitivity"] = hinf_norm_stable(As, Bs, Cs, ds, Sm, w0, grid)
+    t_norm, freqs["complementary_sensitivity"] = hinf_norm_stable(As, Bs, -Cs, 1.0 - ds, Tm, w0, grid)
+    # K S: u = C e with e the output of S; realized as the cascade S -> C
+    Ak, Bk, Ck, dk = _realization(Cr)
+    nk, ns = Ak.shape[0], As.shape[0]
+    A_ks = np.block([[As, np.zeros((ns, nk))], [np.outer(Bk, Cs), Ak]])
+    B_ks = np.concatenate([Bs, Bk * ds])
+    C_ks = np.concatenate([dk * Cs, Ck])
+    ks_norm, freqs["control_sensitivity"] = hinf_norm_stable(A_ks, B_ks, C_ks, dk * ds, KSm, w0, grid)
+    return LoopNorms(sensitivity=s_norm, complementary_sensitivity=t_norm, control_sensitivity=ks_norm,
+                     controller=c_norm, controller_high_frequency_gain=c_inf,
+                     controller_pole_magnitude=c_pole_mag, stable=True, frequencies=freqs)
 
 
 # ----------------------------------------------------------------------------
@@ -511,11 +913,11 @@ def encirclements(L: SystemLike, delay: float = 0.0) -> int:
     h = nonnegative(delay, "delay")
     loop = as_loop(L)
     wl, wh = loop.frequency_scale
-    if np.any(np.abs(loop.poles.real) <= 1e-12 * max(wh, 1.0)):
+    if np.any(np.abs(loop.poles.real) <= 1e-12 * wh):
         raise InvalidSystemError("the loop has poles on the imaginary axis: the Nyquist count needs an indented contour")
     gamma = max(0.5, (1.0 + abs(loop.d)) / 2)
     wg = loop.level_crossings(gamma)
-    w_end = 1.05 * max(wg.max() if wg.size else 0.0, wh) + 1.0
+    w_end = 1.05 * max(wg.max() if wg.size else 0.0, wh) + 0.05 * wh
 
     def v(w):
         w = np.asarray(w, dtype=float)

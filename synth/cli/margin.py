@@ -39,7 +39,9 @@ def register(sub) -> None:
     p.add_argument("--controller-den", help="controller denominator coefficients")
     p.add_argument("--scale", type=finite_float(), default=1.0, help="analyse kappa * C (default 1)")
     p.add_argument("--horizon", type=finite_float(0.0, lo_open=True),
-                   help="largest delay for the stability intervals (s; default the problem's, else 1)")
+                   help="largest delay (s) analysed for the stability intervals (default: the problem's "
+                   "analysis.horizon, else 1); refused when it would need more than "
+                   "synth.analysis.MAX_CROSSING_EVENTS crossing events")
     p.add_argument("--delay", type=finite_float(0.0), default=0.0, help="also report ||S|| at this delay (s)")
     p.set_defaults(func=run)
 
