@@ -40,6 +40,7 @@ from dataclasses import dataclass, field
 import control
 import numpy as np
 
+from .core.display import Display
 from . import hinf
 from .checks import nonnegative
 from .errors import InvalidSystemError, SolverError, SynthError
@@ -95,7 +96,7 @@ def _phi1(x: np.ndarray) -> np.ndarray:
 
 
 @dataclass(frozen=True, eq=False)
-class OptimalQ:
+class OptimalQ(Display):
     """The optimal ``Q`` of the one-block problem at delay ``h`` and its controller.
 
     Evaluate with the methods (all take complex points ``s``, arrays welcome);
@@ -126,6 +127,8 @@ class OptimalQ:
     tail : float
         ``c`` of the tail ``c e^{-hs}/(s+z)`` of ``f`` (0 for the paper's weight).
     """
+
+    _headline = (("h", "s"), ("h_max", "s"), "level", "gamma")
 
     problem: StrongProblem
     h: float

@@ -24,6 +24,7 @@ from typing import Callable, Sequence
 import numpy as np
 from scipy.optimize import minimize_scalar
 
+from .core.display import Display, data_frame
 from . import hinf
 from .errors import InvalidSystemError, NotStronglyStabilizableError, SynthError
 from .plants import AcrobotParams, acrobot_poles, acrobot_zero, sensor_positions_for_zero
@@ -66,7 +67,7 @@ def hmax_at_zero(z: float, p1: float = DEFAULT_P1, p2: float = DEFAULT_P2, level
 
 
 @dataclass(frozen=True)
-class BestZero:
+class BestZero(Display):
     """The zero on an interval that maximizes ``h_max``.
 
     Attributes
@@ -77,6 +78,8 @@ class BestZero:
     at_boundary : bool
         The maximum sits at an end of the interval (a supremum).
     """
+
+    _headline = ("z", ("h_max", "s"), "level", "at_boundary")
 
     z: float
     h_max: float
@@ -90,7 +93,7 @@ class BestZero:
 
 
 @dataclass(frozen=True, eq=False)
-class HmaxCurve:
+class HmaxCurve(Display):
     """``h_max`` on a set of zeros.
 
     Attributes
@@ -105,6 +108,8 @@ class HmaxCurve:
         Refined maximizer on the largest admissible run of the grid.
     """
 
+    _headline = ("z", "level", "best")
+
     z: np.ndarray
     h_max: np.ndarray
     status: tuple[str, ...]
@@ -112,6 +117,21 @@ class HmaxCurve:
     p1: float
     p2: float
     best: BestZero | None = None
+
+    def to_pandas(self):
+        """The curve as a :class:`pandas.DataFrame` indexed by ``z`` (pandas optional).
+
+        Returns
+        -------
+        pandas.DataFrame
+            Columns ``h_max`` (s, ``nan`` where not admissible) and ``status``.
+
+        Raises
+        ------
+        SynthError
+            When pandas is not installed.
+        """
+        return data_frame({"z": self.z, "h_max": self.h_max, "status": list(self.status)}, index="z")
 
     def to_dict(self) -> dict:
         return {"z": self.z.tolist(), "h_max": self.h_max.tolist(), "status": list(self.status),
@@ -198,7 +218,7 @@ def hmax_curve(z_values: Sequence[float], p1: float = DEFAULT_P1, p2: float = DE
 
 
 @dataclass(frozen=True, eq=False)
-class SensorCurve:
+class SensorCurve(Display):
     """``h_max`` against the sensor position ``lr`` on link 2 of the acrobot.
 
     Attributes
@@ -216,6 +236,8 @@ class SensorCurve:
     level, p1, p2 : float
     """
 
+    _headline = (("best_lr", "m"), "best_z", ("best_h_max", "s"), "best_is_supremum", "level")
+
     lr: np.ndarray
     z: np.ndarray
     h_max: np.ndarray
@@ -227,6 +249,22 @@ class SensorCurve:
     level: float
     p1: float
     p2: float
+
+    def to_pandas(self):
+        """The curve as a :class:`pandas.DataFrame` indexed by the sensor position ``lr`` (pandas optional).
+
+        Returns
+        -------
+        pandas.DataFrame
+            Columns ``z`` (the zero, ``nan`` if imaginary), ``h_max`` (s) and ``status``.
+
+        Raises
+        ------
+        SynthError
+            When pandas is not installed.
+        """
+        return data_frame({"lr": self.lr, "z": self.z, "h_max": self.h_max, "status": list(self.status)},
+                          index="lr")
 
     def to_dict(self) -> dict:
         return {"lr": self.lr.tolist(), "z": self.z.tolist(), "h_max": self.h_max.tolist(),

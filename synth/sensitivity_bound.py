@@ -36,6 +36,7 @@ import control
 import numpy as np
 import scipy.linalg as sla
 
+from .core.display import Display
 from .errors import InvalidSystemError, SolverError
 from .lti import SystemLike, as_rational, coeffs_to_lists, series
 
@@ -43,7 +44,7 @@ __all__ = ["SensitivityBound", "min_sensitivity", "pick_closed_form"]
 
 
 @dataclass(frozen=True)
-class SensitivityBound:
+class SensitivityBound(Display):
     """Nevanlinna-Pick lower bound on ``||S||_inf`` over all stabilizing controllers.
 
     Attributes
@@ -64,6 +65,8 @@ class SensitivityBound:
         ``"optimal"``, ``"trivial"`` (no right-half-plane poles or zeros) or
         ``"no-controller"``.
     """
+
+    _headline = ("bound", "controller_peak", "controller_stable", "status")
 
     bound: float
     bound_eig: float

@@ -31,6 +31,7 @@ from typing import Any
 import control
 import numpy as np
 
+from .core.display import Display
 from . import hinf
 from .errors import InvalidSystemError, NotStronglyStabilizableError
 from .lti import SystemLike, as_rational, coeffs_to_lists
@@ -94,7 +95,7 @@ def check_zero(z: float, p1: float = DEFAULT_P1, p2: float = DEFAULT_P2) -> tupl
 
 
 @dataclass(frozen=True, eq=False)
-class Weight:
+class Weight(Display):
     """A weight ``Wo = num/den``, stable with a stable inverse (validated on construction).
 
     Attributes
@@ -106,6 +107,8 @@ class Weight:
     params : dict
         The parameters it was made from (``a``, ``b`` for first-order weights).
     """
+
+    _headline = ("label", "order", "params")
 
     num: np.ndarray
     den: np.ndarray
@@ -269,7 +272,7 @@ def residual(Wo: SystemLike | Weight, p1: float = DEFAULT_P1, p2: float = DEFAUL
 
 
 @dataclass(frozen=True, eq=False)
-class StrongProblem:
+class StrongProblem(Display):
     """The paper's construction for one zero and one weight.
 
     Attributes
@@ -281,6 +284,8 @@ class StrongProblem:
     one_block : synth.hinf.OneBlockProblem
         ``inf_Q ||R - e^{-hs} N Q||`` prepared for :mod:`synth.hinf`.
     """
+
+    _headline = ("z", "ko", "eps", "weight")
 
     z: float
     p1: float

@@ -32,6 +32,7 @@ from typing import Sequence
 import numpy as np
 from scipy.optimize import minimize
 
+from .core.display import Display, data_frame
 from . import hinf
 from .errors import InvalidSystemError, SynthError
 from .strong import DEFAULT_P1, DEFAULT_P2, Weight, residual_coeffs, check_zero, paper_weight
@@ -82,7 +83,7 @@ def weight_hmax(z: float, weight: Weight, p1: float = DEFAULT_P1, p2: float = DE
 
 
 @dataclass(frozen=True)
-class WeightOptimum:
+class WeightOptimum(Display):
     """The best weight found at one zero.
 
     Attributes
@@ -106,6 +107,8 @@ class WeightOptimum:
     evaluations : int
         Exact ``h_max`` evaluations spent.
     """
+
+    _headline = ("z", "order", ("h_max", "s"), ("paper_h_max", "s"), "level", "status")
 
     z: float
     level: float
@@ -301,7 +304,7 @@ def optimize_weight(
 
 
 @dataclass(frozen=True, eq=False)
-class WeightCurve:
+class WeightCurve(Display):
     """Optimized ``h_max`` against ``z`` beside the paper's weight.
 
     Attributes
@@ -315,11 +318,31 @@ class WeightCurve:
     level : float
     """
 
+    _headline = ("z", "level", "optimized")
+
     z: np.ndarray
     paper: np.ndarray
     optimized: dict
     optima: dict
     level: float
+
+    def to_pandas(self):
+        """The curves as a :class:`pandas.DataFrame` indexed by ``z`` (pandas optional).
+
+        Returns
+        -------
+        pandas.DataFrame
+            Column ``paper`` (``h_max`` with the paper's weight, s) and one column
+            ``order_k`` per optimized weight order ``k``.
+
+        Raises
+        ------
+        SynthError
+            When pandas is not installed.
+        """
+        columns = {"z": self.z, "paper": self.paper}
+        columns.update({f"order_{k}": np.asarray(v, dtype=float) for k, v in sorted(self.optimized.items())})
+        return data_frame(columns, index="z")
 
     def to_dict(self) -> dict:
         return {"z": self.z.tolist(), "paper": self.paper.tolist(), "level": self.level,

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from ..core.display import Display
 from ..core.status import SolveStatus
 
 __all__ = ["HmaxResult", "GammaResult"]
 
 
 @dataclass(frozen=True, kw_only=True)
-class HmaxResult:
+class HmaxResult(Display):
     """Maximal tolerable delay at a level.
 
     Attributes
@@ -37,6 +38,8 @@ class HmaxResult:
     details : dict
         Method-specific extras (Padé order, basis size, ...).
     """
+
+    _headline = (("h_max", "s"), "status", "level", "method")
 
     h_max: float
     level: float
@@ -69,7 +72,7 @@ class HmaxResult:
 
 
 @dataclass(frozen=True, kw_only=True)
-class GammaResult:
+class GammaResult(Display):
     """``gamma_h`` for one delay.
 
     Attributes
@@ -87,6 +90,8 @@ class GammaResult:
     details : dict
         Method-specific extras.
     """
+
+    _headline = ("gamma", ("h", "s"), "status", "method")
 
     gamma: float
     h: float

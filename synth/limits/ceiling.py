@@ -75,6 +75,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..core.display import Display
 from ..core.status import SolveStatus
 from ..errors import InvalidSystemError
 from ..lti import SystemLike
@@ -100,7 +101,7 @@ _GAP_RTOL = 1e-9
 
 
 @dataclass(frozen=True, kw_only=True)
-class CeilingResult:
+class CeilingResult(Display):
     """A certified upper bound on the delay margin of every LTI controller.
 
     Attributes
@@ -132,6 +133,8 @@ class CeilingResult:
     reason : str
         One sentence on how the ceiling was obtained.
     """
+
+    _headline = (("ceiling", "s"), ("lower", "s"), "binding", "status")
 
     ceiling: float
     lower: float

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
+from ..core.display import Display
 from ..core.status import SolveStatus
 from ..lti import SystemLike
 from ..sensitivity_bound import min_sensitivity
@@ -33,7 +34,7 @@ __all__ = ["FloorResult", "complementary_floor", "control_sensitivity_floor", "s
 
 
 @dataclass(frozen=True, kw_only=True)
-class FloorResult:
+class FloorResult(Display):
     """The infimum of a closed-loop norm over all stabilizing controllers.
 
     Attributes
@@ -47,6 +48,8 @@ class FloorResult:
     status : SolveStatus
         ``OK``.
     """
+
+    _headline = ("norm", "floor", "method", "status")
 
     norm: str
     floor: float

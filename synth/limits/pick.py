@@ -31,6 +31,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
+from ..core.display import Display
+
 __all__ = [
     "PickTest",
     "bounded_real_floor",
@@ -45,7 +47,7 @@ _SAFETY = 16.0
 
 
 @dataclass(frozen=True, kw_only=True)
-class PickTest:
+class PickTest(Display):
     """Outcome of one certified Pick test.
 
     Attributes
@@ -57,6 +59,8 @@ class PickTest:
     fails : bool
         ``min_eigenvalue < -tolerance``: no interpolant exists (certain).
     """
+
+    _headline = ("min_eigenvalue", "tolerance", "fails")
 
     min_eigenvalue: float
     tolerance: float

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..core.display import Display
 from ..errors import InvalidSystemError
 from ..lti import Rational, SystemLike, as_rational
 
@@ -28,7 +29,7 @@ _AXIS_RTOL = 1e-10
 
 
 @dataclass(frozen=True, kw_only=True)
-class InterpolationData:
+class InterpolationData(Display):
     """Open right-half-plane poles and zeros of a plant, with a frequency scale.
 
     Attributes
@@ -44,6 +45,8 @@ class InterpolationData:
         points): computations run in ``s / scale`` so that rescaling time by a
         power of two changes no bit of any result.
     """
+
+    _headline = ("poles", "zeros", "scale")
 
     plant: Rational
     poles: tuple[complex, ...]

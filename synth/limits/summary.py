@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ..core.display import Display
 from ..core.status import SolveStatus
 from ..lti import SystemLike
 from .ceiling import CeilingResult, delay_margin_ceiling
@@ -19,7 +20,7 @@ __all__ = ["LimitsResult", "limits"]
 
 
 @dataclass(frozen=True, kw_only=True)
-class LimitsResult:
+class LimitsResult(Display):
     """Every certified limit of a plant.
 
     Attributes
@@ -36,6 +37,8 @@ class LimitsResult:
         ``INFEASIBLE`` when a bound is below its floor, else the unbounded ceiling's status.
     """
 
+    _headline = ("sensitivity_floor", "complementary_floor", "control_sensitivity_floor", ("ceiling_value", "s"), ("bounded_ceiling_value", "s"), "status")
+
     data: InterpolationData
     sensitivity: FloorResult
     complementary: FloorResult
@@ -43,6 +46,31 @@ class LimitsResult:
     ceiling: CeilingResult
     bounded_ceiling: CeilingResult | None
     status: SolveStatus
+
+    @property
+    def sensitivity_floor(self) -> float:
+        """Floor of ``||S||_inf`` over stabilizing controllers."""
+        return self.sensitivity.floor
+
+    @property
+    def complementary_floor(self) -> float:
+        """Floor of ``||T||_inf`` over stabilizing controllers."""
+        return self.complementary.floor
+
+    @property
+    def control_sensitivity_floor(self) -> float:
+        """Floor of ``||KS||_inf`` over stabilizing controllers."""
+        return self.control_sensitivity.floor
+
+    @property
+    def ceiling_value(self) -> float:
+        """The delay-margin ceiling without norm bounds (s)."""
+        return self.ceiling.ceiling
+
+    @property
+    def bounded_ceiling_value(self) -> float | None:
+        """The delay-margin ceiling under the given bounds (s; ``None`` without bounds)."""
+        return None if self.bounded_ceiling is None else self.bounded_ceiling.ceiling
 
     def to_dict(self) -> dict:
         return {

@@ -9,6 +9,7 @@ import control
 import numpy as np
 import scipy.optimize as sopt
 
+from ..core.display import Display
 from ..analysis import delay_margin, peak_sensitivity, stability_intervals
 from ..core.status import SolveStatus
 from ..errors import SynthError
@@ -22,7 +23,7 @@ __all__ = ["ReducedController", "analyse_controller", "tune_gain"]
 
 
 @dataclass(frozen=True, kw_only=True)
-class ReducedController:
+class ReducedController(Display):
     """A finite-order controller and its exact analysis on the paper's plant.
 
     Attributes
@@ -63,6 +64,8 @@ class ReducedController:
     tuned : ReducedController or None
         The gain-tuned variant (:func:`tune_gain`), when computed.
     """
+
+    _headline = ("order", "method", ("delay_margin", "s"), "peak_sensitivity", "stable", "status")
 
     order: int
     method: str

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
+from ..core.display import Display
 from ..errors import SynthError
 
 __all__ = ["VectorFit", "vector_fit"]
@@ -91,7 +92,7 @@ def _initial_poles(order: int, band: tuple[float, float]) -> np.ndarray:
 
 
 @dataclass(frozen=True, kw_only=True)
-class VectorFit:
+class VectorFit(Display):
     """A rational fit ``d + sum r_i / (s - a_i)`` (real coefficients, stable poles).
 
     Attributes
@@ -109,6 +110,8 @@ class VectorFit:
     iterations : int
         Pole-relocation steps taken.
     """
+
+    _headline = ("rms_error", "max_rel_error", "iterations")
 
     poles: np.ndarray
     coeffs: np.ndarray

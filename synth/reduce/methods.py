@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 import control
 import numpy as np
 
+from ..core.display import Display
 from ..core.status import SolveStatus
 from ..errors import SynthError
 from ..optimal import OptimalQ
@@ -37,7 +38,7 @@ STRUCTURES = ("eq2", "full")
 
 
 @dataclass(frozen=True, kw_only=True)
-class Reduction:
+class Reduction(Display):
     """One reduced controller (before its analysis).
 
     Attributes
@@ -56,6 +57,8 @@ class Reduction:
     details : dict
         Method details (fit iterations and band, Padé degree and full order, ...).
     """
+
+    _headline = ("method", "requested_order", "controller", "status")
 
     controller: control.TransferFunction | None
     method: str

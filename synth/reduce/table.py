@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from typing import Callable, Iterable
 
+from ..core.display import Display, data_frame
 from ..core.status import SolveStatus
 from ..errors import SynthError
 from ..optimal import DEFAULT_DH, OptimalQ, optimal_q
@@ -19,7 +20,7 @@ __all__ = ["ReductionResult", "parse_orders", "reduce_optimal"]
 
 
 @dataclass(frozen=True, kw_only=True)
-class ReductionResult:
+class ReductionResult(Display):
     """Reduced controllers of several orders for one problem.
 
     Attributes
@@ -40,6 +41,8 @@ class ReductionResult:
         ``OK`` (every entry carries its own status).
     """
 
+    _headline = ("method", ("tau", "s"), "entries", "status")
+
     optimal: OptimalQ
     method: str
     tau: float
@@ -59,6 +62,45 @@ class ReductionResult:
         pool = list(self.entries) + [e.tuned for e in self.entries if e.tuned is not None]
         c = [e for e in pool if e.stable and e.status == SolveStatus.OK and (max_order is None or e.order <= max_order)]
         return max(c, key=lambda e: e.delay_margin) if c else None
+
+    def to_pandas(self):
+        """The reduction table as a :class:`pandas.DataFrame` (pandas optional).
+
+        One row per entry, followed by its gain-tuned variant when there is one
+        (``tuned`` column ``True``).
+
+        Returns
+        -------
+        pandas.DataFrame
+            Columns ``order``, ``requested_order``, ``method``, ``tuned``, ``gain``, ``stable``,
+            ``stable_at_zero``, ``delay_margin`` (s), ``peak_sensitivity``, ``fit_error``,
+            ``stable_at_design_delay``, ``status``, ``reason``.
+
+        Raises
+        ------
+        SynthError
+            When pandas is not installed.
+        """
+        rows = []
+        for e in self.entries:
+            rows.append((e, False, e.details.get("requested_order", e.order)))
+            if e.tuned is not None:
+                rows.append((e.tuned, True, e.details.get("requested_order", e.order)))
+        return data_frame({
+            "order": [e.order for e, _, _ in rows],
+            "requested_order": [r for _, _, r in rows],
+            "method": [e.method for e, _, _ in rows],
+            "tuned": [t for _, t, _ in rows],
+            "gain": [e.gain for e, _, _ in rows],
+            "stable": [e.stable for e, _, _ in rows],
+            "stable_at_zero": [e.stable_at_zero for e, _, _ in rows],
+            "delay_margin": [e.delay_margin for e, _, _ in rows],
+            "peak_sensitivity": [e.peak_sensitivity for e, _, _ in rows],
+            "fit_error": [e.fit_error for e, _, _ in rows],
+            "stable_at_design_delay": [e.stable_at_design_delay for e, _, _ in rows],
+            "status": [e.status.value for e, _, _ in rows],
+            "reason": [e.reason for e, _, _ in rows],
+        })
 
     def to_dict(self) -> dict:
         """Every field as plain values."""
