@@ -9,13 +9,12 @@ interval of stability, the peak sensitivity and the Nyquist plot at a delay.
 """
 
 import control
-import matplotlib.pyplot as plt
 import numpy as np
 
 from synth.analysis import delay_margin, peak_sensitivity, stability_intervals
 from synth.lti import series
 from synth.plants import paper_plant, parity_interlacing
-from synth.plots import nyquist_plot
+from synth.plots import bode_plot, nyquist_plot, nyquist_response
 
 P = paper_plant(z=1.281)  # ko (s^2 - z^2) / ((s^2 - p1^2)(s^2 - p2^2))
 print(parity_interlacing(P).reason)
@@ -45,6 +44,15 @@ print(f"||S||_inf = {peak_sensitivity(L).peak:.1f} without delay, "
 # %%
 # The Nyquist curve at h = 0.1575 s encircles -1 twice counter-clockwise,
 # once for each unstable pole of the loop: the closed loop is stable (Fig. 6).
-fig, ax = plt.subplots(figsize=(5, 5), layout="constrained")
-_, count = nyquist_plot(L, delay=0.1575, zoom=2.5, ax=ax)
-print(f"{count:+d} counter-clockwise encirclements of -1")
+# ``nyquist_response`` counts exactly; ``nyquist_plot`` draws through pyplot
+# (pass ``ax=`` to draw on axes of your own).
+response = nyquist_response(L, delay=0.1575)
+print(response)  # count, delay, open-loop and closed-loop right-half-plane poles
+nyquist_plot(L, delay=0.1575, zoom=2.5)
+
+# %%
+# The Bode plot of the controller and of the delayed loop (python-control's
+# keywords: ``omega=``, ``label=``, ``dB=``, ``deg=``); the delay only adds
+# ``-w h`` to the phase.
+bode_plot(C3, L, delay=[0.0, 0.1575], omega=np.logspace(-2, 2, 800),
+          label=["C3", "P C3 e^{-0.1575 s}"], dB=True)

@@ -56,13 +56,10 @@ def _system(num: str | None, den: str | None, what: str):
 
 def _nyquist_figure(loop, delay: float, title: str, path: str) -> None:
     """Save the Nyquist plot of ``loop`` at ``delay`` (drawn by :func:`synth.plots.nyquist_plot`)."""
-    from matplotlib.figure import Figure
+    from ..plots import new_figure, nyquist_plot
 
-    from ..plots import nyquist_plot
-
-    fig = Figure(figsize=(6.0, 5.0), layout="constrained")
-    nyquist_plot(loop, delay=delay, title=title, ax=fig.add_subplot())
-    fig.savefig(path, dpi=120)
+    # drawn on a figure of its own (no pyplot: nothing global, no GUI backend)
+    nyquist_plot(loop, delay, ax=new_figure().add_subplot(), title=title).figure.savefig(path, dpi=120)
 
 
 def _check_horizon(dm, horizon: float, flag: str) -> None:

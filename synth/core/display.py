@@ -91,15 +91,15 @@ def format_value(value: Any) -> str:
         if value.size <= MAX_ITEMS and value.ndim <= 1:
             return format_value(value.tolist())
         if value.ndim == 1:
-            return f"<{value.size} values>"
+            return f"<{value.size} value{'' if value.size == 1 else 's'}>"
         return f"<array {'x'.join(map(str, value.shape))}>"
     if isinstance(value, Mapping):
-        return f"<{len(value)} entries>"
+        return f"<{len(value)} entr{'y' if len(value) == 1 else 'ies'}>"
     if isinstance(value, (list, tuple)):
         flat = all(isinstance(v, (int, float, complex, np.number)) and not isinstance(v, bool) for v in value)
         if len(value) <= MAX_ITEMS and (flat or all(isinstance(v, (list, tuple)) and len(v) <= 2 for v in value)):
             return "[" + ", ".join(format_value(v) for v in value) + "]"
-        return f"<{len(value)} items>"
+        return f"<{len(value)} item{'' if len(value) == 1 else 's'}>"
     if type(value).__name__ == "TransferFunction":
         order = _transfer_function_order(value)
         return f"tf(order {order})" if order is not None else "tf"

@@ -8,7 +8,7 @@ from ..analysis import delay_margin, peak_sensitivity, stability_intervals
 from ..loop import as_loop
 from ..lti import series
 from ..plants import DEFAULT_P1, DEFAULT_P2
-from ..plots import nyquist_plot
+from ..plots import new_figure, nyquist_response
 from ..problems import load
 from .base import ReportContext, SectionResult, md_figure, md_table
 from .paths import problem_path
@@ -54,8 +54,10 @@ def build(ctx: ReportContext) -> SectionResult:
 
     ctx.progress("analysis: Fig. 6 (Nyquist of P C3 e^{-0.1575 s})")
     L3 = series(P, c3.controller)
-    fig6, count = nyquist_plot(L3, delay=0.1575, title="Fig. 6: P C3 e^{-0.1575 s}", zoom=2.5)
-    fig6.savefig(ctx.figure_path("fig6_nyquist.png"), dpi=120)
+    fig6 = nyquist_response(L3, delay=0.1575)
+    count = fig6.count
+    fig6.plot(ax=new_figure().add_subplot(), title="Fig. 6: P C3 e^{-0.1575 s}", zoom=2.5
+              ).figure.savefig(ctx.figure_path("fig6_nyquist.png"), dpi=120)
     numbers["fig6_encirclements"] = count
     numbers["fig6_open_loop_rhp_poles"] = as_loop(L3).open_loop_unstable_count()
 
