@@ -33,29 +33,7 @@ from .lti import SystemLike, as_rational
 __all__ = ["NyquistResponseData", "nyquist_response", "nyquist_plot", "bode_plot", "new_figure"]
 
 
-class _SimpleControlPlot:
-    """Stand-in for :class:`control.ControlPlot` on python-control releases without it."""
-
-    def __init__(self, lines, axes=None, figure=None, legend=None):
-        self.lines = lines
-        self.axes = np.atleast_2d(axes)
-        self.figure = figure if figure is not None else self.axes[0, 0].figure
-        self.legend = legend
-
-    def set_plot_title(self, title: str, frame: str = "axes") -> None:
-        """Figure title (``frame`` accepted for compatibility).
-
-        Parameters
-        ----------
-        title : str
-            Title text.
-        frame : str
-            Ignored.
-        """
-        self.figure.suptitle(title)
-
-
-ControlPlot = getattr(control, "ControlPlot", _SimpleControlPlot)
+ControlPlot = control.ControlPlot  # python-control >= 0.10.1
 
 
 def new_figure(figsize: tuple[float, float] = (6.0, 5.0)):
@@ -159,7 +137,7 @@ class NyquistResponseData(Display):
                 "closed_loop_unstable": self.closed_loop_unstable, "stable": self.stable,
                 "sysname": self.sysname}
 
-    def plot(self, ax=None, **kwargs):
+    def plot(self, ax: Any = None, **kwargs: Any) -> ControlPlot:
         """Draw this response (see :func:`nyquist_plot` for the keywords).
 
         Parameters
@@ -228,8 +206,8 @@ def nyquist_response(L: SystemLike, delay: float = 0.0, omega: Sequence[float] |
                                open_loop_unstable=int(loop.open_loop_unstable_count()), sysname=sysname)
 
 
-def _draw_nyquist(data: NyquistResponseData, *, ax=None, label: str | None = None, title: str | None = None,
-                  zoom: float | None = 3.0, **line_kw):
+def _draw_nyquist(data: NyquistResponseData, *, ax: Any = None, label: str | None = None, title: str | None = None,
+                  zoom: float | None = 3.0, **line_kw: Any) -> ControlPlot:
     _reject_legacy(line_kw)
     axes = _pyplot_axes(1, (6.0, 5.0)) if ax is None else _given_axes(ax, 1, "nyquist_plot")
     a = axes[0, 0]
@@ -256,9 +234,9 @@ def _draw_nyquist(data: NyquistResponseData, *, ax=None, label: str | None = Non
     return ControlPlot(lines, axes=axes, figure=a.figure, legend=np.array([[legend]], dtype=object))
 
 
-def nyquist_plot(L: SystemLike | NyquistResponseData, delay: float = 0.0, *, ax=None,
+def nyquist_plot(L: SystemLike | NyquistResponseData, delay: float = 0.0, *, ax: Any = None,
                  omega: Sequence[float] | None = None, label: str | None = None, title: str | None = None,
-                 zoom: float | None = 3.0, **kwargs):
+                 zoom: float | None = 3.0, **kwargs: Any) -> ControlPlot:
     """Nyquist plot of ``L(jw) e^{-jwh}`` with the exact count of encirclements of ``-1``.
 
     The curve for ``w > 0`` is solid, its mirror (``w < 0``) dashed, ``-1`` marked
@@ -323,9 +301,9 @@ def _per_system(value, n: int, what: str) -> list:
     return seq
 
 
-def bode_plot(*systems: SystemLike, delay: float | Sequence[float] = 0.0, ax=None,
+def bode_plot(*systems: SystemLike, delay: float | Sequence[float] = 0.0, ax: Any = None,
               omega: Sequence[float] | None = None, label: str | Sequence[str] | None = None,
-              dB: bool = False, deg: bool = True, title: str | None = None, **kwargs):
+              dB: bool = False, deg: bool = True, title: str | None = None, **kwargs: Any) -> ControlPlot:
     """Bode magnitude and phase of one or more systems (with delays) on shared axes.
 
     Parameters
