@@ -20,13 +20,17 @@ from typing import Callable, Sequence
 import control
 import numpy as np
 
-from .errors import InfeasibleError, InvalidSystemError, SynthError
-from .lti import SystemLike, as_rational, coeffs_to_lists
+from .core.status import DesignStatus
+from .errors import InfeasibleError, InvalidSystemError, NotStronglyStabilizableError, SynthError
+from .design import DesignSettings, design
+from .design.scaling import coefficient_lists
+from .lti import SystemLike, as_rational
+from .plants import parity_interlacing
 
-__all__ = ["ParetoPoint", "ParetoResult", "pareto_sweep", "dominance_filter", "parse_bounds", "pareto_plot"]
+__all__ = ["ParetoPoint", "ParetoResult", "pareto_sweep", "dominance_filter", "parse_bounds", "pareto_plot", "MAX_BOUNDS"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class ParetoPoint:
     """One design of the sweep.
 
@@ -37,8 +41,8 @@ class ParetoPoint:
     controller : control.TransferFunction or None
     delay_margin, peak_sensitivity : float
         Exact figures of the controller.
-    status : str
-        ``"verified"``, ``"unverified"``, ``"failed"`` or ``"infeasible"``.
+    status : DesignStatus
+        ``VERIFIED``, ``UNVERIFIED``, ``FAILED`` or ``INFEASIBLE``.
     reason : str
     wall_time : float
     """
@@ -47,7 +51,7 @@ class ParetoPoint:
     controller: control.TransferFunction | None
     delay_margin: float
     peak_sensitivity: float
-    status: str
+    status: DesignStatus
     reason: str
     wall_time: float
 
@@ -58,7 +62,7 @@ class ParetoPoint:
     def to_dict(self) -> dict:
         return {
             "bound": self.bound,
-            "controller": coeffs_to_lists(self.controller) if self.controller is not None else None,
+            "controller": coefficient_lists(self.controller) if self.controller is not None else None,
             "delay_margin": self.delay_margin,
             "peak_sensitivity": self.peak_sensitivity,
             "status": self.status,
@@ -67,7 +71,7 @@ class ParetoPoint:
         }
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class ParetoResult:
     """Outcome of :func:`pareto_sweep`.
 
@@ -105,10 +109,29 @@ class ParetoResult:
         }
 
 
+MAX_BOUNDS = 200  # a sweep of more designs than this is refused (each point is a full design)
+
+
 def parse_bounds(spec: str) -> list[float]:
     """``"START:STOP:COUNT"`` -> COUNT bounds spaced geometrically from START to STOP.
 
-    A comma-separated list of numbers is taken as is.
+    A comma-separated list of numbers is taken as is.  At most
+    :data:`MAX_BOUNDS` bounds.
+
+    Parameters
+    ----------
+    spec : str
+        The specification.
+
+    Returns
+    -------
+    list of float
+        Ascending bounds.
+
+    Raises
+    ------
+    SynthError
+        For a malformed specification, bounds not above 1, NaN/inf, or too many bounds.
     """
     text = spec.strip()
     if ":" in text:
@@ -121,6 +144,8 @@ def parse_bounds(spec: str) -> list[float]:
             raise SynthError(f"bounds must look like START:STOP:COUNT with numbers, got {spec!r}") from None
         if not (math.isfinite(a) and math.isfinite(b)) or a <= 1 or b < a or n < 1:
             raise SynthError(f"bounds need 1 < START <= STOP and COUNT >= 1, got {spec!r}")
+        if n > MAX_BOUNDS:
+            raise SynthError(f"bounds: COUNT = {n} is too many designs; at most {MAX_BOUNDS} bounds per sweep")
         return [float(v) for v in np.geomspace(a, b, n)] if n > 1 else [a]
     try:
         vals = [float(t) for t in text.split(",") if t.strip()]
@@ -128,6 +153,8 @@ def parse_bounds(spec: str) -> list[float]:
         raise SynthError(f"bounds must be START:STOP:COUNT or a list of numbers, got {spec!r}") from None
     if not vals or any(not math.isfinite(v) or v <= 1 for v in vals):
         raise SynthError(f"every sensitivity bound must be a finite number > 1, got {spec!r}")
+    if len(vals) > MAX_BOUNDS:
+        raise SynthError(f"bounds: {len(vals)} bounds are too many designs; at most {MAX_BOUNDS} per sweep")
     return sorted(vals)
 
 
@@ -150,59 +177,84 @@ def dominance_filter(points: Sequence[ParetoPoint]) -> tuple[ParetoPoint, ...]:
 def pareto_sweep(
     plant: SystemLike,
     bounds: Sequence[float],
-    order: int = 3,
-    structure: str = "general",
-    starts: int = 3,
-    seed: int = 0,
-    time_limit: float = 60.0,
+    settings: DesignSettings | None = None,
+    *,
     extra_seeds=(),
     progress: Callable[[str], None] | None = None,
+    **overrides,
 ) -> ParetoResult:
     """Epsilon-constraint sweep of the delay margin over sensitivity bounds.
 
     Parameters
     ----------
     plant : SystemLike
+        The plant (validated once, here).
     bounds : sequence of float
         Bounds ``M`` on ``||S||_inf``; swept in ascending order.
-    order, structure, starts, seed, time_limit
-        Passed to :func:`synth.design.design` for each bound.
+    settings : DesignSettings, optional
+        Settings of every point's design (default: the
+        :class:`~synth.design.DesignSettings` defaults, the same as a single
+        design: 6 starts, 60 s); ``max_sensitivity`` is set per point and the
+        seed of point ``i`` is ``seed + i``.
     extra_seeds : sequence of (name, controller)
         Seeds added to every design (warm starts are added automatically).
     progress : callable, optional
         ``progress(message)``, one line per bound.
+    **overrides
+        Settings overriding ``settings`` by name (``order=3``, ``starts=2``...).
 
     Returns
     -------
     ParetoResult
         Bounds below the Nevanlinna-Pick optimum give ``"infeasible"`` points
         (with that reason) rather than an exception.
-    """
-    from .design import design
 
+    Raises
+    ------
+    NotStronglyStabilizableError
+        When no stable controller stabilizes the plant (parity interlacing), before any design.
+    InvalidSystemError
+        For a bad plant, no bounds, or a bad setting.
+    """
+    if settings is None:
+        settings = DesignSettings()
+    elif not isinstance(settings, DesignSettings):
+        raise SynthError(f"settings must be a DesignSettings, got {type(settings).__name__}")
+    if overrides:
+        settings = settings.replace(**overrides)
     P = as_rational(plant, "plant")
+    pip = parity_interlacing(P)
+    if not pip.holds:
+        raise NotStronglyStabilizableError(pip.reason)
     bl = sorted(float(b) for b in bounds)
     if not bl:
         raise InvalidSystemError("no sensitivity bounds given")
+    if any(not math.isfinite(b) or b <= 0 for b in bl):
+        raise InvalidSystemError(f"sensitivity bounds must be finite positive numbers, got {bl}")
     say = progress or (lambda msg: None)
     t0 = time.perf_counter()
     points: list[ParetoPoint] = []
     warm: list[tuple[str, control.TransferFunction]] = []
     floor = math.nan
     ko = float(P.num[0])
+    order = settings.order
     for i, M in enumerate(bl, 1):
         t1 = time.perf_counter()
         try:
-            res = design(P, order=order, structure=structure, max_sensitivity=M, starts=starts,
-                         seed=seed + i, extra_seeds=list(extra_seeds) + warm[-3:], time_limit=time_limit)
+            res = design(P, settings.replace(max_sensitivity=M, seed=settings.seed + i),
+                         extra_seeds=list(extra_seeds) + warm[-3:])
         except InfeasibleError as exc:
-            points.append(ParetoPoint(M, None, 0.0, math.inf, "infeasible", str(exc), time.perf_counter() - t1))
+            points.append(ParetoPoint(bound=M, controller=None, delay_margin=0.0, peak_sensitivity=math.inf,
+                                      status=DesignStatus.INFEASIBLE, reason=str(exc),
+                                      wall_time=time.perf_counter() - t1))
             say(f"[{i}/{len(bl)}] M = {M:.4g}: infeasible ({exc})")
             continue
         floor = res.sensitivity_floor
         ko = res.ko
-        pt = ParetoPoint(M, res.controller, res.delay_margin, res.peak_sensitivity, res.status, res.reason,
-                         time.perf_counter() - t1)
+        order = res.order
+        pt = ParetoPoint(bound=M, controller=res.controller, delay_margin=res.delay_margin,
+                         peak_sensitivity=res.peak_sensitivity, status=res.status, reason=res.reason,
+                         wall_time=time.perf_counter() - t1)
         points.append(pt)
         if pt.verified:
             warm.append((f"sweep M={M:.4g}", res.controller))
@@ -210,8 +262,9 @@ def pareto_sweep(
         eta = elapsed / i * (len(bl) - i)
         say(f"[{i}/{len(bl)}] M = {M:.4g}: margin {pt.delay_margin:.5f} s, ||S|| {pt.peak_sensitivity:.4g}, "
             f"{pt.status} ({pt.wall_time:.1f} s, ETA {eta:.0f} s)")
-    return ParetoResult(tuple(points), dominance_filter(points), order, structure, ko, floor,
-                        time.perf_counter() - t0)
+    return ParetoResult(points=tuple(points), front=dominance_filter(points), order=order,
+                        structure=settings.structure, ko=ko, sensitivity_floor=floor,
+                        wall_time=time.perf_counter() - t0)
 
 
 def pareto_plot(result: ParetoResult, plant: SystemLike | None = None, reference=None, title: str | None = None):

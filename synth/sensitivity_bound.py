@@ -36,6 +36,7 @@ import control
 import numpy as np
 import scipy.linalg as sla
 
+from .core.polynomials import cancel_common_roots
 from .errors import InvalidSystemError, SolverError
 from .lti import SystemLike, as_rational, coeffs_to_lists, series
 
@@ -218,8 +219,6 @@ def min_sensitivity(plant: SystemLike, rtol: float = 1e-3, build_controller: boo
     gamma = 1.0 / math.sqrt(t_eig)
     Sn, Sd = _extremal_S(points, values, gamma)
     # C = (1 - S) / (P S) = (Sd - Sn) Pden / (Pnum Sn)
-    from .design.parameterize import cancel_common_roots
-
     cn = np.polymul(np.polysub(Sd, Sn), P.den)
     cd = np.polymul(P.num, Sn)
     cn, cd = cancel_common_roots(cn, cd, rtol=1e-5)

@@ -12,7 +12,8 @@ from synth.pareto import ParetoPoint, dominance_filter, parse_bounds, pareto_swe
 
 
 def pt(s, dm, status="verified"):
-    return ParetoPoint(s, None, dm, s, status, "", 0.0)
+    return ParetoPoint(bound=s, controller=None, delay_margin=dm, peak_sensitivity=s, status=status, reason="",
+                       wall_time=0.0)
 
 
 def test_parse_bounds_geometric_and_list():

@@ -200,20 +200,30 @@ def task_margin(spec: dict) -> dict:
     return {"figures": figures, "controller": _controller_dict(ctrl, getattr(problem, "ko", None))}
 
 
+# The design task's parameters: the scalar fields of synth.design.DesignSettings, with their
+# defaults there (None here: "not given", so DesignSettings decides).
+_DESIGN_PARAM_KINDS = {
+    "order": int, "structure": str, "max_sensitivity": float, "starts": int, "seed": int,
+    "strictly_proper": bool, "time_limit": float, "start_time_limit": float, "max_rounds": int,
+    "eps": float,
+}
+
+
+def _design_params() -> dict[str, Param]:
+    from ..design.settings import SETTING_DOCS, DesignSettings
+
+    out = {k: Param(kind, None, doc=SETTING_DOCS[k]) for k, kind in _DESIGN_PARAM_KINDS.items()}
+    # the seed's default is stated (it enters the run's inputs hash); its value is DesignSettings'
+    out["seed"] = Param(int, DesignSettings().seed, doc=SETTING_DOCS["seed"])
+    out["order"] = Param(int, None, required=True, doc=SETTING_DOCS["order"])
+    out["time_limit"] = Param(float, None, doc=SETTING_DOCS["time_limit"] + "; results then depend on speed")
+    return out
+
+
 @register_task(
     "design",
     needs_problem=True,
-    params={
-        "order": Param(int, None, required=True, doc="controller order"),
-        "structure": Param(str, None, doc="parameterization: general, paper, pid, leadlag"),
-        "max_sensitivity": Param(float, None, doc="bound M on ||S||_inf"),
-        "starts": Param(int, None, doc="number of starts"),
-        "seed": Param(int, 0, doc="seed of the random starts"),
-        "time_limit": Param(float, None, doc="wall-time budget (s) of the design; results then depend on speed"),
-        "start_time_limit": Param(float, None, doc="wall-time budget (s) of one start"),
-        "max_rounds": Param(int, None, doc="refinement rounds per start (a budget independent of speed)"),
-        "strictly_proper": Param(bool, None, doc="strictly proper controller core"),
-    },
+    params=_design_params(),
 )
 def task_design(spec: dict) -> dict:
     """Design a stable controller for the problem's plant with :func:`synth.design.design`."""
@@ -221,9 +231,14 @@ def task_design(spec: dict) -> dict:
         from ..design import design
     except ImportError as exc:  # the engine is optional for the batch machinery
         raise SynthError(f"the design engine is not available: {exc}") from None
+    from ..design.settings import DesignSettings
+
     problem = _load_problem(spec)
-    kwargs = {k: v for k, v in spec["params"].items() if v is not None}
-    d = design(problem.plant, **kwargs).to_dict()
+    # the task's parameters over the DesignSettings defaults (the problem's [design] table is not
+    # read: a suite states its settings), validated before any work
+    given = {k: v for k, v in spec["params"].items() if v is not None}
+    settings = DesignSettings.from_mapping(given, source=f"{problem.source} (task design parameters)")
+    d = design(problem.plant, settings).to_dict()
     # timings are not figures: they live in the row's wall_time / cpu_time and differ between reruns
     skip = {"controller", "ko", "wall_time", "time", "elapsed", "cpu_time"}
     figures = {k: _num(v) for k, v in d.items()

@@ -5,14 +5,13 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ..design import STRUCTURES, design
-from ..errors import SynthError
-from ..lti import coeffs_to_lists
-from ..problems import load
-from ._common import print_json
+from ..design.settings import STRUCTURES, DesignSettings
 
-# keys of a problem file's [design] table read here
-DESIGN_KEYS = ("order", "structure", "max_sensitivity", "starts", "seed", "strictly_proper", "time_limit")
+_DEFAULTS = DesignSettings()
+
+# flags that set a field of DesignSettings (flag dest == field name); defaults come from it
+SETTING_FLAGS = ("order", "structure", "max_sensitivity", "starts", "seed", "strictly_proper", "time_limit",
+                 "start_time_limit", "max_rounds")
 
 
 def register(sub) -> None:
@@ -20,52 +19,52 @@ def register(sub) -> None:
         "design",
         help="maximize the delay margin of a low-order stable controller (CasADi/IPOPT)",
         description="Design a stable controller maximizing the exact delay margin, optionally "
-        "under ||S||_inf <= M. Settings come from the problem's [design] table; options override "
-        "them. Exit status 2 when M is below the Nevanlinna-Pick bound.",
+        "under ||S||_inf <= M. Settings come from the problem's [design] table (any field of "
+        "synth.design.DesignSettings); options override them. Exit status 2 on bad input, when M is "
+        "below the Nevanlinna-Pick bound or when no stable controller can stabilize the plant.",
     )
     p.add_argument("problem", help="problem file (TOML) with a [plant] (and optionally [design])")
-    p.add_argument("--order", type=int, help="controller order (default 3)")
-    p.add_argument("--structure", choices=STRUCTURES, help="parameterization (default general)")
-    p.add_argument("--max-sensitivity", type=float, help="bound M on ||S||_inf")
-    p.add_argument("--starts", type=int, help="number of starts (default 6)")
-    p.add_argument("--seed", type=int, help="random seed (default 0)")
+    p.add_argument("--order", type=int, help=f"controller order (default {_DEFAULTS.order})")
+    p.add_argument("--structure", choices=STRUCTURES, help=f"parameterization (default {_DEFAULTS.structure})")
+    p.add_argument("--max-sensitivity", type=float, help="bound M on ||S||_inf (default none)")
+    p.add_argument("--starts", type=int, help=f"number of starts (default {_DEFAULTS.starts})")
+    p.add_argument("--seed", type=int, help=f"random seed, >= 0 (default {_DEFAULTS.seed})")
     p.add_argument("--strictly-proper", action="store_true", default=None, help="strictly proper controller")
-    p.add_argument("--time-limit", type=float, help="wall-time budget in seconds (default 60)")
+    p.add_argument("--time-limit", type=float,
+                   help=f"wall-time budget in seconds (default {_DEFAULTS.time_limit:g})")
+    p.add_argument("--start-time-limit", type=float,
+                   help=f"wall-time budget of one start in seconds (default {_DEFAULTS.start_time_limit:g})")
+    p.add_argument("--max-rounds", type=int,
+                   help=f"trust-region rounds per start (default {_DEFAULTS.max_rounds})")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
 
-def _setting(args, table: dict, key: str, default):
-    v = getattr(args, key)
-    if v is not None:
-        return v
-    return table.get(key, default)
+def settings_from(args: argparse.Namespace, table: dict, source: str) -> DesignSettings:
+    """The problem's ``[design]`` table, overridden by the flags given (validated, before any work)."""
+    base = DesignSettings.from_mapping(table, source=source)
+    flags = {k: getattr(args, k) for k in SETTING_FLAGS if getattr(args, k, None) is not None}
+    return base.replace(**flags)
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..design import design
+    from ..design.scaling import coefficient_lists
+    from ..problems import load
+    from ._common import print_json
+
     prob = load(args.problem)
-    table = dict(prob.design or {})
-    unknown = set(table) - set(DESIGN_KEYS)
-    if unknown:
-        raise SynthError(f"{args.problem}: [design] has unknown keys {sorted(unknown)}; "
-                         f"allowed: {', '.join(DESIGN_KEYS)}")
-    order = int(_setting(args, table, "order", 3))
-    structure = str(_setting(args, table, "structure", "general"))
-    M = _setting(args, table, "max_sensitivity", None)
-    starts = int(_setting(args, table, "starts", 6))
-    seed = int(_setting(args, table, "seed", 0))
-    sp = bool(_setting(args, table, "strictly_proper", False))
-    tl = float(_setting(args, table, "time_limit", 60.0))
-    extra = [(f"problem controller", prob.controller)] if prob.controller is not None else []
+    st = settings_from(args, dict(prob.design or {}), str(args.problem))
+    extra = [("problem controller", prob.controller)] if prob.controller is not None else []
 
     def progress(msg: str) -> None:
         sys.stderr.write(f"synth design: {msg}\n")
         sys.stderr.flush()
 
-    progress(f"{prob.name}: structure {structure}, order {order}, "
-             f"M = {M if M is not None else 'none'}, {starts} starts, seed {seed}")
-    res = design(prob.plant, order=order, structure=structure, max_sensitivity=M, starts=starts,
-                 seed=seed, strictly_proper=sp, extra_seeds=extra, time_limit=tl, progress=progress)
+    M = st.max_sensitivity
+    progress(f"{prob.name}: structure {st.structure}, order {st.order}, "
+             f"M = {M if M is not None else 'none'}, {st.starts} starts, seed {st.seed}")
+    res = design(prob.plant, st, extra_seeds=extra, progress=progress)
     if args.json:
         out = res.to_dict()
         out["problem"] = prob.name
@@ -77,10 +76,12 @@ def run(args: argparse.Namespace) -> int:
         print(f"||S||_inf        {res.peak_sensitivity:.6g}  (bound {M if M is not None else 'none'}, "
               f"Nevanlinna-Pick floor {res.sensitivity_floor:.6g})")
         if res.controller is not None:
-            c = coeffs_to_lists(res.controller)
+            c = coefficient_lists(res.controller)
             print(f"controller num   {c['num']}")
             print(f"controller den   {c['den']}")
         print(f"ko               {res.ko}")
+        errors = sum(1 for s in res.starts if s.status == "error")
         print(f"best seed        {res.best_seed}; {res.stats['nlp_solves']} NLP solves, "
-              f"{res.stats['ipopt_iterations']} IPOPT iterations, {res.wall_time:.1f} s")
+              f"{res.stats['ipopt_iterations']} IPOPT iterations, {res.wall_time:.1f} s"
+              + (f"; {errors} start(s) failed (see --json)" if errors else ""))
     return 0 if res.status == "verified" else 1

@@ -5,22 +5,33 @@ from __future__ import annotations
 import argparse
 import sys
 
+from ..design.settings import DesignSettings
+
+_DEFAULTS = DesignSettings()
+SETTING_FLAGS = ("order", "structure", "starts", "seed", "strictly_proper", "time_limit", "start_time_limit",
+                 "max_rounds")
+
 
 def register(sub) -> None:
     p = sub.add_parser(
         "pareto",
         help="Pareto front of peak sensitivity against delay margin (epsilon-constraint sweep)",
         description="For each sensitivity bound M, maximize the delay margin of a stable controller "
-        "with ||S||_inf <= M; warm-started along the sweep, every point verified exactly.",
+        "with ||S||_inf <= M; warm-started along the sweep, every point verified exactly. Settings "
+        "come from the problem's [design] table (max_sensitivity is set per point); options override them.",
     )
     p.add_argument("problem", help="problem file (TOML)")
     p.add_argument("--bounds", default="6:40:12",
                    help="START:STOP:COUNT (geometric spacing) or a list M1,M2,... (default 6:40:12)")
-    p.add_argument("--order", type=int, default=3, help="controller order (default 3)")
-    p.add_argument("--structure", default="general", help="general | paper | pid | leadlag")
-    p.add_argument("--starts", type=int, default=3, help="multistart starts per bound (default 3)")
-    p.add_argument("--seed", type=int, default=0, help="random seed")
-    p.add_argument("--time-limit", type=float, default=60.0, help="seconds per bound (default 60)")
+    p.add_argument("--order", type=int, help=f"controller order (default {_DEFAULTS.order})")
+    p.add_argument("--structure", help="general | paper | pid | leadlag (default general)")
+    p.add_argument("--starts", type=int, help=f"multistart starts per bound (default {_DEFAULTS.starts})")
+    p.add_argument("--seed", type=int, help=f"random seed, >= 0 (default {_DEFAULTS.seed})")
+    p.add_argument("--strictly-proper", action="store_true", default=None, help="strictly proper controller")
+    p.add_argument("--time-limit", type=float, help=f"seconds per bound (default {_DEFAULTS.time_limit:g})")
+    p.add_argument("--start-time-limit", type=float,
+                   help=f"seconds per start (default {_DEFAULTS.start_time_limit:g})")
+    p.add_argument("--max-rounds", type=int, help=f"trust-region rounds per start (default {_DEFAULTS.max_rounds})")
     p.add_argument("--plot", help="write the front to this PNG file")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
@@ -33,13 +44,15 @@ def run(args: argparse.Namespace) -> int:
 
     prob = load(args.problem)
     bounds = parse_bounds(args.bounds)
+    table = {k: v for k, v in dict(prob.design or {}).items() if k != "max_sensitivity"}
+    st = DesignSettings.from_mapping(table, source=str(args.problem))
+    st = st.replace(**{k: getattr(args, k) for k in SETTING_FLAGS if getattr(args, k, None) is not None})
 
     def say(msg: str) -> None:
         sys.stderr.write(f"[pareto] {msg}\n")
         sys.stderr.flush()
 
-    res = pareto_sweep(prob.plant, bounds, order=args.order, structure=args.structure, starts=args.starts,
-                       seed=args.seed, time_limit=args.time_limit, progress=say)
+    res = pareto_sweep(prob.plant, bounds, st, progress=say)
     if args.plot:
         import matplotlib
 

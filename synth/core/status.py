@@ -40,11 +40,15 @@ class DesignStatus(_StrEnum):
         A stabilizing candidate exists but an exact check failed (``reason`` says which).
     FAILED
         No start produced a stabilizing controller.
+    INFEASIBLE
+        A Pareto point whose bound is at or below the Nevanlinna-Pick floor:
+        no stabilizing controller meets it (no design was run).
     """
 
     VERIFIED = "verified"
     UNVERIFIED = "unverified"
     FAILED = "failed"
+    INFEASIBLE = "infeasible"
 
 
 class SolveStatus(_StrEnum):

@@ -107,18 +107,36 @@ margin, exact ``||S||_inf``); ``status`` is ``"verified"`` only then.  A bound
 above it that no start met returns ``status = "unverified"`` with the reason.
 """
 
-from .engine import DesignResult, StartRecord, design, paper_seeds  # noqa: F401
-from .parameterize import STRUCTURES, Parameterization, make_parameterization  # noqa: F401
-from .verify import Verification, verify_controller  # noqa: F401
+from importlib import import_module
+from typing import Any
 
-__all__ = [
-    "design",
-    "DesignResult",
-    "StartRecord",
-    "paper_seeds",
-    "make_parameterization",
-    "Parameterization",
-    "STRUCTURES",
-    "verify_controller",
-    "Verification",
-]
+# imported on first use (PEP 562), so that ``synth.design.settings`` (and the CLI's --help)
+# do not load CasADi
+_WHERE = {
+    "design": "solver",
+    "DesignResult": "solver",
+    "MultiStartSolver": "solver",
+    "StartRecord": "solver",
+    "START_STATUSES": "solver",
+    "DesignSettings": "settings",
+    "STRUCTURES": "settings",
+    "paper_seeds": "seeds",
+    "make_parameterization": "parameterize",
+    "Parameterization": "parameterize",
+    "verify_controller": "verify",
+    "Verification": "verify",
+}
+
+__all__ = list(_WHERE)
+
+
+def __getattr__(name: str) -> Any:
+    if name in _WHERE:
+        value = getattr(import_module(f"{__name__}.{_WHERE[name]}"), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(list(globals()) + __all__)

@@ -191,12 +191,15 @@ def solve_gridded(
     peaks: tuple = (),
     peak_box: float = 1.2,
     extrema: tuple = (),
+    ipopt_options: dict | None = None,
 ) -> NLPSolution:
     """Solve the gridded NLP once with IPOPT from ``(x0, y0, tau0)``.
 
     ``G`` is a callable ``w -> P(jw) F(jw)``.  With ``feasibility_only`` the
     rows are dropped and only the closed-loop pole equalities are solved
-    (phase one: a stabilizing start from a random point).
+    (phase one: a stabilizing start from a random point).  ``ipopt_options``
+    (CasADi names, ``"ipopt.tol"``...) override the defaults below, e.g.
+    :meth:`synth.design.DesignSettings.ipopt`; ``max_iter`` overrides theirs.
     """
     par = model.par
     t0 = time.perf_counter()
@@ -306,6 +309,9 @@ def solve_gridded(
         "ipopt.max_cpu_time": 30.0,
         "expand": EXPAND,
     }
+    if ipopt_options:
+        opts.update(ipopt_options)
+    opts["ipopt.max_iter"] = max_iter
     solver = ca.nlpsol("design", "ipopt", {"x": z, "f": f, "g": gg}, opts)
     zz0 = np.concatenate([np.clip(x0, xlb, xub), np.clip(y0, ylb, yub),
                           [min(max(tau0, tau_bounds[0]), tau_bounds[1])], wc0, wp0, we0])

@@ -46,8 +46,11 @@ import casadi as ca
 import control
 import numpy as np
 
+from ..core.polynomials import cancel_common_roots
 from ..errors import InvalidSystemError
-from ..lti import SystemLike, as_rational
+from ..lti import Rational, SystemLike, as_rational
+from .scaling import structural_rational
+from .settings import STRUCTURES
 
 __all__ = [
     "Parameterization",
@@ -57,7 +60,6 @@ __all__ = [
     "cancel_common_roots",
 ]
 
-STRUCTURES = ("general", "paper", "pid", "leadlag")
 
 # Bounds of the log parameters (relative to w0).
 _LOG_W = (math.log(1e-3), math.log(1e5))      # pole frequency / w0
@@ -91,27 +93,6 @@ def characteristic_frequency(plant: SystemLike) -> float:
     if mags.size == 0:
         return 1.0
     return float(np.exp(np.mean(np.log(mags))))
-
-
-def cancel_common_roots(num: np.ndarray, den: np.ndarray, rtol: float = 1e-6):
-    """Cancel numerator and denominator roots that agree to ``rtol`` (relative).
-
-    Returns ``(num, den)`` with the common factors removed; the gain
-    (ratio of leading coefficients) is kept.
-    """
-    num = np.trim_zeros(np.asarray(num, float), "f")
-    den = np.trim_zeros(np.asarray(den, float), "f")
-    zn, zd = list(np.roots(num)), list(np.roots(den))
-    keep_n = []
-    for r in zn:
-        j = next((i for i, q in enumerate(zd) if abs(q - r) <= rtol * max(1.0, abs(r))), None)
-        if j is None:
-            keep_n.append(r)
-        else:
-            zd.pop(j)
-    gn = num[0] * np.real(np.poly(keep_n)) if keep_n else np.array([num[0]])
-    gd = den[0] * np.real(np.poly(zd)) if zd else np.array([den[0]])
-    return np.atleast_1d(gn), np.atleast_1d(gd)
 
 
 # ----------------------------------------------------------------------------
@@ -175,11 +156,18 @@ class Parameterization:
 
     def controller(self, x) -> control.TransferFunction:
         """The controller as a :class:`control.TransferFunction` (monic denominator)."""
+        r = self.controller_rational(x)
+        return control.tf(r.num, r.den)
+
+    def controller_rational(self, x) -> Rational:
+        """The controller as a :class:`~synth.lti.Rational` whose degrees are the structure's.
+
+        The denominator has the structure's degree however small its leading
+        coefficient is relative to the others (fast poles); the numerator loses
+        only exactly zero leading coefficients.
+        """
         num, den = self.coefficients(x)
-        num = np.trim_zeros(num, "f")
-        if num.size == 0:
-            num = np.zeros(1)
-        return control.tf(num / den[0], den / den[0])
+        return structural_rational(num, den)
 
     def core_response(self, x, w) -> np.ndarray:
         """``n(jw)/d(jw)`` numerically (for checks)."""

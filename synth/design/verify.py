@@ -15,6 +15,7 @@ import numpy as np
 
 from ..errors import InvalidSystemError
 from ..lti import SystemLike, as_rational, series
+from .scaling import loop_of
 
 __all__ = ["Verification", "verify_controller"]
 
@@ -93,10 +94,13 @@ def verify_controller(plant: SystemLike, controller: SystemLike, max_sensitivity
     """
     from ..analysis import delay_margin, peak_sensitivity, stability_intervals
 
+    P = as_rational(plant, "plant")
     C = as_rational(controller, "controller")
     poles = tuple(complex(p) for p in C.poles())
     c_stable = all(p.real < 0 for p in poles)
-    L = series(plant, C)
+    # polynomial models: the loop by products of the coefficient arrays, with the degrees they
+    # have (no coefficient dropped for its size); state-space models stay state space
+    L = loop_of(P, C) if P.ss is None and C.ss is None else series(P, C)
     try:
         dm = delay_margin(L)
     except InvalidSystemError as exc:

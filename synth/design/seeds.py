@@ -1,0 +1,120 @@
+"""Seed controllers of the multistart: the paper's controllers and reduced optimal ones.
+
+Both are defined for the paper's plant family ``ko (s^2 - z^2) / ((s^2 -
+p1^2)(s^2 - p2^2))`` and are *time-scale covariant*: for the plant ``P(s /
+alpha)`` (poles and zeros times ``alpha``) they are the seeds of ``P`` with
+``s`` replaced by ``s / alpha``, so a time-scaled plant starts from the
+time-scaled seeds.  The scale is read off the plant as ``t = sqrt(p1 p2 /
+(2.24 x 6.101))`` (the paper's poles).
+"""
+
+from __future__ import annotations
+
+import math
+
+import control
+import numpy as np
+
+from ..errors import SynthError
+from ..lti import SystemLike, as_rational
+from ..strong import DEFAULT_P1, DEFAULT_P2
+from .scaling import structural_rational, time_scaled
+
+__all__ = ["paper_family", "paper_seeds", "reduction_seeds"]
+
+
+def paper_family(plant: SystemLike) -> tuple[float, float, float, float] | None:
+    """``(z, p1, p2, ko)`` if the plant is ``ko (s^2 - z^2) / ((s^2 - p1^2)(s^2 - p2^2))``, else ``None``.
+
+    The odd coefficients must vanish relative to the scale of the polynomial
+    (``|n1| <= 1e-9 z``, ``|d1| <= 1e-9 w``, ``|d3| <= 1e-9 w^3`` with ``w =
+    d4^(1/4)``), so the test does not depend on the time unit.
+    """
+    r = as_rational(plant, "plant")
+    if len(r.num) != 3 or len(r.den) != 5:
+        return None
+    ko = float(r.num[0])
+    if ko == 0:
+        return None
+    n, d = r.num / ko, r.den
+    if n[2] >= 0 or d[4] <= 0:
+        return None
+    z = math.sqrt(-n[2])
+    w = d[4] ** 0.25
+    if abs(n[1]) > 1e-9 * z or abs(d[1]) > 1e-9 * w or abs(d[3]) > 1e-9 * w ** 3:
+        return None
+    roots = np.roots([1.0, d[2], d[4]])
+    if np.any(np.abs(roots.imag) > 1e-9 * np.abs(roots)) or np.any(roots.real <= 0):
+        return None
+    p1, p2 = sorted(np.sqrt(roots.real))
+    return z, float(p1), float(p2), ko
+
+
+def _time_scale(p1: float, p2: float) -> float:
+    return math.sqrt(p1 * p2 / (DEFAULT_P1 * DEFAULT_P2))
+
+
+def paper_seeds(plant: SystemLike) -> list[tuple[str, control.TransferFunction]]:
+    """The paper's controllers for an acrobot-type plant: ``C3``, ``1.09 C3`` and ``Co1`` (empty otherwise).
+
+    Parameters
+    ----------
+    plant : SystemLike
+        The plant.
+
+    Returns
+    -------
+    list of (str, control.TransferFunction)
+        Named seeds; for a time-scaled plant the time-scaled controllers.
+    """
+    fam = paper_family(plant)
+    if fam is None:
+        return []
+    z, p1, p2, ko = fam
+    t = _time_scale(p1, p2)
+    s = control.tf("s")
+    eps = 1e-3 / t
+    C3 = 0.6258 * (s + 14.6 * t) * (s + p1) * (s + p2) / (ko * (s + z) * (eps * s + 1) ** 2)
+    Co1 = (-0.81728 * (s - 10.73 * t) * (s + p1) * (s + p2)
+           / (ko * (s + z) * (1e-6 * (s / (2.378 * t)) ** 2 + 1e-3 * (s / (2.805 * t)) + 1)))
+    return [("paper C3", C3), ("paper 1.09 C3", 1.09 * C3), ("paper Co1", Co1)]
+
+
+def reduction_seeds(plant: SystemLike, order: int) -> tuple[list[tuple[str, control.TransferFunction]], list[str]]:
+    """Reduced optimal controllers (:func:`synth.reduce.seeds_for_design`) of orders ``order`` and ``order - 1``.
+
+    Computed for the plant brought to the paper's time scale and mapped back,
+    so they are time-scale covariant.  A plant outside the family gives no
+    seeds; a failing reduction gives no seeds and a note.
+
+    Parameters
+    ----------
+    plant : SystemLike
+        The plant.
+    order : int
+        The controller order of the design.
+
+    Returns
+    -------
+    (seeds, notes)
+        Named seeds, and one line per reduction that failed (why).
+    """
+    fam = paper_family(plant)
+    if fam is None:
+        return [], []
+    from ..reduce import seeds_for_design
+
+    z, p1, p2, ko = fam
+    t = _time_scale(p1, p2)
+    orders = [k for k in (order, order - 1) if k >= 1]
+    try:
+        seeds = seeds_for_design(z / t, orders=orders, p1=p1 / t, p2=p2 / t, ko=ko / t ** 2)
+    except (SynthError, np.linalg.LinAlgError, RuntimeError, FloatingPointError) as exc:
+        return [], [f"reduction seeds of orders {orders}: {type(exc).__name__}: {exc}"]
+    out = []
+    for C in seeds:
+        r = as_rational(C, "reduction seed")
+        # C_t(s) = C(s / t): the seed of the paper-scaled plant, time-scaled back
+        Ct = time_scaled(structural_rational(r.num, r.den), 1.0 / t)
+        out.append((f"reduction order {len(r.den) - 1}", control.tf(Ct.num, Ct.den)))
+    return out, []

@@ -1,0 +1,304 @@
+"""Every knob of the design engine, with its default, in one frozen object.
+
+:class:`DesignSettings` is what :func:`synth.design.design`,
+:func:`synth.pareto.pareto_sweep`, ``synth design``, ``synth pareto``, the
+``[design]`` table of a problem file and the batch tasks ``design`` read their
+settings from; nothing else states a default.  Values are validated on
+construction (types, ranges, NaN and infinity refused, booleans must be
+booleans), so a bad setting fails before any work with a message naming the
+field.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field, fields
+from typing import Any, Mapping
+
+from ..errors import InvalidSystemError, ProblemFileError
+
+__all__ = ["DesignSettings", "SETTING_DOCS", "STRUCTURES", "MAX_STARTS", "MAX_ORDER"]
+
+MAX_STARTS = 10_000
+MAX_ORDER = 12
+#: The controller parameterizations of :mod:`synth.design.parameterize`.
+STRUCTURES = ("general", "paper", "pid", "leadlag")
+
+#: One line per field (used by ``--help``-like listings and the batch task declaration).
+SETTING_DOCS: dict[str, str] = {
+    "order": "controller order (general, leadlag) or order of Co (paper); pid is always 2",
+    "structure": "parameterization: general, paper, pid or leadlag",
+    "max_sensitivity": "bound M on ||S||_inf at zero delay (none: unbounded)",
+    "starts": "number of starts of the multistart",
+    "seed": "seed of the random draws (a non-negative integer)",
+    "strictly_proper": "strictly proper controller core",
+    "time_limit": "wall-time budget (s) of the whole design (a cap)",
+    "start_time_limit": "wall-time budget (s) of one start (twice that for the homotopy start)",
+    "max_rounds": "trust-region rounds per start (a budget independent of speed)",
+    "eps": "roll-off time constant (s) of the paper's structure",
+    "track_peaks": "track the local maxima of |S| as NLP variables (local reduction of the bound)",
+    "peak_level": "track the peaks of |S| above this fraction of the bound",
+    "guard_tau": "side guards where the phase would destabilize within guard_tau x margin",
+    "cross_box": "relative box of a tracked crossover frequency per round",
+    "stop_gain": "a start ends when the NLP predicts a relative gain below this (KKT point)",
+    "track_extrema": "track the local extrema of |L| as NLP variables",
+    "bound_safety": "relative safety margin on the bound inside the NLP",
+    "penalty": "exact-penalty weight (s per unit of ln ||S||) over the bound",
+    "homotopy_ratio": "first bound of the homotopy start, relative to M",
+    "homotopy_levels": "bounds on the homotopy's geometric path down to M (M included)",
+    "homotopy_rounds": "trust-region rounds at each intermediate homotopy level",
+    "ipopt_max_iter": "IPOPT iterations per NLP solve",
+    "ipopt_max_cpu_time": "IPOPT CPU-time cap (s) per NLP solve",
+    "ipopt_tol": "IPOPT convergence tolerance",
+    "ipopt_acceptable_tol": "IPOPT acceptable tolerance",
+    "ipopt_acceptable_iter": "IPOPT acceptable iterations",
+    "ipopt_options": "further IPOPT options passed through as is (names without the 'ipopt.' prefix)",
+}
+
+
+def _fail(name: str, expected: str, value: Any) -> InvalidSystemError:
+    return InvalidSystemError(f"design setting {name!r} must be {expected}, got {value!r}")
+
+
+def _int(name: str, v: Any, lo: int, hi: int) -> int:
+    if isinstance(v, bool) or not isinstance(v, int):
+        # numpy integers are accepted; floats such as 2.9 or 3.0 are not
+        if type(v).__module__ == "numpy" and hasattr(v, "dtype") and v.dtype.kind in "iu":
+            v = int(v)
+        else:
+            raise _fail(name, f"an integer in {lo}..{hi}", v)
+    if not lo <= v <= hi:
+        raise _fail(name, f"an integer in {lo}..{hi}", v)
+    return int(v)
+
+
+def _float(name: str, v: Any, *, lo: float = -math.inf, hi: float = math.inf, open_lo: bool = True) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        if not (type(v).__module__ == "numpy" and hasattr(v, "dtype") and v.dtype.kind in "iuf"):
+            raise _fail(name, "a finite number", v)
+    f = float(v)
+    if not math.isfinite(f):
+        raise _fail(name, "a finite number", v)
+    if (f <= lo if open_lo else f < lo) or f > hi:
+        rng = f"{'>' if open_lo else '>='} {lo:g}" + (f" and <= {hi:g}" if math.isfinite(hi) else "")
+        raise _fail(name, f"a finite number {rng}", v)
+    return f
+
+
+def _bool(name: str, v: Any) -> bool:
+    if not isinstance(v, bool):
+        if type(v).__module__ == "numpy" and hasattr(v, "dtype") and v.dtype.kind == "b":
+            return bool(v)
+        raise _fail(name, "true or false (a boolean)", v)
+    return v
+
+
+@dataclass(frozen=True, kw_only=True)
+class DesignSettings:
+    """Settings of one design (and of each point of a Pareto sweep).
+
+    Parameters
+    ----------
+    order : int
+        Controller order (``general``, ``leadlag``) or order of ``Co``
+        (``paper``); ``pid`` is always order 2.  Default 3.
+    structure : {"general", "paper", "pid", "leadlag"}
+        Parameterization, see :mod:`synth.design.parameterize`.
+    max_sensitivity : float or None
+        Bound ``M`` on ``||S||_inf`` at zero delay; ``None`` for none.
+    starts : int
+        Number of starts (default 6; the same for designs and Pareto points).
+    seed : int
+        Seed of the random draws (non-negative).
+    strictly_proper : bool
+        Strictly proper controller core.
+    time_limit : float
+        Wall-time budget (s) of the whole design: a cap, not a target.
+    start_time_limit : float
+        Wall-time budget (s) of one start (twice that for the homotopy start).
+    max_rounds : int
+        Trust-region rounds per start.
+    eps : float
+        Roll-off time constant (s) of the paper's structure.
+    track_peaks, track_extrema : bool
+        Track the local maxima of ``|S|`` / the local extrema of ``|L|`` as
+        variables of the NLP (see :mod:`synth.design`).
+    peak_level : float
+        Peaks of ``|S|`` above ``peak_level * M`` are tracked.
+    guard_tau : float
+        Side guards where the phase would destabilize within ``guard_tau``
+        times the current margin.
+    cross_box : float
+        Relative box of a tracked crossover frequency per round.
+    stop_gain : float
+        A start ends when the NLP, from a point meeting the bound, predicts a
+        relative gain below this (a KKT point at the exact figures).
+    bound_safety : float
+        Relative safety margin on the bound inside the NLP.
+    penalty : float
+        Exact-penalty weight (s per unit of ``ln ||S||``) over the bound.
+    homotopy_ratio, homotopy_levels, homotopy_rounds : float, int, int
+        The homotopy start: first bound ``homotopy_ratio * M``, tightened
+        geometrically to ``M`` in ``homotopy_levels`` bounds, with
+        ``homotopy_rounds`` rounds at each intermediate one.
+    ipopt_max_iter, ipopt_max_cpu_time, ipopt_tol, ipopt_acceptable_tol, ipopt_acceptable_iter
+        IPOPT options of every NLP solve.
+    ipopt_options : mapping
+        Further IPOPT options passed through as is (``{"linear_solver": "mumps"}``).
+
+    Raises
+    ------
+    InvalidSystemError
+        On a value of the wrong type or out of range (the message names the field).
+    """
+
+    order: int = 3
+    structure: str = "general"
+    max_sensitivity: float | None = None
+    starts: int = 6
+    seed: int = 0
+    strictly_proper: bool = False
+    time_limit: float = 60.0
+    start_time_limit: float = 20.0
+    max_rounds: int = 150
+    eps: float = 1e-3
+    track_peaks: bool = True
+    peak_level: float = 0.5
+    guard_tau: float = 2.0
+    cross_box: float = 0.15
+    stop_gain: float = 1e-6
+    track_extrema: bool = True
+    bound_safety: float = 1e-5
+    penalty: float = 3.0
+    homotopy_ratio: float = 1.6
+    homotopy_levels: int = 5
+    homotopy_rounds: int = 12
+    ipopt_max_iter: int = 200
+    ipopt_max_cpu_time: float = 30.0
+    ipopt_tol: float = 1e-9
+    ipopt_acceptable_tol: float = 1e-6
+    ipopt_acceptable_iter: int = 8
+    ipopt_options: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        s = object.__setattr__
+        s(self, "order", _int("order", self.order, 0, MAX_ORDER))
+        if not isinstance(self.structure, str) or self.structure not in STRUCTURES:
+            raise _fail("structure", "one of " + ", ".join(STRUCTURES), self.structure)
+        if self.max_sensitivity is not None:
+            s(self, "max_sensitivity", _float("max_sensitivity", self.max_sensitivity, lo=0.0))
+        s(self, "starts", _int("starts", self.starts, 1, MAX_STARTS))
+        s(self, "seed", _int("seed", self.seed, 0, 2 ** 63 - 1))
+        s(self, "strictly_proper", _bool("strictly_proper", self.strictly_proper))
+        s(self, "time_limit", _float("time_limit", self.time_limit, lo=0.0))
+        s(self, "start_time_limit", _float("start_time_limit", self.start_time_limit, lo=0.0))
+        s(self, "max_rounds", _int("max_rounds", self.max_rounds, 1, 100_000))
+        s(self, "eps", _float("eps", self.eps, lo=0.0))
+        s(self, "track_peaks", _bool("track_peaks", self.track_peaks))
+        s(self, "track_extrema", _bool("track_extrema", self.track_extrema))
+        s(self, "peak_level", _float("peak_level", self.peak_level, lo=0.0, hi=1.0))
+        s(self, "guard_tau", _float("guard_tau", self.guard_tau, lo=0.0, open_lo=False))
+        s(self, "cross_box", _float("cross_box", self.cross_box, lo=0.0))
+        s(self, "stop_gain", _float("stop_gain", self.stop_gain, lo=0.0, open_lo=False))
+        s(self, "bound_safety", _float("bound_safety", self.bound_safety, lo=0.0, hi=0.5, open_lo=False))
+        s(self, "penalty", _float("penalty", self.penalty, lo=0.0))
+        s(self, "homotopy_ratio", _float("homotopy_ratio", self.homotopy_ratio, lo=1.0, open_lo=False))
+        s(self, "homotopy_levels", _int("homotopy_levels", self.homotopy_levels, 1, 100))
+        s(self, "homotopy_rounds", _int("homotopy_rounds", self.homotopy_rounds, 1, 100_000))
+        s(self, "ipopt_max_iter", _int("ipopt_max_iter", self.ipopt_max_iter, 1, 1_000_000))
+        s(self, "ipopt_max_cpu_time", _float("ipopt_max_cpu_time", self.ipopt_max_cpu_time, lo=0.0))
+        s(self, "ipopt_tol", _float("ipopt_tol", self.ipopt_tol, lo=0.0))
+        s(self, "ipopt_acceptable_tol", _float("ipopt_acceptable_tol", self.ipopt_acceptable_tol, lo=0.0))
+        s(self, "ipopt_acceptable_iter", _int("ipopt_acceptable_iter", self.ipopt_acceptable_iter, 0, 1_000_000))
+        opts = self.ipopt_options
+        if not isinstance(opts, Mapping):
+            raise _fail("ipopt_options", "a table of IPOPT options", opts)
+        clean = {}
+        for k, v in opts.items():
+            if not isinstance(k, str) or not k:
+                raise _fail("ipopt_options", "a table with option names as keys", opts)
+            if isinstance(v, float) and not math.isfinite(v):
+                raise _fail(f"ipopt_options.{k}", "a finite number or a string", v)
+            if not isinstance(v, (str, int, float)) or isinstance(v, bool):
+                raise _fail(f"ipopt_options.{k}", "a number or a string", v)
+            clean[k.removeprefix("ipopt.")] = v
+        s(self, "ipopt_options", clean)
+
+    # -- construction ---------------------------------------------------------
+    @classmethod
+    def field_names(cls) -> tuple[str, ...]:
+        """Names of every setting, in declaration order."""
+        return tuple(f.name for f in fields(cls))
+
+    @classmethod
+    def from_mapping(cls, data: Mapping[str, Any], *, source: str | None = None,
+                     base: "DesignSettings | None" = None) -> "DesignSettings":
+        """Settings from a table (a problem file's ``[design]``, batch task parameters).
+
+        Parameters
+        ----------
+        data : mapping
+            Setting names to values; every key must be a field of this class.
+        source : str, optional
+            Where the table comes from (a file name); errors then are
+            :class:`~synth.errors.ProblemFileError` prefixed with it.
+        base : DesignSettings, optional
+            Settings the table overrides (default: the defaults).
+
+        Returns
+        -------
+        DesignSettings
+
+        Raises
+        ------
+        InvalidSystemError, ProblemFileError
+            On an unknown key (named, with the allowed ones) or a bad value.
+        """
+        if not isinstance(data, Mapping):
+            msg = f"design settings must be a table, got {type(data).__name__}"
+            raise ProblemFileError(f"{source}: {msg}") if source else InvalidSystemError(msg)
+        names = cls.field_names()
+        unknown = sorted(set(data) - set(names))
+        if unknown:
+            msg = (f"unknown design setting(s) {', '.join(map(repr, unknown))}; "
+                   f"allowed: {', '.join(names)}")
+            raise ProblemFileError(f"{source}: [design]: {msg}") if source else InvalidSystemError(msg)
+        try:
+            return dataclasses.replace(base if base is not None else cls(), **dict(data))
+        except InvalidSystemError as exc:
+            if source:
+                raise ProblemFileError(f"{source}: [design]: {exc}") from None
+            raise
+
+    def replace(self, **changes: Any) -> "DesignSettings":
+        """A copy with ``changes`` applied (validated; unknown names raise).
+
+        Parameters
+        ----------
+        **changes
+            Setting names and their new values.
+
+        Returns
+        -------
+        DesignSettings
+        """
+        return self.from_mapping(changes, base=self)
+
+    def to_dict(self) -> dict:
+        """Every setting as a plain dict (``ipopt_options`` as a dict)."""
+        out = {f.name: getattr(self, f.name) for f in fields(self)}
+        out["ipopt_options"] = dict(self.ipopt_options)
+        return out
+
+    def ipopt(self) -> dict:
+        """The IPOPT options of an NLP solve (CasADi ``ipopt.`` prefixed names)."""
+        opts = {
+            "max_iter": self.ipopt_max_iter,
+            "max_cpu_time": self.ipopt_max_cpu_time,
+            "tol": self.ipopt_tol,
+            "acceptable_tol": self.ipopt_acceptable_tol,
+            "acceptable_iter": self.ipopt_acceptable_iter,
+        }
+        opts.update(self.ipopt_options)
+        return {f"ipopt.{k}": v for k, v in opts.items()}

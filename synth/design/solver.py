@@ -1,0 +1,496 @@
+"""The multistart as a solver object; :func:`synth.design.design` is a thin wrapper around it.
+
+Shaped like scipy's ``differential_evolution`` around its solver class: the
+constructor converts and checks the inputs once (plant validated once, parity
+interlacing, the Nevanlinna-Pick floor, the normalization to the plant's
+characteristic frequency, the parameterization, the seeds), :meth:`plan`
+lists the structured starts, :meth:`run_start` runs one start and
+:meth:`solve` schedules them and verifies the result.
+
+Start statuses (``StartRecord.status``)
+---------------------------------------
+``"ok"``             the start ended at a stabilizing point meeting the bound;
+``"bound not met"``  stabilizing, but over the bound;
+``"unstable"``       no stabilizing point;
+``"no start point"`` no stabilizing starting point was found (a hop or random start);
+``"error"``          the start raised (``StartRecord.error`` says what); the other
+                     starts and the best verified controller so far are kept.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Sequence
+
+import control
+import numpy as np
+
+from ..core.status import DesignStatus
+from ..errors import InfeasibleError, NotStronglyStabilizableError, SynthError
+from ..lti import Rational, SystemLike, as_rational
+from .local import Evaluation, LocalProblem
+from .parameterize import Parameterization, characteristic_frequency, make_parameterization
+from .scaling import coefficient_lists, structural_rational, time_scaled
+from .seeds import paper_seeds, reduction_seeds
+from .settings import DesignSettings
+from .verify import Verification, verify_controller
+
+__all__ = ["DesignResult", "StartRecord", "StartSpec", "MultiStartSolver", "START_STATUSES"]
+
+START_STATUSES = ("ok", "bound not met", "unstable", "no start point", "error")
+
+#: Errors one start may raise without ending the design: synth's own, and the numerical
+#: failures of LAPACK, CasADi/IPOPT (RuntimeError) and floating point.
+START_ERRORS = (SynthError, np.linalg.LinAlgError, RuntimeError, FloatingPointError, ZeroDivisionError,
+                OverflowError)
+
+
+@dataclass(frozen=True, kw_only=True)
+class StartRecord:
+    """One start of the multistart: where it came from and what it reached (exact figures, seconds).
+
+    Attributes
+    ----------
+    seed : str
+        Name of the start (its seed and kind).
+    status : str
+        One of :data:`START_STATUSES`.
+    delay_margin, peak_sensitivity : float
+        Exact figures of the point the start ended at (s, and ``||S||_inf``).
+    rounds, iterations : int
+        Trust-region rounds and IPOPT iterations.
+    time : float
+        Wall time of the start (s).
+    kkt : bool
+        The start ended at a KKT point of its NLP.
+    error : str
+        The exception of a start with status ``"error"`` ("" otherwise).
+    """
+
+    seed: str
+    status: str
+    delay_margin: float
+    peak_sensitivity: float
+    rounds: int
+    iterations: int
+    time: float
+    kkt: bool = False
+    error: str = ""
+
+    def to_dict(self) -> dict:
+        return dict(self.__dict__)
+
+
+@dataclass(frozen=True, kw_only=True)
+class DesignResult:
+    """Outcome of :func:`synth.design.design`.
+
+    Attributes
+    ----------
+    controller : control.TransferFunction or None
+        Best verified controller (the best candidate if none verified, ``None``
+        if no start produced a stabilizing controller).
+    status : DesignStatus
+        ``VERIFIED`` (every exact check passed), ``UNVERIFIED`` (a candidate
+        that failed a check, see ``reason``) or ``FAILED``.
+    reason : str
+        Why not verified ("" when verified).
+    structure : str
+        The parameterization.
+    order : int
+        The controller's order.
+    settings : DesignSettings
+        The settings of the design.
+    sensitivity_floor : float
+        Nevanlinna-Pick lower bound of ``||S||_inf`` for this plant.
+    ko : float
+        The plant's high-frequency gain factor (leading numerator coefficient
+        over leading denominator coefficient), stored beside the controller.
+    frequency_scale : float
+        The characteristic frequency ``w0`` (rad/s) the engine normalized by.
+    seeds : tuple of str
+        Names of the starts planned.
+    best_seed : str
+        The start of the returned controller.
+    starts : tuple of StartRecord
+    verification : Verification or None
+        The exact checks of the returned controller.
+    stats : dict
+        Solver statistics: NLP solves, IPOPT iterations, starts run, number
+        of parameters, ``time_to_best`` (s from the call to the end of the
+        start that produced the returned controller) and ``seed_notes``
+        (seeds that could not be built, and why).
+    wall_time : float
+        Seconds.
+    """
+
+    controller: control.TransferFunction | None
+    status: DesignStatus
+    reason: str
+    structure: str
+    order: int
+    settings: DesignSettings
+    sensitivity_floor: float
+    ko: float
+    frequency_scale: float
+    seeds: tuple
+    best_seed: str
+    starts: tuple
+    verification: Verification | None
+    stats: dict
+    wall_time: float
+
+    @property
+    def delay_margin(self) -> float:
+        """Exact delay margin (s) of the controller (0 without one)."""
+        return self.verification.delay_margin if self.verification is not None else 0.0
+
+    @property
+    def peak_sensitivity(self) -> float:
+        """Exact ``||S||_inf`` of the controller (inf without one)."""
+        return self.verification.peak_sensitivity if self.verification is not None else math.inf
+
+    @property
+    def max_sensitivity(self) -> float | None:
+        """The bound imposed (``settings.max_sensitivity``)."""
+        return self.settings.max_sensitivity
+
+    def to_dict(self) -> dict:
+        ctrl = coefficient_lists(self.controller) if self.controller is not None else None
+        return {
+            "status": self.status,
+            "reason": self.reason,
+            "controller": ctrl,
+            "ko": self.ko,
+            "delay_margin": self.delay_margin,
+            "peak_sensitivity": self.peak_sensitivity,
+            "structure": self.structure,
+            "order": self.order,
+            "max_sensitivity": self.max_sensitivity,
+            "sensitivity_floor": self.sensitivity_floor,
+            "frequency_scale": self.frequency_scale,
+            "seeds": list(self.seeds),
+            "best_seed": self.best_seed,
+            "starts": [s.to_dict() for s in self.starts],
+            "verification": self.verification.to_dict() if self.verification is not None else None,
+            "settings": self.settings.to_dict(),
+            "stats": dict(self.stats),
+            "wall_time": self.wall_time,
+        }
+
+
+@dataclass(frozen=True, kw_only=True)
+class StartSpec:
+    """A start of the plan: ``kind`` is ``"seed"``, ``"homotopy"`` or ``"hop"``; ``index`` its seed."""
+
+    kind: str
+    index: int = 0
+
+
+@dataclass(frozen=True, kw_only=True)
+class _Outcome:
+    name: str
+    start: Evaluation | None
+    best: Evaluation | None
+    rounds: int = 0
+    nlp_solves: int = 0
+    iterations: int = 0
+    kkt: bool = False
+    error: str = ""
+
+
+def _to_normalized(C: SystemLike, w0: float, name: str) -> Rational:
+    r = as_rational(C, name)
+    return time_scaled(structural_rational(r.num, r.den), w0)
+
+
+class MultiStartSolver:
+    """Maximize the delay margin of a stable controller by a multistart of local NLP runs.
+
+    Parameters
+    ----------
+    plant : SystemLike
+        The plant ``P`` (unity negative feedback, loop ``P C e^{-hs}``); validated once here.
+    settings : DesignSettings
+        Every knob of the design.
+    extra_seeds : sequence of (name, controller)
+        More seed controllers (stable; mapped into the parameterization).
+    progress : callable, optional
+        ``progress(message)`` for one line per start.
+
+    Raises
+    ------
+    NotStronglyStabilizableError
+        When the plant violates parity interlacing (no stable controller stabilizes it).
+    InfeasibleError
+        When ``max_sensitivity`` is at or below the Nevanlinna-Pick bound.
+    InvalidSystemError
+        For a bad plant, order or structure.
+    """
+
+    def __init__(self, plant: SystemLike, settings: DesignSettings, *, extra_seeds=(),
+                 progress: Callable[[str], None] | None = None):
+        from ..plants import parity_interlacing
+        from ..sensitivity_bound import min_sensitivity
+
+        self.t_start = time.perf_counter()
+        self.settings = settings
+        self.say = progress or (lambda msg: None)
+        P = as_rational(plant, "plant")
+        self.plant = P
+        pip = parity_interlacing(P)
+        if not pip.holds:
+            raise NotStronglyStabilizableError(pip.reason)
+        M = settings.max_sensitivity
+        self.bound = M
+        # the engine works in sigma = s / w0: grids, bounds and tolerances become unit-free
+        self.w0 = characteristic_frequency(P)
+        self.Pn = time_scaled(structural_rational(P.num, P.den), self.w0)
+        self.nps = min_sensitivity(self.Pn, rtol=0.01)
+        if M is not None and M <= self.nps.bound * (1 + 1e-9):
+            raise InfeasibleError(
+                f"max_sensitivity = {M:g} is below the Nevanlinna-Pick bound {self.nps.bound:.6g} of this plant: "
+                "no stabilizing controller reaches it")
+        # the roll-off time constant of the paper's structure, in normalized time
+        self.par: Parameterization = make_parameterization(
+            self.Pn, settings.structure, settings.order, settings.strictly_proper, settings.eps * self.w0)
+        self.problem = LocalProblem(self.Pn, self.par, settings)
+        self.notes: list[str] = []
+        named = [(n, _to_normalized(C, self.w0, "seed controller")) for n, C in paper_seeds(P)]
+        if self.nps.controller is not None and self.nps.controller_stable:
+            named.append(("Nevanlinna-Pick", self.nps.controller))
+        named += [(n, _to_normalized(C, self.w0, f"seed controller {n!r}")) for n, C in extra_seeds]
+        red, notes = reduction_seeds(P, settings.order)
+        self.notes += notes
+        named += [(n, _to_normalized(C, self.w0, "reduction seed")) for n, C in red]
+        base = []
+        for name, C in named:
+            x = self.par.from_controller(C)
+            if x is None:
+                continue
+            ev = self.problem.evaluate(x)
+            if ev.stable:
+                base.append((name, x, ev))
+        # most promising seeds first: exact merit (margin, or the penalized margin over the bound)
+        base.sort(key=lambda nxe: nxe[2].merit(M, settings.penalty)[1], reverse=True)
+        self.base = [(n, x) for n, x, _ in base]
+
+    # -- plan ---------------------------------------------------------------
+    def plan(self) -> list[StartSpec]:
+        """The starts in order: the best seed, the homotopy in ``M`` from it (with a bound),
+        the other seeds, then basin hops up to ``settings.starts`` in all."""
+        kinds: list[StartSpec] = []
+        if self.base:
+            kinds.append(StartSpec(kind="seed", index=0))
+            if self.bound is not None:
+                kinds.append(StartSpec(kind="homotopy", index=0))
+            kinds += [StartSpec(kind="seed", index=i) for i in range(1, len(self.base))]
+        n = self.settings.starts
+        kinds = kinds[:n]
+        kinds += [StartSpec(kind="hop", index=k) for k in range(len(kinds), n)]
+        return kinds
+
+    # -- one start ----------------------------------------------------------
+    def _start_point(self, spec: StartSpec, k: int, hop: int, best: Evaluation | None, best_name: str,
+                     rng: np.random.Generator) -> tuple[str, np.ndarray | None, int, int]:
+        """Name and starting point of start ``k`` (plus NLP solves/iterations of a phase one)."""
+        par, prob = self.par, self.problem
+        if spec.kind == "seed":
+            name, x0 = self.base[spec.index]
+            return name, x0, 0, 0
+        if spec.kind == "homotopy":
+            name, x0 = self.base[spec.index]
+            return name + " + homotopy in M", x0, 0, 0
+        if best is not None and best.stable:
+            # basin hopping: perturb the best point so far (log parameters by +-scale, gains
+            # by a factor e^{+-scale}), alternating two scales
+            scale = (0.05, 0.15)[hop % 2]
+            for _ in range(30):
+                cand = par.random(rng, best.x, scale)
+                if prob.evaluate(cand).stable:
+                    return f"{best_name.split(' + ')[0]} + hop #{hop}", cand, 0, 0
+        # no stable point near the best one (an unbounded design ends at the edge of stability):
+        # a random perturbation of a seed, or a random point made stabilizing by a phase-one
+        # solve when no structured seed fits
+        if self.base:
+            name, xb = self.base[k % len(self.base)]
+            for _ in range(30):
+                cand = par.random(rng, xb, 0.3)
+                if prob.evaluate(cand).stable:
+                    return f"{name} + random #{k + 1}", cand, 0, 0
+            return f"{name} + random #{k + 1}", None, 0, 0
+        x0, solves, iters = prob.phase_one(rng)
+        return f"random #{k + 1}", x0, solves, iters
+
+    def _homotopy(self, x0: np.ndarray, budget: float) -> _Outcome:
+        """Maximize under ``homotopy_ratio * M`` first, then tighten geometrically to ``M``,
+        each level starting from the previous solution (intermediate levels: a few rounds)."""
+        st, M = self.settings, self.bound
+        levels = [float(v) for v in np.geomspace(st.homotopy_ratio * M, M, st.homotopy_levels)]
+        levels[-1] = M
+        t0 = time.perf_counter()
+        res = self.problem.evaluate(x0)
+        rounds = solves = iters = 0
+        kkt = False
+        for j, Mj in enumerate(levels):
+            left = budget - (time.perf_counter() - t0)
+            if left <= 0 or not res.stable:
+                break
+            last = j == len(levels) - 1
+            run = self.problem.run(res.x, Mj, max_rounds=st.max_rounds if last else min(st.max_rounds, st.homotopy_rounds),
+                                   time_limit=left if last else left / (len(levels) - j))
+            rounds, solves, iters = rounds + run.rounds, solves + run.nlp_solves, iters + run.iterations
+            res, kkt = run.best, run.kkt and last
+        return _Outcome(name="", start=None, best=self.problem.evaluate(res.x), rounds=rounds,
+                        nlp_solves=solves, iterations=iters, kkt=kkt)
+
+    def run_start(self, spec: StartSpec, x0: np.ndarray, budget: float) -> _Outcome:
+        """Run one start from ``x0`` for at most ``budget`` seconds (exceptions are the caller's)."""
+        st = self.settings
+        first = self.problem.evaluate(x0)
+        if spec.kind == "homotopy":
+            out = self._homotopy(x0, budget)
+            best = out.best
+        else:
+            run = self.problem.run(x0, self.bound, max_rounds=st.max_rounds, time_limit=budget)
+            best = self.problem.evaluate(run.best.x)
+            out = _Outcome(name="", start=None, best=best, rounds=run.rounds, nlp_solves=run.nlp_solves,
+                           iterations=run.iterations, kkt=run.kkt)
+        if first.merit(self.bound, st.penalty) > best.merit(self.bound, st.penalty):
+            best = first
+        return _Outcome(name="", start=first, best=best, rounds=out.rounds, nlp_solves=out.nlp_solves,
+                        iterations=out.iterations, kkt=out.kkt)
+
+    # -- the whole multistart ------------------------------------------------
+    def _physical(self, ev: Evaluation) -> control.TransferFunction:
+        Cn = self.par.controller_rational(ev.x)
+        C = time_scaled(Cn, 1.0 / self.w0)  # C(s) = C~(s / w0)
+        return C
+
+    def solve(self) -> DesignResult:
+        """Run the planned starts within the budget and return the verified best.
+
+        Returns
+        -------
+        DesignResult
+        """
+        st, M = self.settings, self.bound
+        rng = np.random.default_rng(st.seed)
+        records: list[StartRecord] = []
+        names: list[str] = []
+        found: list[tuple[Evaluation, str, float]] = []  # stabilizing end points, with their time
+        best, best_name = None, ""
+        solves = iters = 0
+        hop = 0
+        for k, spec in enumerate(self.plan()):
+            if time.perf_counter() - self.t_start > st.time_limit:
+                break
+            if spec.kind == "hop" and best is not None and best.stable:
+                hop += 1
+            t0 = time.perf_counter()
+            name, x0, s0, i0 = "?", None, 0, 0
+            try:
+                name, x0, s0, i0 = self._start_point(spec, k, hop, best, best_name, rng)
+                names.append(name)
+                solves, iters = solves + s0, iters + i0
+                if x0 is None:
+                    records.append(StartRecord(seed=name, status="no start point", delay_margin=0.0,
+                                               peak_sensitivity=math.inf, rounds=0, iterations=i0,
+                                               time=time.perf_counter() - t0))
+                    continue
+                budget = min(st.start_time_limit * (2 if spec.kind == "homotopy" else 1),
+                             st.time_limit - (time.perf_counter() - self.t_start))
+                out = self.run_start(spec, x0, budget)
+            except START_ERRORS as exc:
+                msg = f"{type(exc).__name__}: {exc}"
+                records.append(StartRecord(seed=name, status="error", delay_margin=0.0, peak_sensitivity=math.inf,
+                                           rounds=0, iterations=0, time=time.perf_counter() - t0, error=msg))
+                self.say(f"start {len(records)}/{st.starts} [{name}]: error ({msg}); continuing")
+                continue
+            solves, iters = solves + out.nlp_solves, iters + out.iterations
+            res = out.best
+            ok = res.stable and (M is None or res.peak <= M)
+            rec = StartRecord(seed=name, status="ok" if ok else ("bound not met" if res.stable else "unstable"),
+                              delay_margin=res.margin / self.w0, peak_sensitivity=res.peak, rounds=out.rounds,
+                              iterations=out.iterations + i0, time=time.perf_counter() - t0, kkt=out.kkt)
+            records.append(rec)
+            self.say(f"start {len(records)}/{st.starts} [{name}]: margin {rec.delay_margin:.5g} s, "
+                     f"||S|| {res.peak:.4g}, {rec.status}, {rec.time:.1f} s")
+            if res.stable:
+                found.append((res, name, time.perf_counter() - self.t_start))
+            if best is None or res.merit(M, st.penalty) > best.merit(M, st.penalty):
+                best, best_name = res, name
+        stats = {"nlp_solves": solves, "ipopt_iterations": iters, "starts_run": len(records),
+                 "parameters": self.par.size, "time_to_best": math.nan, "seed_notes": list(self.notes)}
+        common = dict(structure=st.structure, order=self.par.controller_order, settings=st,
+                      sensitivity_floor=self.nps.bound, ko=float(self.plant.num[0]), frequency_scale=self.w0,
+                      seeds=tuple(names), starts=tuple(records))
+        if not found:
+            return DesignResult(controller=None, status=DesignStatus.FAILED,
+                                reason="no start gave a stabilizing controller", best_seed="", verification=None,
+                                stats=stats, wall_time=time.perf_counter() - self.t_start, **common)
+        # verify the candidates best first: a candidate failing an exact check never hides a
+        # verified one behind it
+        found.sort(key=lambda e: e[0].merit(M, st.penalty), reverse=True)
+        first = None
+        for ev, name, t_found in found:
+            C = self._physical(ev)
+            ver = verify_controller(self.plant, C, M)
+            if first is None:
+                first = (C, ver, name, t_found)
+            if ver.verified:
+                chosen = (C, ver, name, t_found)
+                break
+        else:
+            chosen = first
+        C, ver, name, t_found = chosen
+        stats["time_to_best"] = t_found
+        return DesignResult(controller=control.tf(C.num, C.den),
+                            status=DesignStatus.VERIFIED if ver.verified else DesignStatus.UNVERIFIED,
+                            reason=ver.reason, best_seed=name, verification=ver, stats=stats,
+                            wall_time=time.perf_counter() - self.t_start, **common)
+
+
+def design(plant: SystemLike, settings: DesignSettings | None = None, *, extra_seeds: Sequence = (),
+           progress: Callable[[str], None] | None = None, **overrides) -> DesignResult:
+    """Maximize the delay margin of a stable controller, optionally under ``||S||_inf <= M``.
+
+    Parameters
+    ----------
+    plant : SystemLike
+        The plant ``P`` (unity negative feedback, loop ``P C e^{-hs}``).
+    settings : DesignSettings, optional
+        Every knob of the design (default: :class:`DesignSettings` defaults).
+    extra_seeds : sequence of (name, controller)
+        More seed controllers (stable; mapped into the parameterization).
+    progress : callable, optional
+        ``progress(message)`` for one line per start.
+    **overrides
+        Settings overriding ``settings`` by name (``order=4``,
+        ``max_sensitivity=13``, ``time_limit=20``...): any field of
+        :class:`DesignSettings`; an unknown name raises.
+
+    Returns
+    -------
+    DesignResult
+
+    Raises
+    ------
+    NotStronglyStabilizableError
+        When no stable controller can stabilize the plant (parity interlacing).
+    InfeasibleError
+        When ``max_sensitivity`` is below the Nevanlinna-Pick bound (no
+        stabilizing controller at all meets it).
+    InvalidSystemError
+        For a bad plant or a bad setting (the message names it).
+    """
+    if settings is None:
+        settings = DesignSettings()
+    elif not isinstance(settings, DesignSettings):
+        raise SynthError(f"settings must be a DesignSettings, got {type(settings).__name__} "
+                         "(pass order, structure, ... by keyword)")
+    if overrides:
+        settings = settings.replace(**overrides)
+    return MultiStartSolver(plant, settings, extra_seeds=extra_seeds, progress=progress).solve()
