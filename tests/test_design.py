@@ -1,5 +1,6 @@
 """Design engine: known answers, paper structure, exact re-verification, infeasible bounds."""
 
+import functools
 import json
 import math
 import subprocess
@@ -130,3 +131,171 @@ def test_cli_infeasible_exit_2(tmp_path):
                        cwd=str(__import__("pathlib").Path(__file__).resolve().parents[1]))
     assert r.returncode == 2
     assert "Nevanlinna-Pick" in r.stderr
+
+
+# --------------------------------------------------------------------------- issue 10
+
+
+@functools.lru_cache(maxsize=1)
+def _unscaled_reference():
+    return design(P1281, order=3, starts=1, max_rounds=6, time_limit=300, start_time_limit=300)
+
+
+@pytest.mark.parametrize("alpha", [1e-2, 50.0, 1e2])
+def test_time_scaled_plant_gives_the_scaled_design(alpha):
+    # P_a(s) = P(s / alpha): poles and zeros times alpha, gain ko alpha^2.  Its loops are those of P
+    # with time divided by alpha, so the same settings must give margin_a * alpha = margin (1 %);
+    # short budgets of rounds (not of time) so the two runs do the same work
+    kw = dict(order=3, starts=1, max_rounds=6, time_limit=300, start_time_limit=300)
+    ref = _unscaled_reference()
+    Pa = paper_plant(1.281 * alpha, p1=2.24 * alpha, p2=6.101 * alpha, ko=alpha ** 2)
+    res = design(Pa, **kw)
+    assert ref.status == "verified" and res.status == "verified"
+    assert res.delay_margin * alpha == pytest.approx(ref.delay_margin, rel=0.01)
+    assert res.peak_sensitivity == pytest.approx(ref.peak_sensitivity, rel=0.01)
+    # independent check on the scaled loop: closed-loop roots, and the crossovers of |L| = 1
+    # found by sign changes on a dense grid and brentq, margin = min psi(w_c) / w_c
+    assert res.delay_margin == pytest.approx(_margin_by_crossovers(Pa, res.controller, 2.6 * alpha), rel=1e-7)
+
+
+def _margin_by_crossovers(P, C, wc):
+    import scipy.optimize as so
+
+    n = np.polymul(P.num[0][0], C.num[0][0])
+    d = np.polymul(P.den[0][0], C.den[0][0])
+    assert np.all(np.roots(np.polyadd(d, n)).real < 0)
+    assert np.all(np.roots(C.den[0][0]).real < 0)
+    L = lambda w: np.polyval(n, 1j * w) / np.polyval(d, 1j * w)
+    f = lambda w: np.log(np.abs(L(w)))
+    w = np.logspace(math.log10(wc) - 4, math.log10(wc) + 7, 200001)
+    v = f(w)
+    idx = np.flatnonzero(np.sign(v[:-1]) != np.sign(v[1:]))
+    assert idx.size >= 1
+    margins = []
+    for i in idx:
+        r = so.brentq(f, w[i], w[i + 1], xtol=1e-14 * w[i], rtol=1e-15)
+        margins.append(np.mod(np.angle(L(r)) + math.pi, 2 * math.pi) / r)
+    return min(margins)
+
+
+def test_fast_controller_poles_keep_their_degree():
+    # a fifth-order controller with poles up to 1e5 w0: its denominator spans ~1e-25 to 1 when
+    # written with unit DC gain; the degree must come from the structure, not the magnitudes
+    par = make_parameterization(P1281, "general", 5)
+    x = np.zeros(par.size)
+    x[:6] = [0.1, -0.2, 0.3, 0.4, 1.0, 0.5]  # numerator coefficients (in s / w0)
+    logs = [math.log(1e5), math.log(0.5), math.log(3e4), math.log(0.7), math.log(2e4)]
+    x[6:] = logs
+    C = par.controller_rational(x)
+    assert len(C.den) == 6 and len(C.num) == 6
+    w0 = par.w0
+    expect = []
+    for w, zeta in ((1e5 * w0, 0.5), (3e4 * w0, 0.7)):
+        expect += list(np.roots([1.0, 2 * zeta * w, w * w]))
+    expect.append(-2e4 * w0)
+    got = np.sort_complex(C.poles())
+    assert np.allclose(got, np.sort_complex(np.array(expect)), rtol=1e-6)
+    v = verify_controller(P1281, C)
+    assert len(v.controller_poles) == 5 and v.controller_stable
+
+
+def test_not_strongly_stabilizable_is_diagnosed_first():
+    # (s - 2)/((s - 1)(s - 3)(s + 4)): one real unstable pole (3) between the real RHP zeros 2 and
+    # infinity, an odd count: no stable controller stabilizes it (parity interlacing)
+    from synth.errors import NotStronglyStabilizableError
+    from synth.pareto import pareto_sweep
+
+    P = ([1.0, -2.0], np.polymul(np.polymul([1.0, -1.0], [1.0, -3.0]), [1.0, 4.0]))
+    with pytest.raises(NotStronglyStabilizableError, match="3") as e:
+        design(P, time_limit=600)
+    assert "2" in str(e.value)
+    with pytest.raises(NotStronglyStabilizableError):
+        pareto_sweep(P, [5.0, 10.0], time_limit=600)
+
+
+def test_a_failing_start_is_recorded_and_the_design_continues(monkeypatch):
+    # the second start raises inside the engine: the first start's verified controller is kept
+    from synth.design.local import LocalProblem
+    from synth.errors import SolverError
+
+    real = LocalProblem.run
+    calls = []
+
+    def flaky(self, x0, bound, **kw):
+        calls.append(1)
+        if len(calls) == 2:
+            raise SolverError("injected failure")
+        return real(self, x0, bound, **kw)
+
+    monkeypatch.setattr(LocalProblem, "run", flaky)
+    res = design(P1281, order=3, starts=2, max_rounds=4, time_limit=300)
+    assert [s.status for s in res.starts] == ["ok", "error"]
+    assert "injected failure" in res.starts[1].error
+    assert res.status == "verified"
+    _reverify(P1281, res)
+
+
+def test_settings_validation_names_the_field():
+    from synth.design import DesignSettings
+    from synth.errors import InvalidSystemError, ProblemFileError
+
+    bad = [("order", "three"), ("order", 2.9), ("order", True), ("time_limit", "abc"),
+           ("time_limit", math.nan), ("time_limit", math.inf), ("max_sensitivity", [1, 2]),
+           ("strictly_proper", "false"), ("seed", -1), ("starts", 0), ("structure", "pi"),
+           ("ipopt_options", {"tol": math.nan})]
+    for key, value in bad:
+        with pytest.raises(ProblemFileError, match=f"f.toml.*{key.split('.')[0]}"):
+            DesignSettings.from_mapping({key: value}, source="f.toml")
+        with pytest.raises(InvalidSystemError, match=key):
+            DesignSettings(**{key: value})
+    with pytest.raises(ProblemFileError, match="'ordr'"):
+        DesignSettings.from_mapping({"ordr": 3}, source="f.toml")
+    with pytest.raises(InvalidSystemError, match="'ordr'"):
+        design(P1281, ordr=3)
+    s = DesignSettings.from_mapping({"order": 4, "max_sensitivity": 13})
+    assert (s.order, s.max_sensitivity, s.starts) == (4, 13.0, DesignSettings().starts)
+    assert s.replace(seed=3).seed == 3 and s.seed == 0
+    assert s.ipopt()["ipopt.max_cpu_time"] == s.ipopt_max_cpu_time
+
+
+@pytest.mark.parametrize("toml_line,flag,key", [
+    ('order = "three"', None, "order"), ('time_limit = "abc"', None, "time_limit"),
+    ("max_sensitivity = [1, 2]", None, "max_sensitivity"), ('strictly_proper = "false"', None, "strictly_proper"),
+    ("order = 2.9", None, "order"), ("ordr = 3", None, "ordr"), (None, ["--time-limit", "nan"], "time_limit"),
+    (None, ["--seed=-1"], "seed"),
+])
+def test_cli_bad_design_settings_exit_2_one_line(tmp_path, toml_line, flag, key):
+    root = __import__("pathlib").Path(__file__).resolve().parents[1]
+    lines = (root / "problems" / "design_z1281_M20.toml").read_text().splitlines()
+    if toml_line is not None:
+        name = toml_line.split("=")[0].strip()
+        lines = [l for l in lines if l.split("=")[0].strip() != name]
+        lines.insert(lines.index("[design]") + 1, toml_line)
+    f = tmp_path / "p.toml"
+    f.write_text("\n".join(lines) + "\n")
+    r = subprocess.run([sys.executable, "-m", "synth.cli", "design", str(f)] + (flag or []),
+                       capture_output=True, text=True, cwd=str(root))
+    assert r.returncode == 2, r.stderr
+    err = r.stderr.strip().splitlines()
+    assert len(err) == 1 and "Traceback" not in r.stderr, r.stderr
+    assert key in err[0]
+
+
+def test_cli_not_strongly_stabilizable_exit_2(tmp_path):
+    root = __import__("pathlib").Path(__file__).resolve().parents[1]
+    f = tmp_path / "nss.toml"
+    f.write_text('name = "nss"\n[plant]\nfamily = "rational"\nnum = [1, -2]\nden = [1, 0, -13, 12]\n')
+    for cmd in (["design", str(f)], ["pareto", str(f), "--bounds", "6,10"]):
+        r = subprocess.run([sys.executable, "-m", "synth.cli"] + cmd, capture_output=True, text=True, cwd=str(root))
+        assert r.returncode == 2
+        err = r.stderr.strip().splitlines()
+        assert len(err) == 1 and "parity interlacing" in err[0] and "3" in err[0], r.stderr
+
+
+def test_pareto_bound_count_is_capped():
+    from synth.errors import SynthError
+    from synth.pareto import MAX_BOUNDS, parse_bounds
+
+    assert len(parse_bounds(f"6:40:{MAX_BOUNDS}")) == MAX_BOUNDS
+    with pytest.raises(SynthError, match=f"at most {MAX_BOUNDS}"):
+        parse_bounds("6:40:1000000000")

@@ -48,7 +48,7 @@ def settings_from(args: argparse.Namespace, table: dict, source: str) -> DesignS
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..design import design
+    from ..design import MultiStartSolver
     from ..design.scaling import coefficient_lists
     from ..problems import load
     from ._common import print_json
@@ -62,9 +62,11 @@ def run(args: argparse.Namespace) -> int:
         sys.stderr.flush()
 
     M = st.max_sensitivity
+    # every check (settings, parity interlacing, the Nevanlinna-Pick floor) before the first line
+    solver = MultiStartSolver(prob.plant, st, extra_seeds=extra, progress=progress)
     progress(f"{prob.name}: structure {st.structure}, order {st.order}, "
              f"M = {M if M is not None else 'none'}, {st.starts} starts, seed {st.seed}")
-    res = design(prob.plant, st, extra_seeds=extra, progress=progress)
+    res = solver.solve()
     if args.json:
         out = res.to_dict()
         out["problem"] = prob.name
