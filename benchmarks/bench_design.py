@@ -53,14 +53,14 @@ QUICK = ["nobound", "M20", "M13", "M12", "M11", "M10", "M9", "M8", "M7", "M6", "
 
 def synth_seeds(P, order):
     """The structured seeds synth starts from (paper's controllers, Nevanlinna-Pick, reductions)."""
-    from synth.design.engine import _reduction_seeds
+    from synth.design.seeds import reduction_seeds
     from synth.sensitivity_bound import min_sensitivity
 
     out = list(paper_seeds(P))
     nps = min_sensitivity(P, rtol=0.01)
     if nps.controller is not None and nps.controller_stable:
         out.append(("Nevanlinna-Pick", nps.controller))
-    return out + _reduction_seeds(P, order)
+    return out + reduction_seeds(P, order)[0]
 
 
 class _Budget(Exception):

@@ -82,7 +82,9 @@ class LocalRun:
     rounds, nlp_solves, iterations : int
         Trust-region rounds, NLP solves and IPOPT iterations.
     kkt : bool
-        The run ended at a KKT point of the NLP (no predicted gain).
+        The run ended at a KKT point of the NLP (no predicted gain), or with
+        its trust region collapsed (no step improves the exact figures):
+        locally converged, not stopped by a budget.
     """
 
     best: Evaluation
@@ -271,6 +273,7 @@ class LocalProblem:
                     rad *= 0.5
             else:
                 rad *= 0.5
+        kkt = kkt or rad <= 1e-4
         return LocalRun(best=cur, rounds=rounds, nlp_solves=solves, iterations=iters, kkt=kkt)
 
     def phase_one(self, rng: np.random.Generator) -> tuple[np.ndarray | None, int, int]:

@@ -16,7 +16,7 @@ import control
 import numpy as np
 
 from ..errors import SynthError
-from ..lti import SystemLike, as_rational
+from ..lti import Rational, SystemLike, as_rational
 from ..strong import DEFAULT_P1, DEFAULT_P2
 from .scaling import structural_rational, time_scaled
 
@@ -80,7 +80,7 @@ def paper_seeds(plant: SystemLike) -> list[tuple[str, control.TransferFunction]]
     return [("paper C3", C3), ("paper 1.09 C3", 1.09 * C3), ("paper Co1", Co1)]
 
 
-def reduction_seeds(plant: SystemLike, order: int) -> tuple[list[tuple[str, control.TransferFunction]], list[str]]:
+def reduction_seeds(plant: SystemLike, order: int) -> tuple[list[tuple[str, Rational]], list[str]]:
     """Reduced optimal controllers (:func:`synth.reduce.seeds_for_design`) of orders ``order`` and ``order - 1``.
 
     Computed for the plant brought to the paper's time scale and mapped back,
@@ -113,8 +113,7 @@ def reduction_seeds(plant: SystemLike, order: int) -> tuple[list[tuple[str, cont
         return [], [f"reduction seeds of orders {orders}: {type(exc).__name__}: {exc}"]
     out = []
     for C in seeds:
-        r = as_rational(C, "reduction seed")
-        # C_t(s) = C(s / t): the seed of the paper-scaled plant, time-scaled back
-        Ct = time_scaled(structural_rational(r.num, r.den), 1.0 / t)
-        out.append((f"reduction order {len(r.den) - 1}", control.tf(Ct.num, Ct.den)))
+        # C_t(s) = C(s / t): the seed of the paper-scaled plant, time-scaled back (degrees as built)
+        Ct = time_scaled(structural_rational(C.num[0][0], C.den[0][0]), 1.0 / t)
+        out.append((f"reduction order {len(Ct.den) - 1}", Ct))
     return out, []

@@ -54,6 +54,11 @@ SETTING_DOCS: dict[str, str] = {
     "ipopt_acceptable_tol": "IPOPT acceptable tolerance",
     "ipopt_acceptable_iter": "IPOPT acceptable iterations",
     "ipopt_options": "further IPOPT options passed through as is (names without the 'ipopt.' prefix)",
+    "stop_on_convergence": "end the design when its starts agree (false: run every start within the budget)",
+    "stop_tol": "relative margin improvement below which a start does not count as an improvement",
+    "stop_patience": "converged starts in a row without improvement that end the design",
+    "hop_batch": "basin hops drawn per wave from the best point of the previous waves",
+    "workers": "processes running the starts of a wave (results identical to workers = 1)",
 }
 
 
@@ -146,6 +151,21 @@ class DesignSettings:
         IPOPT options of every NLP solve.
     ipopt_options : mapping
         Further IPOPT options passed through as is (``{"linear_solver": "mumps"}``).
+    stop_on_convergence : bool
+        End the design when its starts agree: ``stop_patience`` locally
+        converged starts in a row (KKT point or collapsed trust region) have
+        not raised the best margin meeting the bound by more than ``stop_tol``
+        (relative).  The budgets stay caps.  ``False``: every start runs.
+    stop_tol : float
+        Relative tolerance of the stopping rule (default ``1e-4``).
+    stop_patience : int
+        Starts of the stopping rule (default 2).
+    hop_batch : int
+        Basin hops per wave: each wave perturbs the best point of the waves
+        before it (the structured starts form the first wave).
+    workers : int
+        Processes running the starts of a wave; the merge is in plan order, so
+        the result is the serial one (up to wall-time budgets).
 
     Raises
     ------
@@ -180,6 +200,11 @@ class DesignSettings:
     ipopt_acceptable_tol: float = 1e-6
     ipopt_acceptable_iter: int = 8
     ipopt_options: Mapping[str, Any] = field(default_factory=dict)
+    stop_on_convergence: bool = True
+    stop_tol: float = 1e-4
+    stop_patience: int = 2
+    hop_batch: int = 2
+    workers: int = 1
 
     def __post_init__(self) -> None:
         s = object.__setattr__
@@ -211,6 +236,11 @@ class DesignSettings:
         s(self, "ipopt_tol", _float("ipopt_tol", self.ipopt_tol, lo=0.0))
         s(self, "ipopt_acceptable_tol", _float("ipopt_acceptable_tol", self.ipopt_acceptable_tol, lo=0.0))
         s(self, "ipopt_acceptable_iter", _int("ipopt_acceptable_iter", self.ipopt_acceptable_iter, 0, 1_000_000))
+        s(self, "stop_on_convergence", _bool("stop_on_convergence", self.stop_on_convergence))
+        s(self, "stop_tol", _float("stop_tol", self.stop_tol, lo=0.0, open_lo=False))
+        s(self, "stop_patience", _int("stop_patience", self.stop_patience, 1, MAX_STARTS))
+        s(self, "hop_batch", _int("hop_batch", self.hop_batch, 1, MAX_STARTS))
+        s(self, "workers", _int("workers", self.workers, 1, 256))
         opts = self.ipopt_options
         if not isinstance(opts, Mapping):
             raise _fail("ipopt_options", "a table of IPOPT options", opts)

@@ -124,6 +124,9 @@ class DesignResult:
         (seeds that could not be built, and why).
     wall_time : float
         Seconds.
+    stop_reason : str
+        Why the multistart ended: ``"converged"`` (the stopping rule of
+        :class:`DesignSettings`), ``"starts exhausted"`` or ``"time limit"``.
     """
 
     controller: control.TransferFunction | None
@@ -141,6 +144,7 @@ class DesignResult:
     verification: Verification | None
     stats: dict
     wall_time: float
+    stop_reason: str = ""
 
     @property
     def delay_margin(self) -> float:
@@ -177,6 +181,7 @@ class DesignResult:
             "verification": self.verification.to_dict() if self.verification is not None else None,
             "settings": self.settings.to_dict(),
             "stats": dict(self.stats),
+            "stop_reason": self.stop_reason,
             "wall_time": self.wall_time,
         }
 
@@ -257,6 +262,7 @@ class MultiStartSolver:
         self.par: Parameterization = make_parameterization(
             self.Pn, settings.structure, settings.order, settings.strictly_proper, settings.eps * self.w0)
         self.problem = LocalProblem(self.Pn, self.par, settings)
+        self.extra_seeds = tuple(extra_seeds)
         self.notes: list[str] = []
         named = [(n, _to_normalized(C, self.w0, "seed controller")) for n, C in paper_seeds(P)]
         if self.nps.controller is not None and self.nps.controller_stable:
@@ -369,72 +375,154 @@ class MultiStartSolver:
         C = time_scaled(Cn, 1.0 / self.w0)  # C(s) = C~(s / w0)
         return C
 
+    def _waves(self) -> list[list[tuple[int, StartSpec]]]:
+        """The plan cut into waves: the structured starts, then hops by ``hop_batch``."""
+        plan = list(enumerate(self.plan()))
+        structured = [p for p in plan if p[1].kind != "hop"]
+        hops = [p for p in plan if p[1].kind == "hop"]
+        b = self.settings.hop_batch
+        waves = [structured] if structured else []
+        return waves + [hops[i:i + b] for i in range(0, len(hops), b)]
+
     def solve(self) -> DesignResult:
         """Run the planned starts within the budget and return the verified best.
+
+        The starts run in waves (the structured starts, then basin hops drawn
+        from the best point of the waves before); within a wave they are
+        independent, so ``settings.workers > 1`` runs them in processes, and
+        the outcomes are merged in plan order, exactly as a serial run merges
+        them.  The design stops when the stopping rule holds (see
+        :class:`DesignSettings`), when the starts are exhausted or on the time
+        budget; ``DesignResult.stop_reason`` says which.
 
         Returns
         -------
         DesignResult
         """
+        st = self.settings
+        state = _MergeState(self.bound, st, self.w0)
+        pool = None
+        if st.workers > 1:
+            import concurrent.futures as cf
+
+            pool = cf.ProcessPoolExecutor(max_workers=st.workers, initializer=_worker_init,
+                                          initargs=(self.plant, st, self.extra_seeds))
+        try:
+            hop = 0
+            for wave in self._waves():
+                if state.stop_reason:
+                    break
+                jobs = []
+                for k, spec in wave:
+                    if spec.kind == "hop" and state.best is not None and state.best.stable:
+                        hop += 1
+                    rng = np.random.default_rng([st.seed, k])
+                    t0 = time.perf_counter()
+                    try:
+                        name, x0, s0, i0 = self._start_point(spec, k, hop, state.best, state.best_name, rng)
+                        err = ""
+                    except START_ERRORS as exc:
+                        name, x0, s0, i0 = f"start {k + 1}", None, 0, 0
+                        err = f"{type(exc).__name__}: {exc}"
+                    jobs.append((spec, name, x0, s0, i0, time.perf_counter() - t0, err))
+                if pool is None:
+                    for job in jobs:
+                        if state.stop_reason:
+                            break
+                        if time.perf_counter() - self.t_start > st.time_limit:
+                            state.stop_reason = "time limit"
+                            break
+                        self._merge(state, job, *self._run_guarded(job))
+                else:
+                    futs = [pool.submit(_worker_run, job[0], job[2], self._budget(job[0]))
+                            if job[2] is not None else None for job in jobs]
+                    for job, fut in zip(jobs, futs):
+                        out = fut.result() if fut is not None else (None, 0.0)
+                        if not state.stop_reason:
+                            self._merge(state, job, *out)
+        finally:
+            if pool is not None:
+                pool.shutdown(wait=True, cancel_futures=True)
+        if not state.stop_reason:
+            state.stop_reason = ("time limit" if time.perf_counter() - self.t_start > st.time_limit
+                                 else "starts exhausted")
+        return self._result(state)
+
+    def _budget(self, spec: StartSpec) -> float:
+        st = self.settings
+        return min(st.start_time_limit * (2 if spec.kind == "homotopy" else 1),
+                   st.time_limit - (time.perf_counter() - self.t_start))
+
+    def _run_guarded(self, job) -> tuple:
+        """Run one start: ``(outcome, seconds)``; its exception (one of :data:`START_ERRORS`)
+        comes back as text, a start without a starting point as ``None``."""
+        spec, x0 = job[0], job[2]
+        if x0 is None:
+            return None, 0.0
+        t0 = time.perf_counter()
+        try:
+            out = self.run_start(spec, x0, self._budget(spec))
+        except START_ERRORS as exc:
+            out = f"{type(exc).__name__}: {exc}"
+        return out, time.perf_counter() - t0
+
+    def _merge(self, state: "_MergeState", job, out, run_time: float) -> None:
+        """Record one start (in plan order) and apply the stopping rule."""
+        spec, name, x0, s0, i0, prep_time, err = job
         st, M = self.settings, self.bound
-        rng = np.random.default_rng(st.seed)
-        records: list[StartRecord] = []
-        names: list[str] = []
-        found: list[tuple[Evaluation, str, float]] = []  # stabilizing end points, with their time
-        best, best_name = None, ""
-        solves = iters = 0
-        hop = 0
-        for k, spec in enumerate(self.plan()):
-            if time.perf_counter() - self.t_start > st.time_limit:
-                break
-            if spec.kind == "hop" and best is not None and best.stable:
-                hop += 1
-            t0 = time.perf_counter()
-            name, x0, s0, i0 = "?", None, 0, 0
-            try:
-                name, x0, s0, i0 = self._start_point(spec, k, hop, best, best_name, rng)
-                names.append(name)
-                solves, iters = solves + s0, iters + i0
-                if x0 is None:
-                    records.append(StartRecord(seed=name, status="no start point", delay_margin=0.0,
-                                               peak_sensitivity=math.inf, rounds=0, iterations=i0,
-                                               time=time.perf_counter() - t0))
-                    continue
-                budget = min(st.start_time_limit * (2 if spec.kind == "homotopy" else 1),
-                             st.time_limit - (time.perf_counter() - self.t_start))
-                out = self.run_start(spec, x0, budget)
-            except START_ERRORS as exc:
-                msg = f"{type(exc).__name__}: {exc}"
-                records.append(StartRecord(seed=name, status="error", delay_margin=0.0, peak_sensitivity=math.inf,
-                                           rounds=0, iterations=0, time=time.perf_counter() - t0, error=msg))
-                self.say(f"start {len(records)}/{st.starts} [{name}]: error ({msg}); continuing")
-                continue
-            solves, iters = solves + out.nlp_solves, iters + out.iterations
-            res = out.best
-            ok = res.stable and (M is None or res.peak <= M)
-            rec = StartRecord(seed=name, status="ok" if ok else ("bound not met" if res.stable else "unstable"),
-                              delay_margin=res.margin / self.w0, peak_sensitivity=res.peak, rounds=out.rounds,
-                              iterations=out.iterations + i0, time=time.perf_counter() - t0, kkt=out.kkt)
-            records.append(rec)
-            self.say(f"start {len(records)}/{st.starts} [{name}]: margin {rec.delay_margin:.5g} s, "
-                     f"||S|| {res.peak:.4g}, {rec.status}, {rec.time:.1f} s")
-            if res.stable:
-                found.append((res, name, time.perf_counter() - self.t_start))
-            if best is None or res.merit(M, st.penalty) > best.merit(M, st.penalty):
-                best, best_name = res, name
-        stats = {"nlp_solves": solves, "ipopt_iterations": iters, "starts_run": len(records),
+        state.names.append(name)
+        state.solves += s0
+        state.iters += i0
+        dt = prep_time + run_time
+        if isinstance(out, str) or err:
+            msg = err or out
+            state.records.append(StartRecord(seed=name, status="error", delay_margin=0.0,
+                                             peak_sensitivity=math.inf, rounds=0, iterations=0, time=dt, error=msg))
+            self.say(f"start {len(state.records)}/{st.starts} [{name}]: error ({msg}); continuing")
+            return
+        if out is None:
+            state.records.append(StartRecord(seed=name, status="no start point", delay_margin=0.0,
+                                             peak_sensitivity=math.inf, rounds=0, iterations=i0, time=dt))
+            return
+        state.solves += out.nlp_solves
+        state.iters += out.iterations
+        res = out.best
+        ok = res.stable and (M is None or res.peak <= M)
+        rec = StartRecord(seed=name, status="ok" if ok else ("bound not met" if res.stable else "unstable"),
+                          delay_margin=res.margin / self.w0, peak_sensitivity=res.peak, rounds=out.rounds,
+                          iterations=out.iterations + i0, time=dt, kkt=out.kkt)
+        state.records.append(rec)
+        self.say(f"start {len(state.records)}/{st.starts} [{name}]: margin {rec.delay_margin:.5g} s, "
+                 f"||S|| {res.peak:.4g}, {rec.status}, {rec.time:.1f} s")
+        if res.stable:
+            state.found.append((res, name, time.perf_counter() - self.t_start))
+        if state.best is None or res.merit(M, st.penalty) > state.best.merit(M, st.penalty):
+            state.best, state.best_name = res, name
+        # stopping rule: converged starts that did not raise the best margin meeting the bound
+        if ok and (state.top is None or res.margin > state.top * (1 + st.stop_tol)):
+            state.quiet = 0
+        elif out.kkt and state.top is not None:
+            state.quiet += 1
+        if ok:
+            state.top = res.margin if state.top is None else max(state.top, res.margin)
+        if st.stop_on_convergence and state.top is not None and state.quiet >= st.stop_patience:
+            state.stop_reason = "converged"
+
+    def _result(self, state: "_MergeState") -> DesignResult:
+        st, M = self.settings, self.bound
+        stats = {"nlp_solves": state.solves, "ipopt_iterations": state.iters, "starts_run": len(state.records),
                  "parameters": self.par.size, "time_to_best": math.nan, "seed_notes": list(self.notes)}
         common = dict(structure=st.structure, order=self.par.controller_order, settings=st,
                       sensitivity_floor=self.nps.bound, ko=float(self.plant.num[0]), frequency_scale=self.w0,
-                      seeds=tuple(names), starts=tuple(records))
-        if not found:
+                      seeds=tuple(state.names), starts=tuple(state.records), stop_reason=state.stop_reason)
+        if not state.found:
             return DesignResult(controller=None, status=DesignStatus.FAILED,
                                 reason="no start gave a stabilizing controller", best_seed="", verification=None,
                                 stats=stats, wall_time=time.perf_counter() - self.t_start, **common)
         # verify the candidates best first: a candidate failing an exact check never hides a
         # verified one behind it
-        found.sort(key=lambda e: e[0].merit(M, st.penalty), reverse=True)
-        first = None
+        found = sorted(state.found, key=lambda e: e[0].merit(M, st.penalty), reverse=True)
+        first = chosen = None
         for ev, name, t_found in found:
             C = self._physical(ev)
             ver = verify_controller(self.plant, C, M)
@@ -443,14 +531,46 @@ class MultiStartSolver:
             if ver.verified:
                 chosen = (C, ver, name, t_found)
                 break
-        else:
-            chosen = first
-        C, ver, name, t_found = chosen
+        C, ver, name, t_found = chosen or first
         stats["time_to_best"] = t_found
         return DesignResult(controller=control.tf(C.num, C.den),
                             status=DesignStatus.VERIFIED if ver.verified else DesignStatus.UNVERIFIED,
                             reason=ver.reason, best_seed=name, verification=ver, stats=stats,
                             wall_time=time.perf_counter() - self.t_start, **common)
+
+
+class _MergeState:
+    """What the merge of the starts has gathered so far (plan order)."""
+
+    def __init__(self, bound, settings, w0):
+        self.records: list[StartRecord] = []
+        self.names: list[str] = []
+        self.found: list[tuple[Evaluation, str, float]] = []
+        self.best: Evaluation | None = None
+        self.best_name = ""
+        self.solves = 0
+        self.iters = 0
+        self.top: float | None = None   # best margin meeting the bound (normalized)
+        self.quiet = 0                  # converged starts in a row without improving it
+        self.stop_reason = ""
+
+
+# -- worker processes (settings.workers > 1) -----------------------------------
+_WORKER: "MultiStartSolver | None" = None
+
+
+def _worker_init(plant, settings, extra_seeds) -> None:
+    global _WORKER
+    _WORKER = MultiStartSolver(plant, settings.replace(workers=1), extra_seeds=extra_seeds)
+
+
+def _worker_run(spec, x0, budget):
+    t0 = time.perf_counter()
+    try:
+        out = _WORKER.run_start(spec, x0, budget)
+    except START_ERRORS as exc:
+        out = f"{type(exc).__name__}: {exc}"
+    return out, time.perf_counter() - t0
 
 
 def design(plant: SystemLike, settings: DesignSettings | None = None, *, extra_seeds: Sequence = (),
