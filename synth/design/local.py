@@ -25,7 +25,12 @@ from .refine import dense_grid, level_frequencies, sensitivity_peaks
 from .scaling import loop_of
 from .settings import DesignSettings
 
-__all__ = ["Evaluation", "LocalRun", "LocalProblem"]
+__all__ = ["Evaluation", "LocalRun", "LocalProblem", "TAU_CAP", "MARGIN_FLOOR"]
+
+# In normalized time (units of 1 / w0).  The values are 10 s and 1 ms for the paper's plant
+# (w0 = 2.596 rad/s), where they were tuned.
+TAU_CAP = 26.0        # upper bound of the delay variable of the NLP
+MARGIN_FLOOR = 2.6e-3  # margins below this are taken as this in relative tests
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -219,7 +224,7 @@ class LocalProblem:
         rad = 0.5
         rounds = 0
         kkt = False
-        tau_ub = 10.0 if tau_cap is None else tau_cap
+        tau_ub = TAU_CAP if tau_cap is None else tau_cap
         merit = lambda e: e.merit(M, st.penalty)
         while rounds < max_rounds and rad > 1e-4 and time.perf_counter() - t0 < time_limit:
             rounds += 1
@@ -227,7 +232,7 @@ class LocalProblem:
             cross = [(c.frequency, c.delay * c.frequency) for c in cur.crossings if c.frequency > 0]
             cbox = 1 + min(rad, st.cross_box)
             guards, extrema, Lg = self.guards(x, wg, [c[0] for c in cross],
-                                              st.guard_tau * max(cur.margin, 1e-3), cbox)
+                                              st.guard_tau * max(cur.margin, MARGIN_FLOOR), cbox)
             rows = Rows()
             Mr = None
             peaks = ()
@@ -257,7 +262,7 @@ class LocalProblem:
             solves += 1
             iters += sol.iterations
             feasible_now = M is None or cur.peak <= M
-            if feasible_now and sol.success and abs(sol.tau - cur.margin) <= st.stop_gain * max(cur.margin, 1e-3):
+            if feasible_now and sol.success and abs(sol.tau - cur.margin) <= st.stop_gain * max(cur.margin, MARGIN_FLOOR):
                 kkt = True
                 break  # the local model predicts no gain: a KKT point of the NLP at the exact figures
             new = self.evaluate(sol.x)

@@ -10,6 +10,7 @@ time-scaled seeds.  The scale is read off the plant as ``t = sqrt(p1 p2 /
 
 from __future__ import annotations
 
+import functools
 import math
 
 import control
@@ -80,6 +81,15 @@ def paper_seeds(plant: SystemLike) -> list[tuple[str, control.TransferFunction]]
     return [("paper C3", C3), ("paper 1.09 C3", 1.09 * C3), ("paper Co1", Co1)]
 
 
+@functools.lru_cache(maxsize=32)
+def _paper_scale_reductions(z: float, p1: float, p2: float, ko: float, orders: tuple) -> tuple:
+    """:func:`synth.reduce.seeds_for_design`, memoized per process (a Pareto sweep asks for the
+    same seeds at every bound; the reductions take seconds)."""
+    from ..reduce import seeds_for_design
+
+    return tuple(seeds_for_design(z, orders=list(orders), p1=p1, p2=p2, ko=ko))
+
+
 def reduction_seeds(plant: SystemLike, order: int) -> tuple[list[tuple[str, Rational]], list[str]]:
     """Reduced optimal controllers (:func:`synth.reduce.seeds_for_design`) of orders ``order`` and ``order - 1``.
 
@@ -102,15 +112,13 @@ def reduction_seeds(plant: SystemLike, order: int) -> tuple[list[tuple[str, Rati
     fam = paper_family(plant)
     if fam is None:
         return [], []
-    from ..reduce import seeds_for_design
-
     z, p1, p2, ko = fam
     t = _time_scale(p1, p2)
-    orders = [k for k in (order, order - 1) if k >= 1]
+    orders = tuple(k for k in (order, order - 1) if k >= 1)
     try:
-        seeds = seeds_for_design(z / t, orders=orders, p1=p1 / t, p2=p2 / t, ko=ko / t ** 2)
+        seeds = _paper_scale_reductions(z / t, p1 / t, p2 / t, ko / t ** 2, orders)
     except (SynthError, np.linalg.LinAlgError, RuntimeError, FloatingPointError) as exc:
-        return [], [f"reduction seeds of orders {orders}: {type(exc).__name__}: {exc}"]
+        return [], [f"reduction seeds of orders {list(orders)}: {type(exc).__name__}: {exc}"]
     out = []
     for C in seeds:
         # C_t(s) = C(s / t): the seed of the paper-scaled plant, time-scaled back (degrees as built)

@@ -44,7 +44,7 @@ SETTING_DOCS: dict[str, str] = {
     "stop_gain": "a start ends when the NLP predicts a relative gain below this (KKT point)",
     "track_extrema": "track the local extrema of |L| as NLP variables",
     "bound_safety": "relative safety margin on the bound inside the NLP",
-    "penalty": "exact-penalty weight (s per unit of ln ||S||) over the bound",
+    "penalty": "exact-penalty weight over the bound: margin in units of 1/w0 per unit of ln ||S||",
     "homotopy_ratio": "first bound of the homotopy start, relative to M",
     "homotopy_levels": "bounds on the homotopy's geometric path down to M (M included)",
     "homotopy_rounds": "trust-region rounds at each intermediate homotopy level",
@@ -142,7 +142,12 @@ class DesignSettings:
     bound_safety : float
         Relative safety margin on the bound inside the NLP.
     penalty : float
-        Exact-penalty weight (s per unit of ``ln ||S||``) over the bound.
+        Exact-penalty weight over the bound, per unit of ``ln ||S||``, in the
+        engine's normalized time (units of ``1 / w0``, ``w0`` the plant's
+        characteristic frequency, so the merit does not depend on the time
+        unit).  The default 7.8 is 3 s for the paper's plant (``w0 = 2.596``
+        rad/s): above the trade-off slope ``d margin / d ln M`` there (about
+        0.3 s), so a step that buys feasibility with margin is accepted.
     homotopy_ratio, homotopy_levels, homotopy_rounds : float, int, int
         The homotopy start: first bound ``homotopy_ratio * M``, tightened
         geometrically to ``M`` in ``homotopy_levels`` bounds, with
@@ -190,7 +195,7 @@ class DesignSettings:
     stop_gain: float = 1e-6
     track_extrema: bool = True
     bound_safety: float = 1e-5
-    penalty: float = 3.0
+    penalty: float = 7.8
     homotopy_ratio: float = 1.6
     homotopy_levels: int = 5
     homotopy_rounds: int = 12

@@ -19,6 +19,7 @@ Start statuses (``StartRecord.status``)
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import dataclass, field
@@ -206,6 +207,15 @@ class _Outcome:
     error: str = ""
 
 
+@functools.lru_cache(maxsize=32)
+def _floor(num: tuple, den: tuple):
+    """The Nevanlinna-Pick floor and controller of a normalized plant, memoized per process
+    (every point of a Pareto sweep needs the same one)."""
+    from ..sensitivity_bound import min_sensitivity
+
+    return min_sensitivity(Rational(np.array(num), np.array(den)), rtol=0.01)
+
+
 def _to_normalized(C: SystemLike, w0: float, name: str) -> Rational:
     r = as_rational(C, name)
     return time_scaled(structural_rational(r.num, r.den), w0)
@@ -238,7 +248,6 @@ class MultiStartSolver:
     def __init__(self, plant: SystemLike, settings: DesignSettings, *, extra_seeds=(),
                  progress: Callable[[str], None] | None = None):
         from ..plants import parity_interlacing
-        from ..sensitivity_bound import min_sensitivity
 
         self.t_start = time.perf_counter()
         self.settings = settings
@@ -253,7 +262,7 @@ class MultiStartSolver:
         # the engine works in sigma = s / w0: grids, bounds and tolerances become unit-free
         self.w0 = characteristic_frequency(P)
         self.Pn = time_scaled(structural_rational(P.num, P.den), self.w0)
-        self.nps = min_sensitivity(self.Pn, rtol=0.01)
+        self.nps = _floor(tuple(self.Pn.num), tuple(self.Pn.den))
         if M is not None and M <= self.nps.bound * (1 + 1e-9):
             raise InfeasibleError(
                 f"max_sensitivity = {M:g} is below the Nevanlinna-Pick bound {self.nps.bound:.6g} of this plant: "
