@@ -1,6 +1,12 @@
 """Design benchmark: targets of issue 5 and scipy's differential evolution as the baseline.
 
     python benchmarks/bench_design.py [--quick] [--budget 50] [--runs 1] [--cases nobound,M20,...]
+    python benchmarks/bench_design.py --stopping [--quick] [--budget 60] [--cases ...]
+
+``--stopping``: each target designed twice in this process, with the stopping rule
+(``stop_on_convergence``, the default) and without it (every start runs to the budget, the
+old behaviour): wall time to the result, verified margin, stop reason, the time ratio, and
+the median ratio at the end.
 
 Every margin printed is the exact, verified one (synth.design.verify_controller).
 
@@ -121,6 +127,27 @@ def de_baseline(z, order, M, budget, target, seed=0):
     return best["dm"], best["peak"], best["t_target"], time.perf_counter() - t0
 
 
+def stopping_table(names, budget, starts):
+    """Time to a verified design with and without the stopping rule, same settings otherwise."""
+    head = (f"{'case':11s} {'M':>5s} | {'stop: DM':>9s} {'time':>6s} {'reason':>16s} | "
+            f"{'full: DM':>9s} {'time':>6s} | {'ratio':>5s} {'dDM':>9s}")
+    print(head)
+    print("-" * len(head))
+    ratios = []
+    for name in names:
+        z, order, M, _ = TARGETS[name]
+        kw = dict(order=order, max_sensitivity=M, starts=starts, time_limit=budget,
+                  start_time_limit=budget / 3)
+        a = design(paper_plant(z), stop_on_convergence=True, **kw)
+        b = design(paper_plant(z), stop_on_convergence=False, **kw)
+        ratio = a.wall_time / max(b.wall_time, 1e-9)
+        ratios.append(ratio)
+        print(f"{name:11s} {('none' if M is None else f'{M:g}'):>5s} | {a.delay_margin:9.5f} {a.wall_time:6.1f} "
+              f"{a.stop_reason:>16s} | {b.delay_margin:9.5f} {b.wall_time:6.1f} | {ratio:5.2f} "
+              f"{a.delay_margin - b.delay_margin:+9.5f}", flush=True)
+    print(f"median time ratio (stopping / full budget) {statistics.median(ratios):.2f} over {len(ratios)} targets")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="every target once (12 cases, 1 run each)")
@@ -129,10 +156,14 @@ def main(argv=None):
     ap.add_argument("--runs", type=int, default=1, help="runs per case (seeds 0, 1, ...): median time")
     ap.add_argument("--cases", help="comma-separated case names")
     ap.add_argument("--no-baseline", action="store_true")
+    ap.add_argument("--stopping", action="store_true", help="with and without the stopping rule")
     args = ap.parse_args(argv)
     names = QUICK if args.quick else list(TARGETS)
     if args.cases:
         names = args.cases.split(",")
+    if args.stopping:
+        stopping_table(names, args.budget, args.starts)
+        return 0
     head = (f"{'case':11s} {'z':>6s} {'ord':>3s} {'M':>5s} {'target':>6s} | {'synth DM':>8s} {'||S||':>9s} "
             f"{'status':>8s} {'time':>5s} {'t99':>6s} | {'DE DM':>8s} {'DE t99':>7s} | {'ratio':>6s}")
     print(head)

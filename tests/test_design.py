@@ -292,10 +292,28 @@ def test_cli_not_strongly_stabilizable_exit_2(tmp_path):
         assert len(err) == 1 and "parity interlacing" in err[0] and "3" in err[0], r.stderr
 
 
-def test_pareto_bound_count_is_capped():
-    from synth.errors import SynthError
-    from synth.pareto import MAX_BOUNDS, parse_bounds
+def test_stopping_rule_ends_when_starts_agree():
+    # P = 1/(s - 1), first-order controllers: every start converges to the same optimum, so the
+    # design stops after the first start plus stop_patience agreeing ones; running every start
+    # (the old behaviour) must not find a better margin than the tolerance
+    P = control.tf([1.0], [1.0, -1.0])
+    kw = dict(order=1, starts=6, seed=1, time_limit=300, start_time_limit=300)
+    a = design(P, **kw)
+    b = design(P, stop_on_convergence=False, **kw)
+    assert a.status == b.status == "verified"
+    assert b.stop_reason == "starts exhausted" and len(b.starts) == 6
+    assert a.stop_reason == "converged" and len(a.starts) < 6
+    assert a.delay_margin >= b.delay_margin * (1 - 1e-4)
+    _reverify(P, a)
 
-    assert len(parse_bounds(f"6:40:{MAX_BOUNDS}")) == MAX_BOUNDS
-    with pytest.raises(SynthError, match=f"at most {MAX_BOUNDS}"):
-        parse_bounds("6:40:1000000000")
+
+def test_workers_give_the_serial_result():
+    P = control.tf([1.0], [1.0, -1.0])
+    kw = dict(order=2, starts=4, seed=3, max_rounds=5, time_limit=300, start_time_limit=300,
+              stop_on_convergence=False)
+    a = design(P, **kw)
+    b = design(P, workers=2, **kw)
+    assert [s.seed for s in a.starts] == [s.seed for s in b.starts]
+    assert [s.delay_margin for s in a.starts] == [s.delay_margin for s in b.starts]
+    assert a.delay_margin == b.delay_margin
+    assert np.array_equal(a.controller.num[0][0], b.controller.num[0][0])

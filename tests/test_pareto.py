@@ -54,3 +54,11 @@ def test_small_sweep_is_verified_monotone_and_reports_infeasible():
         assert np.all(np.real(np.roots(p.controller.den[0][0])) < 0)
     dms = [p.delay_margin for p in verified]
     assert dms == sorted(dms)  # warm starts: looser bounds never lose margin
+
+
+def test_pareto_bound_count_is_capped():
+    from synth.pareto import MAX_BOUNDS
+
+    assert len(parse_bounds(f"6:40:{MAX_BOUNDS}")) == MAX_BOUNDS
+    with pytest.raises(SynthError, match=f"at most {MAX_BOUNDS}"):
+        parse_bounds("6:40:1000000000")

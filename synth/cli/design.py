@@ -11,7 +11,7 @@ _DEFAULTS = DesignSettings()
 
 # flags that set a field of DesignSettings (flag dest == field name); defaults come from it
 SETTING_FLAGS = ("order", "structure", "max_sensitivity", "starts", "seed", "strictly_proper", "time_limit",
-                 "start_time_limit", "max_rounds")
+                 "start_time_limit", "max_rounds", "workers", "stop_on_convergence")
 
 
 def register(sub) -> None:
@@ -36,6 +36,10 @@ def register(sub) -> None:
                    help=f"wall-time budget of one start in seconds (default {_DEFAULTS.start_time_limit:g})")
     p.add_argument("--max-rounds", type=int,
                    help=f"trust-region rounds per start (default {_DEFAULTS.max_rounds})")
+    p.add_argument("--workers", type=int,
+                   help="processes running the starts (same result as 1; default 1)")
+    p.add_argument("--no-stop", dest="stop_on_convergence", action="store_false", default=None,
+                   help="run every start within the budget instead of stopping when the starts agree")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 

@@ -9,7 +9,7 @@ from ..design.settings import DesignSettings
 
 _DEFAULTS = DesignSettings()
 SETTING_FLAGS = ("order", "structure", "starts", "seed", "strictly_proper", "time_limit", "start_time_limit",
-                 "max_rounds")
+                 "max_rounds", "workers", "stop_on_convergence")
 
 
 def register(sub) -> None:
@@ -33,6 +33,10 @@ def register(sub) -> None:
                    help=f"seconds per start (default {_DEFAULTS.start_time_limit:g})")
     p.add_argument("--max-rounds", type=int, help=f"trust-region rounds per start (default {_DEFAULTS.max_rounds})")
     p.add_argument("--plot", help="write the front to this PNG file")
+    p.add_argument("--workers", type=int,
+                   help="processes running the starts (same result as 1; default 1)")
+    p.add_argument("--no-stop", dest="stop_on_convergence", action="store_false", default=None,
+                   help="run every start within the budget instead of stopping when the starts agree")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
