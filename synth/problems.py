@@ -24,14 +24,18 @@ settings of a design run::
     [analysis]                # optional
     horizon = 1.0             # delays analysed for stability intervals (s)
 
-    [design]                  # optional, read by synth.design
+    [design]                  # optional: any field of synth.design.DesignSettings
     order = 3
 
     [reference]               # optional published numbers, for reports
     delay_margin = 0.1602
 
 Every error names the file, the key and what was expected, as a
-:class:`~synth.errors.ProblemFileError`.
+:class:`~synth.errors.ProblemFileError`.  The ``[design]`` table is checked
+to be a table here and validated key by key (names, types, ranges) by
+:meth:`synth.design.DesignSettings.from_mapping` wherever it is used (``synth
+design``, ``synth pareto``), before any work: this module sits below the design
+engine and does not import it.
 """
 
 from __future__ import annotations

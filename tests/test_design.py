@@ -292,19 +292,25 @@ def test_cli_not_strongly_stabilizable_exit_2(tmp_path):
         assert len(err) == 1 and "parity interlacing" in err[0] and "3" in err[0], r.stderr
 
 
-def test_stopping_rule_ends_when_starts_agree():
-    # P = 1/(s - 1), first-order controllers: every start converges to the same optimum, so the
-    # design stops after the first start plus stop_patience agreeing ones; running every start
-    # (the old behaviour) must not find a better margin than the tolerance
-    P = control.tf([1.0], [1.0, -1.0])
-    kw = dict(order=1, starts=6, seed=1, time_limit=300, start_time_limit=300)
-    a = design(P, **kw)
-    b = design(P, stop_on_convergence=False, **kw)
-    assert a.status == b.status == "verified"
+def test_stopping_rule_ends_when_starts_agree(monkeypatch):
+    # every local run returns its starting point as a KKT point (no NLP): the seeds are tried best
+    # first, so after the first start no converged start improves the margin and the design must
+    # stop after 1 + stop_patience starts with the margin of the full run
+    from synth.design.local import LocalProblem, LocalRun
+
+    def at_start(self, x0, bound, **kw):
+        return LocalRun(best=self.evaluate(x0), rounds=1, nlp_solves=0, iterations=0, kkt=True)
+
+    monkeypatch.setattr(LocalProblem, "run", at_start)
+    kw = dict(order=3, starts=6, max_sensitivity=1000.0, time_limit=300)
+    a = design(P1281, stop_patience=2, **kw)
+    b = design(P1281, stop_on_convergence=False, **kw)
     assert b.stop_reason == "starts exhausted" and len(b.starts) == 6
-    assert a.stop_reason == "converged" and len(a.starts) < 6
-    assert a.delay_margin >= b.delay_margin * (1 - 1e-4)
-    _reverify(P, a)
+    assert a.stop_reason == "converged" and len(a.starts) == 3
+    assert a.status == b.status == "verified"
+    assert a.delay_margin == b.delay_margin
+    # the margin of the first (best) seed is the exact one of its controller
+    assert a.delay_margin == pytest.approx(delay_margin(series(P1281, a.controller)).margin, rel=1e-9)
 
 
 def test_workers_give_the_serial_result():
