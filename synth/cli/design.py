@@ -88,6 +88,6 @@ def run(args: argparse.Namespace) -> int:
         print(f"ko               {res.ko}")
         errors = sum(1 for s in res.starts if s.status == "error")
         print(f"best seed        {res.best_seed}; {res.stats['nlp_solves']} NLP solves, "
-              f"{res.stats['ipopt_iterations']} IPOPT iterations, {res.wall_time:.1f} s"
+              f"{res.stats['ipopt_iterations']} IPOPT iterations, {res.wall_time:.1f} s ({res.stop_reason})"
               + (f"; {errors} start(s) failed (see --json)" if errors else ""))
     return 0 if res.status == "verified" else 1

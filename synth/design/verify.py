@@ -20,7 +20,7 @@ from .scaling import loop_of
 __all__ = ["Verification", "verify_controller"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Verification:
     """Exact figures of one controller on one plant.
 
@@ -83,6 +83,8 @@ def verify_controller(plant: SystemLike, controller: SystemLike, max_sensitivity
     Parameters
     ----------
     plant, controller : SystemLike
+        The plant and the controller (a :class:`~synth.lti.Rational` is used as
+        given, with its degrees).
     max_sensitivity : float, optional
         Bound on ``||S||_inf`` to check.
     sensitivity_rtol : float
@@ -104,7 +106,9 @@ def verify_controller(plant: SystemLike, controller: SystemLike, max_sensitivity
     try:
         dm = delay_margin(L)
     except InvalidSystemError as exc:
-        return Verification(poles, c_stable, False, 0.0, (), 0.0, math.inf, max_sensitivity, False, str(exc))
+        return Verification(controller_poles=poles, controller_stable=c_stable, stable_at_zero=False,
+                            delay_margin=0.0, intervals=(), horizon=0.0, peak_sensitivity=math.inf,
+                            max_sensitivity=max_sensitivity, verified=False, reason=str(exc))
     margin = float(dm.margin)
     if dm.stable_at_zero:
         horizon = 2.0 * margin if math.isfinite(margin) and margin > 0 else 1.0
@@ -129,5 +133,6 @@ def verify_controller(plant: SystemLike, controller: SystemLike, max_sensitivity
             reasons.append("stability intervals disagree with the delay margin")
     if max_sensitivity is not None and not peak <= max_sensitivity * (1 + sensitivity_rtol):
         reasons.append(f"||S||_inf = {peak:.6g} exceeds the bound {max_sensitivity:.6g}")
-    return Verification(poles, c_stable, bool(dm.stable_at_zero), margin, intervals, horizon, peak,
-                        max_sensitivity, not reasons, "; ".join(reasons))
+    return Verification(controller_poles=poles, controller_stable=c_stable, stable_at_zero=bool(dm.stable_at_zero),
+                        delay_margin=margin, intervals=intervals, horizon=horizon, peak_sensitivity=peak,
+                        max_sensitivity=max_sensitivity, verified=not reasons, reason="; ".join(reasons))
