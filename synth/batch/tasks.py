@@ -237,7 +237,7 @@ def task_design(spec: dict) -> dict:
     # the task's parameters over the DesignSettings defaults (the problem's [design] table is not
     # read: a suite states its settings), validated before any work
     given = {k: v for k, v in spec["params"].items() if v is not None}
-    settings = DesignSettings.from_mapping(given, source=f"{problem.source} (task design parameters)")
+    settings = DesignSettings.from_mapping(given, source=problem.source, table="parameters of task 'design'")
     d = design(problem.plant, settings).to_dict()
     # timings are not figures: they live in the row's wall_time / cpu_time and differ between reruns
     skip = {"controller", "ko", "wall_time", "time", "elapsed", "cpu_time"}

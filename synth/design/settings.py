@@ -268,7 +268,7 @@ class DesignSettings:
 
     @classmethod
     def from_mapping(cls, data: Mapping[str, Any], *, source: str | None = None,
-                     base: "DesignSettings | None" = None) -> "DesignSettings":
+                     base: "DesignSettings | None" = None, table: str = "[design]") -> "DesignSettings":
         """Settings from a table (a problem file's ``[design]``, batch task parameters).
 
         Parameters
@@ -280,6 +280,8 @@ class DesignSettings:
             :class:`~synth.errors.ProblemFileError` prefixed with it.
         base : DesignSettings, optional
             Settings the table overrides (default: the defaults).
+        table : str
+            What to call the table in messages after ``source`` (default ``"[design]"``).
 
         Returns
         -------
@@ -298,12 +300,12 @@ class DesignSettings:
         if unknown:
             msg = (f"unknown design setting(s) {', '.join(map(repr, unknown))}; "
                    f"allowed: {', '.join(names)}")
-            raise ProblemFileError(f"{source}: [design]: {msg}") if source else InvalidSystemError(msg)
+            raise ProblemFileError(f"{source}: {table}: {msg}") if source else InvalidSystemError(msg)
         try:
             return dataclasses.replace(base if base is not None else cls(), **dict(data))
         except InvalidSystemError as exc:
             if source:
-                raise ProblemFileError(f"{source}: [design]: {exc}") from None
+                raise ProblemFileError(f"{source}: {table}: {exc}") from None
             raise
 
     def replace(self, **changes: Any) -> "DesignSettings":
