@@ -206,6 +206,23 @@ class LocalProblem:
 
         Each round solves the local NLP (:func:`synth.design.nlp.solve_gridded`)
         and accepts the step only if the exact figures improve the merit.
+
+        Parameters
+        ----------
+        x0 : numpy.ndarray
+            Starting parameters.
+        bound : float or None
+            Bound on ``||S||_inf`` of this run.
+        max_rounds : int
+            Trust-region rounds.
+        time_limit : float
+            Wall-time budget (s).
+        tau_cap : float, optional
+            Upper bound of the delay variable (default :data:`TAU_CAP`).
+
+        Returns
+        -------
+        LocalRun
         """
         st = self.settings
         t0 = time.perf_counter()
@@ -284,7 +301,15 @@ class LocalProblem:
     def phase_one(self, rng: np.random.Generator) -> tuple[np.ndarray | None, int, int]:
         """A stabilizing point from random draws: solve the closed-loop pole equalities only.
 
-        Returns ``(x or None, nlp_solves, ipopt_iterations)``.
+        Parameters
+        ----------
+        rng : numpy.random.Generator
+            The random stream of this start.
+
+        Returns
+        -------
+        tuple
+            ``(x or None, nlp_solves, ipopt_iterations)``.
         """
         par = self.par
         solves = iters = 0

@@ -66,7 +66,17 @@ def time_scaled(G: Rational, w: float) -> Rational:
 
 
 def loop_of(P: Rational, C: Rational) -> Rational:
-    """``P C`` by polynomial products, of degree ``deg P + deg C`` (no trimming)."""
+    """``P C`` by polynomial products, of degree ``deg P + deg C`` (no trimming).
+
+    Parameters
+    ----------
+    P, C : Rational
+        Plant and controller.
+
+    Returns
+    -------
+    Rational
+    """
     return structural_rational(np.polymul(P.num, C.num), np.polymul(P.den, C.den))
 
 

@@ -30,6 +30,15 @@ def paper_family(plant: SystemLike) -> tuple[float, float, float, float] | None:
     The odd coefficients must vanish relative to the scale of the polynomial
     (``|n1| <= 1e-9 z``, ``|d1| <= 1e-9 w``, ``|d3| <= 1e-9 w^3`` with ``w =
     d4^(1/4)``), so the test does not depend on the time unit.
+
+    Parameters
+    ----------
+    plant : SystemLike
+        The plant.
+
+    Returns
+    -------
+    tuple of float or None
     """
     r = as_rational(plant, "plant")
     if len(r.num) != 3 or len(r.den) != 5:

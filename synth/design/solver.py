@@ -362,7 +362,22 @@ class MultiStartSolver:
                         nlp_solves=solves, iterations=iters, kkt=kkt)
 
     def run_start(self, spec: StartSpec, x0: np.ndarray, budget: float) -> _Outcome:
-        """Run one start from ``x0`` for at most ``budget`` seconds (exceptions are the caller's)."""
+        """Run one start from ``x0`` for at most ``budget`` seconds (exceptions are the caller's).
+
+        Parameters
+        ----------
+        spec : StartSpec
+            The start (a ``"homotopy"`` start tightens the bound in levels).
+        x0 : numpy.ndarray
+            Its starting parameters (normalized frequency).
+        budget : float
+            Wall-time budget (s).
+
+        Returns
+        -------
+        _Outcome
+            The start point's and the end point's exact figures and the solver counts.
+        """
         st = self.settings
         first = self.problem.evaluate(x0)
         if spec.kind == "homotopy":
