@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.optimize as sopt
 
+from ..analysis import delay_margin, peak_sensitivity
 from ..errors import InvalidSystemError
 from ..lti import Rational
 from .nlp import LoopModel, Rows, roots_to_y, solve_gridded
@@ -113,8 +114,6 @@ class LocalProblem:
     """
 
     def __init__(self, plant: Rational, par: Parameterization, settings: DesignSettings):
-        from ..analysis import delay_margin, peak_sensitivity
-
         self._dm, self._ps = delay_margin, peak_sensitivity
         self.P = plant
         self.par = par

@@ -31,6 +31,8 @@ import numpy as np
 from ..core.status import DesignStatus
 from ..errors import InfeasibleError, NotStronglyStabilizableError, SynthError
 from ..lti import Rational, SystemLike, as_rational
+from ..plants import parity_interlacing
+from ..sensitivity_bound import min_sensitivity
 from .local import Evaluation, LocalProblem
 from .parameterize import Parameterization, characteristic_frequency, make_parameterization
 from .scaling import coefficient_lists, structural_rational, time_scaled
@@ -211,8 +213,6 @@ class _Outcome:
 def _floor(num: tuple, den: tuple):
     """The Nevanlinna-Pick floor and controller of a normalized plant, memoized per process
     (every point of a Pareto sweep needs the same one)."""
-    from ..sensitivity_bound import min_sensitivity
-
     return min_sensitivity(Rational(np.array(num), np.array(den)), rtol=0.01)
 
 
@@ -247,8 +247,6 @@ class MultiStartSolver:
 
     def __init__(self, plant: SystemLike, settings: DesignSettings, *, extra_seeds=(),
                  progress: Callable[[str], None] | None = None):
-        from ..plants import parity_interlacing
-
         self.t_start = time.perf_counter()
         self.settings = settings
         self.say = progress or (lambda msg: None)

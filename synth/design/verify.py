@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..analysis import delay_margin, peak_sensitivity, stability_intervals
 from ..errors import InvalidSystemError
 from ..lti import SystemLike, as_rational, series
 from .scaling import loop_of
@@ -94,8 +95,6 @@ def verify_controller(plant: SystemLike, controller: SystemLike, max_sensitivity
     -------
     Verification
     """
-    from ..analysis import delay_margin, peak_sensitivity, stability_intervals
-
     P = as_rational(plant, "plant")
     C = as_rational(controller, "controller")
     poles = tuple(complex(p) for p in C.poles())
