@@ -96,6 +96,15 @@ optima below ``M = 10`` than a direct run, e.g. 0.098 against 0.073 at
 ``M = 8``); the other seeds; then basin hops (perturbations of the best point
 so far, drawn with ``seed``), or random points made stabilizing by a
 phase-one solve of the pole equalities when no structured seed fits.
+The structured starts form the first wave and the hops follow in waves of
+``hop_batch`` drawn from the best point of the waves before, so the starts of a
+wave are independent (``workers > 1`` runs them in processes; the merge in plan
+order gives the serial result).  The design stops when its starts agree (the
+stopping rule of :class:`DesignSettings`, ``stop_reason = "converged"``), when
+the starts are exhausted or on the time budget.  Every knob is a field of
+:class:`DesignSettings`; :class:`MultiStartSolver` is the solver object and
+:func:`design` its thin wrapper.  The engine works in normalized frequency
+``s / w0`` and maps the controller back (see :mod:`synth.design.scaling`).
 
 Verification and infeasibility
 ------------------------------
