@@ -141,15 +141,28 @@ CLI_CASES = [
     ("design-order-word", ["design", M20, "--order", "x"], "argument --order"),
     ("design-starts-word", ["design", M20, "--starts", "x"], "argument --starts"),
     ("design-structure", ["design", M20, "--structure", "nope"], "argument --structure: invalid choice"),
+    ("design-order-zero", ["design", M20, "--order", "0"], "order"),
+    ("design-order-huge", ["design", M20, "--order", "1000"], "order"),
+    ("design-starts-zero", ["design", M20, "--starts", "0"], "'starts' must be an integer"),
+    ("design-bound-nan", ["design", M20, "--max-sensitivity", "nan"], "max_sensitivity"),
+    ("design-seed-negative", ["design", M20, "--seed=-1"], "seed"),
+    ("design-time-limit-nan", ["design", M20, "--time-limit", "nan"], "time_limit"),
+    ("design-time-limit-negative", ["design", M20, "--time-limit=-1"], "time_limit"),
+    ("design-not-strongly-stabilizable", ["design", "{in}/pip.toml"], "parity interlacing"),
     # pareto
     ("pareto-missing-file", ["pareto", "{tmp}/none.toml"], "no such problem file"),
     ("pareto-no-problem", ["pareto"], "required: problem"),
     ("pareto-bounds-words", ["pareto", C3, "--bounds", "abc"], "bounds must be START:STOP:COUNT"),
     ("pareto-bounds-nan", ["pareto", C3, "--bounds", "6:nan:3"], "bounds need 1 < START <= STOP"),
     ("pareto-order-word", ["pareto", C3, "--order", "x"], "argument --order"),
-    ("pareto-structure", ["pareto", C3, "--structure", "nope"], "unknown structure 'nope'"),
-    ("pareto-starts-zero", ["pareto", C3, "--starts", "0"], "starts must be at least 1"),
+    ("pareto-structure", ["pareto", C3, "--structure", "nope"], "'structure' must be one of"),
+    ("pareto-starts-zero", ["pareto", C3, "--starts", "0"], "'starts' must be an integer"),
     ("pareto-order-zero", ["pareto", C3, "--order", "0"], "controller order must be an integer in 1..12"),
+    ("pareto-bounds-huge", ["pareto", C3, "--bounds", "6:40:1000000000"], "bounds"),
+    ("pareto-seed-negative", ["pareto", C3, "--seed=-1"], "seed"),
+    ("pareto-time-limit-nan", ["pareto", C3, "--time-limit", "nan"], "time_limit"),
+    ("pareto-plot-missing-folder", ["pareto", C3, "--plot", "{tmp}/nope/front.png"], "does not exist"),
+    ("pareto-not-strongly-stabilizable", ["pareto", "{in}/pip.toml"], "parity interlacing"),
     # batch
     ("batch-missing-suite", ["batch", "{tmp}/none.toml", "--store", "{tmp}/runs.sqlite"], "not found"),
     ("batch-no-suite", ["batch"], "required: SUITE.toml"),
@@ -246,7 +259,7 @@ FILE_CASES = [
 
 # [design] keys through `synth design FILE` that its command refuses cleanly today.
 DESIGN_FILE_CASES = [
-    ("design-file-unknown-key", BASE + "[design]\ncolour = 1\n", "unknown keys ['colour']"),
+    ("design-file-unknown-key", BASE + "[design]\ncolour = 1\n", "unknown design setting(s) 'colour'"),
     ("design-file-not-table", BASE.replace('name = "t"\n', 'name = "t"\ndesign = 1\n'), "key 'design'"),
 ]
 
@@ -264,6 +277,8 @@ def workdir(tmp_path, monkeypatch):
     inputs.mkdir()
     (inputs / "afile.txt").write_text("not a folder\n")
     (inputs / "notdb.sqlite").write_text("this is not an SQLite database\n" * 20)
+    # (s - 2) / ((s - 1)(s - 3)(s + 4)): one real unstable pole (3) between the real zeros 2 and infinity
+    (inputs / "pip.toml").write_text('[plant]\nfamily = "rational"\nnum = [1, -2]\nden = [1, 0, -13, 12]\n')
     monkeypatch.chdir(work)
     return work, inputs
 

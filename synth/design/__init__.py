@@ -96,6 +96,15 @@ optima below ``M = 10`` than a direct run, e.g. 0.098 against 0.073 at
 ``M = 8``); the other seeds; then basin hops (perturbations of the best point
 so far, drawn with ``seed``), or random points made stabilizing by a
 phase-one solve of the pole equalities when no structured seed fits.
+The structured starts form the first wave and the hops follow in waves of
+``hop_batch`` drawn from the best point of the waves before, so the starts of a
+wave are independent (``workers > 1`` runs them in processes; the merge in plan
+order gives the serial result).  The design stops when its starts agree (the
+stopping rule of :class:`DesignSettings`, ``stop_reason = "converged"``), when
+the starts are exhausted or on the time budget.  Every knob is a field of
+:class:`DesignSettings`; :class:`MultiStartSolver` is the solver object and
+:func:`design` its thin wrapper.  The engine works in normalized frequency
+``s / w0`` and maps the controller back (see :mod:`synth.design.scaling`).
 
 Verification and infeasibility
 ------------------------------
@@ -107,18 +116,36 @@ margin, exact ``||S||_inf``); ``status`` is ``"verified"`` only then.  A bound
 above it that no start met returns ``status = "unverified"`` with the reason.
 """
 
-from .engine import DesignResult, StartRecord, design, paper_seeds  # noqa: F401
-from .parameterize import STRUCTURES, Parameterization, make_parameterization  # noqa: F401
-from .verify import Verification, verify_controller  # noqa: F401
+from importlib import import_module
+from typing import Any
 
-__all__ = [
-    "design",
-    "DesignResult",
-    "StartRecord",
-    "paper_seeds",
-    "make_parameterization",
-    "Parameterization",
-    "STRUCTURES",
-    "verify_controller",
-    "Verification",
-]
+# imported on first use (PEP 562), so that ``synth.design.settings`` (and the CLI's --help)
+# do not load CasADi
+_WHERE = {
+    "design": "solver",
+    "DesignResult": "solver",
+    "MultiStartSolver": "solver",
+    "StartRecord": "solver",
+    "START_STATUSES": "solver",
+    "DesignSettings": "settings",
+    "STRUCTURES": "settings",
+    "paper_seeds": "seeds",
+    "make_parameterization": "parameterize",
+    "Parameterization": "parameterize",
+    "verify_controller": "verify",
+    "Verification": "verify",
+}
+
+__all__ = list(_WHERE)
+
+
+def __getattr__(name: str) -> Any:
+    if name in _WHERE:
+        value = getattr(import_module(f"{__name__}.{_WHERE[name]}"), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(list(globals()) + __all__)

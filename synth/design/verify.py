@@ -11,15 +11,16 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
 
+from ..analysis import delay_margin, peak_sensitivity, stability_intervals
 from ..errors import InvalidSystemError
 from ..lti import SystemLike, as_rational, series
+from .scaling import loop_of
 
 __all__ = ["Verification", "verify_controller"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Verification:
     """Exact figures of one controller on one plant.
 
@@ -82,6 +83,8 @@ def verify_controller(plant: SystemLike, controller: SystemLike, max_sensitivity
     Parameters
     ----------
     plant, controller : SystemLike
+        The plant and the controller (a :class:`~synth.lti.Rational` is used as
+        given, with its degrees).
     max_sensitivity : float, optional
         Bound on ``||S||_inf`` to check.
     sensitivity_rtol : float
@@ -91,16 +94,19 @@ def verify_controller(plant: SystemLike, controller: SystemLike, max_sensitivity
     -------
     Verification
     """
-    from ..analysis import delay_margin, peak_sensitivity, stability_intervals
-
+    P = as_rational(plant, "plant")
     C = as_rational(controller, "controller")
     poles = tuple(complex(p) for p in C.poles())
     c_stable = all(p.real < 0 for p in poles)
-    L = series(plant, C)
+    # polynomial models: the loop by products of the coefficient arrays, with the degrees they
+    # have (no coefficient dropped for its size); state-space models stay state space
+    L = loop_of(P, C) if P.ss is None and C.ss is None else series(P, C)
     try:
         dm = delay_margin(L)
     except InvalidSystemError as exc:
-        return Verification(poles, c_stable, False, 0.0, (), 0.0, math.inf, max_sensitivity, False, str(exc))
+        return Verification(controller_poles=poles, controller_stable=c_stable, stable_at_zero=False,
+                            delay_margin=0.0, intervals=(), horizon=0.0, peak_sensitivity=math.inf,
+                            max_sensitivity=max_sensitivity, verified=False, reason=str(exc))
     margin = float(dm.margin)
     if dm.stable_at_zero:
         horizon = 2.0 * margin if math.isfinite(margin) and margin > 0 else 1.0
@@ -125,5 +131,6 @@ def verify_controller(plant: SystemLike, controller: SystemLike, max_sensitivity
             reasons.append("stability intervals disagree with the delay margin")
     if max_sensitivity is not None and not peak <= max_sensitivity * (1 + sensitivity_rtol):
         reasons.append(f"||S||_inf = {peak:.6g} exceeds the bound {max_sensitivity:.6g}")
-    return Verification(poles, c_stable, bool(dm.stable_at_zero), margin, intervals, horizon, peak,
-                        max_sensitivity, not reasons, "; ".join(reasons))
+    return Verification(controller_poles=poles, controller_stable=c_stable, stable_at_zero=bool(dm.stable_at_zero),
+                        delay_margin=margin, intervals=intervals, horizon=horizon, peak_sensitivity=peak,
+                        max_sensitivity=max_sensitivity, verified=not reasons, reason="; ".join(reasons))
