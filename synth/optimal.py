@@ -59,6 +59,19 @@ def rhp_zero_count(g, limit: complex, w_max: float = 1e6, max_step: float = 0.2)
     for ``w`` from 0 to infinity.  The grid (``[0] + logspace(-4, log10 w_max)``)
     is bisected until every phase step is below ``max_step`` rad.
 
+    Parameters
+    ----------
+    g : callable
+        Vectorised function of complex ``s`` (array in, array out), analytic in the closed right
+        half plane and real-symmetric (``g(conj s) = conj g(s)``).
+    limit : complex
+        The nonzero constant ``g(s)`` tends to as ``|s| -> inf`` in the closed right half plane.
+    w_max : float
+        Largest frequency (rad/s) of the initial grid; the phase from there to infinity is taken
+        from ``limit``.
+    max_step : float
+        Largest phase step (rad) allowed between neighbouring grid points before bisecting.
+
     Raises
     ------
     SolverError
@@ -150,7 +163,13 @@ class OptimalQ(Display):
         return self.problem.z
 
     def f(self, s) -> np.ndarray:
-        """The denominator function ``f(s)`` of ``Qm = q / f`` (entire but for ``-z``)."""
+        """The denominator function ``f(s)`` of ``Qm = q / f`` (entire but for ``-z``).
+
+        Parameters
+        ----------
+        s : complex or array_like of complex
+            Points of the complex plane (rad/s) at which to evaluate; any shape.
+        """
         s = np.asarray(s, dtype=complex)
         h = self.h
         out = np.zeros(s.shape, dtype=complex)
@@ -161,26 +180,56 @@ class OptimalQ(Display):
         return out
 
     def q(self, s) -> np.ndarray:
-        """The rational numerator ``q(s)``."""
+        """The rational numerator ``q(s)``.
+
+        Parameters
+        ----------
+        s : complex or array_like of complex
+            Points of the complex plane (rad/s) at which to evaluate; any shape.
+        """
         s = np.asarray(s, dtype=complex)
         return np.polyval(self.q_num, s) / np.polyval(self.q_den, s)
 
     def q_inner(self, s) -> np.ndarray:
-        """``Qm = q / f``: optimal ``Q`` for the inner factor ``m = e^{-hs} b``."""
+        """``Qm = q / f``: optimal ``Q`` for the inner factor ``m = e^{-hs} b``.
+
+        Parameters
+        ----------
+        s : complex or array_like of complex
+            Points of the complex plane (rad/s) at which to evaluate; any shape.
+        """
         return self.q(s) / self.f(s)
 
     def outer(self, s) -> np.ndarray:
-        """``No = N / b = (s+z) / ((s+p1)(s+p2)(eps s+1))``."""
+        """``No = N / b = (s+z) / ((s+p1)(s+p2)(eps s+1))``.
+
+        Parameters
+        ----------
+        s : complex or array_like of complex
+            Points of the complex plane (rad/s) at which to evaluate; any shape.
+        """
         P = self.problem
         s = np.asarray(s, dtype=complex)
         return (s + P.z) / ((s + P.p1) * (s + P.p2) * (P.eps * s + 1.0))
 
     def Q(self, s) -> np.ndarray:
-        """The paper's ``Q_opt = Qm / No`` (for ``N`` with the ``eps`` roll-off)."""
+        """The paper's ``Q_opt = Qm / No`` (for ``N`` with the ``eps`` roll-off).
+
+        Parameters
+        ----------
+        s : complex or array_like of complex
+            Points of the complex plane (rad/s) at which to evaluate; any shape.
+        """
         return self.q_inner(s) / self.outer(s)
 
     def Co(self, s) -> np.ndarray:
-        """``Co = Q_opt / Wo``."""
+        """``Co = Q_opt / Wo``.
+
+        Parameters
+        ----------
+        s : complex or array_like of complex
+            Points of the complex plane (rad/s) at which to evaluate; any shape.
+        """
         return self.Q(s) / self.problem.weight(s)
 
     def C(self, s, tau: float | None = None) -> np.ndarray:
@@ -188,6 +237,8 @@ class OptimalQ(Display):
 
         Parameters
         ----------
+        s : complex or array_like of complex
+            Points of the complex plane (rad/s) at which to evaluate; any shape.
         tau : float, optional
             If given, the rolled-off controller ``C_opt / (tau s + 1)^2`` (proper).
         """
@@ -199,13 +250,27 @@ class OptimalQ(Display):
         return c
 
     def plant(self, s) -> np.ndarray:
-        """The plant of eq. (1) at ``s``."""
+        """The plant of eq. (1) at ``s``.
+
+        Parameters
+        ----------
+        s : complex or array_like of complex
+            Points of the complex plane (rad/s) at which to evaluate; any shape.
+        """
         P = self.problem
         s = np.asarray(s, dtype=complex)
         return P.ko * (s - P.z) * (s + P.z) / ((s - P.p1) * (s - P.p2) * (s + P.p1) * (s + P.p2))
 
     def loop(self, s, tau: float | None = None) -> np.ndarray:
-        """``P C`` (without the delay)."""
+        """``P C`` (without the delay).
+
+        Parameters
+        ----------
+        s : complex or array_like of complex
+            Points of the complex plane (rad/s) at which to evaluate; any shape.
+        tau : float, optional
+            Roll-off time constant (s): if given, the controller is ``C_opt / (tau s + 1)^2``.
+        """
         return self.plant(s) * self.C(s, tau)
 
     def error(self, s, tau: float | None = None, delay: float | None = None) -> np.ndarray:
@@ -213,6 +278,15 @@ class OptimalQ(Display):
 
         ``delay`` evaluates the error with another loop delay than the design
         delay ``h`` (the controller stays the one designed for ``h``).
+
+        Parameters
+        ----------
+        s : complex or array_like of complex
+            Points of the complex plane (rad/s) at which to evaluate; any shape.
+        tau : float, optional
+            Roll-off time constant (s): if given, ``Qm`` is replaced by ``Qm / (tau s + 1)^2``.
+        delay : float, optional
+            Loop delay (s) in ``e^{-hs}``; the design delay ``h`` when omitted.
         """
         ob = self.problem.one_block
         s = np.asarray(s, dtype=complex)
@@ -246,12 +320,24 @@ class OptimalQ(Display):
 
     # ------------------------------------------------------------------ validation
     def default_grid(self, points: int = 4000) -> np.ndarray:
-        """Frequencies (rad/s) spanning the dynamics: 1e-4 .. 1e5 plus the Hamiltonian's modes."""
+        """Frequencies (rad/s) spanning the dynamics: 1e-4 .. 1e5 plus the Hamiltonian's modes.
+
+        Parameters
+        ----------
+        points : int
+            Number of log-spaced frequencies between 1e-4 and 1e5 rad/s.
+        """
         extra = np.abs(self.modes.imag[self.modes.imag > 0])
         return np.unique(np.concatenate([np.logspace(-4, 5, points), extra]))
 
     def allpass_residual(self, w=None) -> float:
-        """``max_w | |E(jw)| - gamma |`` on a grid (the defining property of the optimum)."""
+        """``max_w | |E(jw)| - gamma |`` on a grid (the defining property of the optimum).
+
+        Parameters
+        ----------
+        w : array_like of float, optional
+            Frequencies (rad/s) to check; :meth:`default_grid` when omitted.
+        """
         w = self.default_grid() if w is None else np.asarray(w, dtype=float)
         return float(np.max(np.abs(np.abs(self.error(1j * w)) - self.gamma)))
 
@@ -264,6 +350,13 @@ class OptimalQ(Display):
         RHP zeros is ``-Delta arg g(jw) / pi`` over ``w in [0, inf)`` (real
         symmetry).  The grid is refined until every phase step is below
         ``max_step`` rad.
+
+        Parameters
+        ----------
+        w_max : float
+            Largest frequency (rad/s) of the phase grid (see :func:`rhp_zero_count`).
+        max_step : float
+            Largest phase step (rad) allowed between grid points.
 
         Raises
         ------
@@ -278,7 +371,15 @@ class OptimalQ(Display):
         return complex(self.gamma * float((bd.B.T @ bd.p0).ravel()[0]) / bd.g2)
 
     def rolled_off_level(self, tau: float, w=None) -> float:
-        """``||R - e^{-hs} b Qm / (tau s + 1)^2||_inf`` (grid peak): the suboptimal level after roll-off."""
+        """``||R - e^{-hs} b Qm / (tau s + 1)^2||_inf`` (grid peak): the suboptimal level after roll-off.
+
+        Parameters
+        ----------
+        tau : float
+            Roll-off time constant (s) of ``1 / (tau s + 1)^2``.
+        w : array_like of float, optional
+            Frequencies (rad/s) of the peak search; ``default_grid(8000)`` when omitted.
+        """
         w = self.default_grid(8000) if w is None else np.asarray(w, dtype=float)
         return float(np.max(np.abs(self.error(1j * w, tau=tau))))
 
