@@ -71,6 +71,14 @@ def _num(name: str, v: Any) -> float:
 def check_zero(z: float, p1: float = DEFAULT_P1, p2: float = DEFAULT_P2) -> tuple[float, float, float]:
     """Validate ``(z, p1, p2)`` for the paper's family and return them as floats.
 
+    Parameters
+    ----------
+    z : float
+        The plant's right-half-plane zero (1/s); must be positive, off the poles and outside
+        ``[p1, p2]``.
+    p1, p2 : float
+        The plant's unstable poles (1/s), ``0 < p1 < p2`` (default: the paper's 2.24 and 6.101).
+
     Raises
     ------
     InvalidSystemError
@@ -159,6 +167,14 @@ def _validate_coeffs(num: np.ndarray, den: np.ndarray) -> None:
 def validate_weight(Wo: SystemLike | Weight, label: str = "user") -> Weight:
     """Check that ``Wo`` and ``1/Wo`` are in H-inf and return it as a :class:`Weight`.
 
+    Parameters
+    ----------
+    Wo : SystemLike or Weight
+        The weight: a transfer function (or anything :func:`synth.lti.as_rational` accepts),
+        biproper, stable and minimum phase; a :class:`Weight` is returned unchanged.
+    label : str
+        Label stored in the returned :class:`Weight` (how it was made).
+
     Raises
     ------
     InvalidSystemError
@@ -177,7 +193,17 @@ def validate_weight(Wo: SystemLike | Weight, label: str = "user") -> Weight:
 
 
 def first_order_weight(a: float, b: float, k: float = 1.0) -> Weight:
-    """``Wo = k (s + a) / (s + b)`` (``a, b > 0``, ``k != 0``)."""
+    """``Wo = k (s + a) / (s + b)`` (``a, b > 0``, ``k != 0``).
+
+    Parameters
+    ----------
+    a : float
+        Zero of the weight at ``s = -a`` (1/s), ``> 0``.
+    b : float
+        Pole of the weight at ``s = -b`` (1/s), ``> 0``.
+    k : float
+        Gain, nonzero.
+    """
     a, b, k = _num("a", a), _num("b", b), _num("k", k)
     if k == 0:
         raise InvalidSystemError("the weight gain k must not be zero")
@@ -189,6 +215,13 @@ def paper_weight(z: float, p1: float = DEFAULT_P1, p2: float = DEFAULT_P2) -> We
     """The paper's first-order weight, eqs. (10)-(12); it makes ``R(z) = 0``.
 
     ``b = 1 + 20 e^{-1.7 z}``, ``a = (z+b)(z+p1)(z+p2)/((z-p1)(z-p2)) - z``.
+
+    Parameters
+    ----------
+    z : float
+        The plant's right-half-plane zero (1/s), ``0 < z < p1`` or ``z > p2``.
+    p1, p2 : float
+        The plant's unstable poles (1/s), ``0 < p1 < p2`` (default: the paper's 2.24 and 6.101).
     """
     z, p1, p2 = check_zero(z, p1, p2)
     b = 1.0 + 20.0 * math.exp(-1.7 * z)
@@ -204,7 +237,17 @@ def _factor_polys(z: float, p1: float, p2: float, eps: float):
 
 
 def core_plant(z: float, p1: float = DEFAULT_P1, p2: float = DEFAULT_P2, eps: float = DEFAULT_EPS) -> control.TransferFunction:
-    """``Po = (s - z) / ((s - p1)(s - p2)(eps s + 1))`` (eq. 3)."""
+    """``Po = (s - z) / ((s - p1)(s - p2)(eps s + 1))`` (eq. 3).
+
+    Parameters
+    ----------
+    z : float
+        The plant's right-half-plane zero (1/s), ``0 < z < p1`` or ``z > p2``.
+    p1, p2 : float
+        The plant's unstable poles (1/s), ``0 < p1 < p2`` (default: the paper's 2.24 and 6.101).
+    eps : float
+        Roll-off time constant (s) of the factor ``1 / (eps s + 1)`` of eq. (3), ``> 0``.
+    """
     z, p1, p2 = check_zero(z, p1, p2)
     eps = _check_eps(eps)
     _, minus, lag = _factor_polys(z, p1, p2, eps)
@@ -235,7 +278,17 @@ def _check_eps(eps: float) -> float:
 
 
 def coprime_factors(z: float, p1: float = DEFAULT_P1, p2: float = DEFAULT_P2, eps: float = DEFAULT_EPS) -> CoprimeFactors:
-    """The coprime factors ``N`` and ``D`` of the core plant."""
+    """The coprime factors ``N`` and ``D`` of the core plant.
+
+    Parameters
+    ----------
+    z : float
+        The plant's right-half-plane zero (1/s), ``0 < z < p1`` or ``z > p2``.
+    p1, p2 : float
+        The plant's unstable poles (1/s), ``0 < p1 < p2`` (default: the paper's 2.24 and 6.101).
+    eps : float
+        Roll-off time constant (s) of the factor ``1 / (eps s + 1)`` of eq. (3), ``> 0``.
+    """
     z, p1, p2 = check_zero(z, p1, p2)
     eps = _check_eps(eps)
     plus, minus, lag = _factor_polys(z, p1, p2, eps)
@@ -264,7 +317,15 @@ def residual_coeffs(w: Weight, p1: float, p2: float) -> tuple[np.ndarray, np.nda
 
 
 def residual(Wo: SystemLike | Weight, p1: float = DEFAULT_P1, p2: float = DEFAULT_P2) -> control.TransferFunction:
-    """``R = 1 - Wo D`` with ``D = (s-p1)(s-p2)/((s+p1)(s+p2))``."""
+    """``R = 1 - Wo D`` with ``D = (s-p1)(s-p2)/((s+p1)(s+p2))``.
+
+    Parameters
+    ----------
+    Wo : SystemLike or Weight
+        The weight ``Wo``, validated by :func:`validate_weight`.
+    p1, p2 : float
+        The plant's unstable poles (1/s), ``0 < p1 < p2`` (default: the paper's 2.24 and 6.101).
+    """
     w = validate_weight(Wo)
     p1, p2 = _num("p1", p1), _num("p2", p2)
     num, den = residual_coeffs(w, p1, p2)
@@ -357,11 +418,23 @@ class StrongProblem(Display):
         return hinf.gamma_h(self.one_block, h=h, method=method, **options)
 
     def core_controller(self, Q: SystemLike) -> control.TransferFunction:
-        """``Co = Q / Wo``."""
+        """``Co = Q / Wo``.
+
+        Parameters
+        ----------
+        Q : SystemLike
+            The free parameter ``Q`` of the one-block problem (stable; may be improper).
+        """
         return core_controller(Q, self.weight)
 
     def controller(self, Q: SystemLike) -> control.TransferFunction:
-        """The full controller of eq. (2) for this ``Q``: ``C = (s+p1)(s+p2)/(ko (s+z)(eps s+1)) Q/Wo``."""
+        """The full controller of eq. (2) for this ``Q``: ``C = (s+p1)(s+p2)/(ko (s+z)(eps s+1)) Q/Wo``.
+
+        Parameters
+        ----------
+        Q : SystemLike
+            The free parameter ``Q`` of the one-block problem (stable; may be improper).
+        """
         return controller(self.core_controller(Q), self.z, self.p1, self.p2, self.ko, self.eps)
 
     def to_dict(self) -> dict:
@@ -432,7 +505,15 @@ def gamma_zero(z: float, p1: float = DEFAULT_P1, p2: float = DEFAULT_P2,
 
 
 def core_controller(Q: SystemLike, Wo: SystemLike | Weight) -> control.TransferFunction:
-    """``Co = Q / Wo`` as a transfer function."""
+    """``Co = Q / Wo`` as a transfer function.
+
+    Parameters
+    ----------
+    Q : SystemLike
+        The free parameter ``Q`` of the one-block problem (stable; may be improper).
+    Wo : SystemLike or Weight
+        The weight ``Wo``, validated by :func:`validate_weight`.
+    """
     w = validate_weight(Wo)
     q = as_rational(Q, "Q", allow_improper=True)
     return control.tf(np.polymul(q.num, w.den), np.polymul(q.den, w.num))
@@ -440,7 +521,21 @@ def core_controller(Q: SystemLike, Wo: SystemLike | Weight) -> control.TransferF
 
 def controller(Co: SystemLike, z: float, p1: float = DEFAULT_P1, p2: float = DEFAULT_P2, ko: float = 1.0,
                eps: float = DEFAULT_EPS) -> control.TransferFunction:
-    """The controller of eq. (2): ``C = (s+p1)(s+p2) / (ko (s+z)(eps s+1)) Co``."""
+    """The controller of eq. (2): ``C = (s+p1)(s+p2) / (ko (s+z)(eps s+1)) Co``.
+
+    Parameters
+    ----------
+    Co : SystemLike
+        The core controller ``Co = Q / Wo`` (may be improper).
+    z : float
+        The plant's right-half-plane zero (1/s), ``0 < z < p1`` or ``z > p2``.
+    p1, p2 : float
+        The plant's unstable poles (1/s), ``0 < p1 < p2`` (default: the paper's 2.24 and 6.101).
+    ko : float
+        Plant gain of eq. (1), nonzero.
+    eps : float
+        Roll-off time constant (s) of the factor ``1 / (eps s + 1)`` of eq. (3), ``> 0``.
+    """
     z, p1, p2 = check_zero(z, p1, p2)
     ko = _num("ko", ko)
     if ko == 0:
