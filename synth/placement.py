@@ -53,8 +53,14 @@ def hmax_at_zero(z: float, p1: float = DEFAULT_P1, p2: float = DEFAULT_P2, level
     z : float
         Right-half-plane zero; ``math.inf`` gives the limit of the family
         (no finite zero; the paper's weight tends to ``(s + 1 + 2(p1+p2)) / (s + 1)``).
+    p1, p2 : float
+        The plant's unstable poles (1/s), ``0 < p1 < p2`` (default: the paper's 2.24 and 6.101).
+    level : float
+        Threshold of ``h_max(level) = sup {h : gamma_h < level}`` (1: the small-gain bound).
     weight : Weight, callable or None
         ``Wo``; a callable ``z -> Weight`` chooses it per zero; default the paper's eqs. 10-12.
+    method : {"exact", "pade", "convex"}
+        Solver of :func:`synth.hinf.h_max`.
     """
     if isinstance(z, (int, float)) and math.isinf(z) and z > 0:
         w = weight(z) if callable(weight) else weight
@@ -156,6 +162,21 @@ def best_zero(lo: float, hi: float, p1: float = DEFAULT_P1, p2: float = DEFAULT_
               weight: Weight | WeightRule | None = None, points: int = 41, xtol: float = 1e-7) -> BestZero:
     """Maximize ``h_max(z)`` over ``[lo, hi]`` (grid, then bounded Brent around the best point).
 
+    Parameters
+    ----------
+    lo, hi : float
+        Search interval of the zero (1/s), ``lo < hi``, inside ``(0, p1)`` or ``(p2, inf)``.
+    p1, p2 : float
+        The plant's unstable poles (1/s), ``0 < p1 < p2`` (default: the paper's 2.24 and 6.101).
+    level : float
+        Threshold of ``h_max(level) = sup {h : gamma_h < level}`` (1: the small-gain bound).
+    weight : Weight, callable or None
+        ``Wo``; a callable ``z -> Weight`` chooses it per zero; default the paper's eqs. 10-12.
+    points : int
+        Number of equally spaced zeros of the initial grid on ``[lo, hi]``.
+    xtol : float
+        Absolute tolerance on the zero (1/s) of the bounded Brent refinement.
+
     Raises
     ------
     SynthError
@@ -192,6 +213,22 @@ def hmax_curve(z_values: Sequence[float], p1: float = DEFAULT_P1, p2: float = DE
 
     Zeros that are not admissible (on a pole, between ``p1`` and ``p2``) get
     ``nan`` and their reason in ``status``.
+
+    Parameters
+    ----------
+    z_values : sequence of float
+        The zeros (1/s) at which to compute ``h_max``; ``math.inf`` allowed.
+    p1, p2 : float
+        The plant's unstable poles (1/s), ``0 < p1 < p2`` (default: the paper's 2.24 and 6.101).
+    level : float
+        Threshold of ``h_max(level) = sup {h : gamma_h < level}`` (1: the small-gain bound).
+    weight : Weight, callable or None
+        ``Wo``; a callable ``z -> Weight`` chooses it per zero; default the paper's eqs. 10-12.
+    method : {"exact", "pade", "convex"}
+        Solver of :func:`synth.hinf.h_max`.
+    refine : bool
+        Refine the best grid zero by bounded Brent search between its neighbours (result in
+        ``best``).
     """
     z = np.asarray(list(z_values), dtype=float)
     if z.size == 0:
@@ -302,6 +339,10 @@ def sensor_curve(lr_values: Sequence[float] | None = None, params: AcrobotParams
         The acrobot (poles ``p1, p2`` are taken from it).
     level : float
         Threshold of ``gamma_h < level``.
+    lr_range : tuple of float
+        ``(start, stop)`` positions (m) sampled when ``lr_values`` is not given.
+    points : int
+        Number of positions sampled over ``lr_range`` when ``lr_values`` is not given.
 
     Returns
     -------
@@ -362,5 +403,17 @@ def sensor_curve(lr_values: Sequence[float] | None = None, params: AcrobotParams
 
 def best_sensor_position(params: AcrobotParams = AcrobotParams(), level: float = 1.0,
                          lr_range: tuple[float, float] = (0.0, 2.0 / 3.0), points: int = 121) -> SensorCurve:
-    """The sensor position on ``lr_range`` that maximizes ``h_max`` (see :func:`sensor_curve`)."""
+    """The sensor position on ``lr_range`` that maximizes ``h_max`` (see :func:`sensor_curve`).
+
+    Parameters
+    ----------
+    params : AcrobotParams
+        The acrobot (poles ``p1, p2`` are taken from it).
+    level : float
+        Threshold of ``gamma_h < level``.
+    lr_range : tuple of float
+        ``(start, stop)`` range of sensor positions (m) on link 2.
+    points : int
+        Number of positions sampled over ``lr_range`` before the refinement.
+    """
     return sensor_curve(None, params, level, lr_range, points)
