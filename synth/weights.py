@@ -51,6 +51,16 @@ def weight_from_params(params: Sequence[float], order: int = 1, gain: bool = Fal
     """A :class:`~synth.strong.Weight` from positive coefficients.
 
     ``order=1``: ``(a, b[, k])``; ``order=2``: ``(a1, a0, b1, b0[, k])``.
+
+    Parameters
+    ----------
+    params : sequence of float
+        Positive coefficients: ``(a, b[, k])`` for ``k (s + a) / (s + b)`` (order 1) or
+        ``(a1, a0, b1, b0[, k])`` for ``k (s^2 + a1 s + a0) / (s^2 + b1 s + b0)`` (order 2).
+    order : {1, 2}
+        Order of the weight.
+    gain : bool
+        Whether ``params`` ends with the gain ``k`` (else ``k = 1``).
     """
     p = [float(x) for x in params]
     need = (2 if order == 1 else 4) + (1 if gain else 0)
@@ -75,7 +85,23 @@ MAX_STEPS = 4000  # scan budget per evaluation inside the search
 
 def weight_hmax(z: float, weight: Weight, p1: float = DEFAULT_P1, p2: float = DEFAULT_P2,
                 level: float = 1.0, h_cap: float = math.inf) -> hinf.HmaxResult:
-    """Exact ``h_max(level)`` of the construction with weight ``Wo`` at zero ``z``."""
+    """Exact ``h_max(level)`` of the construction with weight ``Wo`` at zero ``z``.
+
+    Parameters
+    ----------
+    z : float
+        The plant's right-half-plane zero (1/s).
+    weight : Weight
+        The weight ``Wo`` (validated).
+    p1, p2 : float
+        The plant's unstable poles (1/s), ``0 < p1 < p2`` (default: the paper's 2.24 and 6.101).
+    level : float
+        Threshold of ``h_max(level) = sup {h : gamma_h < level}``.
+    h_cap : float
+        Largest delay (s) scanned; if finite, the scan also stops after ``MAX_STEPS`` steps and
+        longer delays are reported as capped (the weight search uses ``H_CAP``). ``inf``: the exact
+        solver's defaults.
+    """
     num, den = residual_coeffs(weight, p1, p2)
     if math.isfinite(h_cap):
         return hinf.h_max((num, den), zeros=[z], level=level, h_cap=h_cap, max_steps=MAX_STEPS)
@@ -208,6 +234,8 @@ def optimize_weight(
         Also optimize a gain ``k >= k_min`` (see the module notes on ``k -> 0``).
     start : Weight, optional
         Warm start (e.g. the optimum at a neighbouring zero); same order and form.
+    k_min : float
+        Floor of the gain ``k`` when ``gain`` is true (``k -> 0`` is a supremum, not a weight).
     maxfev : int, optional
         Nelder-Mead budget per start (default 400 for order 1, 1500 for order 2).
     zeta_min : float
@@ -352,7 +380,21 @@ class WeightCurve(Display):
 
 def weight_curve(z_values: Sequence[float], p1: float = DEFAULT_P1, p2: float = DEFAULT_P2, level: float = 1.0,
                  orders: Sequence[int] = (1, 2), progress=None) -> WeightCurve:
-    """Optimize the weight at each zero (warm-started along ``z``) for each order."""
+    """Optimize the weight at each zero (warm-started along ``z``) for each order.
+
+    Parameters
+    ----------
+    z_values : sequence of float
+        The zeros (1/s), in the order of the warm starts.
+    p1, p2 : float
+        The plant's unstable poles (1/s), ``0 < p1 < p2`` (default: the paper's 2.24 and 6.101).
+    level : float
+        Threshold of ``gamma_h < level``.
+    orders : sequence of int
+        Weight orders to optimize (each 1 or 2).
+    progress : callable, optional
+        Called with a one-line message (str) after each zero.
+    """
     z = np.asarray(list(z_values), dtype=float)
     optima: dict = {}
     paper = None
