@@ -20,7 +20,15 @@ def _number(value, name: str) -> float:
 
 
 def nonnegative(value, name: str) -> float:
-    """``value`` as a float, or :class:`InvalidSystemError` unless it is finite and ``>= 0``."""
+    """``value`` as a float, or :class:`InvalidSystemError` unless it is finite and ``>= 0``.
+
+    Parameters
+    ----------
+    value : object
+        The value to check: anything :class:`float` accepts, finite and ``>= 0``.
+    name : str
+        Name of the quantity, used in the error message.
+    """
     x = _number(value, name)
     if not math.isfinite(x) or x < 0:
         raise InvalidSystemError(f"{name} must be finite and >= 0, got {value!r}")
@@ -28,7 +36,15 @@ def nonnegative(value, name: str) -> float:
 
 
 def positive(value, name: str) -> float:
-    """``value`` as a float, or :class:`InvalidSystemError` unless it is finite and ``> 0``."""
+    """``value`` as a float, or :class:`InvalidSystemError` unless it is finite and ``> 0``.
+
+    Parameters
+    ----------
+    value : object
+        The value to check: anything :class:`float` accepts, finite and ``> 0``.
+    name : str
+        Name of the quantity, used in the error message.
+    """
     x = _number(value, name)
     if not math.isfinite(x) or x <= 0:
         raise InvalidSystemError(f"{name} must be a positive finite number, got {value!r}")

@@ -128,7 +128,13 @@ class PlantSet:
         return self.members[0]
 
     def of_kind(self, kind: str) -> tuple[PlantMember, ...]:
-        """The members of one kind (``"vertex"``, ``"sample"``, ...)."""
+        """The members of one kind (``"vertex"``, ``"sample"``, ...).
+
+        Parameters
+        ----------
+        kind : str
+            The member kind to select: ``"nominal"``, ``"vertex"``, ``"sample"`` or ``"given"``.
+        """
         return tuple(m for m in self.members if m.kind == kind)
 
     def to_dict(self) -> dict:

@@ -91,7 +91,15 @@ class SensitivityBound(Display):
 
 
 def pick_closed_form(z: float, p1: float, p2: float) -> float:
-    """``|(z + p1)(z + p2) / ((z - p1)(z - p2))|``: the bound for one zero and two poles."""
+    """``|(z + p1)(z + p2) / ((z - p1)(z - p2))|``: the bound for one zero and two poles.
+
+    Parameters
+    ----------
+    z : float
+        The plant's right-half-plane zero (1/s), not equal to ``p1`` or ``p2``.
+    p1, p2 : float
+        The plant's two right-half-plane poles (1/s).
+    """
     return abs((z + p1) * (z + p2) / ((z - p1) * (z - p2)))
 
 

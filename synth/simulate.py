@@ -198,7 +198,14 @@ class SimulationResult:
         return self.status == SimulationStatus.BALANCED
 
     def to_dict(self, series: bool = True) -> dict:
-        """Plain data; ``series=False`` leaves out the time series."""
+        """Plain data; ``series=False`` leaves out the time series.
+
+        Parameters
+        ----------
+        series : bool
+            Include the time series (``t``, the angles and rates, the torque, the output and the
+            measured signal) under ``"series"``.
+        """
         out = {
             "status": self.status, "criterion": self.criterion, "delay": self.delay, "lr": self.lr,
             "duration": self.duration, "x0": list(self.x0), "torque_limit": self.torque_limit,

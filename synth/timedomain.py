@@ -83,7 +83,13 @@ class DelayedTrajectory:
     history: Callable[[float], float] = field(repr=False)
 
     def state(self, t: Sequence[float] | np.ndarray) -> np.ndarray:
-        """The state at the times ``t`` (each in ``[0, t_end]``), one column per time."""
+        """The state at the times ``t`` (each in ``[0, t_end]``), one column per time.
+
+        Parameters
+        ----------
+        t : float or array_like of float
+            Times (s) in ``[0, t_end]``.
+        """
         t = np.atleast_1d(np.asarray(t, dtype=float))
         idx = np.clip(np.searchsorted(self.starts, t, side="right") - 1, 0, len(self.pieces) - 1)
         out = np.empty((self.pieces[0](self.starts[0]).shape[0], t.size))
@@ -93,7 +99,13 @@ class DelayedTrajectory:
         return out
 
     def measured(self, t: Sequence[float] | np.ndarray) -> np.ndarray:
-        """The measured signal ``g(t, x(t))`` (``history(t)`` for ``t < 0``)."""
+        """The measured signal ``g(t, x(t))`` (``history(t)`` for ``t < 0``).
+
+        Parameters
+        ----------
+        t : float or array_like of float
+            Times (s) up to ``t_end``; times before 0 are taken from the history.
+        """
         t = np.atleast_1d(np.asarray(t, dtype=float))
         out = np.empty(t.size)
         past = t < 0
@@ -105,7 +117,13 @@ class DelayedTrajectory:
         return out
 
     def delayed(self, t: Sequence[float] | np.ndarray) -> np.ndarray:
-        """The delayed signal ``v(t) = g(t - h, x(t - h))`` that the loop feeds back."""
+        """The delayed signal ``v(t) = g(t - h, x(t - h))`` that the loop feeds back.
+
+        Parameters
+        ----------
+        t : float or array_like of float
+            Times (s) up to ``t_end``; ``t - h`` before 0 reads the history.
+        """
         return self.measured(np.asarray(t, dtype=float) - self.delay)
 
 
