@@ -3,7 +3,7 @@
 Model
 -----
 Angles from the upright equilibrium (``theta1`` of link 1 from the vertical,
-``theta2`` of link 2 relative to link 1), elbow torque ``tau`` (Spong 1995):
+``theta2`` of link 2 relative to link 1), elbow torque ``tau`` (Spong 1995)::
 
     D(theta) theta'' + c(theta, theta') = G(theta) + [0, 1]^T tau,
 

@@ -4,15 +4,15 @@ Every result object carries a ``status`` from exactly one of these enums.  The
 members are ``str`` subclasses, so ``result.status == "verified"`` keeps working
 and JSON output carries the plain value.
 
-========================  =====================================================
-enum                      used by
-========================  =====================================================
-:class:`DesignStatus`     design results, Pareto points, designed controllers
-:class:`SolveStatus`      h_max / gamma_h / floors / weights / reductions
-:class:`RunStatus`        one batch run (a row of the store)
-:class:`SweepStatus`      a whole batch or sweep
-:class:`SimulationStatus` a nonlinear simulation (:mod:`synth.simulate`)
-========================  =====================================================
+==========================  =====================================================
+enum                        used by
+==========================  =====================================================
+:class:`DesignStatus`       design results, Pareto points, designed controllers
+:class:`SolveStatus`        h_max / gamma_h / floors / weights / reductions
+:class:`RunStatus`          one batch run (a row of the store)
+:class:`SweepStatus`        a whole batch or sweep
+:class:`SimulationStatus`   a nonlinear simulation (:mod:`synth.simulate`)
+==========================  =====================================================
 """
 
 from __future__ import annotations
