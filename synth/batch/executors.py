@@ -157,7 +157,14 @@ class ChunkPlanner:
         self.workers = max(1, int(self.workers))
 
     def observe(self, result: dict) -> None:
-        """Account the measured wall time of one finished run."""
+        """Account the measured wall time of one finished run.
+
+        Parameters
+        ----------
+        result : dict
+            The finished run's row; its ``wall_time`` (s) is counted when it is a finite number
+            ``>= 0``.
+        """
         wall = result.get("wall_time")
         if isinstance(wall, (int, float)) and math.isfinite(wall) and wall >= 0:
             self._runs += 1
@@ -169,7 +176,13 @@ class ChunkPlanner:
         return self._seconds / self._runs if self._runs else None
 
     def size(self, remaining: int) -> int:
-        """Runs in the next chunk when ``remaining`` runs are still to be sent."""
+        """Runs in the next chunk when ``remaining`` runs are still to be sent.
+
+        Parameters
+        ----------
+        remaining : int
+            Number of runs not yet sent to a worker.
+        """
         if remaining <= 0:
             return 0
         if self.fixed is not None:

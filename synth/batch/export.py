@@ -18,7 +18,14 @@ _NON_FINITE = {"inf": math.inf, "-inf": -math.inf, "nan": math.nan}
 
 
 def dumps(obj: Any) -> str:
-    """Strict JSON (``inf`` as the string ``"inf"``), keys sorted, compact: the store's form."""
+    """Strict JSON (``inf`` as the string ``"inf"``), keys sorted, compact: the store's form.
+
+    Parameters
+    ----------
+    obj : object
+        Any value :func:`synth.core.serialize.to_jsonable` accepts (results, arrays, dicts, lists,
+        numbers).
+    """
     return _dumps(obj, compact=True)
 
 _FIRST = ("inputs_hash", "suite", "task", "problem", "status", "error", "error_type")
@@ -35,7 +42,14 @@ def _cell(v: Any) -> Any:
 
 
 def flatten(row: dict) -> dict:
-    """One run as a flat dict: ``param.<name>``, ``fig.<name>`` and the plain columns."""
+    """One run as a flat dict: ``param.<name>``, ``fig.<name>`` and the plain columns.
+
+    Parameters
+    ----------
+    row : dict
+        One stored run as returned by :meth:`synth.batch.store.ResultStore.rows` (``params`` and ``figures`` as
+        dicts).
+    """
     out: dict[str, Any] = {k: row.get(k) for k in _FIRST}
     for k, v in sorted((row.get("params") or {}).items()):
         out[f"param.{k}"] = v
@@ -47,7 +61,15 @@ def flatten(row: dict) -> dict:
 
 
 def to_csv(rows: list[dict], stream: TextIO | None = None) -> str:
-    """Write ``rows`` as CSV (header = union of the flattened keys); returns the text if no stream."""
+    """Write ``rows`` as CSV (header = union of the flattened keys); returns the text if no stream.
+
+    Parameters
+    ----------
+    rows : list of dict
+        Stored runs as returned by :meth:`synth.batch.store.ResultStore.rows`.
+    stream : file-like, optional
+        Text stream to write to; when omitted the CSV text is returned instead.
+    """
     flat = [flatten(r) for r in rows]
     header: list[str] = []
     seen = set()
@@ -67,7 +89,15 @@ def to_csv(rows: list[dict], stream: TextIO | None = None) -> str:
 
 
 def to_json(rows: list[dict], store: str = "") -> str:
-    """``{"store": ..., "count": n, "runs": [...]}`` as strict JSON (``inf`` as ``"inf"``)."""
+    """``{"store": ..., "count": n, "runs": [...]}`` as strict JSON (``inf`` as ``"inf"``).
+
+    Parameters
+    ----------
+    rows : list of dict
+        Stored runs as returned by :meth:`synth.batch.store.ResultStore.rows`.
+    store : str
+        Path of the store, recorded under ``"store"``.
+    """
     text = dumps({"store": store, "count": len(rows), "runs": rows})
     return json.dumps(json.loads(text), indent=2) + "\n"
 

@@ -10,7 +10,13 @@ __all__ = ["Progress", "format_duration"]
 
 
 def format_duration(seconds: float) -> str:
-    """``h:mm:ss`` or ``m:ss``."""
+    """``h:mm:ss`` or ``m:ss``.
+
+    Parameters
+    ----------
+    seconds : float
+        Duration (s); negative values count as 0, ``nan`` and ``inf`` give ``"?"``.
+    """
     if seconds != seconds or seconds == float("inf"):
         return "?"
     s = int(round(max(0.0, seconds)))
@@ -80,7 +86,13 @@ class Progress:
                 f"ETA {format_duration(self.eta())}")
 
     def update(self, status: str) -> None:
-        """Count one finished run (``"ok"`` or ``"error"``) and redraw."""
+        """Count one finished run (``"ok"`` or ``"error"``) and redraw.
+
+        Parameters
+        ----------
+        status : str
+            Status of the finished run: ``"ok"`` counts as ok, anything else as an error.
+        """
         if self._t_first is None:
             self._t_first = time.perf_counter()
         if status == "ok":

@@ -387,6 +387,13 @@ class ResultStore:
         A run is stored once even when several suites contain it (the hash is
         of the inputs only); this table lets ``rows(suite=...)`` find it from
         every suite it belongs to.
+
+        Parameters
+        ----------
+        suite : str
+            Name of the suite.
+        hashes : iterable of str
+            Inputs hashes (:func:`synth.batch.suite.inputs_hash`) of the suite's runs.
         """
         with self._guard("record the runs of the suite"), self._conn:
             self._conn.executemany(
@@ -440,6 +447,15 @@ class ResultStore:
 
         ``suite`` selects the runs of that suite, including those first
         computed under another suite with the same inputs.
+
+        Parameters
+        ----------
+        suite : str, optional
+            Only the runs of this suite (default: every suite).
+        status : str, optional
+            Only runs with this status (``"ok"`` or ``"error"``).
+        hashes : iterable of str, optional
+            Only runs with these inputs hashes.
         """
         where, args = [], []
         if suite is not None:

@@ -133,6 +133,11 @@ def _axis_values(path: Path, key: str, raw: Any) -> list:
 def load_suite(path: str | Path) -> Suite:
     """Read and validate a suite file.
 
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The suite's TOML file.
+
     Raises
     ------
     ProblemFileError
@@ -223,7 +228,17 @@ def load_suite(path: str | Path) -> Suite:
 
 
 def inputs_hash(task: str, params: dict, problem_sha256: str | None) -> str:
-    """Stable SHA-256 (hex) of everything that determines a run's result."""
+    """Stable SHA-256 (hex) of everything that determines a run's result.
+
+    Parameters
+    ----------
+    task : str
+        The task name (a key of ``TASKS``).
+    params : dict
+        The run's parameters; ``None`` values are left out of the hash.
+    problem_sha256 : str or None
+        SHA-256 (hex) of the problem file's bytes, ``None`` for tasks without one.
+    """
     payload = {
         "v": _HASH_VERSION,
         "task": task,
@@ -250,6 +265,11 @@ def expand(suite: Suite) -> list[dict]:
     ``task``, ``problem`` (its name), ``problem_path``, ``problem_sha256``,
     ``problem_text`` (so a remote worker needs no shared file system) and
     ``params`` (every parameter of the task, defaults filled in).
+
+    Parameters
+    ----------
+    suite : Suite
+        A suite from :func:`load_suite`.
     """
     info = TASKS[suite.task]
     problem_entries: list[dict | None] = []
