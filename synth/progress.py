@@ -41,6 +41,13 @@ def stderr_progress(prefix: str) -> Progress:
     """
 
     def progress(message: str) -> None:
+        """Write ``[prefix] message`` as one flushed line on stderr.
+
+        Parameters
+        ----------
+        message : str
+            The progress line, without the prefix and the newline.
+        """
         sys.stderr.write(f"[{prefix}] {message}\n")
         sys.stderr.flush()
 

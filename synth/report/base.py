@@ -27,6 +27,13 @@ class ReportContext:
     progress: Progress = silent
 
     def figure_path(self, name: str) -> Path:
+        """Path of a figure file inside the output folder.
+
+        Parameters
+        ----------
+        name : str
+            File name of the figure (for example ``"pareto_front.png"``).
+        """
         return self.out_dir / name
 
 
@@ -59,7 +66,16 @@ class SectionResult:
 
 
 def fmt(x: Any, digits: int = 4) -> str:
-    """Format a number for a table (``inf`` and ``None`` spelled out)."""
+    """Format a number for a table (``inf`` and ``None`` spelled out).
+
+    Parameters
+    ----------
+    x : object
+        The value: a number (formatted with ``digits`` significant digits), a string (returned as
+        is), ``None`` (``"-"``) or anything else (``str(x)``).
+    digits : int
+        Significant digits of the ``g`` format.
+    """
     if x is None:
         return "-"
     if isinstance(x, str):
