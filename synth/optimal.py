@@ -139,6 +139,9 @@ class OptimalQ(Display):
         ``q = q_num / q_den`` (rational, the removable factor ``s - z`` divided out).
     tail : float
         ``c`` of the tail ``c e^{-hs}/(s+z)`` of ``f`` (0 for the paper's weight).
+    division_remainder : float
+        Relative remainder of the exact division by ``s - z`` that gives ``q``
+        (at most 1e-8, else :func:`optimal_q` raises): how removable the factor was.
     """
 
     _headline = (("h", "s"), ("h_max", "s"), "level", "gamma")

@@ -43,6 +43,10 @@ class Progress:
         Default ``sys.stderr``.
     enabled : bool
         False prints nothing.
+    interval : float
+        Off a terminal, longest time (s) between two printed lines.
+    width : int
+        Number of characters of the bar.
     """
 
     def __init__(self, total: int, already: int = 0, label: str = "synth batch", stream: TextIO | None = None,

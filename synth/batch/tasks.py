@@ -88,6 +88,21 @@ class TaskInfo:
     ``preload`` lists the modules a worker imports when it starts, so that the
     import cost is not paid inside the first runs (and a worker without synth
     is found before any run).
+
+    Attributes
+    ----------
+    name : str
+        The task's name in suite files (``task = "..."``).
+    func : callable
+        ``func(spec) -> dict``: runs one spec and returns its result row.
+    needs_problem : bool
+        Whether the suite must list problem files.
+    params : dict of str to Param
+        The parameters the task accepts.
+    doc : str
+        One line describing the task.
+    preload : tuple of str
+        Modules a worker imports at start-up.
     """
 
     name: str

@@ -132,6 +132,9 @@ class CeilingResult(Display):
         The bounds the ceiling holds under.
     reason : str
         One sentence on how the ceiling was obtained.
+    data : InterpolationData or None
+        The plant's right-half-plane poles and zeros and frequency scale the
+        tests were run on (not compared; :meth:`to_dict` merges in its fields).
     """
 
     _headline = (("ceiling", "s"), ("lower", "s"), "binding", "status")
