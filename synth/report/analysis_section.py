@@ -17,7 +17,17 @@ KAPPAS = np.round(np.linspace(1.0, 1.6, 61), 4)
 
 
 def kappa_sweep(plant, controller, kappas=KAPPAS) -> dict:
-    """Delay margin and ``||S||_inf`` of ``kappa C`` for each kappa (exact)."""
+    """Delay margin and ``||S||_inf`` of ``kappa C`` for each kappa (exact).
+
+    Parameters
+    ----------
+    plant : SystemLike
+        The plant ``P``.
+    controller : control.TransferFunction
+        The controller ``C``; the loop is ``P kappa C``.
+    kappas : sequence of float
+        The gains ``kappa`` (default :data:`KAPPAS`, 1 to 1.6 in steps of 0.01).
+    """
     dms, peaks = [], []
     for k in kappas:
         L = series(plant, k * controller)
@@ -27,6 +37,18 @@ def kappa_sweep(plant, controller, kappas=KAPPAS) -> dict:
 
 
 def build(ctx: ReportContext) -> SectionResult:
+    """Compute and write the report section: exact analysis of C3, kappa C3 and Co1 (Fig. 6).
+
+    Parameters
+    ----------
+    ctx : ReportContext
+        Output folder (figures are written there) and progress callback.
+
+    Returns
+    -------
+    SectionResult
+        The section's Markdown, figure file names and machine-readable numbers.
+    """
     c3 = load(problem_path("c3.toml"))
     kc3 = load(problem_path("kappa_c3.toml"))
     co1 = load(problem_path("co1.toml"))

@@ -30,6 +30,18 @@ LITERATURE = (
 
 
 def build(ctx: ReportContext) -> SectionResult:
+    """Compute and write the report section: designed controllers beside the paper's and the literature's.
+
+    Parameters
+    ----------
+    ctx : ReportContext
+        Output folder (figures are written there) and progress callback.
+
+    Returns
+    -------
+    SectionResult
+        The section's Markdown, figure file names and machine-readable numbers.
+    """
     rows, numbers = [], {"designs": [], "paper": [], "literature": []}
     P = paper_plant(1.281)
     nps = min_sensitivity(P, build_controller=False)

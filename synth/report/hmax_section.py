@@ -30,6 +30,18 @@ def _fig(ctx, name, draw):
 
 
 def build(ctx: ReportContext) -> SectionResult:
+    """Compute and write the report section: maximal tolerable delay (Figs. 3, 4, 5), best zero and sensor position, better weights.
+
+    Parameters
+    ----------
+    ctx : ReportContext
+        Output folder (figures are written there) and progress callback.
+
+    Returns
+    -------
+    SectionResult
+        The section's Markdown, figure file names and machine-readable numbers.
+    """
     numbers: dict = {}
     figures: list[str] = []
     # --- table: paper numbers against the exact solver at both levels

@@ -15,6 +15,18 @@ NEVANLINNA_PICK_OPTIMUM = 5.6231  # min ||S||_inf over all stabilizing controlle
 
 
 def build(ctx: ReportContext) -> SectionResult:
+    """Compute and write the report section: delay margin and peak sensitivity of kappa C3 over the gain (Figs. 8, 9).
+
+    Parameters
+    ----------
+    ctx : ReportContext
+        Output folder (figures are written there) and progress callback.
+
+    Returns
+    -------
+    SectionResult
+        The section's Markdown, figure file names and machine-readable numbers.
+    """
     from matplotlib.figure import Figure
 
     c3 = load(problem_path("c3.toml"))

@@ -21,6 +21,11 @@ def paper_reference(plant) -> dict:
     """The paper's kappa C3 curve and its C3 / Co1 points for ``plant`` (exact), for :func:`pareto_plot`.
 
     Returns ``{"curves": [...], "points": [...], "kappa_sweep": {...}}``.
+
+    Parameters
+    ----------
+    plant : SystemLike
+        The plant the paper's controllers are analysed with (``z = 1.281`` in the report).
     """
     c3 = load(problem_path("c3.toml")).controller
     co1 = load(problem_path("co1.toml")).controller
@@ -34,6 +39,18 @@ def paper_reference(plant) -> dict:
 
 
 def build(ctx: ReportContext) -> SectionResult:
+    """Compute and write the report section: the Pareto front of peak sensitivity against delay margin.
+
+    Parameters
+    ----------
+    ctx : ReportContext
+        Output folder (figures are written there) and progress callback.
+
+    Returns
+    -------
+    SectionResult
+        The section's Markdown, figure file names and machine-readable numbers.
+    """
     P = load(problem_path("c3.toml")).plant
     ctx.progress(f"pareto: {len(BOUNDS)} designs of order {ORDER} (bounds {BOUNDS[0]:g} to {BOUNDS[-1]:g})")
     res = pareto_sweep(P, BOUNDS, order=ORDER, structure="general", starts=STARTS, seed=0,

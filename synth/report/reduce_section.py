@@ -29,7 +29,17 @@ def _pick(res: ReductionResult, order: int):
 
 
 def bode_figure(res: ReductionResult, high: int | None = None, low: int = 3):
-    """Fig. 7: Bode plot of the highest- and the 3rd-order controllers, the exact target and the paper's C3."""
+    """Fig. 7: Bode plot of the highest- and the 3rd-order controllers, the exact target and the paper's C3.
+
+    Parameters
+    ----------
+    res : ReductionResult
+        The reductions of the optimal controller (with the optimal ``Q`` and the fit band).
+    high : int, optional
+        Order of the high-order reduction drawn (default: the highest order with a controller).
+    low : int
+        Order of the low-order reduction drawn (and its gain-tuned version).
+    """
     opt = res.optimal
     high = high or max(e.order for e in res.entries if e.controller is not None)
     w = np.logspace(-2, 4, 1500)
@@ -80,6 +90,18 @@ def _sampled_intervals(grid, counts) -> list[list[float]]:
 
 
 def build(ctx: ReportContext) -> SectionResult:
+    """Compute and write the report section: the exact optimal controller and its reductions (Fig. 7).
+
+    Parameters
+    ----------
+    ctx : ReportContext
+        Output folder (figures are written there) and progress callback.
+
+    Returns
+    -------
+    SectionResult
+        The section's Markdown, figure file names and machine-readable numbers.
+    """
     ctx.progress("reduce: optimal Q and reductions, orders 1..13")
     res = reduce_optimal(Z, range(1, 14), "fit")
     bal = reduce_optimal(Z, range(1, 14), "balred", tune=False, opt=res.optimal)
