@@ -78,6 +78,13 @@ class InfrastructureError(SynthError):
     resume computes them.  Raised by an executor's ``run`` after it has
     yielded every result that arrived.
 
+    Parameters
+    ----------
+    message : str
+        What failed, for the error message.
+    lost : int
+        Runs dispatched to the executor whose results did not arrive.
+
     Attributes
     ----------
     lost : int
