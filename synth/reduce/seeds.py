@@ -22,13 +22,13 @@ def seeds_for_design(z: float = 1.281, orders: Iterable[int] = (1, 2, 3, 4, 5), 
     ----------
     z : float
         The plant's right-half-plane zero.
+    orders : iterable of int
+        Controller orders wanted; each seed has exactly its order or lower
+        (a fit may return fewer states only if the method cannot give more).
     p1, p2 : float
         The plant's unstable poles.
     ko : float
         Plant gain (the controllers are for it).
-    orders : iterable of int
-        Controller orders wanted; each seed has exactly its order or lower
-        (a fit may return fewer states only if the method cannot give more).
     method : str
         Reduction method (default ``"fit"``).
     stable_only : bool
