@@ -53,12 +53,12 @@ numpydoc_xref_param_type = False
 numpydoc_attributes_as_param_list = True
 # Every numpydoc check except those the current docstrings do not meet yet (remove a code
 # from this set once the docstrings are fixed): SA01/EX01/ES01 (See Also, Examples, extended
-# summary), PR01/PR03/PR04/PR07 (parameters not all documented, in order, typed, described),
+# summary), PR01/PR04/PR07 (parameters not all documented, typed, described),
 # RT01/RT02/RT03 (Returns section missing, named, described), GL08 (no docstring), SS05
 # (summary in the third person), GL02 (one-line "#:" comments of module constants), and, for
 # docstrings being written in parallel branches now, SS03 (summary ends with a period), SS06
 # (one-line summary) and YD01 (Yields section of generators).
-NUMPYDOC_NOT_YET = {"SA01", "EX01", "ES01", "PR01", "PR03", "PR04", "PR07", "RT01", "RT02", "RT03", "GL08",
+NUMPYDOC_NOT_YET = {"SA01", "EX01", "ES01", "PR01", "PR04", "PR07", "RT01", "RT02", "RT03", "GL08",
                     "SS05", "GL02", "SS03", "SS06", "YD01"}
 numpydoc_validation_checks = {"all", *NUMPYDOC_NOT_YET}
 numpydoc_validation_exclude = {r"\._[a-z]", r"\.__[a-z]+__$"}
