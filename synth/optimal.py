@@ -1,10 +1,10 @@
-"""The delay-maximizing optimal Q and controller (paper, Section 3; DESIGN 2.3).
+"""The delay-maximizing optimal Q and controller (paper, Section 3; docs/theory/optimal_controller.md).
 
 For the paper's construction (:mod:`synth.strong`) and a delay ``h`` below
 ``h_max``, the one-block problem ``inf_Q ||R - e^{-hs} N Q||_inf = gamma_h``
 has an optimal ``Q`` built from the same eigen-data as ``gamma_h``
 (:func:`synth.hinf.boundary_data`): with the kernel vector ``p0`` of
-``M(gamma_h, h)``, ``xh = Phi12 p0`` and the scalars ``c, c'`` of DESIGN 2.3, ::
+``M(gamma_h, h)``, ``xh = Phi12 p0`` and the scalars ``c, c'`` of docs/theory/optimal_controller.md, ::
 
     f(s) = [D C, gamma B^T] (sI - H)^{-1} (I - e^{-sh} Phi) [0; p0] / g2 + c e^{-hs}/(s+z)
     q(s) = [ (s+z) C (sI - A)^{-1} xh + R(s) c - c' ] / (s - z)

@@ -11,7 +11,7 @@ vertical, ``theta2`` of link 2 relative to link 1.  A sensor at distance
 with ``D`` the mass matrix at ``theta = 0`` and ``K`` the negated Hessian of the
 potential energy, so ``P(s) = c^T (D s^2 - K)^{-1} [0, 1]^T`` with
 ``c = [l1 + lr, lr]``.  The poles (roots of ``det(D s^2 - K)``) do not depend on
-``lr``; the zeros ``+-z`` do (DESIGN 2.1, paper Fig. 3).
+``lr``; the zeros ``+-z`` do (docs/theory/plant.md, paper Fig. 3).
 
 References
 ----------

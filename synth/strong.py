@@ -15,7 +15,7 @@ whenever ``||R - N Q||_inf < 1`` (eq. 4), and through a delay ``h`` whenever
     Wo = (s+a)/(s+b),  b = 1 + 20 e^{-1.7 z},
     a = (z+b)(z+p1)(z+p2)/((z-p1)(z-p2)) - z
 
-makes ``R(z) = 0``, hence ``gamma_0 = 0`` (DESIGN 2.2).
+makes ``R(z) = 0``, hence ``gamma_0 = 0`` (docs/theory/plant.md#the-papers-construction).
 
 Functions take numbers and return :class:`control.TransferFunction` objects;
 :class:`StrongProblem` bundles everything and hands the one-block problem to

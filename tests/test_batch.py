@@ -342,7 +342,7 @@ def test_hmax_task_reproduces_paper_values(tmp_path):
     assert (summary.ok, summary.errors) == (4, 2)
     with ResultStore(store) as db:
         got = {(r["params"]["z"], r["params"]["level"]): r for r in db.rows()}
-    # the paper's h_max (level 0.95, DESIGN 2.3) and the exact value at level 1
+    # the paper's h_max (level 0.95, docs/theory/gamma_h.md#which-level-the-paper-used) and the exact value at level 1
     assert got[1.281, 0.95]["figures"]["h_max"] == pytest.approx(0.172, abs=6e-4)
     assert got[1.7321, 0.95]["figures"]["h_max"] == pytest.approx(0.127, abs=6e-4)
     assert got[1.281, 1.0]["figures"]["h_max"] == pytest.approx(0.177, abs=6e-4)

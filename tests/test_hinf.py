@@ -28,7 +28,7 @@ def paper_N(z, eps=1e-3):
     return [1.0, -z], np.polymul(np.polymul([1, P1], [1, P2]), [eps, 1])
 
 
-# (z, the paper's h_max) -- Section 4 and Figs. 4-5; they match level 0.95 (DESIGN 2.3)
+# (z, the paper's h_max) -- Section 4 and Figs. 4-5; they match level 0.95 (docs/theory/gamma_h.md#which-level-the-paper-used)
 PAPER = [(1.281, 0.172), (1.35, 0.17275), (1.7321, 0.127), (10, 0.035), (20, 0.103), (30, 0.135),
          (50, 0.163), (70, 0.174)]
 
@@ -126,7 +126,7 @@ def test_convex_upper_bound():
 
 
 def test_boundary_data_kernel_and_optimal_q_is_allpass():
-    """DESIGN 2.3's Q_opt built from the exposed eigen-data gives |R - m Q_opt| = gamma_h."""
+    """docs/theory/optimal_controller.md Q_opt built from the exposed eigen-data gives |R - m Q_opt| = gamma_h."""
     z, h = 1.281, 0.15
     P = hinf.one_block_problem(paper_R(z), zeros=[z])
     bd = hinf.boundary_data(P, h=h)

@@ -17,7 +17,7 @@ def opt():
 def test_default_design_delay_and_gamma(opt):
     assert opt.dh == pytest.approx(1e-3)
     assert opt.h == pytest.approx(opt.h_max - 1e-3)
-    assert opt.h_max == pytest.approx(0.177269, abs=2e-6)  # DESIGN 2.3: 0.177 at level 1
+    assert opt.h_max == pytest.approx(0.177269, abs=2e-6)  # docs/theory/gamma_h.md#which-level-the-paper-used: 0.177 at level 1
     # gamma from the Padé-Nehari solver (independent of the Hamiltonian machinery)
     g_pade = hinf.pade_gamma(opt.problem.one_block, opt.h, order=10).gamma
     assert opt.gamma == pytest.approx(g_pade, abs=1e-7)

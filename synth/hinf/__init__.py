@@ -22,7 +22,7 @@ to the model space ``K = H2 (-) m H2``, and in the time domain ::
 where ``(A_b, C_b)`` is an observable pair whose poles are ``-z_i`` (a basis of
 ``H2 (-) b H2``).  The stationarity conditions of ``||P_K (r * f)|| / ||f||``
 are a Hamiltonian boundary-value problem on ``[0, h]`` for the state ``x`` and
-co-state ``p`` of a realization ``R = D + C (sI - A)^{-1} B`` (DESIGN 2.3,
+co-state ``p`` of a realization ``R = D + C (sI - A)^{-1} B`` (docs/theory/gamma_h.md,
 generalized here to ``k`` zeros):  with ``g2 = sigma^2 - D^2``, ::
 
     H(sigma) = [[A + B D C / g2,  sigma B B^T / g2],
@@ -40,7 +40,7 @@ is the matrix of ``R`` compressed to ``H2 (-) b H2``.  Hence ::
 ``sigma > max(|D|, gamma_0)`` is a singular value iff ``det M(sigma, h) = 0``,
 ``gamma_h`` is the largest such ``sigma``, and ``h_max(L)`` is the *first root
 in h* of ``det M(L, h)``.  For one zero ``Kap = 2 z sigma / (sigma^2 - R(z)^2)
-Zi^T C^T C Zi`` with ``Zi = (zI - A)^{-1}``, exactly DESIGN 2.3.  Here
+Zi^T C^T C Zi`` with ``Zi = (zI - A)^{-1}``, exactly docs/theory/gamma_h.md.  Here
 ``gamma_0 = ||X2||_2`` (``|R(z)|`` for one zero) and ``|D| = |R(inf)|`` is the
 essential norm for ``h > 0``: if ``L <= max(|D|, gamma_0)`` no ``h > 0`` works
 and ``h_max = 0`` (status ``INFEASIBLE``); if ``||R||_inf < L`` every ``h``
@@ -74,7 +74,7 @@ For the optimal Q
 the Hamiltonian, the blocks of ``Phi``, ``Kap``, ``M``, the unit kernel vector
 ``p0`` of ``M(gamma_h, h)`` and the derived ``x(h) = Phi12 p0``, the tail
 coefficients ``c`` in the ``K_b`` basis and, for one zero, the scalars of
-DESIGN 2.3 (``kappa``, ``Zi``, ``d``, ``c``, ``c'``).
+docs/theory/optimal_controller.md (``kappa``, ``Zi``, ``d``, ``c``, ``c'``).
 
 References
 ----------

@@ -55,7 +55,7 @@ class BoundaryData:
     single_zero : dict or None
         For one real zero ``z``: ``z``, ``Rz`` (R(z)), ``kappa = 2 z sigma /
         (sigma^2 - Rz^2)``, ``Zi = (zI - A)^{-1}``, ``d = kappa C Zi xh``,
-        ``c = Rz d / sigma`` and ``c_prime = sigma d`` in DESIGN 2.3's
+        ``c = Rz d / sigma`` and ``c_prime = sigma d`` in docs/theory/optimal_controller.md
         normalization (tail ``c e^{-hs}/(s+z)``).
     """
 

@@ -18,7 +18,7 @@ CASES = (
 STARTS = 3
 TIME_LIMIT = 30.0
 
-# DESIGN.md 2.6
+# docs/theory/paper_numbers.md
 LITERATURE = (
     ("Xin & Liu 2013", 1.281, None, 0.0992),
     ("Gundes & Ozbay 2022, 2nd order", 1.281, 2, 0.0167),

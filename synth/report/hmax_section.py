@@ -163,7 +163,7 @@ def build(ctx: ReportContext) -> SectionResult:
     md = [
         "Exact maximal tolerable delay `h_max(level) = sup{h : gamma_h < level}` of the paper's "
         "construction, from the first root in h of det M(level, h) (synth.hinf; cross-checked "
-        "against Padé-Nehari to ~1e-10). The paper's numbers match level 0.95, not 1 (DESIGN 2.3).",
+        "against Padé-Nehari to ~1e-10). The paper's numbers match level 0.95, not 1 (docs/theory/gamma_h.md#which-level-the-paper-used).",
         "",
         md_table(["z", "paper h_max", "ours, level 0.95", "rel. diff (%)", "ours, level 1"], rows, digits=5,
                  caption="The paper's printed h_max against the exact value at small-gain levels 0.95 and 1."),

@@ -138,7 +138,7 @@ def build(ctx: ReportContext) -> SectionResult:
     inf_delays = ", ".join(f"{hd:g}" for hd in probe)
     inf_counts = ", ".join(str(inf_all[int(round(hd / INF_STEP))]) for hd in probe)
     md = f"""
-The exact optimal Q (DESIGN 2.3) at z = {Z}: h_max(1) = {opt.h_max:.6f} s, design delay
+The exact optimal Q (docs/theory/optimal_controller.md) at z = {Z}: h_max(1) = {opt.h_max:.6f} s, design delay
 h = h_max - {opt.dh:g} = {opt.h:.6f} s, gamma_h = {opt.gamma:.6f}. The optimal error
 R - e^(-hs) N Q_opt is all-pass: max | |E(jw)| - gamma_h | = {opt.allpass_residual():.1e} on a grid
 of 4000 frequencies, and f has {opt.rhp_zeros_of_f()} right-half-plane zeros (argument principle), so
@@ -175,7 +175,7 @@ error R - e^(-hs) N Q is all-pass with gain {opt.gamma:.4f}; at a smaller delay 
 R - e^(-h's) N Q_opt is no longer bounded by 1 and the loop loses stability. So h_max is not a delay
 margin of C_opt, as the paper says. Where the windows differ in detail from (0.1, 0.17) the causes
 are the design delay (we use h_max(1) - 0.001 = {opt.h:.4f}; the paper's printed h_max = 0.172 matches
-level 0.95, DESIGN 2.3), the roll-off, and the fit band: a reduction that reproduces the exact
+level 0.95, docs/theory/gamma_h.md#which-level-the-paper-used), the roll-off, and the fit band: a reduction that reproduces the exact
 response more faithfully up to higher frequency inherits more of its small-delay instability.
 
 **The paper's C3.** Exact analysis of C3 (eq. 14): delay margin {c3_dm:.4f} s (paper 0.16), ||S|| =
