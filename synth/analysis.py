@@ -41,13 +41,14 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.optimize as sopt
 
 from .checks import nonnegative
+from .core.display import Display
 from .core.norms import hinf_norm
+from .core.realization import companion
 from .errors import InvalidSystemError, SolverError
-from .loop import Loop, as_loop
-from .lti import SystemLike
+from .loop import Loop, as_loop, series_loop
+from .lti import SystemLike, as_rational, zpk_realization
 
 __all__ = [
     "Crossing",
@@ -70,11 +71,18 @@ __all__ = [
     "GAIN_MARGIN_FLOOR",
 ]
 
+def _optimize():
+    """:mod:`scipy.optimize`, imported on first use (it costs more to import than most analyses)."""
+    import scipy.optimize
+
+    return scipy.optimize
+
+
 TWO_PI = 2.0 * math.pi
 
 
 @dataclass(frozen=True)
-class Crossing:
+class Crossing(Display):
     """A gain crossover of the loop, where a root pair can cross the imaginary axis.
 
     Attributes
@@ -90,6 +98,8 @@ class Crossing:
         ``+1`` when the roots cross into the right half plane as the delay
         grows (``|L|`` decreasing through 1), ``-1`` when they cross back.
     """
+
+    _headline = (("frequency", "rad/s"), ("delay", "s"), ("period", "s"), "direction")
 
     frequency: float
     phase: float
@@ -107,7 +117,7 @@ class Crossing:
 
 
 @dataclass(frozen=True)
-class DelayMarginResult:
+class DelayMarginResult(Display):
     """Delay margin of a loop.
 
     Attributes
@@ -126,6 +136,8 @@ class DelayMarginResult:
         Frequency of the crossing that ends the margin (``None`` if none).
     """
 
+    _headline = (("margin", "s"), ("critical_frequency", "rad/s"), "stable_at_zero", "crossings")
+
     margin: float
     stable_at_zero: bool
     unstable_poles_at_zero: int
@@ -143,12 +155,14 @@ class DelayMarginResult:
 
 
 @dataclass(frozen=True)
-class DelayInterval:
+class DelayInterval(Display):
     """An interval of delays ``(lower, upper)`` on which the loop is stable.
 
     ``lower = 0`` means the interval includes zero delay; ``upper`` equal to the
     analysed horizon means stability continues at least up to it.
     """
+
+    _headline = (("lower", "s"), ("upper", "s"))
 
     lower: float
     upper: float
@@ -161,7 +175,7 @@ class DelayInterval:
 
 
 @dataclass(frozen=True)
-class StabilityIntervals:
+class StabilityIntervals(Display):
     """Every delay interval in ``[0, horizon]`` on which ``1 + L e^{-hs}`` is stable.
 
     Attributes
@@ -184,6 +198,8 @@ class StabilityIntervals:
     switches_complete : bool
         Whether ``switches`` lists every event up to ``horizon``.
     """
+
+    _headline = ("intervals", ("horizon", "s"), "unstable_poles_at_zero")
 
     intervals: tuple[DelayInterval, ...]
     horizon: float
@@ -213,7 +229,7 @@ class StabilityIntervals:
 
 
 @dataclass(frozen=True)
-class PeakSensitivity:
+class PeakSensitivity(Display):
     """Peak of ``|S(jw)| = 1 / |1 + L(jw) e^{-jwh}|``.
 
     Attributes
@@ -230,6 +246,8 @@ class PeakSensitivity:
     method : str
         ``"hamiltonian"`` (exact, zero delay) or ``"refined-search"``.
     """
+
+    _headline = ("peak", ("frequency", "rad/s"), ("delay", "s"), "stable")
 
     peak: float
     frequency: float
@@ -471,7 +489,7 @@ def _delayed_peak(loop: Loop, h: float) -> tuple[float, float]:
         hi = grid[min(i + 1, len(grid) - 1)]
         if hi <= lo:
             continue
-        res = sopt.minimize_scalar(lambda w: -mag(w)[0], bounds=(lo, hi), method="bounded",
+        res = _optimize().minimize_scalar(lambda w: -mag(w)[0], bounds=(lo, hi), method="bounded",
                                    options={"xatol": 1e-13 * hi})
         if -res.fun > best:
             best, w_best = float(-res.fun), float(res.x)
@@ -526,7 +544,7 @@ GAIN_MARGIN_FLOOR = 1e-3
 
 
 @dataclass(frozen=True, kw_only=True)
-class LoopMargins:
+class LoopMargins(Display):
     """Classical margins of ``L(s) e^{-s theta}`` beside synth's exact delay margin.
 
     The vocabulary of MATLAB's ``allmargin`` and python-control's
@@ -555,6 +573,8 @@ class LoopMargins:
     stability_margin : float
         ``min_w |1 + L(jw) e^{-jw theta}| = 1 / ||S||_inf`` (``0`` when unstable).
     """
+
+    _headline = (("delay_margin", "s"), ("phase_margins_deg", "deg"), "gain_margins_db", "stable")
 
     delay: float
     stable: bool
@@ -632,7 +652,7 @@ def _phase_crossovers_delay(loop: Loop, theta: float) -> np.ndarray:
             if a == target:
                 w = float(grid[i])
             elif (a - target) * (b - target) < 0:
-                w = sopt.brentq(lambda x: float(_unwrapped_phase(loop, np.array([x]), theta)[0]) - target,
+                w = _optimize().brentq(lambda x: float(_unwrapped_phase(loop, np.array([x]), theta)[0]) - target,
                                 grid[i], grid[i + 1], xtol=1e-15 * grid[i + 1], rtol=4 * np.finfo(float).eps)
             else:
                 continue
@@ -698,7 +718,7 @@ def margins(L: SystemLike, delay: float = 0.0) -> LoopMargins:
 # ----------------------------------------------------------------------------
 
 @dataclass(frozen=True, kw_only=True)
-class LoopNorms:
+class LoopNorms(Display):
     """H-infinity norms of the closed loop ``e = S r``, ``y = T r``, ``u = K S r`` (zero delay).
 
     Attributes
@@ -720,6 +740,8 @@ class LoopNorms:
     frequencies : dict
         Frequency (rad/s) of each peak, keyed like the attributes.
     """
+
+    _headline = ("sensitivity", "complementary_sensitivity", "control_sensitivity", "controller", "stable")
 
     sensitivity: float
     complementary_sensitivity: float
@@ -745,10 +767,15 @@ class LoopNorms:
 
 def _realization(sys) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     """``(A, B, C, d)`` of a validated proper system (state space, zpk cascade or companion)."""
-    ss = sys.to_ss()
-    n = ss.nstates
-    return (np.asarray(ss.A, float).reshape(n, n), np.asarray(ss.B, float).reshape(n),
-            np.asarray(ss.C, float).reshape(n), float(np.asarray(ss.D, float)[0, 0]))
+    if sys.zpk is not None:
+        A, B, C, d = zpk_realization(*sys.zpk)
+    elif sys.ss is not None:
+        A, B, C, d = sys.ss.A, sys.ss.B, sys.ss.C, float(np.asarray(sys.ss.D, float)[0, 0])
+    else:
+        A, B, C, d = companion(sys.num, sys.den)
+    n = np.shape(A)[0]
+    return (np.asarray(A, float).reshape(n, n), np.asarray(B, float).reshape(n),
+            np.asarray(C, float).reshape(n), float(d))
 
 
 def hinf_norm_stable(A: np.ndarray, B: np.ndarray, C: np.ndarray, d: float, magnitude, w0: float,
@@ -788,7 +815,7 @@ def hinf_norm_stable(A: np.ndarray, B: np.ndarray, C: np.ndarray, d: float, magn
         for i in sorted(inner, key=lambda i: -vals[i])[:8]:
             if vals[i] <= peak * (1 - 1e-3):
                 break
-            res = sopt.minimize_scalar(lambda x: -float(magnitude(np.array([x]))[0]),
+            res = _optimize().minimize_scalar(lambda x: -float(magnitude(np.array([x]))[0]),
                                        bounds=(grid[i - 1], grid[i + 1]), method="bounded",
                                        options={"xatol": 1e-15 * grid[i + 1]})
             p2, w2 = _polish_peak(magnitude, float(-res.fun), float(res.x))
@@ -809,7 +836,7 @@ def _polish_peak(magnitude, peak: float, w: float) -> tuple[float, float]:
         return peak, w
     for rel in (1e-3, 1e-5, 1e-7):
         lo, hi = w * (1 - rel), w * (1 + rel)
-        res = sopt.minimize_scalar(lambda x: -float(magnitude(np.array([x]))[0]), bounds=(lo, hi),
+        res = _optimize().minimize_scalar(lambda x: -float(magnitude(np.array([x]))[0]), bounds=(lo, hi),
                                    method="bounded", options={"xatol": 1e-15 * w})
         if -res.fun > peak:
             peak, w = float(-res.fun), float(res.x)
@@ -840,11 +867,9 @@ def loop_norms(P: SystemLike, C: SystemLike) -> LoopNorms:
     InvalidSystemError
         For invalid systems, or a loop with ``|P(inf) C(inf)| >= 1``.
     """
-    from .lti import as_rational, series
-
     Pr = as_rational(P, "plant")
     Cr = as_rational(C, "controller")
-    loop = as_loop(series(Pr, Cr))
+    loop = series_loop(Pr, Cr)
     w0 = loop.characteristic_frequency
     c_poles = Cr.poles()
     c_pole_mag = float(np.max(np.abs(c_poles))) if c_poles.size else 0.0

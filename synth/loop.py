@@ -17,20 +17,31 @@ delay, which is what internal stability of the interconnection requires.
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass, field
 from functools import cached_property
+from types import SimpleNamespace
 
-import control
 import numpy as np
 import scipy.linalg as sla
-import scipy.optimize as sopt
-import scipy.signal as ssig
 
+from .core.realization import companion
 from .errors import InvalidSystemError
 from .lti import Rational, SystemLike, as_rational, ss_relative_degree, zpk_eval, zpk_realization
 
-__all__ = ["Loop", "as_loop", "ss_zpk"]
+__all__ = ["Loop", "as_loop", "series_loop", "ss_zpk"]
+
+def _optimize():
+    """:mod:`scipy.optimize`, imported on first use (it costs more to import than most analyses)."""
+    import scipy.optimize
+
+    return scipy.optimize
+
+
+
+def _ss(A: np.ndarray, B: np.ndarray, C: np.ndarray, d: float) -> SimpleNamespace:
+    """A SISO realization as the ``.A/.B/.C/.D`` record :func:`ss_zpk` reads (no python-control)."""
+    n = A.shape[0]
+    return SimpleNamespace(A=A, B=np.reshape(B, (n, 1)), C=np.reshape(C, (1, n)), D=np.array([[d]]))
 
 
 @dataclass(frozen=True, eq=False)
@@ -175,7 +186,7 @@ class Loop:
         with np.errstate(divide="ignore"):  # |L| may underflow to 0 far above the band
             vals = np.log(np.abs(self.freqresp(grid))) - logl
         for i in np.flatnonzero(np.sign(vals[:-1]) * np.sign(vals[1:]) < 0):
-            w = sopt.brentq(g, grid[i], grid[i + 1], xtol=1e-15, rtol=4 * np.finfo(float).eps)
+            w = _optimize().brentq(g, grid[i], grid[i + 1], xtol=1e-15, rtol=4 * np.finfo(float).eps)
             if not any(abs(w - o) <= 1e-7 * max(w, wl * w0) for o in out):
                 out.append(w)
         return np.array(sorted(out))
@@ -200,7 +211,7 @@ class Loop:
         for rel in (1e-10, 1e-8, 1e-6, 1e-4, 1e-3):
             lo, hi = w0 * (1 - rel), w0 * (1 + rel)
             if g(lo) * g(hi) < 0:
-                return sopt.brentq(g, lo, hi, xtol=1e-15 * w0, rtol=4 * np.finfo(float).eps)
+                return _optimize().brentq(g, lo, hi, xtol=1e-15 * w0, rtol=4 * np.finfo(float).eps)
         # tangency: keep the eigenvalue estimate if it is on the level
         return w0 if abs(g(w0)) < 1e-8 else None
 
@@ -299,14 +310,12 @@ class Loop:
         A = self.A / w0
         B = self.B / w0
         A2 = np.block([[A, np.zeros((n, n))], [np.zeros((n, n)), -A]])
-        sys2 = control.StateSpace(A2, np.concatenate([B, B]).reshape(-1, 1),
-                                  np.concatenate([self.C, self.C]).reshape(1, -1), 0.0)
-        _, zeros, _ = ss_zpk(sys2)
+        _, zeros, _ = ss_zpk(_ss(A2, np.concatenate([B, B]), np.concatenate([self.C, self.C]), 0.0))
         cand = sorted(w0 * abs(z.imag) for z in zeros
                       if abs(z.real) <= 1e-6 * max(abs(z), wl) and z.imag > 0)
 
         def bracket(lo, hi):
-            return sopt.brentq(f, lo, hi, xtol=1e-15 * hi, rtol=4 * np.finfo(float).eps)
+            return _optimize().brentq(f, lo, hi, xtol=1e-15 * hi, rtol=4 * np.finfo(float).eps)
 
         for w in cand:
             for rel in (1e-10, 1e-8, 1e-6, 1e-4, 1e-3):
@@ -365,10 +374,8 @@ def _balanced_realization(r: Rational):
         den = r.den
         if len(num) < len(den):
             num = np.concatenate([np.zeros(len(den) - len(num)), num])
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", ssig.BadCoefficients)
-            A, B, C, D = ssig.tf2ss(num, den)
-        B, C, d = B[:, 0], C[0, :], float(D[0, 0])
+        A, B, C, d = companion(num, den)
+        B, C = B[:, 0], C[0, :]
     if A.shape[0]:
         # Ab = T^{-1} A T with T = diag(sc): B -> T^{-1} B, C -> C T
         A, (sc, _) = sla.matrix_balance(A, permute=False, separate=True)
@@ -418,8 +425,44 @@ def ss_zpk(sys) -> tuple[np.ndarray, np.ndarray, float]:
     return poles, zeros, gain
 
 
+def series_loop(*systems: SystemLike, name: str = "loop") -> Loop:
+    """The open loop ``G1 G2 ...`` validated for delay analysis, without building a control object.
+
+    Parameters
+    ----------
+    *systems : control.TransferFunction, control.StateSpace or (num, den)
+        The factors of the loop (plant, controller, constant gains as ``([k], [1])``).
+    name : str
+        What to call the loop in error messages.
+
+    Returns
+    -------
+    Loop
+        The same loop as ``as_loop(synth.lti.series(*systems))`` (the product in the
+        numerically best form of its factors), built without importing python-control
+        when every factor is given by coefficients: what the command line uses.
+
+    Raises
+    ------
+    InvalidSystemError
+        As :func:`as_loop`.
+    """
+    return as_loop(Rational.series(*systems), name)
+
+
 def as_loop(L: SystemLike, name: str = "loop") -> Loop:
     """Validate an open loop for delay analysis.
+
+    Parameters
+    ----------
+    L : control.TransferFunction, control.StateSpace, (num, den) or Loop
+        The open loop (a :class:`Loop` is returned as is).
+    name : str
+        What to call the loop in error messages.
+
+    Returns
+    -------
+    Loop
 
     Raises
     ------
@@ -445,7 +488,7 @@ def as_loop(L: SystemLike, name: str = "loop") -> Loop:
         zeros = zeros.copy()
         d = r.high_frequency_gain
     elif r.ss is not None:
-        poles, zeros, gain = ss_zpk(control.StateSpace(A, B.reshape(-1, 1), C.reshape(1, -1), dd))
+        poles, zeros, gain = ss_zpk(_ss(A, B, C, dd))
     else:
         poles = np.roots(r.den) if len(r.den) > 1 else np.zeros(0, complex)
         zeros = r.zeros()

@@ -5,20 +5,34 @@ Every public function of synth takes a SISO system as a
 ``(num, den)`` of coefficient sequences (highest power first).  This module
 turns any of those into the forms the algorithms need and validates them once,
 with :class:`~synth.errors.InvalidSystemError` naming what is wrong.
+
+Every public function that returns a system returns a python-control object:
+a :class:`control.TransferFunction` when the system is known by its
+coefficients, a :class:`control.StateSpace` when it came in as state space or
+in factored form (:func:`zpk`, and products with a factored part).  A factored
+system's ``StateSpace`` (a cascade of first/second-order sections) carries its
+exact zeros, poles and gain as the attribute ``synth_zpk``, which every
+analysis of synth uses instead of the realization.  :class:`Rational` is the
+internal validated form; no public function returns it.
+
+python-control is imported only when a control object is built or was given
+(``sys.modules``), so the command-line analysis of coefficient systems never
+loads it (its import costs a second: it loads matplotlib and scipy.signal).
 """
 
 from __future__ import annotations
 
-import warnings
+import sys as _sys
 from dataclasses import dataclass
-from typing import Sequence, Union
+from typing import TYPE_CHECKING, Any, Sequence, Union
 
-import control
 import numpy as np
-import scipy.linalg as sla
-import scipy.signal as ssig
 
+from .core.realization import companion
 from .errors import InvalidSystemError
+
+if TYPE_CHECKING:  # pragma: no cover
+    import control
 
 __all__ = [
     "SystemLike",
@@ -26,6 +40,7 @@ __all__ = [
     "as_rational",
     "as_tf",
     "as_ss",
+    "as_control",
     "tf_from_coeffs",
     "coeffs_to_lists",
     "series",
@@ -35,7 +50,21 @@ __all__ = [
     "ss_relative_degree",
 ]
 
-SystemLike = Union[control.TransferFunction, control.StateSpace, tuple, list, "Rational"]
+SystemLike = Union["control.TransferFunction", "control.StateSpace", tuple, list, "Rational"]
+
+#: Attribute of a :class:`control.StateSpace` built by synth from factors: ``(zeros, poles, gain)``.
+ZPK_ATTRIBUTE = "synth_zpk"
+
+
+def _control_class(name: str):
+    """``control.<name>`` if python-control is already imported, else ``None`` (never imports it)."""
+    mod = _sys.modules.get("control")
+    return getattr(mod, name, None) if mod is not None else None
+
+
+def _is_instance(obj: Any, name: str) -> bool:
+    cls = _control_class(name)
+    return cls is not None and isinstance(obj, cls)
 
 
 def _trim(c: np.ndarray) -> np.ndarray:
@@ -106,7 +135,7 @@ class Rational:
 
     num: np.ndarray
     den: np.ndarray
-    ss: control.StateSpace | None = None
+    ss: "control.StateSpace | None" = None
     zpk: tuple | None = None
 
     @property
@@ -175,26 +204,55 @@ class Rational:
             return float(self.zpk[2])
         return float(self.num[0]) if np.any(self.num) else 0.0
 
-    def to_tf(self) -> control.TransferFunction:
+    def to_tf(self) -> "control.TransferFunction":
         """A :class:`control.TransferFunction` (coefficients: may lose digits at high order)."""
+        import control
+
         return control.tf(self.num, self.den)
 
-    def to_ss(self) -> control.StateSpace:
-        """A state-space realization (a cascade of first/second-order sections for zpk input)."""
+    def to_ss(self) -> "control.StateSpace":
+        """A state-space realization (a cascade of first/second-order sections for zpk input).
+
+        For a factored system the ``StateSpace`` carries ``(zeros, poles, gain)`` as its
+        ``synth_zpk`` attribute, so converting it back loses nothing.
+        """
+        import control
+
         if self.ss is not None:
             return self.ss
         if not self.is_proper:
             raise InvalidSystemError("an improper transfer function has no state-space realization")
         if self.zpk is not None:
             A, B, C, D = zpk_realization(*self.zpk)
-            return control.StateSpace(A, B.reshape(-1, 1), C.reshape(1, -1), D)
-        return control.ss(control.tf(self.num, self.den))
+            out = control.StateSpace(A, B.reshape(-1, 1), C.reshape(1, -1), D)
+            z, p, k = self.zpk
+            setattr(out, ZPK_ATTRIBUTE, (z.copy(), p.copy(), float(k)))
+            return out
+        A, B, C, d = companion(self.num, self.den)
+        return control.StateSpace(A, B, C, d)
+
+    def to_control(self) -> "control.TransferFunction | control.StateSpace":
+        """The python-control object for this system: ``StateSpace`` for state-space or factored
+        systems (:meth:`to_ss`, exact factors attached), ``TransferFunction`` otherwise."""
+        if self.ss is not None or (self.zpk is not None and self.is_proper):
+            return self.to_ss()
+        return self.to_tf()
+
+    @classmethod
+    def from_zpk(cls, zeros: np.ndarray, poles: np.ndarray, gain: float) -> "Rational":
+        """Validated factored system (see :func:`zpk`, which returns its python-control form)."""
+        return _zpk_rational(zeros, poles, gain)
+
+    @classmethod
+    def series(cls, *systems: SystemLike) -> "Rational":
+        """The product ``G1 G2 ...`` in the numerically best form of its factors (see :func:`series`)."""
+        return _series_rational(systems)
 
     def scaled(self, k: float) -> "Rational":
         """The system ``k * G``."""
         ss = None
         if self.ss is not None:
-            ss = control.StateSpace(self.ss.A, self.ss.B, k * self.ss.C, k * self.ss.D)
+            ss = type(self.ss)(self.ss.A, self.ss.B, k * self.ss.C, k * self.ss.D)
         zpk_ = None
         if self.zpk is not None:
             zpk_ = (self.zpk[0], self.zpk[1], float(k * self.zpk[2]))
@@ -274,11 +332,9 @@ def zpk_realization(zeros: np.ndarray, poles: np.ndarray, gain: float):
         k = g * (np.sign(gain) if first else 1.0)
         first = False
         num = k * np.concatenate([np.zeros(len(den) - len(num)), num])
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", ssig.BadCoefficients)
-            a, b, c, dd = ssig.tf2ss(num, den)
+        a, b, c, dd = companion(num, den)
         q = a.shape[0]
-        b, c, dd = b[:, 0], c[0, :], float(dd[0, 0])
+        b, c, dd = b[:, 0], c[0, :], float(dd)
         # x' = A x + B u ; chain: new section input = previous output y = C x + d u
         sl = slice(pos, pos + q)
         A[sl, sl] = a
@@ -294,7 +350,7 @@ def zpk_realization(zeros: np.ndarray, poles: np.ndarray, gain: float):
     return A, B, C, float(d_prev)
 
 
-def zpk(zeros: Sequence[complex], poles: Sequence[complex], gain: float) -> Rational:
+def zpk(zeros: Sequence[complex], poles: Sequence[complex], gain: float) -> "control.StateSpace":
     """A validated system ``gain * prod(s - z) / prod(s - p)`` kept in factored form.
 
     Parameters
@@ -306,9 +362,11 @@ def zpk(zeros: Sequence[complex], poles: Sequence[complex], gain: float) -> Rati
 
     Returns
     -------
-    Rational
-        With ``zpk`` set: evaluation, poles, zeros, realizations and every
-        analysis of synth use the factors, never the expanded coefficients.
+    control.StateSpace
+        A cascade of first/second-order sections (no polynomial of high degree is
+        formed) carrying the exact ``(zeros, poles, gain)`` as its ``synth_zpk``
+        attribute: evaluation, poles, zeros and every analysis of synth use the
+        factors, never the realization or expanded coefficients.
 
     Raises
     ------
@@ -316,6 +374,10 @@ def zpk(zeros: Sequence[complex], poles: Sequence[complex], gain: float) -> Rati
         For NaN/inf entries, complex roots without their conjugate, a complex
         gain, or more zeros than poles.
     """
+    return _zpk_rational(zeros, poles, gain).to_ss()
+
+
+def _zpk_rational(zeros, poles, gain: float) -> Rational:
     try:
         z = np.atleast_1d(np.asarray(zeros, dtype=complex)).ravel()
         p = np.atleast_1d(np.asarray(poles, dtype=complex)).ravel()
@@ -337,8 +399,10 @@ def zpk(zeros: Sequence[complex], poles: Sequence[complex], gain: float) -> Rati
     return Rational(np.atleast_1d(num), np.atleast_1d(den), None, (z, p, float(k)))
 
 
-def _ss_eval(sys: control.StateSpace, s: np.ndarray) -> np.ndarray:
+def _ss_eval(sys: "control.StateSpace", s: np.ndarray) -> np.ndarray:
     """Evaluate a SISO state-space model at complex points by Hessenberg solves."""
+    import scipy.linalg as sla
+
     A, B, C, D = (np.asarray(m, dtype=float) for m in (sys.A, sys.B, sys.C, sys.D))
     n = A.shape[0]
     flat = s.ravel()
@@ -416,7 +480,15 @@ def as_rational(sys: SystemLike, name: str = "system", allow_improper: bool = Fa
             raise InvalidSystemError(f"{name} is improper")
         return sys
     ss = None
-    if isinstance(sys, control.StateSpace):
+    factors = getattr(sys, ZPK_ATTRIBUTE, None) if _is_instance(sys, "StateSpace") else None
+    if factors is not None:  # built by synth from factors: the factors are exact, the realization is not
+        r = _zpk_rational(*factors)
+        if not allow_improper and not r.is_proper:
+            raise InvalidSystemError(f"{name} is improper")
+        return r
+    if _is_instance(sys, "StateSpace"):
+        import control
+
         if sys.ninputs != 1 or sys.noutputs != 1:
             raise InvalidSystemError(f"{name} must be SISO, got {sys.noutputs}x{sys.ninputs}")
         if not sys.isctime():
@@ -438,7 +510,7 @@ def as_rational(sys: SystemLike, name: str = "system", allow_improper: bool = Fa
             num = np.concatenate([np.zeros(len(den) - len(num)), num]) if len(num) < len(den) else num
             # the structural numerator degree n - rd: drop the round-off above it
             num = num[rd:] if rd <= n else np.zeros(1)
-    elif isinstance(sys, control.TransferFunction):
+    elif _is_instance(sys, "TransferFunction"):
         if sys.ninputs != 1 or sys.noutputs != 1:
             raise InvalidSystemError(f"{name} must be SISO, got {sys.noutputs}x{sys.ninputs}")
         if not sys.isctime():
@@ -468,48 +540,112 @@ def as_rational(sys: SystemLike, name: str = "system", allow_improper: bool = Fa
     return r
 
 
-def as_tf(sys: SystemLike, name: str = "system") -> control.TransferFunction:
+def as_tf(sys: SystemLike, name: str = "system") -> "control.TransferFunction":
     """Validate ``sys`` and return it as a :class:`control.TransferFunction`."""
-    if isinstance(sys, control.TransferFunction):
+    if _is_instance(sys, "TransferFunction"):
         as_rational(sys, name)
         return sys
     return as_rational(sys, name).to_tf()
 
 
-def as_ss(sys: SystemLike, name: str = "system") -> control.StateSpace:
+def as_ss(sys: SystemLike, name: str = "system") -> "control.StateSpace":
     """Validate ``sys`` and return a state-space realization of it."""
     return as_rational(sys, name).to_ss()
 
 
-def tf_from_coeffs(num: Sequence[float], den: Sequence[float]) -> control.TransferFunction:
-    """A validated :class:`control.TransferFunction` from coefficient lists."""
+def as_control(sys: SystemLike, name: str = "system",
+               allow_improper: bool = False) -> "control.TransferFunction | control.StateSpace":
+    """Validate ``sys`` and return it as a python-control object.
+
+    Parameters
+    ----------
+    sys : control.TransferFunction, control.StateSpace or (num, den)
+        The system.
+    name : str
+        What to call the system in error messages.
+    allow_improper : bool
+        Accept a numerator of higher degree than the denominator.
+
+    Returns
+    -------
+    control.TransferFunction or control.StateSpace
+        A python-control object given as one is returned unchanged; coefficients give a
+        ``TransferFunction``; a factored system a ``StateSpace`` with ``synth_zpk``.
+    """
+    r = as_rational(sys, name, allow_improper=allow_improper)
+    if _is_instance(sys, "TransferFunction") or _is_instance(sys, "StateSpace"):
+        return sys
+    return r.to_control()
+
+
+def tf_from_coeffs(num: Sequence[float], den: Sequence[float]) -> "control.TransferFunction":
+    """A validated :class:`control.TransferFunction` from coefficient lists.
+
+    Parameters
+    ----------
+    num, den : sequence of float
+        Coefficients, highest power first.
+
+    Returns
+    -------
+    control.TransferFunction
+    """
     return as_rational((num, den), "controller").to_tf()
 
 
 def coeffs_to_lists(sys: SystemLike) -> dict:
-    """``{"num": [...], "den": [...]}`` (highest power first) for JSON output."""
+    """``{"num": [...], "den": [...]}`` (highest power first) for JSON output.
+
+    Parameters
+    ----------
+    sys : control.TransferFunction, control.StateSpace or (num, den)
+        The system (improper allowed).
+
+    Returns
+    -------
+    dict
+    """
     r = as_rational(sys, allow_improper=True)
     return {"num": [float(c) for c in r.num], "den": [float(c) for c in r.den]}
 
 
-def series(*systems: SystemLike) -> Rational:
-    """Product ``G1 G2 ...`` of SISO systems.
+def series(*systems: SystemLike) -> "control.TransferFunction | control.StateSpace":
+    """Product ``G1 G2 ...`` of SISO systems, as a python-control object.
 
-    Factored (zpk) inputs are multiplied as factors (any coefficient or
-    state-space factor then joins by its poles and zeros), state-space inputs
-    as state-space models, and only all-coefficient products by polynomial
-    multiplication, so the numerically better form survives.
+    Parameters
+    ----------
+    *systems : control.TransferFunction, control.StateSpace or (num, den)
+        The factors (improper ones allowed).
+
+    Returns
+    -------
+    control.TransferFunction or control.StateSpace
+        A ``TransferFunction`` (polynomial product) when every factor is known by its
+        coefficients.  A ``StateSpace`` when a factor is in state space (the state-space
+        product, coefficient factors realized in companion form) or factored (:func:`zpk`):
+        then the product is formed from the factors' zeros, poles and gains and returned as
+        a cascade realization carrying the exact factors (``synth_zpk``), so no high-order
+        polynomial is ever expanded.  An improper product is always a ``TransferFunction``.
+        Every analysis of synth accepts the result unchanged; python-control operations
+        (``control.feedback``, ``control.stability_margins``, ``L * C``) work on it.
     """
+    return _series_rational(systems).to_control()
+
+
+def _series_rational(systems) -> Rational:
     rs = [as_rational(s, allow_improper=True) for s in systems]
     if any(r.zpk is not None for r in rs):
         z = np.concatenate([r.zeros() for r in rs])
         p = np.concatenate([r.poles() for r in rs])
         k = float(np.prod([r.gain() for r in rs]))
-        return zpk(z, p, k) if k != 0.0 else zpk([], p, 0.0)
-    if all(r.ss is not None for r in rs):
-        out = rs[0].ss
-        for r in rs[1:]:
-            out = control.series(out, r.ss)
+        return _zpk_rational(z, p, k) if k != 0.0 else _zpk_rational([], p, 0.0)
+    if any(r.ss is not None for r in rs) and all(r.ss is not None or r.is_proper for r in rs):
+        import control
+
+        out = None
+        for r in rs:
+            part = r.ss if r.ss is not None else r.to_ss()
+            out = part if out is None else control.series(out, part)
         return as_rational(out)
     num = np.array([1.0])
     den = np.array([1.0])

@@ -23,12 +23,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
-import control
 import numpy as np
 
 from .errors import InvalidSystemError
 from .lti import SystemLike, as_rational
+
+if TYPE_CHECKING:  # pragma: no cover
+    import control
 
 DEFAULT_P1 = 2.24
 """The paper's first unstable plant pole (rad/s), the default of every ``p1`` in synth."""
@@ -38,11 +41,13 @@ DEFAULT_P2 = 6.101
 __all__ = [
     "AcrobotParams",
     "acrobot",
+    "acrobot_coeffs",
     "acrobot_matrices",
     "acrobot_poles",
     "acrobot_zero",
     "sensor_positions_for_zero",
     "paper_plant",
+    "paper_plant_coeffs",
     "PIPResult",
     "parity_interlacing",
 ]
@@ -121,7 +126,7 @@ def _numerator(lr: float, params: AcrobotParams) -> tuple[float, float]:
     return c2, c0
 
 
-def acrobot(lr: float, params: AcrobotParams = AcrobotParams()) -> control.TransferFunction:
+def acrobot(lr: float, params: AcrobotParams = AcrobotParams()) -> "control.TransferFunction":
     """Linearized acrobot from elbow torque to the sensor position ``y``.
 
     Parameters
@@ -142,6 +147,31 @@ def acrobot(lr: float, params: AcrobotParams = AcrobotParams()) -> control.Trans
     InvalidSystemError
         If ``lr`` is not on the link.
     """
+    import control
+
+    return control.tf(*acrobot_coeffs(lr, params))
+
+
+def acrobot_coeffs(lr: float, params: AcrobotParams = AcrobotParams()) -> tuple[np.ndarray, np.ndarray]:
+    """Coefficients ``(num, den)`` of :func:`acrobot` (highest power first, ``den`` monic).
+
+    Parameters
+    ----------
+    lr : float
+        Sensor position along link 2 (m), ``0 <= lr <= params.l2``.
+    params : AcrobotParams
+        Physical parameters.
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray)
+        What :func:`acrobot` builds its transfer function from (no python-control needed).
+
+    Raises
+    ------
+    InvalidSystemError
+        If ``lr`` is not on the link.
+    """
     lr = _check_lr(lr, params)
     D, K = acrobot_matrices(params)
     c2, c0 = _numerator(lr, params)
@@ -151,7 +181,7 @@ def acrobot(lr: float, params: AcrobotParams = AcrobotParams()) -> control.Trans
     a0 = np.linalg.det(K)
     num = np.array([c2, 0.0, c0]) / a4
     den = np.array([1.0, 0.0, a2 / a4, 0.0, a0 / a4])
-    return control.tf(num, den)
+    return num, den
 
 
 def acrobot_poles(params: AcrobotParams = AcrobotParams()) -> tuple[float, float]:
@@ -223,8 +253,49 @@ def sensor_positions_for_zero(z: float, params: AcrobotParams = AcrobotParams())
     return ()
 
 
-def paper_plant(z: float, p1: float = DEFAULT_P1, p2: float = DEFAULT_P2, ko: float = 1.0) -> control.TransferFunction:
+def paper_plant(z: float, p1: float = DEFAULT_P1, p2: float = DEFAULT_P2, ko: float = 1.0) -> "control.TransferFunction":
     """The paper's plant ``ko (s - z)(s + z) / ((s - p1)(s - p2)(s + p1)(s + p2))`` (eq. 1).
+
+    Parameters
+    ----------
+    z : float
+        The zeros ``+-z``.
+    p1, p2 : float
+        The unstable poles, ``0 < p1 < p2`` (their mirror images are poles too).
+    ko : float
+        The gain, nonzero.
+
+    Returns
+    -------
+    control.TransferFunction
+
+    Raises
+    ------
+    InvalidSystemError
+        As :func:`paper_plant_coeffs`.
+    """
+    import control
+
+    return control.tf(*paper_plant_coeffs(z, p1, p2, ko))
+
+
+def paper_plant_coeffs(z: float, p1: float = DEFAULT_P1, p2: float = DEFAULT_P2,
+                       ko: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """Coefficients ``(num, den)`` of :func:`paper_plant` (no python-control needed).
+
+    Parameters
+    ----------
+    z : float
+        The zeros ``+-z``.
+    p1, p2 : float
+        The unstable poles, ``0 < p1 < p2``.
+    ko : float
+        The gain, nonzero.
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray)
+        ``ko [1, 0, -z^2]`` and ``(s^2 - p1^2)(s^2 - p2^2)``, highest power first.
 
     Raises
     ------
@@ -250,7 +321,7 @@ def paper_plant(z: float, p1: float = DEFAULT_P1, p2: float = DEFAULT_P2, ko: fl
             raise InvalidSystemError(f"z = {z} equals the pole {pname} = {p}: the zero cancels the pole")
     num = ko * np.array([1.0, 0.0, -z * z])
     den = np.polymul([1.0, 0.0, -p1 * p1], [1.0, 0.0, -p2 * p2])
-    return control.tf(num, den)
+    return num, den
 
 
 @dataclass(frozen=True)

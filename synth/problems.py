@@ -41,15 +41,18 @@ from __future__ import annotations
 import math
 import sys
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import control
 import numpy as np
 
 from .errors import InvalidSystemError, ProblemFileError
-from .lti import as_tf
-from .plants import DEFAULT_P1, DEFAULT_P2, AcrobotParams, acrobot, acrobot_zero, acrobot_poles, paper_plant
+from .lti import as_rational
+from .plants import DEFAULT_P1, DEFAULT_P2, AcrobotParams, acrobot_coeffs, acrobot_poles, acrobot_zero, paper_plant_coeffs
+
+if TYPE_CHECKING:  # pragma: no cover
+    import control
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -80,15 +83,17 @@ class Problem:
     name, description : str
     source : str
         The file it came from (or ``"<string>"``).
-    plant : control.TransferFunction
+    plant_coeffs : (numpy.ndarray, numpy.ndarray)
+        The plant's ``(num, den)``, highest power first, ``den`` monic (what :attr:`plant`
+        is built from; the command line analyses these without importing python-control).
     ko : float
         The plant gain that controllers in JSON are quoted with.
     family : str
         ``"paper"``, ``"acrobot"`` or ``"rational"``.
     z, p1, p2 : float or None
         The zero and poles of the paper's family (also filled for the acrobot).
-    controller : control.TransferFunction or None
-        The controller to analyse, scale already applied.
+    controller_coeffs : (numpy.ndarray, numpy.ndarray) or None
+        The controller's ``(num, den)``, scale already applied.
     analysis, design, reference : dict
         The optional tables, as read.
     """
@@ -96,19 +101,35 @@ class Problem:
     name: str
     description: str
     source: str
-    plant: control.TransferFunction
+    plant_coeffs: tuple
     ko: float
     family: str
     z: float | None = None
     p1: float | None = None
     p2: float | None = None
-    controller: control.TransferFunction | None = None
+    controller_coeffs: tuple | None = None
     analysis: dict = field(default_factory=dict)
     design: dict = field(default_factory=dict)
     reference: dict = field(default_factory=dict)
     lr: float | None = None
     params: AcrobotParams | None = None
     plant_set: Any = None  # a synth.plantset.PlantSet for [[plants]] or [plant.uncertain]
+
+    @cached_property
+    def plant(self) -> "control.TransferFunction":
+        """The plant as a :class:`control.TransferFunction` (built on first use)."""
+        import control
+
+        return control.tf(*self.plant_coeffs)
+
+    @cached_property
+    def controller(self) -> "control.TransferFunction | None":
+        """The controller to analyse (scale applied) as a :class:`control.TransferFunction`, or ``None``."""
+        if self.controller_coeffs is None:
+            return None
+        import control
+
+        return control.tf(*self.controller_coeffs)
 
     @property
     def plants(self) -> tuple:
@@ -128,12 +149,12 @@ class Problem:
             "description": self.description,
             "source": self.source,
             "family": self.family,
-            "plant": coeffs_to_lists(self.plant),
+            "plant": coeffs_to_lists(self.plant_coeffs),
             "ko": self.ko,
             "z": self.z,
             "p1": self.p1,
             "p2": self.p2,
-            "controller": coeffs_to_lists(self.controller) if self.controller is not None else None,
+            "controller": coeffs_to_lists(self.controller_coeffs) if self.controller_coeffs is not None else None,
         }
 
 
@@ -252,7 +273,7 @@ def _from_data(data: dict, source: str) -> Problem:
             p1 = rd.number(plant_t, "plant.p1", DEFAULT_P1, positive=True)
             p2 = rd.number(plant_t, "plant.p2", DEFAULT_P2, positive=True)
             ko = rd.number(plant_t, "plant.ko", 1.0, nonzero=True)
-            plant = paper_plant(z, p1, p2, ko)
+            plant = _coeffs(paper_plant_coeffs(z, p1, p2, ko), "plant")
         elif family == "acrobot":
             params_t = rd.table(plant_t, "plant.params")
             allowed = set(AcrobotParams.__dataclass_fields__)
@@ -260,18 +281,18 @@ def _from_data(data: dict, source: str) -> Problem:
             kw = {k: rd.number(params_t, f"plant.params.{k}", positive=True) for k in params_t}
             params = AcrobotParams(**kw)
             lr = rd.number(plant_t, "plant.lr")
-            plant = acrobot(lr, params)
+            plant = _coeffs(acrobot_coeffs(lr, params), "plant")
             if "uncertain" in plant_t:
                 from .plantset import uncertain_from_table
 
                 plant_set = uncertain_from_table(plant_t["uncertain"], lr=lr, params=params, source=source)
-            ko = float(plant.num[0][0][0])
+            ko = float(plant[0][0])
             z = acrobot_zero(lr, params)
             p1, p2 = acrobot_poles(params)
         else:
             num = rd.vector(plant_t, "plant.num")
             den = rd.vector(plant_t, "plant.den")
-            plant = as_tf((num, den), "plant")
+            plant = _coeffs((num, den), "plant")
             ko = rd.number(plant_t, "plant.ko", 1.0, nonzero=True)
     except InvalidSystemError as exc:
         raise ProblemFileError(f"{source}: [plant]: {exc}") from None
@@ -295,7 +316,7 @@ def _from_data(data: dict, source: str) -> Problem:
             den = rd.factors(ctrl_t, "controller.den_factors")
         scale = rd.number(ctrl_t, "controller.scale", 1.0, nonzero=True)
         try:
-            controller = as_tf((gain * scale * num, den), "controller")
+            controller = _coeffs((gain * scale * num, den), "controller")
         except InvalidSystemError as exc:
             raise ProblemFileError(f"{source}: [controller]: {exc}") from None
 
@@ -313,10 +334,16 @@ def _from_data(data: dict, source: str) -> Problem:
     if members is not None:
         from .plantset import plant_set as make_plant_set
 
-        plant_set = make_plant_set([m.plant for m in members], acrobots=[(m.params, m.lr) for m in members])
+        plant_set = make_plant_set([m.plant_coeffs for m in members], acrobots=[(m.params, m.lr) for m in members])
     return Problem(name, description, source, plant, ko, family, z, p1, p2, controller,
                    dict(analysis), dict(design), dict(reference), lr, params if family == "acrobot" else None,
                    plant_set)
+
+
+def _coeffs(sys, name: str) -> tuple[np.ndarray, np.ndarray]:
+    """Validated, normalized ``(num, den)`` of a coefficient system (monic ``den``)."""
+    r = as_rational(sys, name)
+    return r.num, r.den
 
 
 def load(path: str | Path) -> Problem:

@@ -47,13 +47,15 @@ def register(sub) -> None:
 
 
 def _system(num: str | None, den: str | None, what: str):
-    from ..lti import as_tf
+    """Validated ``(num, den)`` from the command line (coefficients: python-control stays unloaded)."""
+    from ..lti import as_rational
     from ..problems import MAX_COEFFICIENTS
 
     if num is None or den is None:
         raise SynthError(f"give both --{what}-num and --{what}-den")
-    return as_tf((parse_float_list(num, f"--{what}-num", MAX_COEFFICIENTS),
-                  parse_float_list(den, f"--{what}-den", MAX_COEFFICIENTS)), what)
+    r = as_rational((parse_float_list(num, f"--{what}-num", MAX_COEFFICIENTS),
+                     parse_float_list(den, f"--{what}-den", MAX_COEFFICIENTS)), what)
+    return r.num, r.den
 
 
 def _nyquist_figure(loop, delay: float, title: str, path: str) -> None:
@@ -80,7 +82,8 @@ def run(args: argparse.Namespace) -> int:
     if args.scale == 0:
         raise SynthError("--scale must be nonzero (the controller would vanish)")
     from ..analysis import delay_margin, peak_sensitivity, stability_intervals
-    from ..lti import coeffs_to_lists, series
+    from ..loop import series_loop
+    from ..lti import coeffs_to_lists
     from ..problems import load
 
     cli_plant = args.plant_num is not None or args.plant_den is not None
@@ -89,7 +92,8 @@ def run(args: argparse.Namespace) -> int:
     plant = controller = None
     if args.problem:
         prob = load(args.problem)
-        name, plant, controller, ko, horizon = prob.name, prob.plant, prob.controller, prob.ko, prob.horizon
+        name, plant, controller, ko, horizon = (prob.name, prob.plant_coeffs, prob.controller_coeffs, prob.ko,
+                                                prob.horizon)
         horizon_flag = f"{prob.source}: key 'analysis.horizon':"
     if cli_plant:
         plant = _system(args.plant_num, args.plant_den, "plant")
@@ -100,10 +104,10 @@ def run(args: argparse.Namespace) -> int:
     if controller is None:
         raise SynthError("no controller: the problem file has no [controller]; give --controller-num/--controller-den")
     if args.scale != 1.0:
-        controller = args.scale * controller
+        controller = (args.scale * controller[0], controller[1])
     if args.horizon is not None:
         horizon = args.horizon
-    loop = series(plant, controller)
+    loop = series_loop(plant, controller)  # coefficient systems: no python-control import
     dm = delay_margin(loop)
     _check_horizon(dm, horizon, "--horizon" if args.horizon is not None else horizon_flag)
     iv = stability_intervals(loop, horizon)

@@ -29,10 +29,17 @@ import math
 from typing import Callable
 
 import numpy as np
-import scipy.optimize as sopt
 
 __all__ = ["IMAG_AXIS_RTOL", "NORM_RTOL", "imaginary_axis_frequencies", "has_imaginary_axis_eigenvalues",
            "bounded_real_hamiltonian", "hinf_norm"]
+
+
+def _optimize():
+    """:mod:`scipy.optimize`, imported on first use (it costs more to import than most analyses)."""
+    import scipy.optimize
+
+    return scipy.optimize
+
 
 IMAG_AXIS_RTOL = 1e-8
 """Relative tolerance of the imaginary-axis test (times the spectral radius)."""
@@ -175,7 +182,7 @@ def hinf_norm(A: np.ndarray, B: np.ndarray, C: np.ndarray, d: float, *, rtol: fl
             break  # the next step would gain less than rtol
         lb, w_best = float(v[j]), float(mids[j])
     if math.isfinite(w_best) and w_best > 0:
-        res = sopt.minimize_scalar(lambda w: -mag(w)[0], bounds=(w_best * 0.98, w_best * 1.02), method="bounded",
+        res = _optimize().minimize_scalar(lambda w: -mag(w)[0], bounds=(w_best * 0.98, w_best * 1.02), method="bounded",
                                    options={"xatol": 1e-12 * w_best})
         if -res.fun > lb:
             lb, w_best = float(-res.fun), float(res.x)
