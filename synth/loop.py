@@ -30,18 +30,35 @@ from .lti import Rational, SystemLike, as_rational, ss_relative_degree, zpk_eval
 
 __all__ = ["Loop", "as_loop", "series_loop", "ss_zpk"]
 
-def _optimize():
-    """:mod:`scipy.optimize`, imported on first use (it costs more to import than most analyses)."""
-    import scipy.optimize
-
-    return scipy.optimize
-
-
-
 def _ss(A: np.ndarray, B: np.ndarray, C: np.ndarray, d: float) -> SimpleNamespace:
     """A SISO realization as the ``.A/.B/.C/.D`` record :func:`ss_zpk` reads (no python-control)."""
     n = A.shape[0]
     return SimpleNamespace(A=A, B=np.reshape(B, (n, 1)), C=np.reshape(C, (1, n)), D=np.array([[d]]))
+
+
+def _bisect(f, lo: float, hi: float, xtol: float) -> float:
+    """A root of ``f`` in ``[lo, hi]`` (``f(lo) f(hi) < 0``) by bisection, to ``xtol + 4 eps |w|``.
+
+    Every bracket synth refines here is already narrow (an eigenvalue estimate
+    widened by ``1e-10`` relative, or one cell of a 400-per-decade grid), so
+    bisection's guaranteed halving needs at most ~60 evaluations and keeps
+    :mod:`scipy.optimize` (a tenth of a second to import) off the analysis path.
+    """
+    flo = f(lo)
+    if flo == 0.0:
+        return lo
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if hi - lo <= xtol + 4 * np.finfo(float).eps * abs(mid) or mid in (lo, hi):
+            return mid
+        fm = f(mid)
+        if fm == 0.0:
+            return mid
+        if (fm < 0) == (flo < 0):
+            lo, flo = mid, fm
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
 
 
 @dataclass(frozen=True, eq=False)
@@ -185,22 +202,35 @@ class Loop:
         grid = self.frequency_grid(400)
         with np.errstate(divide="ignore"):  # |L| may underflow to 0 far above the band
             vals = np.log(np.abs(self.freqresp(grid))) - logl
+        found = np.array(out)
         for i in np.flatnonzero(np.sign(vals[:-1]) * np.sign(vals[1:]) < 0):
-            w = _optimize().brentq(g, grid[i], grid[i + 1], xtol=1e-15, rtol=4 * np.finfo(float).eps)
+            # a sign change means an odd number of crossings in the cell: one with an odd
+            # number of them found already gives no evidence of a missed one
+            if np.count_nonzero((found >= grid[i]) & (found <= grid[i + 1])) % 2 == 1:
+                continue
+            w = _bisect(g, grid[i], grid[i + 1], 1e-15)
             if not any(abs(w - o) <= 1e-7 * max(w, wl * w0) for o in out):
                 out.append(w)
         return np.array(sorted(out))
 
     def _refine(self, g, w0: float) -> float | None:
-        """Polish an eigenvalue estimate of a level crossing: Newton on g, then a bracket."""
+        """Polish an eigenvalue estimate of a level crossing: Newton on g, then a bracket (bisection)."""
         if w0 <= 0:
             return 0.0 if abs(g(0.0)) < 1e-9 else None
         w = w0
+        prev = None  # (w, g(w)) of the previous iterate
         for _ in range(8):
             gw = g(w)
+            if gw == 0.0:
+                return w
+            if prev is not None and prev[1] * gw < 0 and abs(w - prev[0]) <= 1e-14 * w:
+                # two iterates a few ulps apart with opposite signs: a bracket of machine width
+                # (what brentq would end with), so the root is certified without scipy.optimize
+                return w if abs(gw) <= abs(prev[1]) else prev[0]
             dg = float(self.log_derivative(w)[0].real)
             if dg == 0.0 or not math.isfinite(gw):
                 break
+            prev = (w, gw)
             step = gw / dg
             w_new = w - step
             if not (0.5 * w0 < w_new < 2.0 * w0):
@@ -211,7 +241,7 @@ class Loop:
         for rel in (1e-10, 1e-8, 1e-6, 1e-4, 1e-3):
             lo, hi = w0 * (1 - rel), w0 * (1 + rel)
             if g(lo) * g(hi) < 0:
-                return _optimize().brentq(g, lo, hi, xtol=1e-15 * w0, rtol=4 * np.finfo(float).eps)
+                return _bisect(g, lo, hi, 1e-15 * w0)
         # tangency: keep the eigenvalue estimate if it is on the level
         return w0 if abs(g(w0)) < 1e-8 else None
 
@@ -315,7 +345,7 @@ class Loop:
                       if abs(z.real) <= 1e-6 * max(abs(z), wl) and z.imag > 0)
 
         def bracket(lo, hi):
-            return _optimize().brentq(f, lo, hi, xtol=1e-15 * hi, rtol=4 * np.finfo(float).eps)
+            return _bisect(f, lo, hi, 1e-15 * hi)
 
         for w in cand:
             for rel in (1e-10, 1e-8, 1e-6, 1e-4, 1e-3):

@@ -228,8 +228,7 @@ class Rational:
             z, p, k = self.zpk
             setattr(out, ZPK_ATTRIBUTE, (z.copy(), p.copy(), float(k)))
             return out
-        A, B, C, d = companion(self.num, self.den)
-        return control.StateSpace(A, B, C, d)
+        return control.ss(control.tf(self.num, self.den))
 
     def to_control(self) -> "control.TransferFunction | control.StateSpace":
         """The python-control object for this system: ``StateSpace`` for state-space or factored

@@ -17,7 +17,14 @@ from synth.lti import series
 
 
 def loop_coeffs(L):
-    return np.asarray(L.num, float), np.asarray(L.den, float)
+    """Coefficients of a loop that ``series`` returned as a ``control.TransferFunction``."""
+    assert isinstance(L, control.TransferFunction)
+    return np.asarray(L.num[0][0], float), np.asarray(L.den[0][0], float)
+
+
+def freqresp(L, w):
+    """``L(jw)`` from python-control's own evaluation."""
+    return np.asarray(L(1j * np.asarray(w, dtype=float)), dtype=complex)
 
 
 # --------------------------------------------------------------------------- paper
@@ -51,11 +58,11 @@ def test_c3_nyquist_encircles_twice_ccw():
 
 def test_peak_sensitivity_c3_against_python_control():
     L = series(plant(), c3(1.09))
-    S = control.feedback(1, control.tf(L.num, L.den))
+    S = control.feedback(1, L)
     ref = control.norm(S, "inf", tol=1e-10)
     ps = peak_sensitivity(L)
     assert ps.peak == pytest.approx(ref, rel=1e-6)
-    assert abs(1 / (1 + L.freqresp(ps.frequency)[()])) == pytest.approx(ps.peak, rel=1e-9)
+    assert abs(1 / (1 + freqresp(L, ps.frequency))) == pytest.approx(ps.peak, rel=1e-9)
 
 
 # --------------------------------------------------------------------------- closed forms
@@ -189,7 +196,7 @@ def test_delayed_peak_sensitivity_against_dense_grid():
     w = np.linspace(1e-3, 60, 400001)
     for h in (0.05, 0.12):
         ps = peak_sensitivity(L, h)
-        grid = np.max(np.abs(1 / (1 + L.freqresp(w) * np.exp(-1j * w * h))))
+        grid = np.max(np.abs(1 / (1 + freqresp(L, w) * np.exp(-1j * w * h))))
         assert ps.stable
         assert ps.peak >= grid * (1 - 1e-9)
         assert ps.peak == pytest.approx(grid, rel=1e-4)

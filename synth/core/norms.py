@@ -31,14 +31,59 @@ from typing import Callable
 import numpy as np
 
 __all__ = ["IMAG_AXIS_RTOL", "NORM_RTOL", "imaginary_axis_frequencies", "has_imaginary_axis_eigenvalues",
-           "bounded_real_hamiltonian", "hinf_norm"]
+           "bounded_real_hamiltonian", "hinf_norm", "golden_section_max"]
 
 
-def _optimize():
-    """:mod:`scipy.optimize`, imported on first use (it costs more to import than most analyses)."""
-    import scipy.optimize
+def golden_section_max(f: Callable[[float], float], lo: float, hi: float, xtol: float) -> tuple[float, float]:
+    """``(x, f(x))`` maximizing ``f`` on ``[lo, hi]`` by golden-section search.
 
-    return scipy.optimize
+    Parameters
+    ----------
+    f : callable
+        ``f(x) -> float``, unimodal on the bracket for the answer to be its maximum
+        (otherwise a local one; the callers only keep a value that beats what they have).
+    lo, hi : float
+        The bracket, ``lo < hi``.
+    xtol : float
+        Absolute width at which the search stops (it also stops when the bracket no
+        longer shrinks in floating point, and after 300 steps).
+
+    Returns
+    -------
+    (float, float)
+        The best point evaluated and its value.
+
+    Notes
+    -----
+    synth polishes peaks already located to a few percent or better, so the
+    guaranteed shrink factor ``0.618`` per evaluation is enough (about 50
+    evaluations from ``+-2 %`` to ``1e-12``), and :mod:`scipy.optimize`, which
+    costs more to import than an analysis takes, stays off the analysis path.
+    """
+    invphi = (math.sqrt(5.0) - 1.0) / 2.0
+    a, b = float(lo), float(hi)
+    c, d = b - invphi * (b - a), a + invphi * (b - a)
+    fc, fd = f(c), f(d)
+    for _ in range(300):
+        if not b - a > xtol:
+            break
+        if fc >= fd:
+            a_new, b_new = a, d
+            d, fd = c, fc
+            c = b_new - invphi * (b_new - a_new)
+            if (a_new, b_new) == (a, b) or not a_new <= c <= b_new:
+                break
+            a, b = a_new, b_new
+            fc = f(c)
+        else:
+            a_new, b_new = c, b
+            c, fc = d, fd
+            d = a_new + invphi * (b_new - a_new)
+            if (a_new, b_new) == (a, b) or not a_new <= d <= b_new:
+                break
+            a, b = a_new, b_new
+            fd = f(d)
+    return (c, fc) if fc >= fd else (d, fd)
 
 
 IMAG_AXIS_RTOL = 1e-8
@@ -182,8 +227,7 @@ def hinf_norm(A: np.ndarray, B: np.ndarray, C: np.ndarray, d: float, *, rtol: fl
             break  # the next step would gain less than rtol
         lb, w_best = float(v[j]), float(mids[j])
     if math.isfinite(w_best) and w_best > 0:
-        res = _optimize().minimize_scalar(lambda w: -mag(w)[0], bounds=(w_best * 0.98, w_best * 1.02), method="bounded",
-                                   options={"xatol": 1e-12 * w_best})
-        if -res.fun > lb:
-            lb, w_best = float(-res.fun), float(res.x)
+        x, fx = golden_section_max(lambda w: float(mag(w)[0]), w_best * 0.98, w_best * 1.02, 1e-12 * w_best)
+        if fx > lb:
+            lb, w_best = float(fx), float(x)
     return lb, w_best
