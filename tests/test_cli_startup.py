@@ -64,6 +64,18 @@ def test_margin_loads_no_optimizer_or_cluster():
     assert not mods & {"cvxpy", "casadi", "dask", "distributed"}
 
 
+@pytest.mark.parametrize("argv", [["margin", "problems/c3.toml"], ["margin", "problems/c3.toml", "--json"],
+                                  ["margin", "--plant-num", "1,0,-1.64", "--plant-den", "1,0,-42.2,0,186.8",
+                                   "--controller-num", "1", "--controller-den", "1"]],
+                         ids=["text", "json", "coefficients"])
+def test_margin_does_not_import_python_control(argv):
+    # python-control loads matplotlib and scipy.signal at import (about a second): the analysis of a
+    # coefficient loop needs none of them, nor scipy.optimize (its brackets are bisected)
+    mods = imported_after([str(ROOT / a) if a.endswith(".toml") else a for a in argv])
+    assert not top_level(mods) & {*HEAVY, "control"}
+    assert not {m for m in mods if m.split(".")[:2] in (["scipy", "signal"], ["scipy", "optimize"])}
+
+
 def test_command_help_imports_only_its_module():
     mods = imported_after(["margin", "--help"])
     assert {m for m in mods if m.startswith("synth.cli.")} == {"synth.cli._common", "synth.cli.margin"}
