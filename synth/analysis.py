@@ -199,7 +199,7 @@ class StabilityIntervals(Display):
         Whether ``switches`` lists every event up to ``horizon``.
     """
 
-    _headline = ("intervals", ("horizon", "s"), "unstable_poles_at_zero")
+    _headline = ("spans", ("horizon", "s"), "unstable_poles_at_zero")
 
     intervals: tuple[DelayInterval, ...]
     horizon: float
@@ -207,6 +207,11 @@ class StabilityIntervals(Display):
     switches: tuple[tuple[float, float, int], ...]
     crossings: tuple[Crossing, ...] = ()
     switches_complete: bool = True
+
+    @property
+    def spans(self) -> tuple[tuple[float, float], ...]:
+        """The intervals as ``(lower, upper)`` pairs (s)."""
+        return tuple((iv.lower, iv.upper) for iv in self.intervals)
 
     def is_stable(self, h: float) -> bool:
         """Whether the loop is stable at delay ``h`` (``0 <= h <= horizon``)."""

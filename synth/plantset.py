@@ -38,6 +38,7 @@ import control
 import numpy as np
 
 from .analysis import delay_margin
+from .core.display import Display
 from .errors import InvalidSystemError, ProblemFileError
 from .lti import SystemLike, as_tf, coeffs_to_lists, series
 from .plants import AcrobotParams, acrobot, acrobot_poles
@@ -59,7 +60,7 @@ _RELATIVE = re.compile(r"^\s*(?:\+-|\+/-|±)\s*([0-9]*\.?[0-9]+(?:[eE][-+]?[0-9]
 
 
 @dataclass(frozen=True, kw_only=True)
-class PlantMember:
+class PlantMember(Display):
     """One plant of a set.
 
     Attributes
@@ -76,6 +77,8 @@ class PlantMember:
         Sensor position for an acrobot member (m).
     """
 
+    _headline = ("label", "kind", "plant")
+
     label: str
     kind: str
     plant: control.TransferFunction
@@ -91,7 +94,7 @@ class PlantMember:
 
 
 @dataclass(frozen=True, kw_only=True)
-class PlantSet:
+class PlantSet(Display):
     """A sequence of plants, the nominal one first.
 
     Attributes
@@ -105,6 +108,8 @@ class PlantSet:
     seed : int or None
         Seed of the random members (``None`` when there are none).
     """
+
+    _headline = ("members", "ranges", "sample")
 
     members: tuple[PlantMember, ...]
     ranges: dict
@@ -353,7 +358,7 @@ def uncertain_from_table(table: dict, *, lr: float, params: AcrobotParams, sourc
 
 
 @dataclass(frozen=True, kw_only=True)
-class SetMargins:
+class SetMargins(Display):
     """Exact delay margins of one controller on every plant of a set.
 
     Attributes
@@ -371,6 +376,8 @@ class SetMargins:
     nominal : float
         The margin on the nominal (first) member (s).
     """
+
+    _headline = (("worst", "s"), "worst_label", ("nominal", "s"), "margins")
 
     labels: tuple[str, ...]
     margins: tuple[float, ...]

@@ -58,6 +58,7 @@ from scipy.interpolate import CubicSpline
 
 from .analysis import delay_margin
 from .core.status import SimulationStatus
+from .core.display import Display
 from .errors import InvalidSystemError
 from .lti import SystemLike, as_rational, coeffs_to_lists, series
 from .plants import AcrobotParams, acrobot
@@ -139,7 +140,7 @@ def balanced_controller(controller: SystemLike) -> control.StateSpace:
 
 
 @dataclass(frozen=True, kw_only=True)
-class SimulationResult:
+class SimulationResult(Display):
     """Outcome of one nonlinear simulation.
 
     Attributes
@@ -169,6 +170,8 @@ class SimulationResult:
         Time series: angles, rates, torque, sensor output ``y(t)`` and the
         delayed noisy measurement ``y_m(t - h)`` the controller receives.
     """
+
+    _headline = ("status", ("delay", "s"), ("fall_time", "s"), ("final_amplitude", "rad"), ("peak_torque", "N m"))
 
     status: SimulationStatus
     criterion: str
@@ -412,7 +415,7 @@ def simulate(
 
 
 @dataclass(frozen=True, kw_only=True)
-class DelaySweepResult:
+class DelaySweepResult(Display):
     """Region-of-attraction estimate along a delay grid.
 
     Attributes
@@ -437,6 +440,8 @@ class DelaySweepResult:
     controller : dict
         The controller's coefficients.
     """
+
+    _headline = (("delay_margin", "s"), "delays", "largest_angle", ("max_angle", "rad"))
 
     delays: np.ndarray
     largest_angle: np.ndarray

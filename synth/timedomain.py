@@ -40,6 +40,7 @@ from typing import Callable, Sequence
 import numpy as np
 import scipy.integrate as sint
 
+from .core.display import Display
 from .errors import InvalidSystemError, SolverError
 from .lti import SystemLike, as_rational
 
@@ -54,7 +55,7 @@ __all__ = [
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
-class DelayedTrajectory:
+class DelayedTrajectory(Display):
     """The solution of a delayed equation, continuous in time.
 
     Attributes
@@ -73,6 +74,8 @@ class DelayedTrajectory:
     signal, history : callable
         The measured signal ``g(t, x)`` and its history before ``t = 0``.
     """
+
+    _headline = (("delay", "s"), ("t_end", "s"), "stopped")
 
     delay: float
     t_end: float
@@ -221,7 +224,7 @@ def method_of_steps(
 
 
 @dataclass(frozen=True, kw_only=True)
-class LoopResponse:
+class LoopResponse(Display):
     """A time response of a linear loop closed through an exact delay.
 
     Attributes
@@ -243,6 +246,8 @@ class LoopResponse:
         (``L(0)/(1 + L(0))`` for a step, ``1/(1 + L(0))`` for a disturbance, 0
         for an initial response).
     """
+
+    _headline = ("kind", ("delay", "s"), "final_value", "peak")
 
     kind: str
     delay: float

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..core.status import SweepStatus
+from ..core.display import Display
 from .executors import InfrastructureError, make_executor
 from .progress import Progress
 from .store import ResultStore, StoreError
@@ -17,7 +18,7 @@ __all__ = ["BatchSummary", "run_batch"]
 
 
 @dataclass(frozen=True)
-class BatchSummary:
+class BatchSummary(Display):
     """What a call of :func:`run_batch` did.
 
     Attributes
@@ -49,6 +50,8 @@ class BatchSummary:
         (disk full).  Not a result of any run: nothing was stored for the
         runs it cost.  ``None`` if the call ran everything it had to.
     """
+
+    _headline = ("suite", "status", "total", "ran", "ok", "errors", "left", ("wall_time", "s"))
 
     suite: str
     store: str
