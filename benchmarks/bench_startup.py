@@ -40,15 +40,26 @@ def wall_times(args: list[str], repeat: int, env: dict) -> list[float]:
     return out
 
 
-def top_imports(args: list[str], env: dict, count: int = 8) -> list[tuple[float, str]]:
+#: Modules whose cumulative import time is printed for ``synth margin`` (absent ones are not imported).
+WATCHED = ("numpy", "scipy.linalg", "scipy.optimize", "scipy.signal", "control", "matplotlib", "tomllib",
+           "synth.cli", "synth.problems", "synth.lti", "synth.loop", "synth.analysis")
+
+
+def import_times(args: list[str], env: dict) -> dict[str, float]:
+    """Cumulative import time (s) of every module ``python -X importtime`` reports for ``args``."""
     r = subprocess.run([sys.executable, "-X", "importtime", *args], cwd=ROOT, env=env, capture_output=True,
                        text=True, check=True)
-    rows = []
+    out: dict[str, float] = {}
     for line in r.stderr.splitlines():
         if line.startswith("import time:") and "|" in line:
             _, cum, name = line.split("|")
-            if cum.strip().isdigit() and "." not in name.strip():  # packages, at any depth
-                rows.append((int(cum) / 1e6, name.strip()))
+            if cum.strip().isdigit():
+                out[name.strip()] = int(cum) / 1e6
+    return out
+
+
+def top_imports(args: list[str], env: dict, count: int = 8) -> list[tuple[float, str]]:
+    rows = [(t, name) for name, t in import_times(args, env).items() if "." not in name]  # packages, any depth
     return sorted(rows, reverse=True)[:count]
 
 
@@ -62,9 +73,14 @@ def main() -> None:
     for label, args in COMMANDS:
         t = wall_times(args, opts.repeat, env)
         print(f"{label:<52} {statistics.median(t):9.3f} {min(t):7.3f}")
+    margin = ["-m", "synth.cli", "margin", "problems/c3.toml"]
     print("\nlargest package imports of `synth margin problems/c3.toml` (cumulative s):")
-    for secs, name in top_imports(["-m", "synth.cli", "margin", "problems/c3.toml"], env):
+    for secs, name in top_imports(margin, env):
         print(f"  {secs:7.3f}  {name}")
+    times = import_times(margin, env)
+    print("\nwatched modules (cumulative s; 'not imported' is the goal for control, matplotlib, scipy.signal):")
+    for name in WATCHED:
+        print(f"  {name:<18} " + (f"{times[name]:7.3f}" if name in times else "not imported"))
 
 
 if __name__ == "__main__":

@@ -74,7 +74,7 @@ _ANALYSIS_KEYS = {"horizon"}
 MAX_COEFFICIENTS = 500
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Problem:
     """A validated problem.
 
