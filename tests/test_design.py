@@ -97,7 +97,7 @@ def test_level_frequencies_and_narrow_peaks():
     P = control.tf([1.0], [1.0, 0.002, 1.0])  # resonance at 1 rad/s, relative width 1e-3
     C = control.tf([0.05], [1.0])
     L = series(P, C)
-    num, den = L.num, L.den
+    num, den = L.num[0][0], L.den[0][0]  # series returns a control.TransferFunction
     S = lambda w: np.abs(np.polyval(den, 1j * w) / np.polyval(np.polyadd(den, num), 1j * w))
     ps = peak_sensitivity(L)
     level = 0.5 * ps.peak
