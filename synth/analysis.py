@@ -214,13 +214,25 @@ class StabilityIntervals(Display):
         return tuple((iv.lower, iv.upper) for iv in self.intervals)
 
     def is_stable(self, h: float) -> bool:
-        """Whether the loop is stable at delay ``h`` (``0 <= h <= horizon``)."""
+        """Whether the loop is stable at delay ``h`` (``0 <= h <= horizon``).
+
+        Parameters
+        ----------
+        h : float
+            The delay (s).
+        """
         return any(h in iv for iv in self.intervals) or any(
             iv.upper == self.horizon and h == self.horizon and iv.lower < h for iv in self.intervals
         )
 
     def unstable_count(self, h: float) -> int:
-        """Closed-loop poles in the right half plane at delay ``h`` (not at a switch), in closed form."""
+        """Closed-loop poles in the right half plane at delay ``h`` (not at a switch), in closed form.
+
+        Parameters
+        ----------
+        h : float
+            The delay (s), not at a switch.
+        """
         return _unstable_count(self.unstable_poles_at_zero, self.crossings, h)
 
     def to_dict(self) -> dict:
@@ -447,12 +459,26 @@ def stability_intervals(L: SystemLike, horizon: float) -> StabilityIntervals:
 
 
 def is_stable_with_delay(L: SystemLike, h: float) -> bool:
-    """Whether ``1 + L(s) e^{-hs}`` is stable at the single delay ``h``."""
+    """Whether ``1 + L(s) e^{-hs}`` is stable at the single delay ``h``.
+
+    Parameters
+    ----------
+    L : control.TransferFunction, control.StateSpace or (num, den)
+        The open loop (negative unity feedback).
+    h : float
+        The delay (s), ``>= 0``.
+    """
     return stability_intervals(L, h).is_stable(h)
 
 
 def closed_loop_poles(L: SystemLike) -> np.ndarray:
-    """Closed-loop poles at zero delay: the roots of ``den(s) + num(s)``."""
+    """Closed-loop poles at zero delay: the roots of ``den(s) + num(s)``.
+
+    Parameters
+    ----------
+    L : control.TransferFunction, control.StateSpace or (num, den)
+        The open loop (negative unity feedback).
+    """
     return as_loop(L).closed_loop_poles()
 
 
@@ -932,6 +958,13 @@ def encirclements(L: SystemLike, delay: float = 0.0) -> int:
     on a frequency set that is refined until no step turns the phase by more
     than ``pi/8``, up to the frequency beyond which ``|L| <= gamma < 1`` (found
     exactly from a Hamiltonian), past which the curve cannot wind.
+
+    Parameters
+    ----------
+    L : control.TransferFunction, control.StateSpace or (num, den)
+        The open loop (negative unity feedback).
+    delay : float
+        The loop delay ``h`` (s).
 
     Raises
     ------

@@ -108,11 +108,25 @@ class Loop:
         return zpk_eval(self.zeros, self.poles, self.gain, s)
 
     def freqresp(self, w) -> np.ndarray:
-        """``L(jw)`` for real ``w``."""
+        """``L(jw)`` for real ``w``.
+
+        Parameters
+        ----------
+        w : array_like
+            Angular frequencies (rad/s).
+        """
         return self(1j * np.asarray(w, dtype=float))
 
     def sensitivity(self, w, delay: float = 0.0) -> np.ndarray:
-        """``|S(jw)| = 1 / |1 + L(jw) e^{-jw h}|`` (``0`` at poles of ``L``)."""
+        """``|S(jw)| = 1 / |1 + L(jw) e^{-jw h}|`` (``0`` at poles of ``L``).
+
+        Parameters
+        ----------
+        w : array_like
+            Angular frequencies (rad/s).
+        delay : float
+            The loop delay ``h`` (s).
+        """
         w = np.atleast_1d(np.asarray(w, dtype=float))
         Lw = self.freqresp(w)
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -121,7 +135,13 @@ class Loop:
         return S
 
     def log_derivative(self, w) -> np.ndarray:
-        """``d log L(jw) / dw = j (sum 1/(jw - z) - sum 1/(jw - p))``."""
+        """``d log L(jw) / dw = j (sum 1/(jw - z) - sum 1/(jw - p))``.
+
+        Parameters
+        ----------
+        w : array_like
+            Angular frequencies (rad/s).
+        """
         s = 1j * np.atleast_1d(np.asarray(w, dtype=float))
         acc = np.zeros(s.shape, dtype=complex)
         for z in self.zeros:
@@ -160,6 +180,11 @@ class Loop:
         Points where ``|L|`` only touches the level (double roots) are kept
         if the refinement confirms them.  Results are memoized per level, so the
         analyses of one :class:`Loop` share them.
+
+        Parameters
+        ----------
+        level : float
+            The level, ``> |L(inf)|`` (1 for the gain crossovers).
         """
         if level <= abs(self.d):
             raise InvalidSystemError(f"level {level} must exceed |L(inf)| = {abs(self.d):.6g}")
@@ -246,7 +271,15 @@ class Loop:
         return w0 if abs(g(w0)) < 1e-8 else None
 
     def frequency_grid(self, points_per_decade: int = 60, extra=()) -> np.ndarray:
-        """A log-spaced grid covering the loop's dynamics, plus ``extra`` points."""
+        """A log-spaced grid covering the loop's dynamics, plus ``extra`` points.
+
+        Parameters
+        ----------
+        points_per_decade : int
+            Grid density.
+        extra : sequence of float
+            Frequencies (rad/s) added to the grid.
+        """
         wl, wh = self.frequency_scale
         lo = math.log10(wl) - 3
         hi = math.log10(wh) + 3
@@ -423,6 +456,11 @@ def ss_zpk(sys) -> tuple[np.ndarray, np.ndarray, float]:
     eigenvalues of the Rosenbrock pencil (computed in normalized frequency).
     The gain is the first nonzero Markov parameter ``C A^{r-1} B`` (``D`` when
     ``r = 0``), exact, not matched at a sample point.
+
+    Parameters
+    ----------
+    sys : object with A, B, C, D
+        A SISO realization (a ``control.StateSpace`` or any record with those matrices).
     """
     A = np.asarray(sys.A, dtype=float)
     n = A.shape[0]

@@ -181,7 +181,13 @@ class Rational:
         return np.polyval(self.num, s) / np.polyval(self.den, s)
 
     def freqresp(self, w) -> np.ndarray:
-        """Complex frequency response at the angular frequencies ``w`` (rad/s)."""
+        """Complex frequency response at the angular frequencies ``w`` (rad/s).
+
+        Parameters
+        ----------
+        w : array_like
+            Angular frequencies (rad/s).
+        """
         return self(1j * np.asarray(w, dtype=float))
 
     def poles(self) -> np.ndarray:
@@ -248,7 +254,13 @@ class Rational:
         return _series_rational(systems)
 
     def scaled(self, k: float) -> "Rational":
-        """The system ``k * G``."""
+        """The system ``k * G``.
+
+        Parameters
+        ----------
+        k : float
+            The gain.
+        """
         ss = None
         if self.ss is not None:
             ss = type(self.ss)(self.ss.A, self.ss.B, k * self.ss.C, k * self.ss.D)
@@ -263,6 +275,15 @@ def zpk_eval(zeros: np.ndarray, poles: np.ndarray, gain: float, s) -> np.ndarray
 
     Zeros and poles are paired by magnitude so that the running products
     neither overflow nor underflow for high orders and far poles.
+
+    Parameters
+    ----------
+    zeros, poles : numpy.ndarray
+        Finite zeros and poles.
+    gain : float
+        The gain ``k``.
+    s : array_like
+        Complex points.
     """
     s = np.asarray(s, dtype=complex)
     flat = s.ravel()
@@ -300,6 +321,13 @@ def zpk_realization(zeros: np.ndarray, poles: np.ndarray, gain: float):
     Each section is a first- or second-order factor of the denominator with at
     most as many zeros; sections are matched by natural frequency and chained,
     so no polynomial of high degree is ever formed.
+
+    Parameters
+    ----------
+    zeros, poles : numpy.ndarray
+        Finite zeros and poles (conjugate pairs exact), at most as many zeros as poles.
+    gain : float
+        The gain.
     """
     den_s = sorted(_sections(poles), key=lambda c: abs(c[-1]) ** (1.0 / (len(c) - 1)))
     num_s = sorted(_sections(zeros), key=lambda c: abs(c[-1]) ** (1.0 / (len(c) - 1)))
@@ -426,6 +454,15 @@ def ss_relative_degree(A: np.ndarray, B: np.ndarray, C: np.ndarray, d: float) ->
     ``C A^{k-1} B`` that is not zero relative to ``|C| |A|^{k-1} |B|``, computed
     on the realization scaled to unit frequency (so the test does not depend
     on the time unit); ``n + 1`` for the zero system.
+
+    Parameters
+    ----------
+    A : numpy.ndarray
+        ``n x n`` state matrix.
+    B, C : numpy.ndarray
+        Input and output vectors (length ``n``).
+    d : float
+        Feedthrough.
     """
     n = A.shape[0]
     if d != 0.0:
@@ -540,7 +577,15 @@ def as_rational(sys: SystemLike, name: str = "system", allow_improper: bool = Fa
 
 
 def as_tf(sys: SystemLike, name: str = "system") -> "control.TransferFunction":
-    """Validate ``sys`` and return it as a :class:`control.TransferFunction`."""
+    """Validate ``sys`` and return it as a :class:`control.TransferFunction`.
+
+    Parameters
+    ----------
+    sys : control.TransferFunction, control.StateSpace or (num, den)
+        The system.
+    name : str
+        What to call the system in error messages.
+    """
     if _is_instance(sys, "TransferFunction"):
         as_rational(sys, name)
         return sys
@@ -548,7 +593,15 @@ def as_tf(sys: SystemLike, name: str = "system") -> "control.TransferFunction":
 
 
 def as_ss(sys: SystemLike, name: str = "system") -> "control.StateSpace":
-    """Validate ``sys`` and return a state-space realization of it."""
+    """Validate ``sys`` and return a state-space realization of it.
+
+    Parameters
+    ----------
+    sys : control.TransferFunction, control.StateSpace or (num, den)
+        The system (proper).
+    name : str
+        What to call the system in error messages.
+    """
     return as_rational(sys, name).to_ss()
 
 

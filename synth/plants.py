@@ -91,6 +91,11 @@ class AcrobotParams:
 def acrobot_matrices(params: AcrobotParams = AcrobotParams()) -> tuple[np.ndarray, np.ndarray]:
     """Mass matrix ``D`` and gravity stiffness ``K`` of the linearization at the top.
 
+    Parameters
+    ----------
+    params : AcrobotParams
+        Physical parameters.
+
     Returns
     -------
     D, K : numpy.ndarray
@@ -188,6 +193,11 @@ def acrobot_poles(params: AcrobotParams = AcrobotParams()) -> tuple[float, float
     """The unstable poles ``(p1, p2)``, ``p1 < p2``, of the linearized acrobot.
 
     They are the square roots of the eigenvalues of ``D^{-1} K``.
+
+    Parameters
+    ----------
+    params : AcrobotParams
+        Physical parameters.
     """
     D, K = acrobot_matrices(params)
     lam = np.sort(np.linalg.eigvals(np.linalg.solve(D, K)).real)
@@ -198,6 +208,13 @@ def acrobot_poles(params: AcrobotParams = AcrobotParams()) -> tuple[float, float
 
 def acrobot_zero(lr: float, params: AcrobotParams = AcrobotParams()) -> float | None:
     """The right-half-plane zero ``z`` of the acrobot with the sensor at ``lr``.
+
+    Parameters
+    ----------
+    lr : float
+        Sensor position along link 2 (m).
+    params : AcrobotParams
+        Physical parameters.
 
     Returns
     -------
@@ -227,6 +244,8 @@ def sensor_positions_for_zero(z: float, params: AcrobotParams = AcrobotParams())
     ----------
     z : float
         Desired right-half-plane zero (``z > 0``; ``math.inf`` allowed).
+    params : AcrobotParams
+        Physical parameters.
     """
     try:
         z = float(z)

@@ -238,7 +238,15 @@ class _Reader:
 
 
 def loads(text: str, source: str = "<string>") -> Problem:
-    """Parse and validate a problem from TOML text (see :func:`load`)."""
+    """Parse and validate a problem from TOML text (see :func:`load`).
+
+    Parameters
+    ----------
+    text : str
+        The TOML text.
+    source : str
+        Name of its origin, used in error messages.
+    """
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -375,5 +383,11 @@ def load(path: str | Path) -> Problem:
 
 
 def load_dir(folder: str | Path) -> list[Problem]:
-    """Load every ``*.toml`` problem in a folder, sorted by file name."""
+    """Load every ``*.toml`` problem in a folder, sorted by file name.
+
+    Parameters
+    ----------
+    folder : str or Path
+        The folder.
+    """
     return [load(p) for p in sorted(Path(folder).glob("*.toml"))]
