@@ -114,7 +114,10 @@ def _realify(roots: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class Rational:
-    """A validated real-rational SISO transfer function ``num(s) / den(s)``.
+    """A validated real-rational SISO transfer function ``num(s) / den(s)`` (internal).
+
+    synth's algorithms work on this form; no public function returns it (they
+    return python-control objects: :meth:`to_control`).
 
     Coefficients are highest power first, exactly-zero leading coefficients
     removed, and the denominator is monic.  When the system came in as a
@@ -482,7 +485,10 @@ def ss_relative_degree(A: np.ndarray, B: np.ndarray, C: np.ndarray, d: float) ->
 
 
 def as_rational(sys: SystemLike, name: str = "system", allow_improper: bool = False) -> Rational:
-    """Validate a SISO system and return it as a :class:`Rational`.
+    """Validate a SISO system and return it as a :class:`Rational` (synth's internal form).
+
+    The algorithms of synth work on this form; what they hand back to users is
+    always a python-control object (:func:`as_control`, :func:`series`, :func:`zpk`).
 
     Parameters
     ----------
