@@ -1,0 +1,36 @@
+"""The golden-section peak polish of synth.core.norms against closed forms."""
+
+import math
+
+import numpy as np
+import pytest
+
+from synth.core.norms import golden_section_max, hinf_norm
+
+
+@pytest.mark.parametrize("zeta", [0.3, 0.05, 1e-3])
+def test_golden_section_finds_the_resonance_peak(zeta):
+    # |G(jw)| of G = 1 / (s^2 + 2 zeta s + 1): peak 1 / (2 zeta sqrt(1 - zeta^2)) at sqrt(1 - 2 zeta^2)
+    mag = lambda w: 1.0 / abs(complex(1.0 - w * w, 2.0 * zeta * w))  # noqa: E731
+    w_ref = math.sqrt(1.0 - 2.0 * zeta * zeta)
+    peak_ref = 1.0 / (2.0 * zeta * math.sqrt(1.0 - zeta * zeta))
+    x, fx = golden_section_max(mag, 0.98 * w_ref, 1.02 * w_ref, 1e-12 * w_ref)
+    assert fx == pytest.approx(peak_ref, rel=1e-12)
+    assert x == pytest.approx(w_ref, rel=1e-6)  # a flat maximum fixes w to about sqrt(eps)
+    assert fx == mag(x)
+
+
+def test_golden_section_stops_at_a_bracket_of_floating_point_width():
+    # xtol far below the spacing of floats near 1: the search must still end, at the maximum
+    x, fx = golden_section_max(lambda x: -(x - 1.0) ** 2, 0.5, 1.7, 1e-30)
+    assert abs(x - 1.0) <= 1e-8 and fx <= 0.0
+
+
+def test_hinf_norm_of_lightly_damped_mode_matches_closed_form():
+    zeta = 2e-3
+    A = np.array([[0.0, 1.0], [-1.0, -2.0 * zeta]])
+    B = np.array([[0.0], [1.0]])
+    C = np.array([[1.0, 0.0]])
+    peak, w = hinf_norm(A, B, C, 0.0)
+    assert peak == pytest.approx(1.0 / (2.0 * zeta * math.sqrt(1.0 - zeta * zeta)), rel=1e-10)
+    assert w == pytest.approx(math.sqrt(1.0 - 2.0 * zeta * zeta), rel=1e-6)
