@@ -138,7 +138,7 @@ class Rational:
 
     num: np.ndarray
     den: np.ndarray
-    ss: "control.StateSpace | None" = None
+    ss: control.StateSpace | None = None
     zpk: tuple | None = None
 
     @property
@@ -213,13 +213,13 @@ class Rational:
             return float(self.zpk[2])
         return float(self.num[0]) if np.any(self.num) else 0.0
 
-    def to_tf(self) -> "control.TransferFunction":
+    def to_tf(self) -> control.TransferFunction:
         """A :class:`control.TransferFunction` (coefficients: may lose digits at high order)."""
         import control
 
         return control.tf(self.num, self.den)
 
-    def to_ss(self) -> "control.StateSpace":
+    def to_ss(self) -> control.StateSpace:
         """A state-space realization (a cascade of first/second-order sections for zpk input).
 
         For a factored system the ``StateSpace`` carries ``(zeros, poles, gain)`` as its
@@ -239,7 +239,7 @@ class Rational:
             return out
         return control.ss(control.tf(self.num, self.den))
 
-    def to_control(self) -> "control.TransferFunction | control.StateSpace":
+    def to_control(self) -> control.TransferFunction | control.StateSpace:
         """The python-control object for this system: ``StateSpace`` for state-space or factored
         systems (:meth:`to_ss`, exact factors attached), ``TransferFunction`` otherwise."""
         if self.ss is not None or (self.zpk is not None and self.is_proper):
@@ -247,16 +247,16 @@ class Rational:
         return self.to_tf()
 
     @classmethod
-    def from_zpk(cls, zeros: np.ndarray, poles: np.ndarray, gain: float) -> "Rational":
+    def from_zpk(cls, zeros: np.ndarray, poles: np.ndarray, gain: float) -> Rational:
         """Validated factored system (see :func:`zpk`, which returns its python-control form)."""
         return _zpk_rational(zeros, poles, gain)
 
     @classmethod
-    def series(cls, *systems: SystemLike) -> "Rational":
+    def series(cls, *systems: SystemLike) -> Rational:
         """The product ``G1 G2 ...`` in the numerically best form of its factors (see :func:`series`)."""
         return _series_rational(systems)
 
-    def scaled(self, k: float) -> "Rational":
+    def scaled(self, k: float) -> Rational:
         """The system ``k * G``.
 
         Parameters
@@ -380,7 +380,7 @@ def zpk_realization(zeros: np.ndarray, poles: np.ndarray, gain: float):
     return A, B, C, float(d_prev)
 
 
-def zpk(zeros: Sequence[complex], poles: Sequence[complex], gain: float) -> "control.StateSpace":
+def zpk(zeros: Sequence[complex], poles: Sequence[complex], gain: float) -> control.StateSpace:
     """A validated system ``gain * prod(s - z) / prod(s - p)`` kept in factored form.
 
     Parameters
@@ -429,7 +429,7 @@ def _zpk_rational(zeros, poles, gain: float) -> Rational:
     return Rational(np.atleast_1d(num), np.atleast_1d(den), None, (z, p, float(k)))
 
 
-def _ss_eval(sys: "control.StateSpace", s: np.ndarray) -> np.ndarray:
+def _ss_eval(sys: control.StateSpace, s: np.ndarray) -> np.ndarray:
     """Evaluate a SISO state-space model at complex points by Hessenberg solves."""
     import scipy.linalg as sla
 
@@ -582,7 +582,7 @@ def as_rational(sys: SystemLike, name: str = "system", allow_improper: bool = Fa
     return r
 
 
-def as_tf(sys: SystemLike, name: str = "system") -> "control.TransferFunction":
+def as_tf(sys: SystemLike, name: str = "system") -> control.TransferFunction:
     """Validate ``sys`` and return it as a :class:`control.TransferFunction`.
 
     Parameters
@@ -598,7 +598,7 @@ def as_tf(sys: SystemLike, name: str = "system") -> "control.TransferFunction":
     return as_rational(sys, name).to_tf()
 
 
-def as_ss(sys: SystemLike, name: str = "system") -> "control.StateSpace":
+def as_ss(sys: SystemLike, name: str = "system") -> control.StateSpace:
     """Validate ``sys`` and return a state-space realization of it.
 
     Parameters
@@ -612,7 +612,7 @@ def as_ss(sys: SystemLike, name: str = "system") -> "control.StateSpace":
 
 
 def as_control(sys: SystemLike, name: str = "system",
-               allow_improper: bool = False) -> "control.TransferFunction | control.StateSpace":
+               allow_improper: bool = False) -> control.TransferFunction | control.StateSpace:
     """Validate ``sys`` and return it as a python-control object.
 
     Parameters
@@ -636,7 +636,7 @@ def as_control(sys: SystemLike, name: str = "system",
     return r.to_control()
 
 
-def tf_from_coeffs(num: Sequence[float], den: Sequence[float]) -> "control.TransferFunction":
+def tf_from_coeffs(num: Sequence[float], den: Sequence[float]) -> control.TransferFunction:
     """A validated :class:`control.TransferFunction` from coefficient lists.
 
     Parameters
@@ -667,7 +667,7 @@ def coeffs_to_lists(sys: SystemLike) -> dict:
     return {"num": [float(c) for c in r.num], "den": [float(c) for c in r.den]}
 
 
-def series(*systems: SystemLike) -> "control.TransferFunction | control.StateSpace":
+def series(*systems: SystemLike) -> control.TransferFunction | control.StateSpace:
     """Product ``G1 G2 ...`` of SISO systems, as a python-control object.
 
     Parameters

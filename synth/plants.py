@@ -131,7 +131,7 @@ def _numerator(lr: float, params: AcrobotParams) -> tuple[float, float]:
     return c2, c0
 
 
-def acrobot(lr: float, params: AcrobotParams = AcrobotParams()) -> "control.TransferFunction":
+def acrobot(lr: float, params: AcrobotParams = AcrobotParams()) -> control.TransferFunction:
     """Linearized acrobot from elbow torque to the sensor position ``y``.
 
     Parameters
@@ -272,7 +272,7 @@ def sensor_positions_for_zero(z: float, params: AcrobotParams = AcrobotParams())
     return ()
 
 
-def paper_plant(z: float, p1: float = DEFAULT_P1, p2: float = DEFAULT_P2, ko: float = 1.0) -> "control.TransferFunction":
+def paper_plant(z: float, p1: float = DEFAULT_P1, p2: float = DEFAULT_P2, ko: float = 1.0) -> control.TransferFunction:
     """The paper's plant ``ko (s - z)(s + z) / ((s - p1)(s - p2)(s + p1)(s + p2))`` (eq. 1).
 
     Parameters

@@ -116,14 +116,14 @@ class Problem:
     plant_set: Any = None  # a synth.plantset.PlantSet for [[plants]] or [plant.uncertain]
 
     @cached_property
-    def plant(self) -> "control.TransferFunction":
+    def plant(self) -> control.TransferFunction:
         """The plant as a :class:`control.TransferFunction` (built on first use)."""
         import control
 
         return control.tf(*self.plant_coeffs)
 
     @cached_property
-    def controller(self) -> "control.TransferFunction | None":
+    def controller(self) -> control.TransferFunction | None:
         """The controller to analyse (scale applied) as a :class:`control.TransferFunction`, or ``None``."""
         if self.controller_coeffs is None:
             return None
