@@ -336,6 +336,11 @@ class Loop:
                 return None  # tangent to the real axis: not a crossing we can sign
             sign = 1 if dv.imag < 0 else -1
             enc += sign if w == 0.0 else 2 * sign  # w and -w cross alike (conjugate symmetry)
+        # the curve passes through -1 only where |L| = 1: a closed-loop pole on the axis that no
+        # real-axis crossing shows when L(jw) runs along the real axis (L = k / (s^2 - a^2))
+        for w in self.level_crossings(1.0):
+            if abs(self.freqresp(w)[()] + 1.0) <= 1e-9:
+                return None
         z = self.open_loop_unstable_count() - enc
         return z if z >= 0 else None
 

@@ -529,3 +529,18 @@ def test_loop_norms_of_an_unstable_loop_are_infinite():
     n = loop_norms(([1.0], [1.0, -1.0]), ([0.5], [1.0]))
     assert not n.stable and math.isinf(n.sensitivity) and math.isinf(n.control_sensitivity)
     assert n.controller == 0.5 and n.controller_pole_magnitude == 0.0
+
+
+@pytest.mark.parametrize("a", [0.5, 3.0])
+def test_closed_loop_poles_on_the_axis_are_not_stable_in_either_form(a):
+    # L = 2 a^2 / (s^2 - a^2): L(jw) runs along the negative real axis and passes through -1 at
+    # w = a, so the closed loop s^2 + a^2 has its poles on the imaginary axis (marginal, not stable)
+    from synth.lti import zpk
+
+    num, den = np.array([2 * a * a]), np.array([1.0, 0.0, -a * a])
+    cl = np.roots(np.polyadd(den, num))
+    np.testing.assert_allclose(np.abs(cl.imag), [a, a], rtol=1e-12)
+    assert np.all(np.abs(cl.real) <= 1e-12 * a)
+    for L in ((num, den), zpk([], [a, -a], 2 * a * a)):
+        r = delay_margin(L)
+        assert not r.stable_at_zero and r.margin == 0.0
