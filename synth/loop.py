@@ -17,20 +17,48 @@ delay, which is what internal stability of the interconnection requires.
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass, field
 from functools import cached_property
+from types import SimpleNamespace
 
-import control
 import numpy as np
 import scipy.linalg as sla
-import scipy.optimize as sopt
-import scipy.signal as ssig
 
+from .core.realization import companion
 from .errors import InvalidSystemError
 from .lti import Rational, SystemLike, as_rational, ss_relative_degree, zpk_eval, zpk_realization
 
-__all__ = ["Loop", "as_loop", "ss_zpk"]
+__all__ = ["Loop", "as_loop", "series_loop", "ss_zpk"]
+
+def _ss(A: np.ndarray, B: np.ndarray, C: np.ndarray, d: float) -> SimpleNamespace:
+    """A SISO realization as the ``.A/.B/.C/.D`` record :func:`ss_zpk` reads (no python-control)."""
+    n = A.shape[0]
+    return SimpleNamespace(A=A, B=np.reshape(B, (n, 1)), C=np.reshape(C, (1, n)), D=np.array([[d]]))
+
+
+def _bisect(f, lo: float, hi: float, xtol: float) -> float:
+    """A root of ``f`` in ``[lo, hi]`` (``f(lo) f(hi) < 0``) by bisection, to ``xtol + 4 eps |w|``.
+
+    Every bracket synth refines here is already narrow (an eigenvalue estimate
+    widened by ``1e-10`` relative, or one cell of a 400-per-decade grid), so
+    bisection's guaranteed halving needs at most ~60 evaluations and keeps
+    :mod:`scipy.optimize` (a tenth of a second to import) off the analysis path.
+    """
+    flo = f(lo)
+    if flo == 0.0:
+        return lo
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if hi - lo <= xtol + 4 * np.finfo(float).eps * abs(mid) or mid in (lo, hi):
+            return mid
+        fm = f(mid)
+        if fm == 0.0:
+            return mid
+        if (fm < 0) == (flo < 0):
+            lo, flo = mid, fm
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
 
 
 @dataclass(frozen=True, eq=False)
@@ -80,11 +108,25 @@ class Loop:
         return zpk_eval(self.zeros, self.poles, self.gain, s)
 
     def freqresp(self, w) -> np.ndarray:
-        """``L(jw)`` for real ``w``."""
+        """``L(jw)`` for real ``w``.
+
+        Parameters
+        ----------
+        w : array_like
+            Angular frequencies (rad/s).
+        """
         return self(1j * np.asarray(w, dtype=float))
 
     def sensitivity(self, w, delay: float = 0.0) -> np.ndarray:
-        """``|S(jw)| = 1 / |1 + L(jw) e^{-jw h}|`` (``0`` at poles of ``L``)."""
+        """``|S(jw)| = 1 / |1 + L(jw) e^{-jw h}|`` (``0`` at poles of ``L``).
+
+        Parameters
+        ----------
+        w : array_like
+            Angular frequencies (rad/s).
+        delay : float
+            The loop delay ``h`` (s).
+        """
         w = np.atleast_1d(np.asarray(w, dtype=float))
         Lw = self.freqresp(w)
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -93,7 +135,13 @@ class Loop:
         return S
 
     def log_derivative(self, w) -> np.ndarray:
-        """``d log L(jw) / dw = j (sum 1/(jw - z) - sum 1/(jw - p))``."""
+        """``d log L(jw) / dw = j (sum 1/(jw - z) - sum 1/(jw - p))``.
+
+        Parameters
+        ----------
+        w : array_like
+            Angular frequencies (rad/s).
+        """
         s = 1j * np.atleast_1d(np.asarray(w, dtype=float))
         acc = np.zeros(s.shape, dtype=complex)
         for z in self.zeros:
@@ -132,6 +180,11 @@ class Loop:
         Points where ``|L|`` only touches the level (double roots) are kept
         if the refinement confirms them.  Results are memoized per level, so the
         analyses of one :class:`Loop` share them.
+
+        Parameters
+        ----------
+        level : float
+            The level, ``> |L(inf)|`` (1 for the gain crossovers).
         """
         if level <= abs(self.d):
             raise InvalidSystemError(f"level {level} must exceed |L(inf)| = {abs(self.d):.6g}")
@@ -174,22 +227,35 @@ class Loop:
         grid = self.frequency_grid(400)
         with np.errstate(divide="ignore"):  # |L| may underflow to 0 far above the band
             vals = np.log(np.abs(self.freqresp(grid))) - logl
+        found = np.array(out)
         for i in np.flatnonzero(np.sign(vals[:-1]) * np.sign(vals[1:]) < 0):
-            w = sopt.brentq(g, grid[i], grid[i + 1], xtol=1e-15, rtol=4 * np.finfo(float).eps)
+            # a sign change means an odd number of crossings in the cell: one with an odd
+            # number of them found already gives no evidence of a missed one
+            if np.count_nonzero((found >= grid[i]) & (found <= grid[i + 1])) % 2 == 1:
+                continue
+            w = _bisect(g, grid[i], grid[i + 1], 1e-15)
             if not any(abs(w - o) <= 1e-7 * max(w, wl * w0) for o in out):
                 out.append(w)
         return np.array(sorted(out))
 
     def _refine(self, g, w0: float) -> float | None:
-        """Polish an eigenvalue estimate of a level crossing: Newton on g, then a bracket."""
+        """Polish an eigenvalue estimate of a level crossing: Newton on g, then a bracket (bisection)."""
         if w0 <= 0:
             return 0.0 if abs(g(0.0)) < 1e-9 else None
         w = w0
+        prev = None  # (w, g(w)) of the previous iterate
         for _ in range(8):
             gw = g(w)
+            if gw == 0.0:
+                return w
+            if prev is not None and prev[1] * gw < 0 and abs(w - prev[0]) <= 1e-14 * w:
+                # two iterates a few ulps apart with opposite signs: a bracket of machine width
+                # (what brentq would end with), so the root is certified without scipy.optimize
+                return w if abs(gw) <= abs(prev[1]) else prev[0]
             dg = float(self.log_derivative(w)[0].real)
             if dg == 0.0 or not math.isfinite(gw):
                 break
+            prev = (w, gw)
             step = gw / dg
             w_new = w - step
             if not (0.5 * w0 < w_new < 2.0 * w0):
@@ -200,12 +266,20 @@ class Loop:
         for rel in (1e-10, 1e-8, 1e-6, 1e-4, 1e-3):
             lo, hi = w0 * (1 - rel), w0 * (1 + rel)
             if g(lo) * g(hi) < 0:
-                return sopt.brentq(g, lo, hi, xtol=1e-15 * w0, rtol=4 * np.finfo(float).eps)
+                return _bisect(g, lo, hi, 1e-15 * w0)
         # tangency: keep the eigenvalue estimate if it is on the level
         return w0 if abs(g(w0)) < 1e-8 else None
 
     def frequency_grid(self, points_per_decade: int = 60, extra=()) -> np.ndarray:
-        """A log-spaced grid covering the loop's dynamics, plus ``extra`` points."""
+        """A log-spaced grid covering the loop's dynamics, plus ``extra`` points.
+
+        Parameters
+        ----------
+        points_per_decade : int
+            Grid density.
+        extra : sequence of float
+            Frequencies (rad/s) added to the grid.
+        """
         wl, wh = self.frequency_scale
         lo = math.log10(wl) - 3
         hi = math.log10(wh) + 3
@@ -262,6 +336,11 @@ class Loop:
                 return None  # tangent to the real axis: not a crossing we can sign
             sign = 1 if dv.imag < 0 else -1
             enc += sign if w == 0.0 else 2 * sign  # w and -w cross alike (conjugate symmetry)
+        # the curve passes through -1 only where |L| = 1: a closed-loop pole on the axis that no
+        # real-axis crossing shows when L(jw) runs along the real axis (L = k / (s^2 - a^2))
+        for w in self.level_crossings(1.0):
+            if abs(self.freqresp(w)[()] + 1.0) <= 1e-9:
+                return None
         z = self.open_loop_unstable_count() - enc
         return z if z >= 0 else None
 
@@ -299,14 +378,12 @@ class Loop:
         A = self.A / w0
         B = self.B / w0
         A2 = np.block([[A, np.zeros((n, n))], [np.zeros((n, n)), -A]])
-        sys2 = control.StateSpace(A2, np.concatenate([B, B]).reshape(-1, 1),
-                                  np.concatenate([self.C, self.C]).reshape(1, -1), 0.0)
-        _, zeros, _ = ss_zpk(sys2)
+        _, zeros, _ = ss_zpk(_ss(A2, np.concatenate([B, B]), np.concatenate([self.C, self.C]), 0.0))
         cand = sorted(w0 * abs(z.imag) for z in zeros
                       if abs(z.real) <= 1e-6 * max(abs(z), wl) and z.imag > 0)
 
         def bracket(lo, hi):
-            return sopt.brentq(f, lo, hi, xtol=1e-15 * hi, rtol=4 * np.finfo(float).eps)
+            return _bisect(f, lo, hi, 1e-15 * hi)
 
         for w in cand:
             for rel in (1e-10, 1e-8, 1e-6, 1e-4, 1e-3):
@@ -365,10 +442,8 @@ def _balanced_realization(r: Rational):
         den = r.den
         if len(num) < len(den):
             num = np.concatenate([np.zeros(len(den) - len(num)), num])
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", ssig.BadCoefficients)
-            A, B, C, D = ssig.tf2ss(num, den)
-        B, C, d = B[:, 0], C[0, :], float(D[0, 0])
+        A, B, C, d = companion(num, den)
+        B, C = B[:, 0], C[0, :]
     if A.shape[0]:
         # Ab = T^{-1} A T with T = diag(sc): B -> T^{-1} B, C -> C T
         A, (sc, _) = sla.matrix_balance(A, permute=False, separate=True)
@@ -386,6 +461,11 @@ def ss_zpk(sys) -> tuple[np.ndarray, np.ndarray, float]:
     eigenvalues of the Rosenbrock pencil (computed in normalized frequency).
     The gain is the first nonzero Markov parameter ``C A^{r-1} B`` (``D`` when
     ``r = 0``), exact, not matched at a sample point.
+
+    Parameters
+    ----------
+    sys : object with A, B, C, D
+        A SISO realization (a ``control.StateSpace`` or any record with those matrices).
     """
     A = np.asarray(sys.A, dtype=float)
     n = A.shape[0]
@@ -418,8 +498,44 @@ def ss_zpk(sys) -> tuple[np.ndarray, np.ndarray, float]:
     return poles, zeros, gain
 
 
+def series_loop(*systems: SystemLike, name: str = "loop") -> Loop:
+    """The open loop ``G1 G2 ...`` validated for delay analysis, without building a control object.
+
+    Parameters
+    ----------
+    *systems : control.TransferFunction, control.StateSpace or (num, den)
+        The factors of the loop (plant, controller, constant gains as ``([k], [1])``).
+    name : str
+        What to call the loop in error messages.
+
+    Returns
+    -------
+    Loop
+        The same loop as ``as_loop(synth.lti.series(*systems))`` (the product in the
+        numerically best form of its factors), built without importing python-control
+        when every factor is given by coefficients: what the command line uses.
+
+    Raises
+    ------
+    InvalidSystemError
+        As :func:`as_loop`.
+    """
+    return as_loop(Rational.series(*systems), name)
+
+
 def as_loop(L: SystemLike, name: str = "loop") -> Loop:
     """Validate an open loop for delay analysis.
+
+    Parameters
+    ----------
+    L : control.TransferFunction, control.StateSpace, (num, den) or Loop
+        The open loop (a :class:`Loop` is returned as is).
+    name : str
+        What to call the loop in error messages.
+
+    Returns
+    -------
+    Loop
 
     Raises
     ------
@@ -445,7 +561,7 @@ def as_loop(L: SystemLike, name: str = "loop") -> Loop:
         zeros = zeros.copy()
         d = r.high_frequency_gain
     elif r.ss is not None:
-        poles, zeros, gain = ss_zpk(control.StateSpace(A, B.reshape(-1, 1), C.reshape(1, -1), dd))
+        poles, zeros, gain = ss_zpk(_ss(A, B, C, dd))
     else:
         poles = np.roots(r.den) if len(r.den) > 1 else np.zeros(0, complex)
         zeros = r.zeros()

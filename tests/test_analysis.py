@@ -17,7 +17,14 @@ from synth.lti import series
 
 
 def loop_coeffs(L):
-    return np.asarray(L.num, float), np.asarray(L.den, float)
+    """Coefficients of a loop that ``series`` returned as a ``control.TransferFunction``."""
+    assert isinstance(L, control.TransferFunction)
+    return np.asarray(L.num[0][0], float), np.asarray(L.den[0][0], float)
+
+
+def freqresp(L, w):
+    """``L(jw)`` from python-control's own evaluation."""
+    return np.asarray(L(1j * np.asarray(w, dtype=float)), dtype=complex)
 
 
 # --------------------------------------------------------------------------- paper
@@ -51,11 +58,11 @@ def test_c3_nyquist_encircles_twice_ccw():
 
 def test_peak_sensitivity_c3_against_python_control():
     L = series(plant(), c3(1.09))
-    S = control.feedback(1, control.tf(L.num, L.den))
+    S = control.feedback(1, L)
     ref = control.norm(S, "inf", tol=1e-10)
     ps = peak_sensitivity(L)
     assert ps.peak == pytest.approx(ref, rel=1e-6)
-    assert abs(1 / (1 + L.freqresp(ps.frequency)[()])) == pytest.approx(ps.peak, rel=1e-9)
+    assert abs(1 / (1 + freqresp(L, ps.frequency))) == pytest.approx(ps.peak, rel=1e-9)
 
 
 # --------------------------------------------------------------------------- closed forms
@@ -189,7 +196,7 @@ def test_delayed_peak_sensitivity_against_dense_grid():
     w = np.linspace(1e-3, 60, 400001)
     for h in (0.05, 0.12):
         ps = peak_sensitivity(L, h)
-        grid = np.max(np.abs(1 / (1 + L.freqresp(w) * np.exp(-1j * w * h))))
+        grid = np.max(np.abs(1 / (1 + freqresp(L, w) * np.exp(-1j * w * h))))
         assert ps.stable
         assert ps.peak >= grid * (1 - 1e-9)
         assert ps.peak == pytest.approx(grid, rel=1e-4)
@@ -522,3 +529,18 @@ def test_loop_norms_of_an_unstable_loop_are_infinite():
     n = loop_norms(([1.0], [1.0, -1.0]), ([0.5], [1.0]))
     assert not n.stable and math.isinf(n.sensitivity) and math.isinf(n.control_sensitivity)
     assert n.controller == 0.5 and n.controller_pole_magnitude == 0.0
+
+
+@pytest.mark.parametrize("a", [0.5, 3.0])
+def test_closed_loop_poles_on_the_axis_are_not_stable_in_either_form(a):
+    # L = 2 a^2 / (s^2 - a^2): L(jw) runs along the negative real axis and passes through -1 at
+    # w = a, so the closed loop s^2 + a^2 has its poles on the imaginary axis (marginal, not stable)
+    from synth.lti import zpk
+
+    num, den = np.array([2 * a * a]), np.array([1.0, 0.0, -a * a])
+    cl = np.roots(np.polyadd(den, num))
+    np.testing.assert_allclose(np.abs(cl.imag), [a, a], rtol=1e-12)
+    assert np.all(np.abs(cl.real) <= 1e-12 * a)
+    for L in ((num, den), zpk([], [a, -a], 2 * a * a)):
+        r = delay_margin(L)
+        assert not r.stable_at_zero and r.margin == 0.0

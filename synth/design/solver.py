@@ -9,12 +9,17 @@ lists the structured starts, :meth:`run_start` runs one start and
 
 Start statuses (``StartRecord.status``)
 ---------------------------------------
-``"ok"``             the start ended at a stabilizing point meeting the bound;
-``"bound not met"``  stabilizing, but over the bound;
-``"unstable"``       no stabilizing point;
-``"no start point"`` no stabilizing starting point was found (a hop or random start);
-``"error"``          the start raised (``StartRecord.error`` says what); the other
-                     starts and the best verified controller so far are kept.
+``"ok"``
+    the start ended at a stabilizing point meeting the bound;
+``"bound not met"``
+    stabilizing, but over the bound;
+``"unstable"``
+    no stabilizing point;
+``"no start point"``
+    no stabilizing starting point was found (a hop or random start);
+``"error"``
+    the start raised (``StartRecord.error`` says what); the other starts and the
+    best verified controller so far are kept.
 """
 
 from __future__ import annotations
