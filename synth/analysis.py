@@ -160,6 +160,13 @@ class DelayInterval(Display):
 
     ``lower = 0`` means the interval includes zero delay; ``upper`` equal to the
     analysed horizon means stability continues at least up to it.
+
+    Attributes
+    ----------
+    lower : float
+        First delay of the interval (s).
+    upper : float
+        Its end (s): the first destabilizing crossing delay, or the horizon.
     """
 
     _headline = (("lower", "s"), ("upper", "s"))

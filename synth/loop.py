@@ -66,6 +66,20 @@ class Loop:
     """An open loop ``L = num/den`` with ``|L(inf)| < 1`` (retarded or stable neutral).
 
     Use :func:`as_loop` to build one from any system type.
+
+    Attributes
+    ----------
+    rational : Rational
+        The validated loop as given (coefficients, or the state-space/zpk form it came in).
+    A, B, C : numpy.ndarray
+        Its diagonally balanced realization (``B`` and ``C`` as vectors), never minimized:
+        a common factor of numerator and denominator stays a closed-loop root.
+    d : float
+        The feedthrough ``L(inf)``.
+    poles, zeros : numpy.ndarray
+        Poles and zeros of ``L`` (rad/s).
+    gain : float
+        The factored form's gain: ``L(s) = gain prod(s - z) / prod(s - p)``.
     """
 
     rational: Rational

@@ -248,12 +248,26 @@ class Rational:
 
     @classmethod
     def from_zpk(cls, zeros: np.ndarray, poles: np.ndarray, gain: float) -> Rational:
-        """Validated factored system (see :func:`zpk`, which returns its python-control form)."""
+        """Validated factored system (see :func:`zpk`, which returns its python-control form).
+
+        Parameters
+        ----------
+        zeros, poles : numpy.ndarray
+            Zeros and poles (rad/s; complex ones in conjugate pairs).
+        gain : float
+            ``k`` in ``k prod(s - z) / prod(s - p)``.
+        """
         return _zpk_rational(zeros, poles, gain)
 
     @classmethod
     def series(cls, *systems: SystemLike) -> Rational:
-        """The product ``G1 G2 ...`` in the numerically best form of its factors (see :func:`series`)."""
+        """The product ``G1 G2 ...`` in the numerically best form of its factors (see :func:`series`).
+
+        Parameters
+        ----------
+        *systems : SystemLike
+            The factors (improper ones allowed).
+        """
         return _series_rational(systems)
 
     def scaled(self, k: float) -> Rational:

@@ -100,6 +100,12 @@ class Problem:
         The controller's ``(num, den)``, scale already applied.
     analysis, design, reference : dict
         The optional tables, as read.
+    lr : float or None
+        The acrobot's sensor position along link 2 (m), for ``family = "acrobot"``.
+    params : AcrobotParams or None
+        The acrobot's physical parameters, for ``family = "acrobot"``.
+    plant_set : synth.plantset.PlantSet or None
+        The plant set of ``[[plants]]`` or ``[plant.uncertain]`` (the first member is the nominal plant).
     """
 
     name: str
