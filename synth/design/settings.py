@@ -189,11 +189,11 @@ class DesignSettings:
     max_rounds: int = 150
     eps: float = 1e-3
     track_peaks: bool = True
+    track_extrema: bool = True
     peak_level: float = 0.5
     guard_tau: float = 2.0
     cross_box: float = 0.15
     stop_gain: float = 1e-6
-    track_extrema: bool = True
     bound_safety: float = 1e-5
     penalty: float = 7.8
     homotopy_ratio: float = 1.6
