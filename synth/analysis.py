@@ -816,6 +816,10 @@ def _realization(sys) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
             np.asarray(C, float).reshape(n), float(d))
 
 
+GRID_PEAK_WINDOW = 0.05
+"""Grid maxima within this fraction of the Hamiltonian peak are refined too."""
+
+
 def hinf_norm_stable(A: np.ndarray, B: np.ndarray, C: np.ndarray, d: float, magnitude, w0: float,
                      grid: np.ndarray | None = None) -> tuple[float, float]:
     """``(||G||_inf, peak frequency)`` of a stable SISO ``G = C (sI - A)^{-1} B + d``.
@@ -850,8 +854,11 @@ def hinf_norm_stable(A: np.ndarray, B: np.ndarray, C: np.ndarray, d: float, magn
     if grid is not None and len(grid) > 2:
         vals = magnitude(np.asarray(grid, dtype=float))
         inner = np.flatnonzero((vals[1:-1] >= vals[:-2]) & (vals[1:-1] >= vals[2:])) + 1
+        # a grid maximum several percent below the Hamiltonian's value can still hide the true
+        # peak when the Hamiltonian's eigenvalues are ill-conditioned (clustered poles): the grid
+        # spacing alone puts a smooth peak's sample up to a few percent low
         for i in sorted(inner, key=lambda i: -vals[i])[:8]:
-            if vals[i] <= peak * (1 - 1e-3):
+            if vals[i] <= peak * (1 - GRID_PEAK_WINDOW):
                 break
             x, fx = golden_section_max(lambda x: float(magnitude(np.array([x]))[0]),
                                        float(grid[i - 1]), float(grid[i + 1]), 1e-15 * grid[i + 1])

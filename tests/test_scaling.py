@@ -208,3 +208,26 @@ def test_high_order_loop_stays_high_order():
     if r.stable_at_zero:
         assert rel(r.margin, h0) <= 1e-9
     assert rel(r.crossings[0].delay, h0) <= 1e-9
+
+
+def test_clustered_poles_peak_found_at_every_scale():
+    """A loop found by the property test above: 26 poles with repeated clusters, where the
+    Hamiltonian iteration stopped 3.6e-5 below the true ``||S||`` (3.2188172 at 3.7528 rad/s,
+    confirmed on a 400001-point grid); the grid refinement must recover it at both scales."""
+    z = np.array([-654.51504708, -654.51504708, 3680.60858932, -368.06085893])
+    p = np.array([-2.29161635, -1 / 3, -155.209977, -65.4515047, -276.006707, -3680.60859,
+                  -168.167863 + 120.658877j, -168.167863 - 120.658877j, -206.975831, -368.060859,
+                  -29.0977658 + 112.69516233j, -29.0977658 - 112.69516233j, -3680.60859, -3680.60859,
+                  -19.8748871 + 46.83731257j, -19.8748871 - 46.83731257j, -1163.91063, -1163.91063,
+                  -395.52108, -395.52108, -80.0188559 + 84.52137175j, -80.0188559 - 84.52137175j,
+                  -65.4515047, -490.817044, -490.817044, -654.515047])
+    k = -1.1065778587313023e+49
+    alpha = 10 ** 0.5
+    L = zpk(z, p, k)
+    La = zpk(alpha * z, alpha * p, k * alpha ** (len(p) - len(z)))
+    w = np.linspace(3.70, 3.80, 20001)
+    grid_peak = float(np.max(np.abs(1.0 / (1.0 + as_loop(L).freqresp(w)))))
+    for sys in (L, La):
+        ps = peak_sensitivity(sys)
+        assert ps.peak >= grid_peak * (1 - 1e-12)
+        assert rel(ps.peak, grid_peak) <= 1e-9
