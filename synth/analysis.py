@@ -238,7 +238,9 @@ class PeakSensitivity:
     method: str
 
     def to_dict(self) -> dict:
-        return {"peak": self.peak, "frequency": self.frequency, "delay": self.delay,
+        # the JSON schema's names (docs/json.md): the norm is null when infinite (unstable)
+        return {"peak_sensitivity": self.peak if self.stable else None,
+                "peak_frequency": self.frequency if self.stable else None, "delay": self.delay,
                 "stable": self.stable, "method": self.method}
 
 

@@ -20,6 +20,7 @@ from typing import Callable, Sequence
 import control
 import numpy as np
 
+from .core.serialize import controller_dict, norm
 from .core.status import DesignStatus
 from .errors import InfeasibleError, InvalidSystemError, NotStronglyStabilizableError, SynthError
 from .design import DesignSettings, design
@@ -59,12 +60,16 @@ class ParetoPoint:
     def verified(self) -> bool:
         return self.status == "verified"
 
-    def to_dict(self) -> dict:
+    def to_dict(self, ko: float | None = None) -> dict:
+        """The point as the JSON schema writes it (``ko``: the plant gain quoted beside the controller)."""
         return {
             "bound": self.bound,
-            "controller": coefficient_lists(self.controller) if self.controller is not None else None,
+            # the JSON schema (docs/json.md): controller {num, den, ko}, ||S|| null when infinite
+            "controller": (controller_dict(coefficient_lists(self.controller), ko)
+                           if self.controller is not None else None),
             "delay_margin": self.delay_margin,
-            "peak_sensitivity": self.peak_sensitivity,
+            "peak_sensitivity": norm(self.peak_sensitivity),
+            "stable": bool(self.controller is not None and math.isfinite(self.peak_sensitivity)),
             "status": self.status,
             "reason": self.reason,
             "wall_time": self.wall_time,
@@ -104,8 +109,8 @@ class ParetoResult:
             "ko": self.ko,
             "sensitivity_floor": self.sensitivity_floor,
             "wall_time": self.wall_time,
-            "points": [p.to_dict() for p in self.points],
-            "front": [p.to_dict() for p in self.front],
+            "points": [p.to_dict(self.ko) for p in self.points],
+            "front": [p.to_dict(self.ko) for p in self.front],
         }
 
 

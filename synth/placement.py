@@ -25,6 +25,7 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from .core.display import Display, data_frame
+from .core.serialize import finite_or_none
 from . import hinf
 from .errors import InvalidSystemError, NotStronglyStabilizableError, SynthError
 from .plants import AcrobotParams, acrobot_poles, acrobot_zero, sensor_positions_for_zero
@@ -140,7 +141,8 @@ class HmaxCurve(Display):
         return data_frame({"z": self.z, "h_max": self.h_max, "status": list(self.status)}, index="z")
 
     def to_dict(self) -> dict:
-        return {"z": self.z.tolist(), "h_max": self.h_max.tolist(), "status": list(self.status),
+        # the JSON schema (docs/json.md): null where a point has no finite value (``status`` says why)
+        return {"z": finite_or_none(self.z), "h_max": finite_or_none(self.h_max), "status": list(self.status),
                 "level": self.level, "p1": self.p1, "p2": self.p2,
                 "best": self.best.to_dict() if self.best else None}
 
@@ -304,9 +306,12 @@ class SensorCurve(Display):
                           index="lr")
 
     def to_dict(self) -> dict:
-        return {"lr": self.lr.tolist(), "z": self.z.tolist(), "h_max": self.h_max.tolist(),
-                "status": list(self.status), "best_lr": self.best_lr, "best_z": self.best_z,
-                "best_h_max": self.best_h_max, "best_is_supremum": self.best_is_supremum,
+        # the JSON schema (docs/json.md): the best point under ``best`` as in HmaxCurve; null where a
+        # point has no finite value (``status`` says why)
+        return {"lr": self.lr.tolist(), "z": finite_or_none(self.z), "h_max": finite_or_none(self.h_max),
+                "status": list(self.status),
+                "best": {"lr": self.best_lr, "z": self.best_z, "h_max": self.best_h_max,
+                         "level": self.level, "is_supremum": self.best_is_supremum},
                 "level": self.level, "p1": self.p1, "p2": self.p2}
 
 

@@ -57,6 +57,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from .analysis import delay_margin
+from .core.serialize import controller_dict
 from .core.status import SimulationStatus
 from .errors import InvalidSystemError
 from .lti import SystemLike, as_rational, coeffs_to_lists, series
@@ -211,7 +212,7 @@ class SimulationResult:
             "duration": self.duration, "x0": list(self.x0), "torque_limit": self.torque_limit,
             "noise": self.noise, "seed": self.seed, "fall_time": self.fall_time,
             "final_amplitude": self.final_amplitude, "peak_torque": self.peak_torque,
-            "controller": self.controller,
+            "controller": controller_dict(self.controller, self.controller.get("ko")),
         }
         if series:
             out["series"] = {k: getattr(self, k) for k in
@@ -457,7 +458,8 @@ class DelaySweepResult:
     def to_dict(self) -> dict:
         return {"delays": self.delays, "largest_angle": self.largest_angle, "unsettled": self.unsettled,
                 "angle_tolerance": self.angle_tolerance, "max_angle": self.max_angle,
-                "delay_margin": self.delay_margin, "lr": self.lr, "controller": self.controller}
+                "delay_margin": self.delay_margin, "lr": self.lr,
+                "controller": controller_dict(self.controller, self.controller.get("ko"))}
 
 
 def sweep_delay(

@@ -8,10 +8,11 @@ import json
 import math
 from typing import Any, TextIO
 
+from ..core.serialize import controller_dict
 from ..core.serialize import dumps as _dumps
 from ..errors import SynthError
 
-__all__ = ["flatten", "to_csv", "to_json", "to_pandas"]
+__all__ = ["flatten", "json_row", "to_csv", "to_json", "to_pandas"]
 
 #: How the store writes non-finite numbers inside its JSON columns (strict JSON).
 _NON_FINITE = {"inf": math.inf, "-inf": -math.inf, "nan": math.nan}
@@ -89,7 +90,7 @@ def to_csv(rows: list[dict], stream: TextIO | None = None) -> str:
 
 
 def to_json(rows: list[dict], store: str = "") -> str:
-    """``{"store": ..., "count": n, "runs": [...]}`` as strict JSON (``inf`` as ``"inf"``).
+    """``{"store": ..., "count": n, "runs": [...]}`` as strict JSON (each run through :func:`json_row`).
 
     Parameters
     ----------
@@ -98,8 +99,31 @@ def to_json(rows: list[dict], store: str = "") -> str:
     store : str
         Path of the store, recorded under ``"store"``.
     """
-    text = dumps({"store": store, "count": len(rows), "runs": rows})
+    text = dumps({"store": store, "count": len(rows), "runs": [json_row(r) for r in rows]})
     return json.dumps(json.loads(text), indent=2) + "\n"
+
+
+def json_row(row: dict) -> dict:
+    """One stored run in the JSON schema's shape (docs/json.md).
+
+    The store's flat ``controller_num``, ``controller_den`` and ``controller_ko``
+    columns become one ``controller`` object ``{"num", "den", "ko"}`` (``None``
+    for a run without a controller); every other column is kept as it is.
+
+    Parameters
+    ----------
+    row : dict
+        One stored run as returned by :meth:`synth.batch.store.ResultStore.rows`.
+
+    Returns
+    -------
+    dict
+    """
+    out = {k: v for k, v in row.items() if k not in ("controller_num", "controller_den", "controller_ko")}
+    num, den = row.get("controller_num"), row.get("controller_den")
+    out["controller"] = (None if num is None or den is None else
+                         controller_dict({"num": num, "den": den}, row.get("controller_ko")))
+    return out
 
 
 def _number(v: Any) -> Any:

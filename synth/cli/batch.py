@@ -8,7 +8,15 @@ import sys
 from pathlib import Path
 
 from ..errors import SynthError
-from ._common import print_json
+from ._common import (
+    EXIT_OK,
+    EXIT_PARTIAL,
+    EXIT_STATUS_HELP,
+    check_outputs,
+    emit,
+    output_options,
+    print_json,
+)
 
 __all__ = ["register", "run_batch_cmd", "run_results"]
 
@@ -31,9 +39,11 @@ def register(subparsers) -> None:
         "batch",
         help="run a suite (problems x orders x bounds x seeds) into a resumable SQLite store",
         description="Run every run of a suite file that is not yet in the store. Each result is "
-        "committed on its own, so an interrupted batch resumes where it stopped. Exit status: 0 every run "
-        "stored, 1 stopped early (a worker or the Dask scheduler lost, the store full): run the same command "
-        "again to resume, 2 bad input.",
+        "committed on its own, so an interrupted batch resumes where it stopped. Exit status 1 when the batch "
+        "stopped early (a worker or the Dask scheduler lost, the store full: run the same command again to "
+        "resume) or some runs ended with status 'error' (see synth results --status error).",
+        epilog=EXIT_STATUS_HELP,
+        parents=[output_options(out_help="write the summary (text or JSON) to PATH instead of stdout")],
     )
     p.add_argument("suite", metavar="SUITE.toml", help="suite file (see benchmarks/suites/)")
     p.add_argument("--store", default="runs.sqlite", help="SQLite result store (default: runs.sqlite)")
@@ -47,20 +57,19 @@ def register(subparsers) -> None:
                    "about 0.2 s of work; 1 sends every run alone)")
     p.add_argument("--retry-errors", action="store_true", help="rerun runs stored with status 'error'")
     p.add_argument("--dry-run", action="store_true", help="only count the runs (total, stored, to run)")
-    p.add_argument("--quiet", action="store_true", help="no progress line")
-    p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.set_defaults(func=run_batch_cmd)
 
     r = subparsers.add_parser(
         "results",
         help="show or export the runs of a result store (table, CSV or JSON)",
         description="Print the stored runs as a table, or export them as CSV or JSON.",
+        epilog=EXIT_STATUS_HELP,
+        parents=[output_options(json=False, out_help="write the table, CSV or JSON to PATH instead of stdout")],
     )
     r.add_argument("--store", default="runs.sqlite", help="SQLite result store (default: runs.sqlite)")
     fmt = r.add_mutually_exclusive_group()
     fmt.add_argument("--csv", action="store_true", help="CSV, one flat row per run")
     fmt.add_argument("--json", action="store_true", help="one JSON object {store, count, runs}")
-    r.add_argument("--out", metavar="FILE", default=None, help="write to FILE instead of stdout")
     r.add_argument("--suite", default=None, help="only runs of this suite")
     r.add_argument("--status", choices=("ok", "error"), default=None, help="only runs with this status")
     r.set_defaults(func=run_results)
@@ -70,6 +79,7 @@ def run_batch_cmd(args) -> int:
     from ..batch import expand, load_suite, run_batch
     from ..batch.store import ResultStore
 
+    check_outputs(args)
     workers = _positive_int("--workers")(args.workers) if args.workers is not None else None
     dask_local = _positive_int("--dask-local")(args.dask_local) if args.dask_local is not None else None
     chunk_size = _positive_int("--chunk-size")(args.chunk_size) if args.chunk_size is not None else None
@@ -85,11 +95,11 @@ def run_batch_cmd(args) -> int:
         summary = {"suite": suite.name, "task": suite.task, "total": len(specs), "stored": len(done),
                    "to_run": len(specs) - len(done), "store": args.store}
         if args.json:
-            print_json(summary)
+            print_json(summary, args)
         else:
-            print(f"{suite.name}: task {suite.task}, {len(specs)} runs, {len(done)} stored, "
-                  f"{len(specs) - len(done)} to run")
-        return 0
+            emit(f"{suite.name}: task {suite.task}, {len(specs)} runs, {len(done)} stored, "
+                 f"{len(specs) - len(done)} to run", args)
+        return EXIT_OK
     try:
         summary = run_batch(suite, args.store, workers=workers, scheduler=args.scheduler, dask_local=dask_local,
                             chunk_size=chunk_size, retry_errors=args.retry_errors, progress=not args.quiet)
@@ -98,17 +108,22 @@ def run_batch_cmd(args) -> int:
                          "run the same command again to resume\n")
         raise
     if args.json:
-        print_json(summary)
+        print_json(summary, args)
     else:
-        print(f"{summary.suite}: {summary.total} runs ({summary.skipped} already stored, {summary.ran} run now: "
-              f"{summary.ok} ok, {summary.errors} error) in {summary.wall_time:.1f} s on {summary.executor}; "
-              f"store {summary.store}")
+        emit(f"{summary.suite}: {summary.total} runs ({summary.skipped} already stored, {summary.ran} run now: "
+             f"{summary.ok} ok, {summary.errors} error) in {summary.wall_time:.1f} s on {summary.executor}; "
+             f"store {summary.store}", args)
     if summary.left:
         why = summary.failure or "some runs were not stored"
         sys.stderr.write(f"synth batch: stopped: {' '.join(why.split())}; {summary.left} of {summary.total} runs "
                          f"left (not stored): run `{_resume_command(args)}` again to resume them\n")
-        return 1
-    return 0
+        return EXIT_PARTIAL
+    if summary.errors:  # finished, but some runs are error rows: partial
+        if not args.quiet:
+            sys.stderr.write(f"synth batch: {summary.errors} run(s) ended with status 'error': "
+                             f"synth results --store {shlex.quote(str(args.store))} --status error\n")
+        return EXIT_PARTIAL
+    return EXIT_OK
 
 
 def _resume_command(args) -> str:
@@ -152,7 +167,7 @@ def _as_float(v):
 
 
 def _table(rows: list[dict]) -> str:
-    head = ("hash", "suite", "task", "problem", "params", "status", "figures", "wall_s", "error")
+    head = ("hash", "suite", "task", "problem", "params", "status", "figures", "wall_time", "error")
     lines = []
     for r in rows:
         params = ", ".join(f"{k}={_fmt(v)}" for k, v in sorted((r["params"] or {}).items()) if v not in (None, ""))
@@ -170,6 +185,7 @@ def run_results(args) -> int:
     from ..batch import to_csv, to_json
     from ..batch.store import ResultStore
 
+    check_outputs(args)
     with ResultStore(args.store, readonly=True) as db:
         rows = db.rows(suite=args.suite, status=args.status)
     if args.csv:
@@ -184,7 +200,8 @@ def run_results(args) -> int:
                 fh.write(text)
         except OSError as exc:
             raise SynthError(f"cannot write {args.out}: {exc.strerror}") from None
-        sys.stderr.write(f"synth results: {len(rows)} runs written to {args.out}\n")
+        if not args.quiet:
+            sys.stderr.write(f"synth results: {len(rows)} runs written to {args.out}\n")
     else:
         sys.stdout.write(text)
-    return 0
+    return EXIT_OK

@@ -6,6 +6,7 @@ import argparse
 import sys
 
 from ..design.settings import STRUCTURES, DesignSettings
+from ._common import EXIT_OK, EXIT_PARTIAL, EXIT_STATUS_HELP, check_outputs, emit, output_options, print_json
 
 _DEFAULTS = DesignSettings()
 
@@ -20,8 +21,10 @@ def register(sub) -> None:
         help="maximize the delay margin of a low-order stable controller (CasADi/IPOPT)",
         description="Design a stable controller maximizing the exact delay margin, optionally "
         "under ||S||_inf <= M. Settings come from the problem's [design] table (any field of "
-        "synth.design.DesignSettings); options override them. Exit status 2 on bad input, when M is "
-        "below the Nevanlinna-Pick bound or when no stable controller can stabilize the plant.",
+        "synth.design.DesignSettings); options override them. A design that ends without a verified "
+        "controller exits 1; M below the Nevanlinna-Pick floor exits 3 (infeasible).",
+        epilog=EXIT_STATUS_HELP,
+        parents=[output_options()],
     )
     p.add_argument("problem", help="problem file (TOML) with a [plant] (and optionally [design])")
     p.add_argument("--order", type=int, help=f"controller order (default {_DEFAULTS.order})")
@@ -40,7 +43,6 @@ def register(sub) -> None:
                    help="processes running the starts (same result as 1; default 1)")
     p.add_argument("--no-stop", dest="stop_on_convergence", action="store_false", default=None,
                    help="run every start within the budget instead of stopping when the starts agree")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
 
@@ -55,13 +57,15 @@ def run(args: argparse.Namespace) -> int:
     from ..design import MultiStartSolver
     from ..design.scaling import coefficient_lists
     from ..problems import load
-    from ._common import print_json
 
+    check_outputs(args)
     prob = load(args.problem)
     st = settings_from(args, dict(prob.design or {}), str(args.problem))
     extra = [("problem controller", prob.controller)] if prob.controller is not None else []
 
     def progress(msg: str) -> None:
+        if args.quiet:
+            return
         sys.stderr.write(f"synth design: {msg}\n")
         sys.stderr.flush()
 
@@ -74,20 +78,22 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         out = res.to_dict()
         out["problem"] = prob.name
-        print_json(out)
+        print_json(out, args)
     else:
-        print(f"problem          {prob.name}")
-        print(f"status           {res.status}{' (' + res.reason + ')' if res.reason else ''}")
-        print(f"delay margin     {res.delay_margin:.6g} s")
-        print(f"||S||_inf        {res.peak_sensitivity:.6g}  (bound {M if M is not None else 'none'}, "
-              f"Nevanlinna-Pick floor {res.sensitivity_floor:.6g})")
+        lines = [f"problem          {prob.name}",
+                 f"status           {res.status}{' (' + res.reason + ')' if res.reason else ''}",
+                 f"delay margin     {res.delay_margin:.6g} s",
+                 f"||S||_inf        {res.peak_sensitivity:.6g}  (bound {M if M is not None else 'none'}, "
+                 f"Nevanlinna-Pick floor {res.sensitivity_floor:.6g})"]
         if res.controller is not None:
             c = coefficient_lists(res.controller)
-            print(f"controller num   {c['num']}")
-            print(f"controller den   {c['den']}")
-        print(f"ko               {res.ko}")
+            lines.append(f"controller num   {c['num']}")
+            lines.append(f"controller den   {c['den']}")
+        lines.append(f"ko               {res.ko}")
         errors = sum(1 for s in res.starts if s.status == "error")
-        print(f"best seed        {res.best_seed}; {res.stats['nlp_solves']} NLP solves, "
-              f"{res.stats['ipopt_iterations']} IPOPT iterations, {res.wall_time:.1f} s ({res.stop_reason})"
-              + (f"; {errors} start(s) failed (see --json)" if errors else ""))
-    return 0 if res.status == "verified" else 1
+        lines.append(f"best seed        {res.best_seed}; {res.stats['nlp_solves']} NLP solves, "
+                     f"{res.stats['ipopt_iterations']} IPOPT iterations, {res.wall_time:.1f} s ({res.stop_reason})"
+                     + (f"; {errors} start(s) failed (see --json)" if errors else ""))
+        emit("\n".join(lines), args)
+    # exit 1: finished without a verified controller (the JSON / text says why)
+    return EXIT_OK if res.status == "verified" else EXIT_PARTIAL

@@ -6,7 +6,18 @@ import argparse
 import math
 
 from ..errors import SynthError
-from ._common import parse_float_list, print_json
+from ._common import (
+    EXIT_OK,
+    EXIT_STATUS_HELP,
+    check_outputs,
+    emit,
+    finite_float,
+    output_options,
+    parse_float_list,
+    print_json,
+)
+
+POSITIVE = finite_float(0.0, lo_open=True)
 
 
 def register(sub) -> None:
@@ -17,18 +28,19 @@ def register(sub) -> None:
         "Glover's floor of ||KS||_inf, and a certified upper bound on the delay margin any finite-dimensional "
         "LTI controller (stable or not) can reach, optionally under ||S|| <= M and ||KS|| <= K. The plant comes "
         "from a problem file, the paper's family (--z/--p1/--p2/--ko) or coefficients (--plant-num/--plant-den).",
+        epilog=EXIT_STATUS_HELP,
+        parents=[output_options()],
     )
     p.add_argument("problem", nargs="?", help="problem file (TOML) with a [plant] table")
-    p.add_argument("--z", type=float, help="the paper's plant with right-half-plane zero z")
-    p.add_argument("--p1", type=float, default=2.24, help="first unstable pole of the paper's plant (default 2.24)")
-    p.add_argument("--p2", type=float, default=6.101, help="second unstable pole of the paper's plant (default 6.101)")
-    p.add_argument("--ko", type=float, default=1.0, help="gain of the paper's plant (default 1)")
+    p.add_argument("--z", type=POSITIVE, help="the paper's plant with right-half-plane zero z")
+    p.add_argument("--p1", type=POSITIVE, default=2.24, help="first unstable pole of the paper's plant (default 2.24)")
+    p.add_argument("--p2", type=POSITIVE, default=6.101, help="second unstable pole of the paper's plant (default 6.101)")
+    p.add_argument("--ko", type=finite_float(), default=1.0, help="gain of the paper's plant (default 1)")
     p.add_argument("--plant-num", help="plant numerator coefficients, highest power first: '1,-5'")
     p.add_argument("--plant-den", help="plant denominator coefficients")
-    p.add_argument("--max-sensitivity", type=float, metavar="M", help="also the ceiling under ||S||_inf <= M")
-    p.add_argument("--max-control-sensitivity", type=float, metavar="K",
+    p.add_argument("--max-sensitivity", type=finite_float(1.0), metavar="M", help="also the ceiling under ||S||_inf <= M")
+    p.add_argument("--max-control-sensitivity", type=POSITIVE, metavar="K",
                    help="also the ceiling under ||KS||_inf <= K")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
 
@@ -75,13 +87,14 @@ def _ceiling_line(c, label: str) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    check_outputs(args)
     from ..limits import limits
 
     name, plant = _plant(args)
     res = limits(plant, max_sensitivity=args.max_sensitivity, max_control_sensitivity=args.max_control_sensitivity)
     if args.json:
-        print_json({"name": name, **res.to_dict()})
-        return 0
+        print_json({"problem": name, **res.to_dict()}, args)
+        return EXIT_OK
     d = res.data
     lines = [f"{name}: unstable poles {_pts(d.poles)}; right-half-plane zeros {_pts(d.zeros)}"]
     if d.axis_poles or d.axis_zeros:
@@ -98,5 +111,5 @@ def run(args: argparse.Namespace) -> int:
         if b.max_control_sensitivity is not None:
             parts.append(f"||KS|| <= {b.max_control_sensitivity:g}")
         lines.append(_ceiling_line(b, "under " + " and ".join(parts)))
-    print("\n".join(lines))
-    return 0
+    emit("\n".join(lines), args)
+    return EXIT_OK

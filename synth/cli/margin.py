@@ -8,6 +8,8 @@ import sys
 
 from ..errors import SynthError
 from ._common import (
+    EXIT_OK,
+    EXIT_STATUS_HELP,
     check_outputs,
     emit,
     finite_float,
@@ -29,6 +31,7 @@ def register(sub) -> None:
         description="Analyse the loop P C with a feedback delay: exact delay margin, every delay "
         "interval of stability up to a horizon, and the peak sensitivity. The plant and controller "
         "come from a problem file, or from coefficients on the command line.",
+        epilog=EXIT_STATUS_HELP,
         parents=[output_options(plot=True, plot_help="write the Nyquist plot of the loop (at --delay) to PATH "
                                 "(PNG, PDF, SVG, ...)")],
     )
@@ -80,6 +83,7 @@ def run(args: argparse.Namespace) -> int:
     if args.scale == 0:
         raise SynthError("--scale must be nonzero (the controller would vanish)")
     from ..analysis import delay_margin, peak_sensitivity, stability_intervals
+    from ..core.serialize import controller_dict
     from ..lti import coeffs_to_lists, series
     from ..problems import load
 
@@ -119,27 +123,30 @@ def run(args: argparse.Namespace) -> int:
 
         set_margins = set_delay_margins(prob.plant_set, controller)
     if args.json:
+        zero = ps.to_dict()
         out = {
-            "name": name,
+            "problem": name,
             "ko": ko,
             "scale": args.scale,
-            "controller": coeffs_to_lists(controller),
+            "controller": controller_dict(coeffs_to_lists(controller), ko),
             "delay_margin": dm.margin,
             "stable_at_zero": dm.stable_at_zero,
             "unstable_poles_at_zero": dm.unstable_poles_at_zero,
             "critical_frequency": dm.critical_frequency,
             "crossings": [c.to_dict() for c in dm.crossings],
             "stability_intervals": iv.to_dict(),
-            "peak_sensitivity": ps.to_dict(),
+            "peak_sensitivity": zero["peak_sensitivity"],
+            "peak_frequency": zero["peak_frequency"],
+            "stable": zero["stable"],
         }
         if ps_h is not None:
-            out["peak_sensitivity_with_delay"] = ps_h.to_dict()
+            out["with_delay"] = ps_h.to_dict()
         if args.plot:
             out["plot"] = args.plot
         if set_margins is not None:
             out["plant_set"] = set_margins.to_dict()
         print_json(out, args)
-        return 0
+        return EXIT_OK
     lines = [f"{name}" + (f" (controller scaled by {args.scale:g})" if args.scale != 1.0 else "")]
     if dm.stable_at_zero:
         lines.append("  closed loop without delay: stable")
@@ -175,4 +182,4 @@ def run(args: argparse.Namespace) -> int:
                      f"({set_margins.worst_label}), nominal {set_margins.nominal:.4f} s")
         lines += [f"    {lab}: {m:.4f} s" for lab, m in zip(set_margins.labels, set_margins.margins)]
     emit("\n".join(lines), args)
-    return 0
+    return EXIT_OK

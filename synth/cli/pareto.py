@@ -6,6 +6,7 @@ import argparse
 import sys
 
 from ..design.settings import DesignSettings
+from ._common import EXIT_OK, EXIT_PARTIAL, EXIT_STATUS_HELP, check_outputs, emit, output_options, print_json
 
 _DEFAULTS = DesignSettings()
 SETTING_FLAGS = ("order", "structure", "starts", "seed", "strictly_proper", "time_limit", "start_time_limit",
@@ -18,7 +19,10 @@ def register(sub) -> None:
         help="Pareto front of peak sensitivity against delay margin (epsilon-constraint sweep)",
         description="For each sensitivity bound M, maximize the delay margin of a stable controller "
         "with ||S||_inf <= M; warm-started along the sweep, every point verified exactly. Settings "
-        "come from the problem's [design] table (max_sensitivity is set per point); options override them.",
+        "come from the problem's [design] table (max_sensitivity is set per point); options override them. "
+        "A sweep with a point that is not verified exits 1.",
+        epilog=EXIT_STATUS_HELP,
+        parents=[output_options(plot=True, plot_help="write the front to PATH (PNG, PDF, SVG, ...)")],
     )
     p.add_argument("problem", help="problem file (TOML)")
     p.add_argument("--bounds", default="6:40:12",
@@ -32,21 +36,16 @@ def register(sub) -> None:
     p.add_argument("--start-time-limit", type=float,
                    help=f"seconds per start (default {_DEFAULTS.start_time_limit:g})")
     p.add_argument("--max-rounds", type=int, help=f"trust-region rounds per start (default {_DEFAULTS.max_rounds})")
-    p.add_argument("--plot", metavar="PATH", help="write the front to PATH (PNG, PDF, SVG, ...)")
     p.add_argument("--workers", type=int,
                    help="processes running the starts (same result as 1; default 1)")
     p.add_argument("--no-stop", dest="stop_on_convergence", action="store_false", default=None,
                    help="run every start within the budget instead of stopping when the starts agree")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from ..pareto import parse_bounds, pareto_plot, pareto_sweep
     from ..problems import load
-    from ._common import print_json
-
-    from ._common import check_outputs
 
     check_outputs(args)  # before the sweep: a bad --plot path must not waste it
     prob = load(args.problem)
@@ -56,6 +55,8 @@ def run(args: argparse.Namespace) -> int:
     st = st.replace(**{k: getattr(args, k) for k in SETTING_FLAGS if getattr(args, k, None) is not None})
 
     def say(msg: str) -> None:
+        if args.quiet:
+            return
         sys.stderr.write(f"[pareto] {msg}\n")
         sys.stderr.flush()
 
@@ -67,19 +68,22 @@ def run(args: argparse.Namespace) -> int:
         reference = _paper_reference(prob)
         pareto_plot(res, reference=reference).savefig(args.plot, dpi=120)
         say(f"wrote {args.plot}")
+    # exit 1: the sweep finished with points that are not verified (the JSON / table says which)
+    code = EXIT_OK if all(p.verified for p in res.points) else EXIT_PARTIAL
     if args.json:
         out = res.to_dict()
         out["problem"] = prob.name
-        print_json(out)
-        return 0
-    print(f"{prob.name}: order {res.order} ({res.structure}), Nevanlinna-Pick floor {res.sensitivity_floor:.5g}")
-    print(f"{'bound M':>9} {'||S||_inf':>10} {'delay margin (s)':>17}  status")
+        print_json(out, args)
+        return code
+    lines = [f"{prob.name}: order {res.order} ({res.structure}), Nevanlinna-Pick floor {res.sensitivity_floor:.5g}",
+             f"{'bound M':>9} {'||S||_inf':>10} {'delay margin (s)':>17}  status"]
     front = set(id(p) for p in res.front)
     for p in res.points:
         mark = " *" if id(p) in front else ""
-        print(f"{p.bound:9.4g} {p.peak_sensitivity:10.5g} {p.delay_margin:17.5f}  {p.status}{mark}")
-    print("(* on the Pareto front)")
-    return 0
+        lines.append(f"{p.bound:9.4g} {p.peak_sensitivity:10.5g} {p.delay_margin:17.5f}  {p.status}{mark}")
+    lines.append("(* on the Pareto front)")
+    emit("\n".join(lines), args)
+    return code
 
 
 def _paper_reference(prob):

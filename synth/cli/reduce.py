@@ -7,12 +7,12 @@ import math
 
 from ..errors import SynthError
 from ..plants import DEFAULT_P1, DEFAULT_P2
-from ..lti import coeffs_to_lists
 from ..progress import silent, stderr_progress
 from ..reduce import DEFAULT_BAND, DEFAULT_METHOD, METHODS, reduce_optimal
 from ._common import (
     EXIT_OK,
     EXIT_PARTIAL,
+    EXIT_STATUS_HELP,
     check_outputs,
     emit,
     finite_float,
@@ -34,6 +34,7 @@ def register(sub) -> None:
         description="Build the exact optimal Q of the one-block delay problem at h = h_max - dh, the "
         "controller of eq. (2) with a roll-off, and rational approximations of every requested order; "
         "analyse each exactly (controller stability, delay margin, stability intervals, ||S||_inf).",
+        epilog=EXIT_STATUS_HELP,
         parents=[output_options(plot=True, plot_help="Bode plot of the highest- and 3rd-order controllers "
                                 "(PNG, PDF, SVG, ...)")],
     )
@@ -48,8 +49,11 @@ def register(sub) -> None:
     p.add_argument("--level", type=POSITIVE, default=1.0, help="level of h_max (default 1)")
     p.add_argument("--tau", type=POSITIVE, default=1e-3, help="roll-off 1/(tau s+1)^2 of the target (default 1e-3)")
     p.add_argument("--band", default=f"{DEFAULT_BAND[0]:g}:{DEFAULT_BAND[1]:g}", help="fit band W_LO:W_HI (rad/s)")
-    p.add_argument("--s-max", type=finite_float(1.0), default=100.0,
-                   help="||S|| bound of the gain tuning, >= 1 (default 100)")
+    p.add_argument("--max-sensitivity", type=finite_float(1.0), default=100.0, metavar="M",
+                   help="bound M on ||S||_inf of the gain tuning, >= 1 (default 100)")
+    # the former name of --max-sensitivity, kept working but no longer listed
+    p.add_argument("--s-max", dest="max_sensitivity", type=finite_float(1.0), default=argparse.SUPPRESS,
+                   help=argparse.SUPPRESS)
     p.add_argument("--no-tune", action="store_true", help="skip the gain tuning")
     p.set_defaults(func=run)
 
@@ -122,7 +126,7 @@ def run(args: argparse.Namespace) -> int:
     say = silent if (args.json or args.quiet) else stderr_progress("reduce")
     res = reduce_optimal(args.z, orders, args.method, p1=args.p1, p2=args.p2, ko=args.ko, h=args.h,
                          dh=args.dh, level=args.level, tau=args.tau, band=band, tune=not args.no_tune,
-                         s_max=args.s_max, progress=say)
+                         s_max=args.max_sensitivity, progress=say)
     opt = res.optimal
     if args.plot:
         from ..report.reduce_section import bode_figure
@@ -131,18 +135,15 @@ def run(args: argparse.Namespace) -> int:
         fig.savefig(args.plot, dpi=120)
         say(f"wrote {args.plot}")
     if args.json:
+        keys = ("order", "status", "ko", "controller", "controller_stable", "delay_margin", "peak_sensitivity",
+                "stable", "stable_at_zero", "intervals", "fit_error")
         entries = []
         for e in res.entries:
-            d = {"order": e.order, "status": e.status, "ko": e.ko, "delay_margin": e.delay_margin,
-                 "peak_sensitivity": e.peak_sensitivity, "stable": e.stable, "stable_at_zero": e.stable_at_zero,
-                 "intervals": [list(iv) for iv in e.intervals], "fit_error": e.fit_error}
-            if e.controller is not None:
-                d.update(coeffs_to_lists(e.controller))
+            d = {k: v for k, v in e.to_dict().items() if k in keys}
             if e.tuned is not None:
-                t = e.tuned
-                d["tuned"] = {"gain": t.gain, "delay_margin": t.delay_margin, "peak_sensitivity": t.peak_sensitivity,
-                              "stable": t.stable, "intervals": [list(iv) for iv in t.intervals],
-                              **coeffs_to_lists(t.controller)}
+                t = e.tuned.to_dict()
+                d["tuned"] = {k: t[k] for k in ("gain", "controller", "controller_stable", "delay_margin",
+                                                "peak_sensitivity", "stable", "intervals")}
             entries.append(d)
         print_json({"status": res.status, "z": args.z, "p1": args.p1, "p2": args.p2, "ko": args.ko,
                     "method": res.method, "h": opt.h, "dh": opt.dh, "h_max": opt.h_max, "level": opt.level,

@@ -4,9 +4,23 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 
 from ..errors import SynthError
-from ._common import parse_float_list, print_json
+from ._common import (
+    EXIT_OK,
+    EXIT_STATUS_HELP,
+    check_outputs,
+    emit,
+    finite_float,
+    output_options,
+    parse_float_list,
+    print_json,
+    seed_type,
+)
+
+NONNEGATIVE = finite_float(0.0)
+POSITIVE = finite_float(0.0, lo_open=True)
 
 
 def register(sub) -> None:
@@ -19,21 +33,19 @@ def register(sub) -> None:
         "delay of a grid, the largest initial angle that is recovered.",
     )
     p.add_argument("problem", help="problem file (TOML) with an acrobot [plant] and a [controller]")
-    p.add_argument("--delay", type=float, default=0.0, help="feedback delay h in seconds (default 0)")
-    p.add_argument("--torque-limit", type=float, help="saturate |torque| at U (N m)")
-    p.add_argument("--noise", type=float, default=0.0, help="standard deviation of the sensor noise (m)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise (default 0)")
+    p.add_argument("--delay", type=NONNEGATIVE, default=0.0, help="feedback delay h in seconds (default 0)")
+    p.add_argument("--torque-limit", type=POSITIVE, help="saturate |torque| at U (N m)")
+    p.add_argument("--noise", type=NONNEGATIVE, default=0.0, help="standard deviation of the sensor noise (m)")
+    p.add_argument("--seed", type=seed_type, default=0, help="seed of the sensor noise (default 0)")
     p.add_argument("--x0", help="initial theta1,theta2,theta1',theta2' (default 0.01,0,0,0)")
-    p.add_argument("--duration", type=float, default=20.0, help="simulated time in seconds (default 20)")
-    p.add_argument("--fall-angle", type=float, default=1.0,
+    p.add_argument("--duration", type=POSITIVE, default=20.0, help="simulated time in seconds (default 20)")
+    p.add_argument("--fall-angle", type=POSITIVE, default=1.0,
                    help="fallen once |theta1| or |theta2| exceeds this (rad, default 1)")
-    p.add_argument("--settle-tolerance", type=float,
+    p.add_argument("--settle-tolerance", type=POSITIVE,
                    help="balanced needs both angles within this over the last tenth of the run (rad, default "
                    "1e-3; with --sweep-delay a tenth of the initial angle)")
     p.add_argument("--sweep-delay", metavar="START:STOP:COUNT",
                    help="largest recovered initial angle at COUNT delays from START to STOP")
-    p.add_argument("--json", action="store_true", help="print one JSON object (with the time series)")
-    p.add_argument("--plot", metavar="PATH", help="save a figure (angles, torque, output; or the sweep)")
     p.set_defaults(func=run)
 
 
@@ -57,7 +69,20 @@ def _save(fig, path: str) -> None:
         raise SynthError(f"cannot write the figure {path!r}: {exc}") from None
 
 
+def _say(args: argparse.Namespace, message: str) -> None:
+    if not args.quiet:
+        sys.stderr.write(message + "\n")
+
+
+def _with_ko(d: dict, ko: float) -> dict:
+    """The result's JSON with the problem's plant gain beside the controller."""
+    if d.get("controller") is not None:
+        d["controller"]["ko"] = float(ko)
+    return d
+
+
 def run(args: argparse.Namespace) -> int:
+    check_outputs(args)
     from ..problems import load
     from ..simulate import plot_delay_sweep, plot_simulation, simulate, sweep_delay
 
@@ -87,9 +112,10 @@ def run(args: argparse.Namespace) -> int:
         res = sweep_delay(prob.controller, _grid(args.sweep_delay), **settings)
         if args.plot:
             _save(plot_delay_sweep(res, title=f"{prob.name}: region of attraction along theta1"), args.plot)
+            _say(args, f"wrote {args.plot}")
         if args.json:
-            print_json({"name": prob.name, **res.to_dict()})
-            return 0
+            print_json({"problem": prob.name, **_with_ko(res.to_dict(), prob.ko)}, args)
+            return EXIT_OK
         head = (f"{prob.name}: largest initial theta1 recovered (lr = {prob.lr:g} m, "
                 f"linear delay margin {res.delay_margin:.4f} s)")
         lines = [head]
@@ -97,8 +123,8 @@ def run(args: argparse.Namespace) -> int:
             mark = ">= " if a >= res.max_angle else ""
             note = f" (not settled within {args.duration:g} s, did not fall)" if slow else ""
             lines.append(f"  h = {h:.4f} s: {mark}{a:.4f} rad{note}")
-        print("\n".join(lines))
-        return 0
+        emit("\n".join(lines), args)
+        return EXIT_OK
     x0 = (0.01, 0.0, 0.0, 0.0)
     if args.x0 is not None:
         x0 = tuple(parse_float_list(args.x0, "--x0"))
@@ -107,9 +133,10 @@ def run(args: argparse.Namespace) -> int:
     res = simulate(prob.controller, delay=args.delay, x0=x0, **settings)
     if args.plot:
         _save(plot_simulation(res, title=prob.name), args.plot)
+        _say(args, f"wrote {args.plot}")
     if args.json:
-        print_json({"name": prob.name, **res.to_dict()})
-        return 0
-    print(f"{prob.name}: {res.status} at delay {res.delay:g} s ({res.criterion}); "
-          f"peak torque {res.peak_torque:.4g} N m")
-    return 0
+        print_json({"problem": prob.name, **_with_ko(res.to_dict(), prob.ko)}, args)
+        return EXIT_OK
+    emit(f"{prob.name}: {res.status} at delay {res.delay:g} s ({res.criterion}); "
+         f"peak torque {res.peak_torque:.4g} N m", args)
+    return EXIT_OK

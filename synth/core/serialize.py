@@ -9,15 +9,84 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["to_jsonable", "dumps"]
+__all__ = ["NORM_KEYS", "to_jsonable", "dumps", "norm", "controller_dict", "finite_or_none"]
+
+#: Keys whose values are norms (``||S||_inf`` and friends): a norm is a number, or
+#: ``null`` when it is infinite (the closed loop it belongs to is unstable, which the
+#: ``stable`` flag beside it says). :func:`to_jsonable` applies this under these keys
+#: anywhere in a result; every other non-finite float stays the string ``"inf"``,
+#: ``"-inf"`` or ``"nan"`` (see ``docs/json.md``).
+NORM_KEYS = frozenset({
+    "peak_sensitivity",
+    "complementary_sensitivity",
+    "control_sensitivity",
+    "worst_peak_sensitivity",
+})
+
+
+def norm(value: float | None) -> float | None:
+    """A norm as the JSON schema writes it: a finite float, or ``None`` when infinite or undefined.
+
+    Parameters
+    ----------
+    value : float or None
+        The norm (``inf`` for an unstable closed loop).
+
+    Returns
+    -------
+    float or None
+    """
+    if value is None:
+        return None
+    f = float(value)
+    return f if math.isfinite(f) else None
+
+
+def finite_or_none(values: Any) -> list:
+    """A sampled curve as the JSON schema writes it: ``None`` where a value is not finite.
+
+    Parameters
+    ----------
+    values : array_like
+        The samples.
+
+    Returns
+    -------
+    list of float or None
+    """
+    return [float(v) if math.isfinite(v) else None for v in np.asarray(values, dtype=float).ravel()]
+
+
+def controller_dict(coefficients: dict | None, ko: float | None) -> dict | None:
+    """A controller as every JSON output writes it: ``{"num": [...], "den": [...], "ko": ko}``.
+
+    Parameters
+    ----------
+    coefficients : dict or None
+        ``{"num": [...], "den": [...]}`` (highest power first), e.g. from
+        :func:`synth.lti.coeffs_to_lists`; ``None`` for no controller.
+    ko : float or None
+        The plant gain the controller is quoted for (``None`` when the result
+        does not know it).
+
+    Returns
+    -------
+    dict or None
+        ``None`` when ``coefficients`` is ``None``.
+    """
+    if coefficients is None:
+        return None
+    return {"num": [float(c) for c in coefficients["num"]], "den": [float(c) for c in coefficients["den"]],
+            "ko": None if ko is None else float(ko)}
 
 
 def to_jsonable(obj: Any) -> Any:
     """Convert results, numpy values and non-finite floats into JSON-safe values.
 
     Objects with ``to_dict()`` are converted through it; enums become their
-    value; ``inf`` and ``nan`` become the strings ``"inf"``, ``"-inf"`` and
-    ``"nan"`` so that the output is strict JSON.
+    value; a non-finite float under a key of :data:`NORM_KEYS` becomes ``None``
+    (JSON ``null``), any other ``inf`` and ``nan`` the strings ``"inf"``,
+    ``"-inf"`` and ``"nan"``, so that the output is strict JSON.
 
     Parameters
     ----------
@@ -34,7 +103,7 @@ def to_jsonable(obj: Any) -> Any:
     if hasattr(obj, "to_dict"):
         return to_jsonable(obj.to_dict())
     if isinstance(obj, dict):
-        return {str(k): to_jsonable(v) for k, v in obj.items()}
+        return {str(k): (_norm_value(v) if k in NORM_KEYS else to_jsonable(v)) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
         return [to_jsonable(v) for v in obj]
     if isinstance(obj, np.ndarray):
@@ -51,6 +120,14 @@ def to_jsonable(obj: Any) -> Any:
             return "inf" if f > 0 else "-inf"
         return f
     return obj
+
+
+def _norm_value(v: Any) -> Any:
+    if isinstance(v, (float, np.floating)) and not isinstance(v, bool):
+        return norm(v)
+    if isinstance(v, (list, tuple, np.ndarray)):
+        return [_norm_value(x) for x in (v.tolist() if isinstance(v, np.ndarray) else v)]
+    return to_jsonable(v)
 
 
 def dumps(obj: Any, *, compact: bool = False) -> str:

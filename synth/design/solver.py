@@ -28,6 +28,7 @@ from typing import Callable, Sequence
 import control
 import numpy as np
 
+from ..core.serialize import controller_dict, norm
 from ..core.status import DesignStatus
 from ..errors import InfeasibleError, NotStronglyStabilizableError, SynthError
 from ..lti import Rational, SystemLike, as_rational
@@ -165,14 +166,17 @@ class DesignResult:
         return self.settings.max_sensitivity
 
     def to_dict(self) -> dict:
-        ctrl = coefficient_lists(self.controller) if self.controller is not None else None
+        # the JSON schema (docs/json.md): controller {num, den, ko}; ||S|| null when infinite,
+        # ``stable``: the closed loop of the returned controller is stable without delay
+        ctrl = controller_dict(coefficient_lists(self.controller), self.ko) if self.controller is not None else None
         return {
             "status": self.status,
             "reason": self.reason,
             "controller": ctrl,
             "ko": self.ko,
             "delay_margin": self.delay_margin,
-            "peak_sensitivity": self.peak_sensitivity,
+            "peak_sensitivity": norm(self.peak_sensitivity),
+            "stable": bool(self.verification is not None and self.verification.stable_at_zero),
             "structure": self.structure,
             "order": self.order,
             "max_sensitivity": self.max_sensitivity,

@@ -10,6 +10,7 @@ import numpy as np
 import scipy.optimize as sopt
 
 from ..core.display import Display
+from ..core.serialize import controller_dict, norm
 from ..analysis import delay_margin, peak_sensitivity, stability_intervals
 from ..core.status import SolveStatus
 from ..errors import SynthError
@@ -109,15 +110,22 @@ class ReducedController(Display):
                    details=dict(details or {}))
 
     def to_dict(self) -> dict:
-        """Every field as plain values (the controller as ``num``/``den`` lists)."""
+        """Every field as plain values, in the JSON schema's names (docs/json.md).
+
+        The controller is ``{"num", "den", "ko"}`` (``None`` without one);
+        ``controller_stable`` says whether the controller itself is stable and
+        ``stable`` whether the closed loop is stable without delay (the loop
+        ``peak_sensitivity`` is the norm of; it is ``null`` when infinite).
+        """
         out = {"order": self.order, "method": self.method, "status": self.status.value, "reason": self.reason,
-               "ko": self.ko, "gain": self.gain}
-        if self.controller is not None:
-            out.update(coeffs_to_lists(self.controller))
+               "ko": self.ko, "gain": self.gain,
+               "controller": (controller_dict(coeffs_to_lists(self.controller), self.ko)
+                              if self.controller is not None else None)}
         out.update({
-            "stable": self.stable, "stable_at_zero": self.stable_at_zero, "delay_margin": self.delay_margin,
+            "controller_stable": self.stable, "stable": self.stable_at_zero, "stable_at_zero": self.stable_at_zero,
+            "delay_margin": self.delay_margin,
             "intervals": [list(iv) for iv in self.intervals], "horizon": self.horizon,
-            "peak_sensitivity": self.peak_sensitivity, "fit_error": self.fit_error,
+            "peak_sensitivity": norm(self.peak_sensitivity), "fit_error": self.fit_error,
             "stable_at_design_delay": self.stable_at_design_delay, "details": dict(self.details),
         })
         if self.tuned is not None:

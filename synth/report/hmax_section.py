@@ -102,7 +102,7 @@ def build(ctx: ReportContext) -> SectionResult:
         "first_run_level_1": {"lr": s1.best_lr, "z": s1.best_z, "h_max": s1.best_h_max},
         "first_run_level_0.95": {"lr": s95.best_lr, "z": s95.best_z, "h_max": s95.best_h_max},
         **{f"whole_link_level_{lv}": {"lr": sall[lv].best_lr, "z": sall[lv].best_z, "h_max": sall[lv].best_h_max,
-                                       "supremum": sall[lv].best_is_supremum} for lv in LEVELS},
+                                       "is_supremum": sall[lv].best_is_supremum} for lv in LEVELS},
     }
 
     def draw3(ax):

@@ -75,7 +75,7 @@ def build(ctx: ReportContext) -> SectionResult:
                              "delay margin.")
     numbers = {
         "bounds": list(BOUNDS),
-        "points": [p.to_dict() for p in res.points],
+        "points": [p.to_dict(res.ko) for p in res.points],
         "front": [[p.peak_sensitivity, p.delay_margin] for p in front],
         "kappa_points_dominated": dominated,
         "kappa_points": len(sw["kappa"]),
