@@ -31,6 +31,9 @@ def register(sub) -> None:
         "[controller], the sensor output y = (l1 + lr) theta1 + lr theta2 fed back through an exact delay "
         "(method of steps). Prints the verdict (balanced or fell, and why); --sweep-delay estimates, at each "
         "delay of a grid, the largest initial angle that is recovered.",
+        epilog=EXIT_STATUS_HELP,
+        parents=[output_options(plot=True, plot_help="save a figure to PATH (angles, torque, output; or the "
+                                "sweep; PNG, PDF, SVG, ...)")],
     )
     p.add_argument("problem", help="problem file (TOML) with an acrobot [plant] and a [controller]")
     p.add_argument("--delay", type=NONNEGATIVE, default=0.0, help="feedback delay h in seconds (default 0)")

@@ -18,8 +18,6 @@ __all__ = ["NORM_KEYS", "to_jsonable", "dumps", "norm", "controller_dict", "fini
 #: ``"-inf"`` or ``"nan"`` (see ``docs/json.md``).
 NORM_KEYS = frozenset({
     "peak_sensitivity",
-    "complementary_sensitivity",
-    "control_sensitivity",
     "worst_peak_sensitivity",
 })
 
