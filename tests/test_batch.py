@@ -296,7 +296,9 @@ def test_results_export_csv_and_json(tmp_path, capsys):
         row = rows[run["inputs_hash"]]
         dm = float(run["delay_margin"])  # "inf" strings parse too
         assert dm == row["delay_margin"]
-        assert run["controller_num"] == row["controller_num"] and run["params"] == row["params"]
+        assert run["controller"]["num"] == row["controller_num"] and run["params"] == row["params"]
+        assert run["controller"]["den"] == row["controller_den"] and run["controller"]["ko"] == row["controller_ko"]
+        assert "controller_num" not in run
 
     csv_file = tmp_path / "runs.csv"
     assert main(["results", "--store", str(store), "--csv", "--out", str(csv_file)]) == 0

@@ -28,7 +28,7 @@ def test_margin_json_parses():
     d = json.loads(r.stdout)
     assert d["delay_margin"] == pytest.approx(0.1602, abs=1e-4)
     assert d["stability_intervals"]["intervals"][0][0] == 0.0
-    assert d["peak_sensitivity"]["peak"] == pytest.approx(740.6, rel=1e-3)
+    assert d["peak_sensitivity"] == pytest.approx(740.6, rel=1e-3) and d["stable"] is True
     assert d["controller"]["den"][0] == pytest.approx(1.0)
     assert d["ko"] == 1.0
 

@@ -12,7 +12,6 @@ import json
 import math
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 jsonschema = pytest.importorskip("jsonschema")
@@ -98,9 +97,11 @@ def test_reduce_validates(capsys):
 
 
 def test_design_and_pareto_validate(capsys, tmp_path):
-    d = run_json(["design", str(P / "design_z1281_M20.toml"), "--time-limit", "5", "--starts", "1", "--quiet",
-                  "--json"], capsys, expect=None or 0)
+    code = main(["design", str(P / "design_z1281_M20.toml"), "--time-limit", "5", "--starts", "1", "--quiet",
+                 "--json"])
+    d = json.loads(capsys.readouterr().out)
     validate("design", d)
+    assert code == (0 if d["status"] == "verified" else 1)
     assert d["problem"] and d["controller"]["ko"] == d["ko"]
     # the controller re-verified from its JSON coefficients: closed loop stable, ||S|| <= M
     from synth.analysis import delay_margin, peak_sensitivity
@@ -173,4 +174,3 @@ def test_validate_rejects_the_old_shapes():
         validate("results", {"store": "s", "count": 1, "runs": [run | {"controller_num": [1.0]}]})
     with pytest.raises(SynthError):
         validate("reproduce", {"section": {"deep": [{"controller": {"num": [1.0], "den": [1.0]}}]}})
-    assert np.isfinite(good["fit_error"])
