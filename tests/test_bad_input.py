@@ -22,6 +22,7 @@ ROOT = Path(__file__).resolve().parents[1]
 C3 = str(ROOT / "problems" / "c3.toml")
 M20 = str(ROOT / "problems" / "design_z1281_M20.toml")
 SUITE = str(ROOT / "benchmarks" / "suites" / "selftest.toml")
+ACRO = str(ROOT / "problems" / "acrobot_c3.toml")
 COEF = ["--plant-den", "1,1", "--controller-num", "1", "--controller-den", "1"]
 
 # (id, argv, fragment of the one stderr line). "{tmp}" is the working folder, "{in}" the input folder
@@ -175,6 +176,27 @@ CLI_CASES = [
     ("results-not-a-database", ["results", "--store", "{in}/notdb.sqlite"], "not an SQLite database"),
     ("results-status", ["results", "--status", "bogus"], "argument --status: invalid choice"),
     ("results-two-formats", ["results", "--csv", "--json"], "not allowed with"),
+    ("results-out-missing-folder", ["results", "--store", "{in}/notdb.sqlite", "--out", "{tmp}/no/r.json"],
+     "does not exist"),
+    # the shared output grammar and one name per bound (checked before any work)
+    ("design-out-missing-folder", ["design", M20, "--out", "{tmp}/nope/d.json"], "does not exist"),
+    ("design-plot-refused", ["design", M20, "--plot", "{tmp}/d.png"], "unrecognized arguments: --plot"),
+    ("pareto-out-is-folder", ["pareto", C3, "--out", "{tmp}"], "is a folder"),
+    ("pareto-plot-unknown-format", ["pareto", C3, "--plot", "{tmp}/front.xyz"], "unknown figure format"),
+    ("batch-out-missing-folder", ["batch", SUITE, "--store", "{tmp}/runs.sqlite", "--out", "{tmp}/no/s.json"],
+     "does not exist"),
+    ("limits-z-nan", ["limits", "--z", "nan"], "argument --z"),
+    ("limits-max-sensitivity-below-one", ["limits", "--z", "1.281", "--max-sensitivity", "0.5"],
+     "argument --max-sensitivity"),
+    ("limits-control-bound-zero", ["limits", "--z", "1.281", "--max-control-sensitivity", "0"],
+     "argument --max-control-sensitivity"),
+    ("limits-out-missing-folder", ["limits", "--z", "1.281", "--out", "{tmp}/no/l.json"], "does not exist"),
+    ("simulate-delay-negative", ["simulate", ACRO, "--delay=-1"], "argument --delay"),
+    ("simulate-duration-inf", ["simulate", ACRO, "--duration", "inf"], "argument --duration"),
+    ("simulate-seed-negative", ["simulate", ACRO, "--seed=-1"], "argument --seed"),
+    ("simulate-plot-unknown-format", ["simulate", ACRO, "--plot", "{tmp}/s.xyz"], "unknown figure format"),
+    ("simulate-out-missing-folder", ["simulate", ACRO, "--out", "{tmp}/no/s.json"], "does not exist"),
+    ("reduce-max-sensitivity-below-one", ["reduce", "--max-sensitivity", "0.5"], "argument --max-sensitivity"),
 ]
 
 BASE = 'name = "t"\n[plant]\nfamily = "paper"\nz = 1.281\n'
@@ -363,7 +385,7 @@ def test_table_covers_every_command():
     assert len(ids) == len(set(ids))
     commands = {c[1][0] for c in CLI_CASES if c[1]}
     assert {"margin", "hmax", "hmax-curve", "sensor", "reduce", "design", "pareto", "batch", "results",
-            "reproduce"} <= commands
+            "reproduce", "limits", "simulate"} <= commands
 
 
 def test_exit_statuses_of_errors(monkeypatch, capsys):
@@ -382,3 +404,25 @@ def test_exit_statuses_of_errors(monkeypatch, capsys):
         assert main(["margin", C3]) == status
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and text in err
+
+
+@pytest.mark.parametrize("command", ["margin", "hmax", "hmax-curve", "sensor", "reduce", "design", "pareto",
+                                     "simulate", "batch", "results", "limits", "reproduce"])
+def test_help_lists_exit_statuses_and_shared_options(command, capsys):
+    """Every command's --help states the exit statuses and has the shared --json/--quiet/--out options."""
+    assert main([command, "--help"]) == 0
+    text = " ".join(capsys.readouterr().out.split())
+    assert "exit status: 0 ok; 1 finished but unverified or partial" in text and "3 infeasible" in text
+    for flag in ("--quiet", "--out"):
+        assert flag in text
+    if command != "reproduce":
+        assert "--json" in text
+
+
+def test_reduce_s_max_is_a_hidden_alias_of_max_sensitivity():
+    from synth.cli import build_parser
+
+    parser = build_parser("reduce")
+    assert parser.parse_args(["reduce", "--s-max", "7"]).max_sensitivity == 7.0
+    assert parser.parse_args(["reduce", "--max-sensitivity", "8"]).max_sensitivity == 8.0
+    assert parser.parse_args(["reduce"]).max_sensitivity == 100.0

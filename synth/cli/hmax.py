@@ -11,6 +11,7 @@ import numpy as np
 from ..errors import SynthError
 from ..plants import DEFAULT_P1, DEFAULT_P2
 from ._common import (
+    EXIT_STATUS_HELP,
     bounded_int,
     check_outputs,
     emit,
@@ -37,6 +38,7 @@ def register(sub) -> None:
         description="Exact largest delay h for which gamma_h = inf_Q ||R - e^{-hs} N Q|| stays below the "
         "level (paper eqs. 4-9), for the plant with right-half-plane zero z. The weight is the paper's "
         "(eqs. 10-12) unless --weight A,B gives Wo = (s+A)/(s+B) (or A,B,K for K (s+A)/(s+B)).",
+        epilog=EXIT_STATUS_HELP,
         parents=[output_options()],
     )
     p.add_argument("--z", type=POSITIVE, required=True, help="right-half-plane zero (0 < z < p1 or z > p2)")
@@ -54,6 +56,7 @@ def register(sub) -> None:
         "hmax-curve",
         help="h_max against the zero z (paper Figs. 4 and 5) and the best z",
         description="Sweep h_max(z) over a range of zeros with the paper's weight; report the refined best z.",
+        epilog=EXIT_STATUS_HELP,
         parents=[output_options(plot=True, plot_help="write the curve h_max(z) to PATH (PNG, PDF, SVG, ...)")],
     )
     c.add_argument("--z-range", default="0.1:2.05", help="START:STOP of the zeros (default 0.1:2.05, Fig. 5)")
@@ -70,6 +73,7 @@ def register(sub) -> None:
         description="Map the sensor position lr on link 2 to the plant's zero (Fig. 3) and to h_max "
         "(Figs. 4-5); name the best position. Positions with imaginary zeros or without parity "
         "interlacing are reported as not applicable.",
+        epilog=EXIT_STATUS_HELP,
         parents=[output_options(plot=True, plot_help="write h_max(lr) and z(lr) to PATH (PNG, PDF, SVG, ...)")],
     )
     s.add_argument("--lr-range", default="0:0.6667", help="START:STOP of lr in metres (default 0:0.6667; "

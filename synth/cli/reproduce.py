@@ -6,7 +6,7 @@ import argparse
 
 from ..errors import SynthError
 from ..report import SECTIONS, build_report, default_progress
-from ._common import check_output_dir, output_options, print_json
+from ._common import EXIT_OK, EXIT_STATUS_HELP, check_output_dir, output_options, print_json
 
 
 def register(sub) -> None:
@@ -15,6 +15,7 @@ def register(sub) -> None:
         help="recompute every number and figure of the paper, beside synth's results",
         description="Write report.md, report.html (self-contained) and report.json with the "
         "figures as PNG files into the output folder.",
+        epilog=EXIT_STATUS_HELP,
         parents=[output_options(out="dir", out_help="output folder (default ./reproduce; created if needed)")],
     )
     p.add_argument("--sections", help=f"comma-separated subset of report sections (default: all; "
@@ -59,4 +60,4 @@ def run(args: argparse.Namespace) -> int:
     numbers = build_report(out, sections=sections, progress=None if args.quiet else default_progress)
     if args.json:
         print_json(numbers)
-    return 0
+    return EXIT_OK
