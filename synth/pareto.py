@@ -61,7 +61,17 @@ class ParetoPoint:
         return self.status == "verified"
 
     def to_dict(self, ko: float | None = None) -> dict:
-        """The point as the JSON schema writes it (``ko``: the plant gain quoted beside the controller)."""
+        """The point as the JSON schema writes it (docs/json.md).
+
+        Parameters
+        ----------
+        ko : float, optional
+            The plant gain quoted beside the controller (``ParetoResult.ko``).
+
+        Returns
+        -------
+        dict
+        """
         return {
             "bound": self.bound,
             # the JSON schema (docs/json.md): controller {num, den, ko}, ||S|| null when infinite
