@@ -71,7 +71,10 @@ def test_seeds_and_json(opt):
 
     text = json.dumps(to_jsonable(d))
     e = json.loads(text)["entries"][0]
-    assert {"order", "num", "den", "delay_margin", "peak_sensitivity", "stable", "intervals"} <= set(e)
+    assert {"order", "controller", "delay_margin", "peak_sensitivity", "stable", "controller_stable",
+            "intervals"} <= set(e)
+    assert set(e["controller"]) == {"num", "den", "ko"}
+    assert (e["peak_sensitivity"] is None) == (not e["stable"])  # null norm exactly when unstable
 
 
 def test_cli_json(capsys):
@@ -80,7 +83,7 @@ def test_cli_json(capsys):
     assert main(["reduce", "--orders", "3", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     e = out["entries"][0]
-    assert e["order"] == 3 and len(e["den"]) == 4
+    assert e["order"] == 3 and len(e["controller"]["den"]) == 4 and e["controller"]["ko"] == out["ko"]
     assert out["allpass_residual"] < 1e-6
     assert main(["reduce", "--orders", "0:2"]) == 2
 
