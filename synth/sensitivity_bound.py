@@ -39,6 +39,7 @@ import scipy.linalg as sla
 from .core.display import Display
 from .core.polynomials import cancel_common_roots
 from .errors import InvalidSystemError, SolverError
+from .core.serialize import controller_dict
 from .lti import SystemLike, as_rational, coeffs_to_lists, series
 
 __all__ = ["SensitivityBound", "min_sensitivity", "pick_closed_form"]
@@ -84,7 +85,8 @@ class SensitivityBound(Display):
             "bound_eig": self.bound_eig,
             "rhp_poles": [[float(p.real), float(p.imag)] for p in self.rhp_poles],
             "rhp_zeros": [[float(p.real), float(p.imag)] for p in self.rhp_zeros],
-            "controller": coeffs_to_lists(self.controller) if self.controller is not None else None,
+            # the JSON schema's controller (docs/json.md); the plant gain is not part of this result
+            "controller": controller_dict(coeffs_to_lists(self.controller), None) if self.controller is not None else None,
             "controller_peak": self.controller_peak,
             "controller_stable": self.controller_stable,
             "status": self.status,

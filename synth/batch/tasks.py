@@ -236,7 +236,8 @@ def task_margin(spec: dict) -> dict:
         "stable_at_zero": bool(dm.stable_at_zero),
         "unstable_poles_at_zero": int(dm.unstable_poles_at_zero),
         "crossings": len(dm.crossings),
-        "peak_sensitivity": float(ps.peak),
+        "peak_sensitivity": float(ps.peak),  # stored as null when infinite (unstable): see "stable"
+        "stable": bool(ps.stable),
         "peak_frequency": float(ps.frequency),
     }
     horizon = p["h_max"] if p["h_max"] is not None else (getattr(problem, "analysis", None) or {}).get("horizon")

@@ -70,6 +70,7 @@ class Verification:
             "intervals": [list(iv) for iv in self.intervals],
             "horizon": self.horizon,
             "peak_sensitivity": self.peak_sensitivity,
+            "stable": self.stable_at_zero,  # the JSON schema's flag beside a norm (docs/json.md)
             "max_sensitivity": self.max_sensitivity,
             "verified": self.verified,
             "reason": self.reason,
