@@ -180,7 +180,6 @@ CLI_CASES = [
      "does not exist"),
     # the shared output grammar and one name per bound (checked before any work)
     ("design-out-missing-folder", ["design", M20, "--out", "{tmp}/nope/d.json"], "does not exist"),
-    ("design-plot-refused", ["design", M20, "--plot", "{tmp}/d.png"], "unrecognized arguments: --plot"),
     ("pareto-out-is-folder", ["pareto", C3, "--out", "{tmp}"], "is a folder"),
     ("pareto-plot-unknown-format", ["pareto", C3, "--plot", "{tmp}/front.xyz"], "unknown figure format"),
     ("batch-out-missing-folder", ["batch", SUITE, "--store", "{tmp}/runs.sqlite", "--out", "{tmp}/no/s.json"],

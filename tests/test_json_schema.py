@@ -133,6 +133,9 @@ def test_batch_and_results_validate(capsys, tmp_path):
     validate("batch", d)
     assert (d["ok"], d["errors"]) == (2, 2)
     validate("batch", run_json(["batch", str(suite), "--store", store, "--dry-run", "--json"], capsys))
+    # a rerun has nothing to run, but the suite still has its two error rows: still exit status 1
+    again = run_json(["batch", str(suite), "--store", store, "--workers", "0", "--quiet", "--json"], capsys, expect=1)
+    assert (again["ran"], again["skipped"]) == (0, 4)
     r = run_json(["results", "--store", store, "--json"], capsys)
     validate("results", r)
     ok = [run for run in r["runs"] if run["status"] == "ok"]

@@ -118,12 +118,23 @@ def run_batch_cmd(args) -> int:
         sys.stderr.write(f"synth batch: stopped: {' '.join(why.split())}; {summary.left} of {summary.total} runs "
                          f"left (not stored): run `{_resume_command(args)}` again to resume them\n")
         return EXIT_PARTIAL
-    if summary.errors:  # finished, but some runs are error rows: partial
+    errors = _stored_errors(suite, args.store)
+    if errors:  # finished, but the suite has error rows (run now or stored before): partial
         if not args.quiet:
-            sys.stderr.write(f"synth batch: {summary.errors} run(s) ended with status 'error': "
-                             f"synth results --store {shlex.quote(str(args.store))} --status error\n")
+            sys.stderr.write(f"synth batch: {errors} run(s) of the suite have status 'error' (see synth results "
+                             f"--store {shlex.quote(str(args.store))} --status error; --retry-errors reruns them)\n")
         return EXIT_PARTIAL
     return EXIT_OK
+
+
+def _stored_errors(suite, store) -> int:
+    """How many runs of ``suite`` the store holds with status ``"error"``."""
+    from ..batch import expand
+    from ..batch.store import ResultStore
+
+    hashes = [s["inputs_hash"] for s in expand(suite)]
+    with ResultStore(store, readonly=True) as db:
+        return len(db.rows(status="error", hashes=hashes))
 
 
 def _resume_command(args) -> str:
