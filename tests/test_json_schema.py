@@ -33,6 +33,14 @@ sleep = 0.0
 """
 
 
+@pytest.fixture(autouse=True)
+def check_json_in_the_cli(monkeypatch):
+    """The CLI validates each output itself too (synth.cli._common.CHECK_JSON_ENV)."""
+    from synth.cli._common import CHECK_JSON_ENV
+
+    monkeypatch.setenv(CHECK_JSON_ENV, "1")
+
+
 def run_json(argv, capsys, expect: int = 0) -> dict:
     code = main(argv)
     out = capsys.readouterr().out
@@ -150,6 +158,17 @@ def test_reproduce_report_json_validates(tmp_path, capsys):
                  capsys)
     validate("reproduce", d)
     validate("reproduce", json.loads((tmp_path / "report.json").read_text()))
+
+
+def test_cli_check_refuses_a_bad_output(monkeypatch, capsys):
+    """With the check on, an output off the schema is one line on stderr and exit status 2, not printed."""
+    from synth.cli import hmax
+
+    real = hmax.print_json
+    monkeypatch.setattr(hmax, "print_json", lambda obj, args: real({**obj, "h_max": {"bad": 1}}, args))
+    assert main(["hmax", "--z", "1.281", "--json"]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and "does not match the schema at h_max" in err and err.count("\n") == 1
 
 
 def test_validate_rejects_the_old_shapes():

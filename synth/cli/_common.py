@@ -49,6 +49,7 @@ __all__ = [
     "parse_float_list",
     "print_json",
     "to_jsonable",
+    "CHECK_JSON_ENV",
 ]
 
 EXIT_OK = 0
@@ -460,8 +461,17 @@ def emit(text: str, args: argparse.Namespace | None = None) -> None:
         sys.stderr.write(f"wrote {out}\n")
 
 
+#: Set this environment variable to a non-empty value to check every ``--json`` output
+#: against :mod:`synth.schema` before it is written (needs ``jsonschema``; for tests and CI).
+CHECK_JSON_ENV = "SYNTH_CHECK_JSON"
+
+
 def print_json(obj: Any, args: argparse.Namespace | None = None) -> None:
     """Write one JSON object (through :func:`synth.core.serialize.dumps`).
+
+    With the environment variable :data:`CHECK_JSON_ENV` set, the object is
+    first validated against the command's entry of :mod:`synth.schema`
+    (``args.command``); a mismatch is a :class:`~synth.errors.SynthError`.
 
     Parameters
     ----------
@@ -470,9 +480,17 @@ def print_json(obj: Any, args: argparse.Namespace | None = None) -> None:
     args : argparse.Namespace, optional
         With ``args.out`` set, the JSON goes to that file instead of stdout.
     """
+    import json
+
     from ..core.serialize import dumps
 
-    emit(dumps(obj), args)
+    text = dumps(obj)
+    command = getattr(args, "command", None) if args is not None else None
+    if os.environ.get(CHECK_JSON_ENV) and command is not None:
+        from ..schema import validate
+
+        validate(command, json.loads(text))
+    emit(text, args)
 
 
 def to_jsonable(obj: Any) -> Any:

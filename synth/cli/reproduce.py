@@ -59,5 +59,5 @@ def run(args: argparse.Namespace) -> int:
     matplotlib.use("Agg")
     numbers = build_report(out, sections=sections, progress=None if args.quiet else default_progress)
     if args.json:
-        print_json(numbers)
+        print_json(numbers, argparse.Namespace(command="reproduce"))  # stdout: --out is the folder
     return EXIT_OK
