@@ -10,9 +10,11 @@ the solver counts (NLP solves, IPOPT iterations) come back in the
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass
+from typing import Sequence
 
 import numpy as np
 import scipy.optimize as sopt
@@ -20,13 +22,13 @@ import scipy.optimize as sopt
 from ..analysis import delay_margin, peak_sensitivity
 from ..errors import InvalidSystemError
 from ..lti import Rational
-from .nlp import LoopModel, Rows, roots_to_y, solve_gridded
+from .nlp import LoopModel, PlantBlock, Rows, roots_to_y, solve_gridded
 from .parameterize import Parameterization
 from .refine import dense_grid, level_frequencies, sensitivity_peaks
 from .scaling import loop_of
 from .settings import DesignSettings
 
-__all__ = ["Evaluation", "LocalRun", "LocalProblem", "TAU_CAP", "MARGIN_FLOOR"]
+__all__ = ["PlantEvaluation", "Evaluation", "LocalRun", "LocalProblem", "TAU_CAP", "MARGIN_FLOOR"]
 
 # In normalized time (units of 1 / w0).  The values are 10 s and 1 ms for the paper's plant
 # (w0 = 2.596 rad/s), where they were tuned.
@@ -35,13 +37,11 @@ MARGIN_FLOOR = 2.6e-3  # margins below this are taken as this in relative tests
 
 
 @dataclass(frozen=True, kw_only=True)
-class Evaluation:
-    """Exact figures of one parameter vector (normalized time units).
+class PlantEvaluation:
+    """Exact figures of one parameter vector on one plant (normalized time units).
 
     Attributes
     ----------
-    x : numpy.ndarray
-        The parameters.
     margin : float
         Exact delay margin (0 when unstable).
     peak : float
@@ -54,12 +54,62 @@ class Evaluation:
         Frequency of the peak of ``|S|``.
     """
 
+    margin: float
+    peak: float
+    stable: bool
+    crossings: tuple
+    peak_w: float
+
+
+@dataclass(frozen=True, kw_only=True)
+class Evaluation:
+    """Exact figures of one parameter vector on every plant (normalized time units).
+
+    The aggregate figures are the worst case over the plants: ``margin`` the
+    smallest margin, ``peak`` the largest ``||S||_inf``, ``stable`` every loop
+    stable.  With one plant they are that plant's figures.
+
+    Attributes
+    ----------
+    x : numpy.ndarray
+        The parameters.
+    margin : float
+        Worst exact delay margin (0 when a loop is unstable).
+    peak : float
+        Worst exact ``||S||_inf`` (inf when a loop is unstable).
+    stable : bool
+        Every closed loop stable at zero delay.
+    crossings : tuple
+        The crossings of the plant with the worst margin.
+    peak_w : float
+        Frequency of the peak of ``|S|`` of the plant with the worst peak.
+    plants : tuple of PlantEvaluation
+        The figures plant by plant (empty when built by hand for one plant).
+    """
+
     x: np.ndarray
     margin: float
     peak: float
     stable: bool
     crossings: tuple
     peak_w: float
+    plants: tuple = ()
+
+    @classmethod
+    def of_plants(cls, x: np.ndarray, plants: tuple) -> "Evaluation":
+        """The worst case of per-plant figures.
+
+        Parameters
+        ----------
+        x : numpy.ndarray
+            The parameters.
+        plants : tuple of PlantEvaluation
+            Figures plant by plant (at least one).
+        """
+        im = min(range(len(plants)), key=lambda i: plants[i].margin)
+        ip = max(range(len(plants)), key=lambda i: plants[i].peak)
+        return cls(x=x, margin=plants[im].margin, peak=plants[ip].peak, stable=all(p.stable for p in plants),
+                   crossings=plants[im].crossings, peak_w=plants[ip].peak_w, plants=tuple(plants))
 
     def merit(self, bound: float | None, penalty: float) -> tuple[float, float]:
         """``(meets the bound, margin or penalized margin)``, compared lexicographically.
@@ -67,7 +117,14 @@ class Evaluation:
         Over the bound the exact penalty ``margin - penalty ln(||S|| / M)``
         decides; its weight exceeds the trade-off slope ``d margin / d ln M``
         of these designs (about 0.3 s), so a step that buys feasibility with
-        margin is accepted.
+        margin is accepted.  Over a plant set the figures are the worst case.
+
+        Parameters
+        ----------
+        bound : float or None
+            The bound ``M`` on ``||S||_inf``.
+        penalty : float
+            Weight of the exact penalty.
         """
         if not self.stable:
             return (-math.inf, -math.inf)
@@ -101,57 +158,120 @@ class LocalRun:
 
 
 class LocalProblem:
-    """Exact evaluation and trust-region runs for one plant and parameterization.
+    """Exact evaluation and trust-region runs for one or several plants and one parameterization.
+
+    With several plants the controller parameters and the certified delay are
+    shared and every plant brings its own block of the NLP
+    (:class:`synth.design.nlp.PlantBlock`: pole variables, tracked crossovers,
+    peaks, extrema, guards and grid rows), so the run maximizes the worst-case
+    margin with the bound imposed on every plant.
 
     Parameters
     ----------
-    plant : Rational
-        The validated plant, in normalized frequency.
+    plant : Rational or sequence of Rational
+        The validated plant, or the plants (the first is the nominal one), in
+        normalized frequency (all by the same ``w0``).
     par : Parameterization
-        The controller parameterization for it.
+        The controller parameterization for them.
     settings : DesignSettings
         The engine's knobs.
     """
 
-    def __init__(self, plant: Rational, par: Parameterization, settings: DesignSettings):
+    def __init__(self, plant: Rational | Sequence[Rational], par: Parameterization, settings: DesignSettings):
         self._dm, self._ps = delay_margin, peak_sensitivity
-        self.P = plant
+        self.plants = (plant,) if isinstance(plant, Rational) else tuple(plant)
+        if not self.plants:
+            raise InvalidSystemError("a design needs at least one plant")
+        self.P = self.plants[0]
         self.par = par
         self.settings = settings
-        self.model = LoopModel(par, plant.num, plant.den)
+        self.models = tuple(LoopModel(par, P.num, P.den) for P in self.plants)
+        self.model = self.models[0]
         self.kinds = np.array([k == "log" for k in par._kinds])
         self.ipopt = settings.ipopt()
 
-    def G(self, w):
-        """``P(jw) F(jw)``: the plant times the fixed factor of the parameterization."""
-        return self.P.freqresp(w) * self.par.fixed_response(w)
+    def G(self, w, i: int = 0):
+        """``P_i(jw) F(jw)``: plant ``i`` times the fixed factor of the parameterization.
 
-    def loop_coefficients(self, x):
+        Parameters
+        ----------
+        w : numpy.ndarray
+            Frequencies (normalized).
+        i : int
+            The plant.
+        """
+        return self.plants[i].freqresp(w) * self.par.fixed_response(w)
+
+    def _G(self, i: int):
+        return lambda w: self.G(w, i)
+
+    def loop_coefficients(self, x, i: int = 0):
+        """Numerator and denominator coefficients of the loop of plant ``i`` at ``x``.
+
+        Parameters
+        ----------
+        x : numpy.ndarray
+            The parameters.
+        i : int
+            The plant.
+        """
         cn, cd = self.par.coefficients(x)
-        return np.polymul(self.P.num, cn), np.polymul(self.P.den, cd)
+        return np.polymul(self.plants[i].num, cn), np.polymul(self.plants[i].den, cd)
 
-    def peaks(self, x, wg, level, w_peak=math.nan):
-        """Local maxima of the exact ``|S(jw)|`` at ``x`` above ``level`` (frequencies, rad/s)."""
-        num, den = self.loop_coefficients(x)
+    def peaks(self, x, wg, level, w_peak=math.nan, i: int = 0):
+        """Local maxima of the exact ``|S(jw)|`` of plant ``i`` at ``x`` above ``level`` (frequencies).
+
+        Parameters
+        ----------
+        x : numpy.ndarray
+            The parameters.
+        wg : numpy.ndarray
+            The frequency grid.
+        level : float
+            Peaks of ``|S|`` above this are returned.
+        w_peak : float
+            A known peak frequency to include.
+        i : int
+            The plant.
+        """
+        num, den = self.loop_coefficients(x, i)
         extra = list(level_frequencies(num, den, level)) + [w_peak]
-        Sfun = lambda w: 1.0 / np.abs(1.0 + self.G(w) * self.par.core_response(x, w))
+        Sfun = lambda w: 1.0 / np.abs(1.0 + self.G(w, i) * self.par.core_response(x, w))
         return sensitivity_peaks(Sfun, wg, level, extra)
 
-    def evaluate(self, x) -> Evaluation:
-        """Exact delay margin and ``||S||_inf`` at ``x`` (the loop built with structural degrees)."""
-        L = loop_of(self.P, self.par.controller_rational(x))
+    def evaluate_plant(self, x, i: int = 0) -> PlantEvaluation:
+        """Exact delay margin and ``||S||_inf`` of plant ``i`` at ``x`` (structural degrees).
+
+        Parameters
+        ----------
+        x : numpy.ndarray
+            The parameters.
+        i : int
+            The plant.
+        """
+        L = loop_of(self.plants[i], self.par.controller_rational(x))
         try:
             dm = self._dm(L)
         except InvalidSystemError:
-            return Evaluation(x=x, margin=0.0, peak=math.inf, stable=False, crossings=(), peak_w=math.nan)
+            return PlantEvaluation(margin=0.0, peak=math.inf, stable=False, crossings=(), peak_w=math.nan)
         if not dm.stable_at_zero:
-            return Evaluation(x=x, margin=0.0, peak=math.inf, stable=False, crossings=dm.crossings, peak_w=math.nan)
+            return PlantEvaluation(margin=0.0, peak=math.inf, stable=False, crossings=dm.crossings, peak_w=math.nan)
         ps = self._ps(L)
-        return Evaluation(x=x, margin=float(dm.margin), peak=float(ps.peak), stable=True,
-                          crossings=dm.crossings, peak_w=float(ps.frequency))
+        return PlantEvaluation(margin=float(dm.margin), peak=float(ps.peak), stable=True,
+                               crossings=dm.crossings, peak_w=float(ps.frequency))
 
-    def guards(self, x, wg, cross_w=(), tau_hi=0.0, box=1.15):
-        """Rows keeping ``|L|`` on its side of 1 where a new crossover could appear.
+    def evaluate(self, x) -> Evaluation:
+        """Exact worst-case delay margin and ``||S||_inf`` over the plants at ``x``.
+
+        Parameters
+        ----------
+        x : numpy.ndarray
+            The parameters.
+        """
+        return Evaluation.of_plants(x, tuple(self.evaluate_plant(x, i) for i in range(len(self.plants))))
+
+    def guards(self, x, wg, cross_w=(), tau_hi=0.0, box=1.15, i: int = 0):
+        """Rows keeping ``|L|`` of plant ``i`` on its side of 1 where a new crossover could appear.
 
         * every local maximum of ``|L|`` below 1 stays below ``max(0.98, (1 + |L|)/2)``
           and every local minimum above 1 above ``min(1.02, (1 + |L|)/2)``;
@@ -161,23 +281,43 @@ class LocalProblem:
           stays on its side by half its distance to 1 (at most 2 %): a new
           crossover pair there, born from an extremum that does not exist yet
           at the current point, would lower the margin.
+
+        Parameters
+        ----------
+        x : numpy.ndarray
+            The parameters.
+        wg : numpy.ndarray
+            The frequency grid.
+        cross_w : sequence of float
+            The tracked crossover frequencies.
+        tau_hi : float
+            Guard where the phase destabilizes within this delay.
+        box : float
+            Relative box around each tracked crossover left without guards.
+        i : int
+            The plant.
+
+        Returns
+        -------
+        tuple
+            ``(guards, extrema, L on the grid)``.
         """
-        Lg = self.G(wg) * self.par.core_response(x, wg)
+        Lg = self.G(wg, i) * self.par.core_response(x, wg)
         mg = np.abs(Lg)
         psi = np.mod(np.angle(Lg) + math.pi, 2 * math.pi)
         cw = np.asarray([c for c in cross_w if c > 0], float)
         out = {}
         ext = []
-        for i in range(1, len(wg) - 1):
-            is_max = mg[i] >= mg[i - 1] and mg[i] >= mg[i + 1] and mg[i] < 1
-            is_min = mg[i] <= mg[i - 1] and mg[i] <= mg[i + 1] and mg[i] > 1
+        for k in range(1, len(wg) - 1):
+            is_max = mg[k] >= mg[k - 1] and mg[k] >= mg[k + 1] and mg[k] < 1
+            is_min = mg[k] <= mg[k - 1] and mg[k] <= mg[k + 1] and mg[k] > 1
             if not (is_max or is_min):
                 continue
             # polish the extremum (it becomes a tracked variable of the NLP)
             sgn = -1.0 if is_max else 1.0
-            f = lambda q: sgn * float(np.abs(self.G(np.array([q])) * self.par.core_response(x, np.array([q])))[0])
-            r = sopt.minimize_scalar(f, bounds=(wg[i - 1], wg[i + 1]), method="bounded",
-                                     options={"xatol": 1e-10 * wg[i + 1]})
+            f = lambda q: sgn * float(np.abs(self.G(np.array([q]), i) * self.par.core_response(x, np.array([q])))[0])
+            r = sopt.minimize_scalar(f, bounds=(wg[k - 1], wg[k + 1]), method="bounded",
+                                     options={"xatol": 1e-10 * wg[k + 1]})
             we, me = float(r.x), abs(float(r.fun))
             if is_max and me < 1:
                 b = max(0.98, 0.5 * (1 + me))
@@ -185,33 +325,92 @@ class LocalProblem:
             elif is_min and me > 1:
                 b = min(1.02, 0.5 * (1 + me))
                 ext.append((we, b * b, math.inf))
-            out[i] = None
+            out[k] = None
         if tau_hi > 0:
             lb = math.log(box)
-            for i in np.flatnonzero((mg > 1 / 1.5) & (mg < 1.5) & (psi < wg * tau_hi)):
-                if i in out or (cw.size and np.min(np.abs(np.log(wg[i] / cw))) < lb):
+            for k in np.flatnonzero((mg > 1 / 1.5) & (mg < 1.5) & (psi < wg * tau_hi)):
+                if k in out or (cw.size and np.min(np.abs(np.log(wg[k] / cw))) < lb):
                     continue
-                if mg[i] < 1:
-                    b = max(mg[i], 1 - 0.5 * min(0.04, 1 - mg[i]))
-                    out[i] = (wg[i], 0.0, b * b)
-                elif mg[i] > 1:
-                    b = min(mg[i], 1 + 0.5 * min(0.04, mg[i] - 1))
-                    out[i] = (wg[i], b * b, math.inf)
-        return tuple(out[i] for i in sorted(out) if out[i] is not None), tuple(ext), Lg
+                if mg[k] < 1:
+                    b = max(mg[k], 1 - 0.5 * min(0.04, 1 - mg[k]))
+                    out[k] = (wg[k], 0.0, b * b)
+                elif mg[k] > 1:
+                    b = min(mg[k], 1 + 0.5 * min(0.04, mg[k] - 1))
+                    out[k] = (wg[k], b * b, math.inf)
+        return tuple(out[k] for k in sorted(out) if out[k] is not None), tuple(ext), Lg
+
+    def pole_variables(self, x) -> list:
+        """The closed-loop pole variables ``y`` of every plant at ``x`` (``None`` where unstable).
+
+        Parameters
+        ----------
+        x : numpy.ndarray
+            The parameters.
+        """
+        return [roots_to_y(m.closed_loop_roots(x), self.par.w0) for m in self.models]
+
+    def plant_block(self, i: int, cur: Evaluation, y: np.ndarray, wg: np.ndarray, bound: float | None,
+                    rad: float, sens_keep: np.ndarray) -> tuple[PlantBlock, tuple]:
+        """The NLP block of plant ``i`` for one trust-region round at ``cur``.
+
+        Tracks the plant's crossovers, its local extrema of ``|L|`` (guards),
+        its sensitivity grid rows and peaks above ``peak_level * bound``.
+
+        Parameters
+        ----------
+        i : int
+            The plant.
+        cur : Evaluation
+            The current point (worst-case figures and per-plant figures).
+        y : numpy.ndarray
+            The plant's current pole variables.
+        wg : numpy.ndarray
+            The frequency grid.
+        bound : float or None
+            The bound of this round (after continuation).
+        rad : float
+            The trust-region radius.
+        sens_keep : numpy.ndarray
+            Peak frequencies of earlier rejected steps kept as sensitivity rows.
+
+        Returns
+        -------
+        tuple
+            ``(block, extrema)``: the block without tracked extrema, and the
+            extrema to add when they are used.
+        """
+        st = self.settings
+        x = cur.x
+        pe = cur.plants[i]
+        cross = [(c.frequency, c.delay * c.frequency) for c in pe.crossings if c.frequency > 0]
+        cbox = 1 + min(rad, st.cross_box)
+        guards, extrema, Lg = self.guards(x, wg, [c[0] for c in cross],
+                                          st.guard_tau * max(cur.margin, MARGIN_FLOOR), cbox, i)
+        rows = Rows()
+        peaks = ()
+        if bound is not None:
+            Sg = 1.0 / np.abs(1 + Lg)
+            rows.sens_w = np.union1d(sens_keep, wg[Sg > bound / 3.0])
+            if st.track_peaks:
+                peaks = tuple(w for w, _ in self.peaks(x, wg, st.peak_level * bound, pe.peak_w, i))
+        block = PlantBlock(model=self.models[i], G=self._G(i), y0=y, rows=rows, crossovers=tuple(cross),
+                           guards=guards, peaks=peaks, y_bounds=(y - 2 * rad, y + 2 * rad))
+        return block, extrema
 
     def run(self, x0, bound: float | None, *, max_rounds: int, time_limit: float,
             tau_cap: float | None = None) -> LocalRun:
         """Trust-region rounds from ``x0`` under ``||S||_inf <= bound`` (``None``: no bound).
 
-        Each round solves the local NLP (:func:`synth.design.nlp.solve_gridded`)
-        and accepts the step only if the exact figures improve the merit.
+        Each round solves the local NLP (:func:`synth.design.nlp.solve_gridded`,
+        one block per plant) and accepts the step only if the exact worst-case
+        figures improve the merit.
 
         Parameters
         ----------
         x0 : numpy.ndarray
             Starting parameters.
         bound : float or None
-            Bound on ``||S||_inf`` of this run.
+            Bound on ``||S||_inf`` of this run (on every plant).
         max_rounds : int
             Trust-region rounds.
         time_limit : float
@@ -230,13 +429,14 @@ class LocalProblem:
         if not cur.stable:
             return LocalRun(best=cur, rounds=0, nlp_solves=0, iterations=0, kkt=False)
         M = bound
-        y = roots_to_y(self.model.closed_loop_roots(cur.x), self.par.w0)
-        if y is None:
+        ys = self.pole_variables(cur.x)
+        if any(y is None for y in ys):
             return LocalRun(best=cur, rounds=0, nlp_solves=0, iterations=0, kkt=False)
         cp = self.par.controller_rational(cur.x).poles()
         top = max(1e4, 10 * float(np.max(np.abs(cp))) if cp.size else 1e4)
         wg = dense_grid(self.par.w0, top, 60)
-        sens_keep = np.zeros(0)
+        nplants = len(self.plants)
+        sens_keep = [np.zeros(0) for _ in range(nplants)]
         rad = 0.5
         rounds = 0
         kkt = False
@@ -245,36 +445,32 @@ class LocalProblem:
         while rounds < max_rounds and rad > 1e-4 and time.perf_counter() - t0 < time_limit:
             rounds += 1
             x = cur.x
-            cross = [(c.frequency, c.delay * c.frequency) for c in cur.crossings if c.frequency > 0]
-            cbox = 1 + min(rad, st.cross_box)
-            guards, extrema, Lg = self.guards(x, wg, [c[0] for c in cross],
-                                              st.guard_tau * max(cur.margin, MARGIN_FLOOR), cbox)
-            rows = Rows()
             Mr = None
-            peaks = ()
             if M is not None:
                 # continuation: from an infeasible point ask for a reachable bound first
                 Mr = M if cur.peak <= M else max(M, cur.peak * (1 - 0.3 * min(rad, 1.0)))
-                Sg = 1.0 / np.abs(1 + Lg)
-                rows.sens_w = np.union1d(sens_keep, wg[Sg > Mr / 3.0])
-                if st.track_peaks:
-                    peaks = tuple(w for w, _ in self.peaks(x, wg, st.peak_level * Mr, cur.peak_w))
+            made = [self.plant_block(i, cur, ys[i], wg, Mr, rad, sens_keep[i]) for i in range(nplants)]
+            blocks = [b for b, _ in made]
             dx = np.where(self.kinds, rad, rad * np.abs(x) + 1e-6)
             kw = dict(
                 delta=0.0, max_sensitivity=None if Mr is None else Mr * (1 - st.bound_safety),
-                tau_bounds=(0.0, tau_ub), crossovers=cross, x_bounds=(x - dx, x + dx),
-                y_bounds=(y - 2 * rad, y + 2 * rad), crossover_box=cbox, guards=guards,
-                max_iter=st.ipopt_max_iter, peaks=peaks, peak_box=1 + min(rad, 0.5),
+                tau_bounds=(0.0, tau_ub), x_bounds=(x - dx, x + dx),
+                crossover_box=1 + min(rad, st.cross_box),
+                max_iter=st.ipopt_max_iter, peak_box=1 + min(rad, 0.5),
                 ipopt_options=self.ipopt,
             )
-            use_ext = extrema if (st.track_extrema and (M is None or cur.peak <= M)) else ()
-            sol = solve_gridded(self.model, self.G, rows, x, y, min(cur.margin, tau_ub), extrema=use_ext, **kw)
-            if use_ext and not sol.success:
-                # a tracked extremum of |L| can vanish (merge with its neighbour) along the
-                # step, which makes its stationarity row infeasible: solve again without
-                solves += 1
-                iters += sol.iterations
-                sol = solve_gridded(self.model, self.G, rows, x, y, min(cur.margin, tau_ub), **kw)
+            use_ext = st.track_extrema and (M is None or cur.peak <= M) and any(e for _, e in made)
+            tau0 = min(cur.margin, tau_ub)
+            if use_ext:
+                sol = solve_gridded([dataclasses.replace(b, extrema=e) for b, e in made], x, tau0, **kw)
+                if not sol.success:
+                    # a tracked extremum of |L| can vanish (merge with its neighbour) along the
+                    # step, which makes its stationarity row infeasible: solve again without
+                    solves += 1
+                    iters += sol.iterations
+                    sol = solve_gridded(blocks, x, tau0, **kw)
+            else:
+                sol = solve_gridded(blocks, x, tau0, **kw)
             solves += 1
             iters += sol.iterations
             feasible_now = M is None or cur.peak <= M
@@ -282,13 +478,15 @@ class LocalProblem:
                 kkt = True
                 break  # the local model predicts no gain: a KKT point of the NLP at the exact figures
             new = self.evaluate(sol.x)
-            if new.stable and M is not None and new.peak > M * (1 - 1e-6) and math.isfinite(new.peak_w):
-                sens_keep = np.union1d(sens_keep, [new.peak_w])
+            if new.stable and M is not None:
+                for i, pe in enumerate(new.plants):
+                    if pe.peak > M * (1 - 1e-6) and math.isfinite(pe.peak_w):
+                        sens_keep[i] = np.union1d(sens_keep[i], [pe.peak_w])
             if merit(new) > merit(cur):
                 gain = merit(new)[1] - merit(cur)[1]
                 cur = new
-                y2 = roots_to_y(self.model.closed_loop_roots(cur.x), self.par.w0)
-                y = y2 if y2 is not None else sol.y
+                ys2 = self.pole_variables(cur.x)
+                ys = [y2 if y2 is not None else ysol for y2, ysol in zip(ys2, sol.ys)]
                 rad = min(rad * 1.5, 2.0)
                 if 0 <= gain < 1e-9 and merit(new)[0] == 0:
                     rad *= 0.5
@@ -298,7 +496,7 @@ class LocalProblem:
         return LocalRun(best=cur, rounds=rounds, nlp_solves=solves, iterations=iters, kkt=kkt)
 
     def phase_one(self, rng: np.random.Generator) -> tuple[np.ndarray | None, int, int]:
-        """A stabilizing point from random draws: solve the closed-loop pole equalities only.
+        """A point stabilizing every plant from random draws: solve the closed-loop pole equalities only.
 
         Parameters
         ----------
@@ -314,10 +512,11 @@ class LocalProblem:
         solves = iters = 0
         for _ in range(10):
             x = par.random(rng)
-            n = self.model.degree
-            roots = -par.w0 * np.exp(rng.uniform(-1.0, 2.0, n))
-            y = roots_to_y(roots, par.w0)
-            sol = solve_gridded(self.model, self.G, Rows(), x, y, 0.0, delta=0.0, max_sensitivity=None,
+            blocks = []
+            for i, model in enumerate(self.models):
+                roots = -par.w0 * np.exp(rng.uniform(-1.0, 2.0, model.degree))
+                blocks.append(PlantBlock(model=model, G=self._G(i), y0=roots_to_y(roots, par.w0)))
+            sol = solve_gridded(blocks, x, 0.0, delta=0.0, max_sensitivity=None,
                                 tau_bounds=(0.0, 1.0), feasibility_only=True, max_iter=300,
                                 ipopt_options=self.ipopt)
             solves += 1

@@ -17,6 +17,13 @@ polynomial at zero delay, written in ``sigma = s / w0``, and ``m(sigma; y)`` a
 monic product of factors ``sigma^2 + e^{y_a} sigma + e^{y_b}`` and
 ``sigma + e^{y_c}``: every feasible point has a Hurwitz closed loop.
 
+Several plants (robust design): the NLP carries one :class:`PlantBlock` per
+plant, all sharing ``x`` and ``tau``; each block brings its own pole
+variables ``y_i`` (nominal stability of plant ``i``), tracked crossovers
+(``tau`` is then at most every plant's certified delay), peaks of ``|S_i|``,
+extrema of ``|L_i|``, guards and grid rows, emitted by :func:`block_rows`.
+One block is the single-plant NLP, variable for variable and row for row.
+
 ``L(jw)`` is one CasADi SX function of a single frequency mapped over the
 distinct grid frequencies (``Function.map``); the rows are MX vector
 expressions on top, so the graph stays small however many rows the adaptive
@@ -25,9 +32,11 @@ refinement adds.  Derivatives (exact Hessian) come from CasADi.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
+from typing import Callable, Sequence
 
 import casadi as ca
 import numpy as np
@@ -37,7 +46,7 @@ from .parameterize import Parameterization, _pmul
 PRINT_LEVEL = 0
 EXPAND = False  # expanding the MX graph to SX was measured slower here (nlpsol construction dominates)
 
-__all__ = ["Rows", "NLPSolution", "LoopModel", "solve_gridded", "group_stable_roots", "roots_to_y"]
+__all__ = ["Rows", "NLPSolution", "LoopModel", "PlantBlock", "block_rows", "solve_gridded", "group_stable_roots", "roots_to_y"]
 
 
 @dataclass
@@ -56,17 +65,27 @@ class Rows:
 
 @dataclass(frozen=True)
 class NLPSolution:
-    """Outcome of one IPOPT solve."""
+    """Outcome of one IPOPT solve (``ys`` and ``block_crossovers``: one entry per plant block)."""
 
     x: np.ndarray
-    y: np.ndarray
+    ys: tuple
     tau: float
-    crossovers: np.ndarray
+    block_crossovers: tuple
     success: bool
     return_status: str
     iterations: int
     time: float
     constraints: int
+
+    @property
+    def y(self) -> np.ndarray:
+        """The pole variables of the first block."""
+        return self.ys[0]
+
+    @property
+    def crossovers(self) -> np.ndarray:
+        """The tracked crossovers of the first block."""
+        return self.block_crossovers[0]
 
 
 def group_stable_roots(roots: np.ndarray):
@@ -170,64 +189,117 @@ def _padd_list(a, b):
     return [p + q for p, q in zip(a, b)]
 
 
-def solve_gridded(
-    model: LoopModel,
-    G,
-    rows: Rows,
-    x0: np.ndarray,
-    y0: np.ndarray,
-    tau0: float,
-    *,
-    delta: float,
-    max_sensitivity: float | None,
-    tau_bounds: tuple[float, float],
-    max_iter: int = 300,
-    feasibility_only: bool = False,
-    crossovers: tuple = (),
-    x_bounds: tuple | None = None,
-    y_bounds: tuple | None = None,
-    crossover_box: float = 4.0,
-    guards: tuple = (),
-    peaks: tuple = (),
-    peak_box: float = 1.2,
-    extrema: tuple = (),
-    ipopt_options: dict | None = None,
-) -> NLPSolution:
-    """Solve the gridded NLP once with IPOPT from ``(x0, y0, tau0)``.
+@dataclass(frozen=True, kw_only=True)
+class PlantBlock:
+    """Everything one plant contributes to the NLP: its variables and its rows.
 
-    ``G`` is a callable ``w -> P(jw) F(jw)``.  With ``feasibility_only`` the
-    rows are dropped and only the closed-loop pole equalities are solved
-    (phase one: a stabilizing start from a random point).  ``ipopt_options``
-    (CasADi names, ``"ipopt.tol"``...) override the defaults below, e.g.
-    :meth:`synth.design.DesignSettings.ipopt`; ``max_iter`` overrides theirs.
+    One NLP carries several blocks that share the controller parameters ``x``
+    and the delay ``tau``; each block adds its closed-loop pole variables
+    ``y`` (nominal stability of its plant), its tracked frequencies
+    (crossovers, peaks of ``|S|``, extrema of ``|L|``) and its rows
+    (:func:`block_rows`).  With one block the NLP is the single-plant one.
+
+    Attributes
+    ----------
+    model : LoopModel
+        CasADi pieces of this plant's loop.
+    G : callable
+        ``w -> P(jw) F(jw)`` of this plant (numeric).
+    y0 : numpy.ndarray
+        Starting closed-loop pole variables (see :func:`roots_to_y`).
+    rows : Rows
+        Grid rows (delay, roll-off, sensitivity).
+    crossovers : tuple of (float, float)
+        Tracked gain crossovers ``(w_k, psi_k)`` at the start.
+    guards : tuple of (float, float, float)
+        Side guards ``(w, lo, hi)`` on ``|L(jw)|^2``.
+    peaks : tuple of float
+        Tracked local maxima of ``|S|`` (frequencies), used when a bound is set.
+    extrema : tuple of (float, float, float)
+        Tracked local extrema of ``|L|``: ``(u, lo, hi)`` on ``|L(ju)|^2``.
+    y_bounds : tuple of arrays or None
+        Trust region on ``y`` (``(lo, hi)``).
     """
-    par = model.par
-    t0 = time.perf_counter()
-    n, ny = par.size, len(y0)
-    cross = [] if feasibility_only else [(float(wc), float(ps)) for wc, ps in crossovers]
-    nc = len(cross)
-    pk = [] if (feasibility_only or max_sensitivity is None) else [float(w) for w in peaks]
-    npk = len(pk)
-    ext = [] if feasibility_only else [(float(a), float(b), float(c)) for a, b, c in extrema]
-    nex = len(ext)
-    z = ca.MX.sym("z", n + ny + 1 + nc + npk + nex)
-    xs, ys, tau = z[:n], z[n:n + ny], z[n + ny]
-    wcs = z[n + ny + 1:n + ny + 1 + nc]
-    wps = z[n + ny + 1 + nc:n + ny + 1 + nc + npk]
-    wes = z[n + ny + 1 + nc + npk:]
+
+    model: LoopModel
+    G: Callable[[np.ndarray], np.ndarray]
+    y0: np.ndarray
+    rows: Rows = field(default_factory=Rows)
+    crossovers: tuple = ()
+    guards: tuple = ()
+    peaks: tuple = ()
+    extrema: tuple = ()
+    y_bounds: tuple | None = None
+
+    def active(self, *, feasibility_only: bool, bounded: bool) -> "PlantBlock":
+        """The block as one solve uses it (tracked sets dropped in phase one, peaks without a bound)."""
+        if feasibility_only:
+            return dataclasses.replace(self, crossovers=(), guards=(), peaks=(), extrema=())
+        return dataclasses.replace(
+            self, crossovers=tuple((float(wc), float(ps)) for wc, ps in self.crossovers),
+            peaks=tuple(float(w) for w in self.peaks) if bounded else (),
+            extrema=tuple((float(a), float(b), float(c)) for a, b, c in self.extrema))
+
+    @property
+    def frequency_count(self) -> int:
+        """Tracked frequency variables of the block (crossovers, peaks, extrema)."""
+        return len(self.crossovers) + len(self.peaks) + len(self.extrema)
+
+    def frequency_start(self) -> np.ndarray:
+        """Starting values of the tracked frequencies (crossovers, peaks, extrema)."""
+        return np.concatenate([np.array([c[0] for c in self.crossovers]), np.array(self.peaks, float),
+                               np.array([e[0] for e in self.extrema])])
+
+    def frequency_bounds(self, crossover_box: float, peak_box: float) -> tuple[np.ndarray, np.ndarray]:
+        """Boxes of the tracked frequencies: ``w / box .. w box``."""
+        wc0 = np.array([c[0] for c in self.crossovers])
+        wp0 = np.array(self.peaks, float)
+        we0 = np.array([e[0] for e in self.extrema])
+        return (np.concatenate([wc0 / crossover_box, wp0 / peak_box, we0 / peak_box]),
+                np.concatenate([wc0 * crossover_box, wp0 * peak_box, we0 * peak_box]))
+
+
+def block_rows(block: PlantBlock, xs, ys, tau, freqs, *, delta: float, max_sensitivity: float | None,
+               feasibility_only: bool = False) -> tuple[list, list, list]:
+    """The rows of one plant: ``(expressions, lower bounds, upper bounds)``.
+
+    Parameters
+    ----------
+    block : PlantBlock
+        The plant's block, as returned by :meth:`PlantBlock.active`.
+    xs, ys, tau, freqs : casadi.MX
+        The shared parameters, this block's pole variables, the shared delay
+        and this block's tracked frequencies (crossovers, peaks, extrema).
+    delta : float
+        Distance of the delay rows from ``-1``.
+    max_sensitivity : float or None
+        Bound inside the NLP.
+    feasibility_only : bool
+        Only the closed-loop pole equalities (phase one).
+
+    Returns
+    -------
+    tuple of lists
+        Row expressions and their bounds, in the order stability, grid rows,
+        guards, crossovers, peaks, extrema.
+    """
+    model, rows = block.model, block.rows
     g, lbg, ubg = [], [], []
+    nc, npk = len(block.crossovers), len(block.peaks)
+    wcs, wps, wes = freqs[:nc], freqs[nc:nc + npk], freqs[nc + npk:]
     # nominal stability: coefficient matching, each row scaled by the start's magnitude
+    ny = len(block.y0)
     ysx = ca.SX.sym("y", ny)
     mfun = ca.Function("m", [ysx], [ca.vertcat(*_poly_from_y(ysx, model.nq, model.nr)[1:])])
     m = mfun(ys)
-    scale = np.maximum(1.0, np.abs(np.asarray(mfun(y0), float).ravel()))
+    scale = np.maximum(1.0, np.abs(np.asarray(mfun(block.y0), float).ravel()))
     g.append((model.fphi(xs) - m) / scale)
     lbg.append(np.zeros(model.degree))
     ubg.append(np.zeros(model.degree))
     if not feasibility_only:
         wf = np.unique(np.concatenate([rows.delay_w, rows.rolloff_w, rows.sens_w]))
         if wf.size:
-            Gf = G(wf)
+            Gf = block.G(wf)
             CR, CI = model.fC.map(len(wf))(xs, wf[None, :])
             LR = Gf.real[:, None] * CR.T - Gf.imag[:, None] * CI.T
             LI = Gf.real[:, None] * CI.T + Gf.imag[:, None] * CR.T
@@ -251,15 +323,15 @@ def solve_gridded(
             g.append((1 + LR[idx]) ** 2 + LI[idx] ** 2)
             lbg.append(np.full(len(rows.sens_w), 1.0 / max_sensitivity ** 2))
             ubg.append(np.full(len(rows.sens_w), np.inf))
-    if guards and not feasibility_only:
+    if block.guards and not feasibility_only:
         # keep |L| on its side of 1 at the local extrema of |L| (no new crossover pair)
-        gw = np.array([gd[0] for gd in guards])
+        gw = np.array([gd[0] for gd in block.guards])
         GL = model.fL.map(len(gw))(xs, gw[None, :])
         mag2 = (GL[0] ** 2 + GL[1] ** 2).T
         g.append(mag2)
-        lbg.append(np.array([gd[1] for gd in guards]))
-        ubg.append(np.array([gd[2] for gd in guards]))
-    for k, (wc, psi0) in enumerate(cross):
+        lbg.append(np.array([gd[1] for gd in block.guards]))
+        ubg.append(np.array([gd[2] for gd in block.guards]))
+    for k, (wc, psi0) in enumerate(block.crossovers):
         # gain crossover k: ln|L(j w_k)| = 0 and psi(w_k) >= w_k tau, with psi the
         # phase mod 2 pi on the branch centred at its value at the start
         lr, li = model.fL(xs, wcs[k])
@@ -278,25 +350,104 @@ def solve_gridded(
         lbg.append([1.0 / max_sensitivity ** 2]); ubg.append([np.inf])
         g.append(slope)
         lbg.append([0.0]); ubg.append([0.0])
-    for k, (we, lo, hi) in enumerate(ext):
+    for k, (we, lo, hi) in enumerate(block.extrema):
         # tracked local extremum of |L| (frequency u_k, d|L|^2/dw = 0) kept on its side of 1
         fm, slope = model.fM(xs, wes[k])
         g.append(fm)
         lbg.append([lo]); ubg.append([hi])
         g.append(slope)
         lbg.append([0.0]); ubg.append([0.0])
+    return g, lbg, ubg
+
+
+def solve_gridded(
+    blocks: Sequence[PlantBlock],
+    x0: np.ndarray,
+    tau0: float,
+    *,
+    delta: float,
+    max_sensitivity: float | None,
+    tau_bounds: tuple[float, float],
+    max_iter: int = 300,
+    feasibility_only: bool = False,
+    x_bounds: tuple | None = None,
+    crossover_box: float = 4.0,
+    peak_box: float = 1.2,
+    ipopt_options: dict | None = None,
+) -> NLPSolution:
+    """Solve the NLP of one or several plants once with IPOPT from ``x0``, ``tau0``.
+
+    The blocks share the controller parameters ``x`` and the delay ``tau``
+    (so ``tau`` is at most every plant's certified delay); each brings its own
+    pole variables, tracked frequencies and rows (:func:`block_rows`).  The
+    variables are ``z = (x, y_1, ..., y_n, tau, f_1, ..., f_n)`` with ``f_i``
+    the tracked frequencies of block ``i``.  With ``feasibility_only`` the
+    rows are dropped and only the closed-loop pole equalities are solved
+    (phase one: a stabilizing start from a random point).  ``ipopt_options``
+    (CasADi names, ``"ipopt.tol"``...) override the defaults below, e.g.
+    :meth:`synth.design.DesignSettings.ipopt`; ``max_iter`` overrides theirs.
+
+    Parameters
+    ----------
+    blocks : sequence of PlantBlock
+        One block per plant (at least one), all of the same parameterization.
+    x0 : numpy.ndarray
+        Starting controller parameters.
+    tau0 : float
+        Starting delay.
+    delta : float
+        Distance of the delay rows from ``-1``.
+    max_sensitivity : float or None
+        Bound on ``||S||_inf`` inside the NLP (every plant).
+    tau_bounds : (float, float)
+        Bounds of the delay variable.
+    max_iter : int
+        IPOPT iterations.
+    feasibility_only : bool
+        Phase one (pole equalities only).
+    x_bounds : tuple of arrays, optional
+        Trust region on ``x`` (intersected with the parameterization's bounds).
+    crossover_box, peak_box : float
+        Relative boxes of the tracked crossovers and of the tracked peaks/extrema.
+    ipopt_options : dict, optional
+        CasADi/IPOPT options.
+
+    Returns
+    -------
+    NLPSolution
+    """
+    if not blocks:
+        raise ValueError("solve_gridded needs at least one plant block")
+    par = blocks[0].model.par
+    t0 = time.perf_counter()
+    n = par.size
+    bounded = max_sensitivity is not None
+    blocks = [b.active(feasibility_only=feasibility_only, bounded=bounded) for b in blocks]
+    nys = [len(b.y0) for b in blocks]
+    nfs = [b.frequency_count for b in blocks]
+    ny = sum(nys)
+    z = ca.MX.sym("z", n + ny + 1 + sum(nfs))
+    xs, tau = z[:n], z[n + ny]
+    g, lbg, ubg = [], [], []
+    yo, fo = n, n + ny + 1
+    for b, nyb, nfb in zip(blocks, nys, nfs):
+        gb, lb, ub = block_rows(b, xs, z[yo:yo + nyb], tau, z[fo:fo + nfb], delta=delta,
+                                max_sensitivity=max_sensitivity, feasibility_only=feasibility_only)
+        g += gb; lbg += lb; ubg += ub
+        yo, fo = yo + nyb, fo + nfb
     gg = ca.vertcat(*g)
     f = 0 * tau if feasibility_only else -tau
-    ylb = np.full(ny, math.log(1e-4))
-    yub = np.full(ny, math.log(1e12))
-    if y_bounds is not None:
-        ylb, yub = np.maximum(ylb, y_bounds[0]), np.minimum(yub, y_bounds[1])
+    ylbs, yubs = [], []
+    for b, nyb in zip(blocks, nys):
+        ylb = np.full(nyb, math.log(1e-4))
+        yub = np.full(nyb, math.log(1e12))
+        if b.y_bounds is not None:
+            ylb, yub = np.maximum(ylb, b.y_bounds[0]), np.minimum(yub, b.y_bounds[1])
+        ylbs.append(ylb); yubs.append(yub)
     xlb, xub = (par.lb, par.ub) if x_bounds is None else (np.maximum(par.lb, x_bounds[0]), np.minimum(par.ub, x_bounds[1]))
-    wc0 = np.array([c[0] for c in cross])
-    wp0 = np.array(pk)
-    we0 = np.array([e[0] for e in ext])
-    lbz = np.concatenate([xlb, ylb, [tau_bounds[0]], wc0 / crossover_box, wp0 / peak_box, we0 / peak_box])
-    ubz = np.concatenate([xub, yub, [tau_bounds[1]], wc0 * crossover_box, wp0 * peak_box, we0 * peak_box])
+    fb = [b.frequency_bounds(crossover_box, peak_box) for b in blocks]
+    lbz = np.concatenate([xlb, *ylbs, [tau_bounds[0]], *[lo for lo, _ in fb]])
+    ubz = np.concatenate([xub, *yubs, [tau_bounds[1]], *[hi for _, hi in fb]])
     opts = {
         "ipopt.print_level": PRINT_LEVEL,
         "print_time": False,
@@ -313,13 +464,22 @@ def solve_gridded(
         opts.update(ipopt_options)
     opts["ipopt.max_iter"] = max_iter
     solver = ca.nlpsol("design", "ipopt", {"x": z, "f": f, "g": gg}, opts)
-    zz0 = np.concatenate([np.clip(x0, xlb, xub), np.clip(y0, ylb, yub),
-                          [min(max(tau0, tau_bounds[0]), tau_bounds[1])], wc0, wp0, we0])
+    zz0 = np.concatenate([np.clip(x0, xlb, xub),
+                          *[np.clip(b.y0, lo, hi) for b, lo, hi in zip(blocks, ylbs, yubs)],
+                          [min(max(tau0, tau_bounds[0]), tau_bounds[1])],
+                          *[b.frequency_start() for b in blocks]])
     sol = solver(x0=zz0, lbx=lbz, ubx=ubz, lbg=np.concatenate(lbg), ubg=np.concatenate(ubg))
     st = solver.stats()
     zs = np.asarray(sol["x"], float).ravel()
+    ys, fs = [], []
+    yo, fo = n, n + ny + 1
+    for b, nyb, nfb in zip(blocks, nys, nfs):
+        ys.append(zs[yo:yo + nyb])
+        fs.append(zs[fo:fo + len(b.crossovers)])
+        yo, fo = yo + nyb, fo + nfb
     return NLPSolution(
-        x=zs[:n], y=zs[n:n + ny], tau=float(zs[n + ny]), crossovers=zs[n + ny + 1:n + ny + 1 + nc], success=bool(st.get("success", False)),
+        x=zs[:n], ys=tuple(ys), tau=float(zs[n + ny]), block_crossovers=tuple(fs),
+        success=bool(st.get("success", False)),
         return_status=str(st.get("return_status", "")), iterations=int(st.get("iter_count", 0)),
         time=time.perf_counter() - t0, constraints=int(gg.shape[0]),
     )
