@@ -45,3 +45,60 @@ def test_multi_plant_local_run_raises_the_worst_case_margin():
     one = LocalProblem([Pn[0]], par, st).run(x0, 30.0, max_rounds=3, time_limit=120.0)
     ref = LocalProblem(Pn[0], par, st).run(x0, 30.0, max_rounds=3, time_limit=120.0)
     assert np.array_equal(one.best.x, ref.best.x) and one.iterations == ref.iterations
+
+
+import control
+
+from synth.design import design
+from synth.errors import InvalidSystemError, NotStronglyStabilizableError
+from synth.plantset import uncertain_acrobot
+
+SHORT = dict(order=3, starts=2, max_rounds=4, time_limit=120, start_time_limit=120, seed=3,
+             stop_on_convergence=False)
+
+
+def test_robust_design_reports_the_worst_case_and_the_validation_honestly():
+    pset = uncertain_acrobot({"lr": [0.525, 0.535]}, lr=0.53)
+    res = design(pset, validation_size=6, validation_seed=11, **SHORT)
+    assert res.controller is not None and res.worst_margin > 0
+    C = res.controller
+    # recomputed plant by plant with the exact analysis
+    margins = [delay_margin(series(m.plant, C)).margin for m in pset]
+    assert res.worst_margin == pytest.approx(min(margins), rel=1e-9)
+    assert res.worst_plant == pset.members[int(np.argmin(margins))].label
+    assert res.nominal_margin == pytest.approx(margins[0], rel=1e-9)
+    if res.status == "verified":
+        assert len(res.design.plant_verifications) == len(pset)
+        assert res.peak_sensitivity == pytest.approx(max(peak_sensitivity(series(m.plant, C)).peak for m in pset),
+                                                     rel=1e-7)
+    # the validation sample: drawn afresh with its seed, never a design plant; recompute a few
+    val = res.validation
+    assert val.available and val.size == 6 and val.seed == 11
+    again = uncertain_acrobot({"lr": [0.525, 0.535]}, lr=0.53, sample=6, seed=11, vertices=False).of_kind("sample")
+    vm = [delay_margin(series(m.plant, C)).margin for m in again]
+    assert list(val.robust.margins) == pytest.approx(vm, rel=1e-9)
+    assert val.worst == pytest.approx(min(vm), rel=1e-9)
+    d = res.to_dict()
+    assert d["worst_margin"] == res.worst_margin and d["validation"]["size"] == 6
+
+
+def test_a_one_plant_set_is_the_single_plant_design():
+    P = acrobot(0.53)
+    single = design(P, **SHORT)
+    as_set = design([P], **SHORT)
+    assert as_set.validation.available is False and "no validation sample" in as_set.validation.note
+    np.testing.assert_array_equal(single.controller.num[0][0], as_set.controller.num[0][0])
+    np.testing.assert_array_equal(single.controller.den[0][0], as_set.controller.den[0][0])
+    assert as_set.worst_margin == pytest.approx(single.delay_margin, rel=1e-12)
+
+
+def test_bad_plant_sets_give_clear_errors():
+    with pytest.raises(InvalidSystemError, match="empty"):
+        design([])
+    # (s - 1) / ((s - 2)(s + 3)): one pole between the real zeros 1 and infinity
+    bad = control.tf([1.0, -1.0], [1.0, 1.0, -6.0])
+    with pytest.raises(NotStronglyStabilizableError, match="plant 2"):
+        design([acrobot(0.53), bad], time_limit=5)
+    pset = uncertain_acrobot({"lr": [0.52, 0.54]}, lr=0.53, sample=2, seed=4)
+    with pytest.raises(InvalidSystemError, match="seed"):
+        design(pset, validation_seed=4, time_limit=5)

@@ -6,6 +6,7 @@ import argparse
 import sys
 
 from ..design.settings import STRUCTURES, DesignSettings
+from ._common import bounded_int, seed_type
 
 _DEFAULTS = DesignSettings()
 
@@ -40,6 +41,10 @@ def register(sub) -> None:
                    help="processes running the starts (same result as 1; default 1)")
     p.add_argument("--no-stop", dest="stop_on_convergence", action="store_false", default=None,
                    help="run every start within the budget instead of stopping when the starts agree")
+    p.add_argument("--validation-sample", type=bounded_int(0, 100_000), default=None, metavar="N",
+                   help="plant sets only: plants of the fresh validation sample (default 200; 0 for none)")
+    p.add_argument("--validation-seed", type=seed_type, default=None, metavar="SEED",
+                   help="plant sets only: seed of the validation sample (default 2026)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
@@ -66,6 +71,13 @@ def run(args: argparse.Namespace) -> int:
         sys.stderr.flush()
 
     M = st.max_sensitivity
+    if prob.plant_set is not None and len(prob.plant_set) > 1:
+        return _run_robust(args, prob, st, extra, progress)
+    if args.validation_sample is not None or args.validation_seed is not None:
+        from ..errors import InvalidSystemError
+
+        raise InvalidSystemError("--validation-sample and --validation-seed need a problem with a plant set "
+                                 "([[plants]] or [plant.uncertain])")
     # every check (settings, parity interlacing, the Nevanlinna-Pick floor) before the first line
     solver = MultiStartSolver(prob.plant, st, extra_seeds=extra, progress=progress)
     progress(f"{prob.name}: structure {st.structure}, order {st.order}, "
@@ -90,4 +102,44 @@ def run(args: argparse.Namespace) -> int:
         print(f"best seed        {res.best_seed}; {res.stats['nlp_solves']} NLP solves, "
               f"{res.stats['ipopt_iterations']} IPOPT iterations, {res.wall_time:.1f} s ({res.stop_reason})"
               + (f"; {errors} start(s) failed (see --json)" if errors else ""))
+    return 0 if res.status == "verified" else 1
+
+
+def _run_robust(args: argparse.Namespace, prob, st: DesignSettings, extra, progress) -> int:
+    """The robust design of a problem with a plant set: worst case over the set, then validation."""
+    from ..design.robust import DEFAULT_VALIDATION_SAMPLE, DEFAULT_VALIDATION_SEED, robust_design
+    from ..design.scaling import coefficient_lists
+    from ..errors import InvalidSystemError
+    from ._common import print_json
+
+    size = DEFAULT_VALIDATION_SAMPLE if args.validation_sample is None else args.validation_sample
+    seed = DEFAULT_VALIDATION_SEED if args.validation_seed is None else args.validation_seed
+    if size < 0 or seed < 0:
+        raise InvalidSystemError("--validation-sample and --validation-seed must be >= 0")
+    M = st.max_sensitivity
+    progress(f"{prob.name}: robust design over {len(prob.plant_set)} plants, structure {st.structure}, "
+             f"order {st.order}, M = {M if M is not None else 'none'}, {st.starts} starts, seed {st.seed}")
+    res = robust_design(prob, st, extra_seeds=extra, progress=progress, validation_size=size,
+                        validation_seed=seed)
+    if args.json:
+        out = res.to_dict()
+        out["problem"] = prob.name
+        print_json(out)
+    else:
+        val = res.validation
+        print(f"problem          {prob.name} (plant set of {len(res.plants)})")
+        print(f"status           {res.status}{' (' + res.reason + ')' if res.reason else ''}")
+        print(f"worst margin     {res.worst_margin:.6g} s on {res.worst_plant!r} (nominal plant {res.nominal_margin:.6g} s)")
+        print(f"||S||_inf        {res.peak_sensitivity:.6g} worst over the set (bound {M if M is not None else 'none'})")
+        if val.available:
+            print(f"validation       worst {val.worst:.6g} s on {val.worst_plant!r}, {val.unstable} unstable; {val.note}")
+        else:
+            print(f"validation       none: {val.note}")
+        if res.nominal_design is not None and res.nominal_margins is not None:
+            print(f"nominal design   {res.nominal_design.delay_margin:.6g} s on the nominal plant, worst "
+                  f"{res.nominal_margins.worst:.6g} s on {res.nominal_margins.worst_label!r}")
+        if res.controller is not None:
+            c = coefficient_lists(res.controller)
+            print(f"controller num   {c['num']}")
+            print(f"controller den   {c['den']}")
     return 0 if res.status == "verified" else 1

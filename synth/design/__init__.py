@@ -127,6 +127,8 @@ _WHERE = {
     "MultiStartSolver": "solver",
     "StartRecord": "solver",
     "START_STATUSES": "solver",
+    "robust_design": "robust",
+    "RobustDesignResult": "robust",
     "DesignSettings": "settings",
     "STRUCTURES": "settings",
     "paper_seeds": "seeds",

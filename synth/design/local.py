@@ -495,13 +495,19 @@ class LocalProblem:
         kkt = kkt or rad <= 1e-4
         return LocalRun(best=cur, rounds=rounds, nlp_solves=solves, iterations=iters, kkt=kkt)
 
-    def phase_one(self, rng: np.random.Generator) -> tuple[np.ndarray | None, int, int]:
+    def phase_one(self, rng: np.random.Generator, x0: np.ndarray | None = None,
+                  tries: int = 10) -> tuple[np.ndarray | None, int, int]:
         """A point stabilizing every plant from random draws: solve the closed-loop pole equalities only.
 
         Parameters
         ----------
         rng : numpy.random.Generator
             The random stream of this start.
+        x0 : numpy.ndarray, optional
+            Start the first try at these parameters (a seed that does not
+            stabilize every plant) instead of a random point.
+        tries : int
+            Attempts (each from a new random point after the first).
 
         Returns
         -------
@@ -510,11 +516,18 @@ class LocalProblem:
         """
         par = self.par
         solves = iters = 0
-        for _ in range(10):
-            x = par.random(rng)
+        for t in range(tries):
+            x = par.random(rng) if (x0 is None or t > 0) else np.asarray(x0, float)
             blocks = []
             for i, model in enumerate(self.models):
                 roots = -par.w0 * np.exp(rng.uniform(-1.0, 2.0, model.degree))
+                if x0 is not None and t == 0:
+                    # from a seed: its closed-loop roots, unstable ones mirrored into the left half
+                    # plane (a nearby Hurwitz target for the pole equalities)
+                    r = model.closed_loop_roots(x)
+                    r = -np.maximum(np.abs(r.real), 1e-3 * par.w0) + 1j * r.imag
+                    if r.size == model.degree:
+                        roots = r
                 blocks.append(PlantBlock(model=model, G=self._G(i), y0=roots_to_y(roots, par.w0)))
             sol = solve_gridded(blocks, x, 0.0, delta=0.0, max_sensitivity=None,
                                 tau_bounds=(0.0, 1.0), feasibility_only=True, max_iter=300,

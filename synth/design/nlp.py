@@ -443,6 +443,9 @@ def solve_gridded(
         yub = np.full(nyb, math.log(1e12))
         if b.y_bounds is not None:
             ylb, yub = np.maximum(ylb, b.y_bounds[0]), np.minimum(yub, b.y_bounds[1])
+            # a start outside the global box (a very slow or fast closed-loop pole) keeps its own
+            # value inside the bounds (else IPOPT refuses lb > ub)
+            ylb, yub = np.minimum(ylb, b.y0), np.maximum(yub, b.y0)
         ylbs.append(ylb); yubs.append(yub)
     xlb, xub = (par.lb, par.ub) if x_bounds is None else (np.maximum(par.lb, x_bounds[0]), np.minimum(par.ub, x_bounds[1]))
     fb = [b.frequency_bounds(crossover_box, peak_box) for b in blocks]

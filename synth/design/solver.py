@@ -29,9 +29,10 @@ import control
 import numpy as np
 
 from ..core.status import DesignStatus
-from ..errors import InfeasibleError, NotStronglyStabilizableError, SynthError
+from ..errors import InfeasibleError, InvalidSystemError, NotStronglyStabilizableError, SynthError
 from ..lti import Rational, SystemLike, as_rational
 from ..plants import parity_interlacing
+from ..plantset import PlantSet
 from ..sensitivity_bound import min_sensitivity
 from .local import Evaluation, LocalProblem
 from .parameterize import Parameterization, characteristic_frequency, make_parameterization
@@ -130,6 +131,10 @@ class DesignResult:
     stop_reason : str
         Why the multistart ended: ``"converged"`` (the stopping rule of
         :class:`DesignSettings`), ``"starts exhausted"`` or ``"time limit"``.
+    plant_verifications : tuple of Verification
+        Over a plant set, the exact checks on every plant in the set's order
+        (``verification`` is then the one with the smallest margin, so
+        ``delay_margin`` is the worst case); empty for one plant.
     """
 
     controller: control.TransferFunction | None
@@ -148,10 +153,11 @@ class DesignResult:
     stats: dict
     wall_time: float
     stop_reason: str = ""
+    plant_verifications: tuple = ()
 
     @property
     def delay_margin(self) -> float:
-        """Exact delay margin (s) of the controller (0 without one)."""
+        """Exact delay margin (s) of the controller (0 without one); over a plant set the worst case."""
         return self.verification.delay_margin if self.verification is not None else 0.0
 
     @property
@@ -186,6 +192,7 @@ class DesignResult:
             "stats": dict(self.stats),
             "stop_reason": self.stop_reason,
             "wall_time": self.wall_time,
+            "plant_verifications": [v.to_dict() for v in self.plant_verifications],
         }
 
 
@@ -221,19 +228,49 @@ def _to_normalized(C: SystemLike, w0: float, name: str) -> Rational:
     return time_scaled(structural_rational(r.num, r.den), w0)
 
 
+def plants_of(plant) -> tuple[bool, list, list | None]:
+    """``(is a set, plants, labels)`` of a design's plant argument.
+
+    A :class:`synth.plantset.PlantSet`, a problem with a ``plant_set``, or a
+    list/tuple whose entries are all systems (``control`` LTI objects or
+    :class:`~synth.lti.Rational`) is a plant set; anything else (a
+    ``(num, den)`` pair included) is one plant.
+
+    Parameters
+    ----------
+    plant : object
+        What the caller passed as ``plant``.
+    """
+    if getattr(plant, "plant_set", None) is not None:
+        plant = plant.plant_set
+    if isinstance(plant, PlantSet):
+        return True, list(plant.plants), [m.label for m in plant.members]
+    if isinstance(plant, (list, tuple)) and (
+            not plant or all(isinstance(p, (control.LTI, Rational)) for p in plant)):
+        return True, list(plant), None
+    if getattr(plant, "plant", None) is not None and hasattr(plant, "family"):
+        return False, [plant.plant], None  # a problem without a plant set
+    return False, [plant], None
+
+
 class MultiStartSolver:
     """Maximize the delay margin of a stable controller by a multistart of local NLP runs.
 
     Parameters
     ----------
-    plant : SystemLike
+    plant : SystemLike or plant set
         The plant ``P`` (unity negative feedback, loop ``P C e^{-hs}``); validated once here.
+        A plant set (see :func:`plants_of`) makes one NLP block per plant: the
+        merit is the worst case over the set, the bound holds on every plant,
+        the result is verified on every plant.
     settings : DesignSettings
         Every knob of the design.
     extra_seeds : sequence of (name, controller)
         More seed controllers (stable; mapped into the parameterization).
     progress : callable, optional
         ``progress(message)`` for one line per start.
+    labels : sequence of str, optional
+        Names of the plants of a set (in messages and ``DesignResult.reason``).
 
     Raises
     ------
@@ -245,30 +282,50 @@ class MultiStartSolver:
         For a bad plant, order or structure.
     """
 
-    def __init__(self, plant: SystemLike, settings: DesignSettings, *, extra_seeds=(),
-                 progress: Callable[[str], None] | None = None):
+    def __init__(self, plant: SystemLike | Sequence[SystemLike], settings: DesignSettings, *, extra_seeds=(),
+                 progress: Callable[[str], None] | None = None, labels: Sequence[str] | None = None):
         self.t_start = time.perf_counter()
         self.settings = settings
         self.say = progress or (lambda msg: None)
-        P = as_rational(plant, "plant")
+        self.plant_input = plant
+        several, raw, set_labels = plants_of(plant)
+        if labels is None:
+            labels = set_labels
+        self.labels = labels
+        if not raw:
+            raise InvalidSystemError("a design needs at least one plant (got an empty plant set)")
+        names = list(labels) if labels is not None else [f"plant {i + 1}" for i in range(len(raw))]
+        if len(names) != len(raw):
+            raise InvalidSystemError(f"{len(names)} labels for {len(raw)} plants")
+        self.plant_labels = tuple(names) if several else ("plant",)
+        self.plants = tuple(as_rational(p, "plant" if not several else f"plant {n!r}") for p, n in zip(raw, names))
+        P = self.plants[0]
         self.plant = P
-        pip = parity_interlacing(P)
-        if not pip.holds:
-            raise NotStronglyStabilizableError(pip.reason)
+        for Pi, name in zip(self.plants, names):
+            pip = parity_interlacing(Pi)
+            if not pip.holds:
+                raise NotStronglyStabilizableError(pip.reason if not several else f"{name}: {pip.reason}")
         M = settings.max_sensitivity
         self.bound = M
-        # the engine works in sigma = s / w0: grids, bounds and tolerances become unit-free
+        # the engine works in sigma = s / w0 (w0 of the nominal plant, the first): grids, bounds
+        # and tolerances become unit-free
         self.w0 = characteristic_frequency(P)
-        self.Pn = time_scaled(structural_rational(P.num, P.den), self.w0)
-        self.nps = _floor(tuple(self.Pn.num), tuple(self.Pn.den))
-        if M is not None and M <= self.nps.bound * (1 + 1e-9):
-            raise InfeasibleError(
-                f"max_sensitivity = {M:g} is below the Nevanlinna-Pick bound {self.nps.bound:.6g} of this plant: "
-                "no stabilizing controller reaches it")
+        self.Pns = tuple(time_scaled(structural_rational(Pi.num, Pi.den), self.w0) for Pi in self.plants)
+        self.Pn = self.Pns[0]
+        floors = [_floor(tuple(Q.num), tuple(Q.den)) for Q in self.Pns]
+        self.nps = floors[0]
+        self.floor = max(f.bound for f in floors)
+        if M is not None:
+            for f, name in zip(floors, names):
+                if M <= f.bound * (1 + 1e-9):
+                    where = "this plant" if not several else f"plant {name!r} of the set"
+                    raise InfeasibleError(
+                        f"max_sensitivity = {M:g} is below the Nevanlinna-Pick bound {f.bound:.6g} of {where}: "
+                        "no stabilizing controller reaches it")
         # the roll-off time constant of the paper's structure, in normalized time
         self.par: Parameterization = make_parameterization(
             self.Pn, settings.structure, settings.order, settings.strictly_proper, settings.eps * self.w0)
-        self.problem = LocalProblem(self.Pn, self.par, settings)
+        self.problem = LocalProblem(self.Pns if several else self.Pn, self.par, settings)
         self.extra_seeds = tuple(extra_seeds)
         self.notes: list[str] = []
         named = [(n, _to_normalized(C, self.w0, "seed controller")) for n, C in paper_seeds(P)]
@@ -284,6 +341,15 @@ class MultiStartSolver:
             if x is None:
                 continue
             ev = self.problem.evaluate(x)
+            if not ev.stable and len(self.plants) > 1:
+                # a seed that does not stabilize every plant of the set: made stabilizing by a
+                # phase-one solve of the pole equalities of every plant started at it
+                x, _, _ = self.problem.phase_one(np.random.default_rng([settings.seed, len(base)]), x0=x, tries=1)
+                if x is None:
+                    self.notes.append(f"seed {name!r}: not stabilizing on every plant of the set")
+                    continue
+                name = f"{name} (stabilized on the set)"
+                ev = self.problem.evaluate(x)
             if ev.stable:
                 base.append((name, x, ev))
         # most promising seeds first: exact merit (margin, or the penalized margin over the bound)
@@ -428,7 +494,7 @@ class MultiStartSolver:
             import concurrent.futures as cf
 
             pool = cf.ProcessPoolExecutor(max_workers=st.workers, initializer=_worker_init,
-                                          initargs=(self.plant, st, self.extra_seeds))
+                                          initargs=(self.plant_input, st, self.extra_seeds, self.labels))
         try:
             hop = 0
             for wave in self._waves():
@@ -535,7 +601,7 @@ class MultiStartSolver:
         stats = {"nlp_solves": state.solves, "ipopt_iterations": state.iters, "starts_run": len(state.records),
                  "parameters": self.par.size, "time_to_best": math.nan, "seed_notes": list(self.notes)}
         common = dict(structure=st.structure, order=self.par.controller_order, settings=st,
-                      sensitivity_floor=self.nps.bound, ko=float(self.plant.num[0]), frequency_scale=self.w0,
+                      sensitivity_floor=self.floor, ko=float(self.plant.num[0]), frequency_scale=self.w0,
                       seeds=tuple(state.names), starts=tuple(state.records), stop_reason=state.stop_reason)
         if not state.found:
             return DesignResult(controller=None, status=DesignStatus.FAILED,
@@ -547,18 +613,25 @@ class MultiStartSolver:
         first = chosen = None
         for ev, name, t_found in found:
             C = self._physical(ev)
-            ver = verify_controller(self.plant, C, M)
+            vers = tuple(verify_controller(Pi, C, M) for Pi in self.plants)
             if first is None:
-                first = (C, ver, name, t_found)
-            if ver.verified:
-                chosen = (C, ver, name, t_found)
+                first = (C, vers, name, t_found)
+            if all(v.verified for v in vers):
+                chosen = (C, vers, name, t_found)
                 break
-        C, ver, name, t_found = chosen or first
+        C, vers, name, t_found = chosen or first
         stats["time_to_best"] = t_found
+        # the verification reported is that of the plant with the smallest exact margin (the
+        # only plant with one plant); every plant's is in plant_verifications
+        worst = min(range(len(vers)), key=lambda i: vers[i].delay_margin)
+        ok = all(v.verified for v in vers)
+        reason = "" if ok else "; ".join(v.reason if len(vers) == 1 else f"{lab}: {v.reason}"
+                                         for v, lab in zip(vers, self.plant_labels) if not v.verified)
         return DesignResult(controller=control.tf(C.num, C.den),
-                            status=DesignStatus.VERIFIED if ver.verified else DesignStatus.UNVERIFIED,
-                            reason=ver.reason, best_seed=name, verification=ver, stats=stats,
-                            wall_time=time.perf_counter() - self.t_start, **common)
+                            status=DesignStatus.VERIFIED if ok else DesignStatus.UNVERIFIED,
+                            reason=reason, best_seed=name, verification=vers[worst], stats=stats,
+                            wall_time=time.perf_counter() - self.t_start,
+                            plant_verifications=vers if len(vers) > 1 else (), **common)
 
 
 class _MergeState:
@@ -581,9 +654,9 @@ class _MergeState:
 _WORKER: "MultiStartSolver | None" = None
 
 
-def _worker_init(plant, settings, extra_seeds) -> None:
+def _worker_init(plant, settings, extra_seeds, labels=None) -> None:
     global _WORKER
-    _WORKER = MultiStartSolver(plant, settings.replace(workers=1), extra_seeds=extra_seeds)
+    _WORKER = MultiStartSolver(plant, settings.replace(workers=1), extra_seeds=extra_seeds, labels=labels)
 
 
 def _worker_run(spec, x0, budget):
@@ -595,20 +668,32 @@ def _worker_run(spec, x0, budget):
     return out, time.perf_counter() - t0
 
 
-def design(plant: SystemLike, settings: DesignSettings | None = None, *, extra_seeds: Sequence = (),
-           progress: Callable[[str], None] | None = None, **overrides) -> DesignResult:
+def design(plant, settings: DesignSettings | None = None, *, extra_seeds: Sequence = (),
+           progress: Callable[[str], None] | None = None, validation_size: int | None = None,
+           validation_seed: int | None = None, **overrides):
     """Maximize the delay margin of a stable controller, optionally under ``||S||_inf <= M``.
+
+    Given a plant set instead of a plant (a list of systems, a
+    :class:`synth.plantset.PlantSet`, or a problem with a ``plant_set``), the
+    design is robust: it maximizes the worst-case exact margin over the set
+    with the bound on every plant (:func:`synth.design.robust.robust_design`)
+    and returns a :class:`~synth.design.robust.RobustDesignResult`.
 
     Parameters
     ----------
-    plant : SystemLike
-        The plant ``P`` (unity negative feedback, loop ``P C e^{-hs}``).
+    plant : SystemLike or plant set
+        The plant ``P`` (unity negative feedback, loop ``P C e^{-hs}``), or a
+        plant set (nominal plant first).  A ``(num, den)`` pair is one plant;
+        a list counts as a set when its entries are systems.
     settings : DesignSettings, optional
         Every knob of the design (default: :class:`DesignSettings` defaults).
     extra_seeds : sequence of (name, controller)
         More seed controllers (stable; mapped into the parameterization).
     progress : callable, optional
         ``progress(message)`` for one line per start.
+    validation_size, validation_seed : int, optional
+        Plant sets only: the validation sample's size (default 200) and seed
+        (see :func:`synth.design.robust.robust_design`).
     **overrides
         Settings overriding ``settings`` by name (``order=4``,
         ``max_sensitivity=13``, ``time_limit=20``...): any field of
@@ -616,17 +701,18 @@ def design(plant: SystemLike, settings: DesignSettings | None = None, *, extra_s
 
     Returns
     -------
-    DesignResult
+    DesignResult or RobustDesignResult
 
     Raises
     ------
     NotStronglyStabilizableError
-        When no stable controller can stabilize the plant (parity interlacing).
+        When no stable controller can stabilize the plant (parity interlacing),
+        or a member of the set.
     InfeasibleError
         When ``max_sensitivity`` is below the Nevanlinna-Pick bound (no
         stabilizing controller at all meets it).
     InvalidSystemError
-        For a bad plant or a bad setting (the message names it).
+        For a bad plant, an empty plant set or a bad setting (the message names it).
     """
     if settings is None:
         settings = DesignSettings()
@@ -635,4 +721,14 @@ def design(plant: SystemLike, settings: DesignSettings | None = None, *, extra_s
                          "(pass order, structure, ... by keyword)")
     if overrides:
         settings = settings.replace(**overrides)
+    if plants_of(plant)[0]:
+        from .robust import DEFAULT_VALIDATION_SAMPLE, DEFAULT_VALIDATION_SEED, robust_design
+
+        return robust_design(plant, settings, extra_seeds=extra_seeds, progress=progress,
+                             validation_size=DEFAULT_VALIDATION_SAMPLE if validation_size is None else validation_size,
+                             validation_seed=DEFAULT_VALIDATION_SEED if validation_seed is None else validation_seed)
+    if validation_size is not None or validation_seed is not None:
+        raise InvalidSystemError("validation_size and validation_seed apply to plant sets only")
+    if getattr(plant, "plant", None) is not None and hasattr(plant, "family"):
+        plant = plant.plant  # a problem without a plant set
     return MultiStartSolver(plant, settings, extra_seeds=extra_seeds, progress=progress).solve()
