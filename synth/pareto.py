@@ -23,6 +23,7 @@ import numpy as np
 from .core.status import DesignStatus
 from .errors import InfeasibleError, InvalidSystemError, NotStronglyStabilizableError, SynthError
 from .design import DesignSettings, design
+from .design.solver import MultiStartSolver, plants_of
 from .design.scaling import coefficient_lists
 from .lti import SystemLike, as_rational
 from .plants import parity_interlacing
@@ -85,8 +86,11 @@ class ParetoResult:
     ko : float
         Plant gain the controllers are quoted with.
     sensitivity_floor : float
-        Nevanlinna-Pick lower bound of ``||S||_inf`` for the plant.
+        Nevanlinna-Pick lower bound of ``||S||_inf`` for the plant (the largest over a plant set).
     wall_time : float
+    plants : int
+        Plants the sweep designed for: over a set (more than one) each point's
+        ``delay_margin`` and ``peak_sensitivity`` are the worst case over the set.
     """
 
     points: tuple[ParetoPoint, ...]
@@ -96,9 +100,11 @@ class ParetoResult:
     ko: float
     sensitivity_floor: float
     wall_time: float
+    plants: int = 1
 
     def to_dict(self) -> dict:
         return {
+            "plants": self.plants,
             "order": self.order,
             "structure": self.structure,
             "ko": self.ko,
@@ -187,8 +193,11 @@ def pareto_sweep(
 
     Parameters
     ----------
-    plant : SystemLike
-        The plant (validated once, here).
+    plant : SystemLike or plant set
+        The plant (validated once, here), or a plant set (a list of systems, a
+        :class:`~synth.plantset.PlantSet` or a problem with a plant set):
+        then every point maximizes the worst-case margin over the set with the
+        bound on every plant.
     bounds : sequence of float
         Bounds ``M`` on ``||S||_inf``; swept in ascending order.
     settings : DesignSettings, optional
@@ -222,10 +231,17 @@ def pareto_sweep(
         raise SynthError(f"settings must be a DesignSettings, got {type(settings).__name__}")
     if overrides:
         settings = settings.replace(**overrides)
-    P = as_rational(plant, "plant")
-    pip = parity_interlacing(P)
-    if not pip.holds:
-        raise NotStronglyStabilizableError(pip.reason)
+    # a plant set (list of systems, PlantSet, problem with a plant set): every point maximizes the
+    # worst-case exact margin over the set with the bound on every plant
+    several, members, labels = plants_of(plant)
+    if several and not members:
+        raise InvalidSystemError("the plant set is empty")
+    P = as_rational(members[0], "plant")
+    for i, Q in enumerate(members):
+        pip = parity_interlacing(as_rational(Q, "plant"))
+        if not pip.holds:
+            raise NotStronglyStabilizableError(pip.reason if not several else
+                                               f"plant {labels[i] if labels else i + 1}: {pip.reason}")
     bl = sorted(float(b) for b in bounds)
     if not bl:
         raise InvalidSystemError("no sensitivity bounds given")
@@ -241,8 +257,12 @@ def pareto_sweep(
     for i, M in enumerate(bl, 1):
         t1 = time.perf_counter()
         try:
-            res = design(P, settings.replace(max_sensitivity=M, seed=settings.seed + i),
-                         extra_seeds=list(extra_seeds) + warm[-3:])
+            st_i = settings.replace(max_sensitivity=M, seed=settings.seed + i)
+            if several:
+                res = MultiStartSolver(list(members), st_i, extra_seeds=list(extra_seeds) + warm[-3:],
+                                       labels=labels).solve()
+            else:
+                res = design(P, st_i, extra_seeds=list(extra_seeds) + warm[-3:])
         except InfeasibleError as exc:
             points.append(ParetoPoint(bound=M, controller=None, delay_margin=0.0, peak_sensitivity=math.inf,
                                       status=DesignStatus.INFEASIBLE, reason=str(exc),
@@ -264,7 +284,7 @@ def pareto_sweep(
             f"{pt.status} ({pt.wall_time:.1f} s, ETA {eta:.0f} s)")
     return ParetoResult(points=tuple(points), front=dominance_filter(points), order=order,
                         structure=settings.structure, ko=ko, sensitivity_floor=floor,
-                        wall_time=time.perf_counter() - t0)
+                        wall_time=time.perf_counter() - t0, plants=len(members))
 
 
 def pareto_plot(result: ParetoResult, plant: SystemLike | None = None, reference=None, title: str | None = None):

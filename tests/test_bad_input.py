@@ -149,6 +149,9 @@ CLI_CASES = [
     ("design-time-limit-nan", ["design", M20, "--time-limit", "nan"], "time_limit"),
     ("design-time-limit-negative", ["design", M20, "--time-limit=-1"], "time_limit"),
     ("design-not-strongly-stabilizable", ["design", "{in}/pip.toml"], "parity interlacing"),
+    ("design-validation-sample-negative", ["design", M20, "--validation-sample=-1"], "argument --validation-sample"),
+    ("design-validation-seed-word", ["design", M20, "--validation-seed", "x"], "argument --validation-seed"),
+    ("design-validation-without-set", ["design", M20, "--validation-sample", "5"], "need a problem with a plant set"),
     # pareto
     ("pareto-missing-file", ["pareto", "{tmp}/none.toml"], "no such problem file"),
     ("pareto-no-problem", ["pareto"], "required: problem"),

@@ -59,7 +59,8 @@ def run(args: argparse.Namespace) -> int:
         sys.stderr.write(f"[pareto] {msg}\n")
         sys.stderr.flush()
 
-    res = pareto_sweep(prob.plant, bounds, st, progress=say)
+    several = prob.plant_set is not None and len(prob.plant_set) > 1
+    res = pareto_sweep(prob.plant_set if several else prob.plant, bounds, st, progress=say)
     if args.plot:
         import matplotlib
 
@@ -73,6 +74,8 @@ def run(args: argparse.Namespace) -> int:
         print_json(out)
         return 0
     print(f"{prob.name}: order {res.order} ({res.structure}), Nevanlinna-Pick floor {res.sensitivity_floor:.5g}")
+    if several:
+        print(f"worst case over a plant set of {res.plants} (margins and ||S||_inf: the worst plant)")
     print(f"{'bound M':>9} {'||S||_inf':>10} {'delay margin (s)':>17}  status")
     front = set(id(p) for p in res.front)
     for p in res.points:

@@ -51,7 +51,17 @@ __all__ = ["Rows", "NLPSolution", "LoopModel", "PlantBlock", "block_rows", "solv
 
 @dataclass
 class Rows:
-    """The grid rows of one solve (frequencies in rad/s, ``h = theta tau``)."""
+    """The grid rows of one solve (frequencies in rad/s, ``h = theta tau``).
+
+    Attributes
+    ----------
+    delay_w, delay_theta : numpy.ndarray
+        Frequencies and delay fractions of the delay rows.
+    rolloff_w : numpy.ndarray
+        Frequencies of the roll-off rows.
+    sens_w : numpy.ndarray
+        Frequencies of the sensitivity rows.
+    """
 
     delay_w: np.ndarray = field(default_factory=lambda: np.zeros(0))
     delay_theta: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -65,7 +75,29 @@ class Rows:
 
 @dataclass(frozen=True)
 class NLPSolution:
-    """Outcome of one IPOPT solve (``ys`` and ``block_crossovers``: one entry per plant block)."""
+    """Outcome of one IPOPT solve.
+
+    Attributes
+    ----------
+    x : numpy.ndarray
+        Controller parameters.
+    ys : tuple of numpy.ndarray
+        Pole variables, one entry per plant block.
+    tau : float
+        The certified delay of the NLP.
+    block_crossovers : tuple of numpy.ndarray
+        Tracked crossover frequencies, one entry per plant block.
+    success : bool
+        IPOPT reported success.
+    return_status : str
+        IPOPT's return status.
+    iterations : int
+        IPOPT iterations.
+    time : float
+        Seconds.
+    constraints : int
+        Rows of the NLP.
+    """
 
     x: np.ndarray
     ys: tuple
@@ -89,7 +121,13 @@ class NLPSolution:
 
 
 def group_stable_roots(roots: np.ndarray):
-    """Split stable roots into quadratic factors (pairs) and at most one real root."""
+    """Split stable roots into quadratic factors (pairs) and at most one real root.
+
+    Parameters
+    ----------
+    roots : numpy.ndarray
+        The roots.
+    """
     roots = np.asarray(roots, complex)
     tol = 1e-9
     cplx = [r for r in roots if r.imag > tol * max(1.0, abs(r))]
@@ -102,7 +140,15 @@ def group_stable_roots(roots: np.ndarray):
 
 
 def roots_to_y(roots: np.ndarray, w0: float) -> np.ndarray | None:
-    """Log parameters ``y`` of the monic stable polynomial with these roots (in sigma = s/w0)."""
+    """Log parameters ``y`` of the monic stable polynomial with these roots (in sigma = s/w0).
+
+    Parameters
+    ----------
+    roots : numpy.ndarray
+        The roots (rad/s); ``None`` is returned when one is not in the open left half plane.
+    w0 : float
+        The normalizing frequency.
+    """
     roots = np.asarray(roots, complex) / w0
     if roots.size and np.max(roots.real) >= 0:
         return None
@@ -124,7 +170,15 @@ def _poly_from_y(y, nq: int, nr: int):
 
 
 class LoopModel:
-    """CasADi pieces for one (plant, parameterization): ``C(jw)`` and the closed-loop polynomial."""
+    """CasADi pieces for one (plant, parameterization): ``C(jw)`` and the closed-loop polynomial.
+
+    Parameters
+    ----------
+    par : Parameterization
+        The controller parameterization.
+    plant_num, plant_den : numpy.ndarray
+        The plant's coefficients (normalized frequency, highest power first).
+    """
 
     def __init__(self, par: Parameterization, plant_num: np.ndarray, plant_den: np.ndarray):
         self.par = par
@@ -177,6 +231,13 @@ class LoopModel:
         self.plant_num, self.plant_den = plant_num, plant_den
 
     def closed_loop_roots(self, xv) -> np.ndarray:
+        """Roots of the closed-loop characteristic polynomial at zero delay.
+
+        Parameters
+        ----------
+        xv : numpy.ndarray
+            The controller parameters.
+        """
         num, den = self.par.coefficients(xv)
         phi = np.polyadd(np.polymul(self.plant_den, den), np.polymul(self.plant_num, num))
         return np.roots(phi)
@@ -232,7 +293,15 @@ class PlantBlock:
     y_bounds: tuple | None = None
 
     def active(self, *, feasibility_only: bool, bounded: bool) -> "PlantBlock":
-        """The block as one solve uses it (tracked sets dropped in phase one, peaks without a bound)."""
+        """The block as one solve uses it (tracked sets dropped in phase one, peaks without a bound).
+
+        Parameters
+        ----------
+        feasibility_only : bool
+            Phase one: no tracked frequencies, no guards.
+        bounded : bool
+            A sensitivity bound is imposed (peaks are tracked only then).
+        """
         if feasibility_only:
             return dataclasses.replace(self, crossovers=(), guards=(), peaks=(), extrema=())
         return dataclasses.replace(
@@ -251,7 +320,15 @@ class PlantBlock:
                                np.array([e[0] for e in self.extrema])])
 
     def frequency_bounds(self, crossover_box: float, peak_box: float) -> tuple[np.ndarray, np.ndarray]:
-        """Boxes of the tracked frequencies: ``w / box .. w box``."""
+        """Boxes of the tracked frequencies: ``w / box .. w box``.
+
+        Parameters
+        ----------
+        crossover_box : float
+            Relative box of the crossovers.
+        peak_box : float
+            Relative box of the peaks and extrema.
+        """
         wc0 = np.array([c[0] for c in self.crossovers])
         wp0 = np.array(self.peaks, float)
         we0 = np.array([e[0] for e in self.extrema])

@@ -43,6 +43,9 @@ from .verify import Verification, verify_controller
 
 __all__ = ["DesignResult", "StartRecord", "StartSpec", "MultiStartSolver", "START_STATUSES"]
 
+#: Seeds stabilizing the nominal plant only that a set design tries to make stabilizing on the set.
+SET_STABILIZED_SEEDS = 3
+
 START_STATUSES = ("ok", "bound not met", "unstable", "no start point", "error")
 
 #: Errors one start may raise without ending the design: synth's own, and the numerical
@@ -162,7 +165,9 @@ class DesignResult:
 
     @property
     def peak_sensitivity(self) -> float:
-        """Exact ``||S||_inf`` of the controller (inf without one)."""
+        """Exact ``||S||_inf`` of the controller (inf without one); over a plant set the worst case."""
+        if self.plant_verifications:
+            return max(v.peak_sensitivity for v in self.plant_verifications)
         return self.verification.peak_sensitivity if self.verification is not None else math.inf
 
     @property
@@ -198,7 +203,16 @@ class DesignResult:
 
 @dataclass(frozen=True, kw_only=True)
 class StartSpec:
-    """A start of the plan: ``kind`` is ``"seed"``, ``"homotopy"`` or ``"hop"``; ``index`` its seed."""
+    """A start of the plan.
+
+    Attributes
+    ----------
+    kind : str
+        ``"seed"``, ``"homotopy"`` (in ``M``), ``"set homotopy"`` (growing a
+        plant set from its nominal plant) or ``"hop"``.
+    index : int
+        Its seed (index into the seed list of its kind).
+    """
 
     kind: str
     index: int = 0
@@ -221,6 +235,12 @@ def _floor(num: tuple, den: tuple):
     """The Nevanlinna-Pick floor and controller of a normalized plant, memoized per process
     (every point of a Pareto sweep needs the same one)."""
     return min_sensitivity(Rational(np.array(num), np.array(den)), rtol=0.01)
+
+
+@functools.lru_cache(maxsize=256)
+def _floor_bound(num: tuple, den: tuple) -> float:
+    """The Nevanlinna-Pick floor alone (no controller) of a normalized plant, memoized."""
+    return float(min_sensitivity(Rational(np.array(num), np.array(den)), rtol=0.01, build_controller=False).bound)
 
 
 def _to_normalized(C: SystemLike, w0: float, name: str) -> Rational:
@@ -312,15 +332,15 @@ class MultiStartSolver:
         self.w0 = characteristic_frequency(P)
         self.Pns = tuple(time_scaled(structural_rational(Pi.num, Pi.den), self.w0) for Pi in self.plants)
         self.Pn = self.Pns[0]
-        floors = [_floor(tuple(Q.num), tuple(Q.den)) for Q in self.Pns]
-        self.nps = floors[0]
-        self.floor = max(f.bound for f in floors)
+        self.nps = _floor(tuple(self.Pn.num), tuple(self.Pn.den))
+        floors = [self.nps.bound] + [_floor_bound(tuple(Q.num), tuple(Q.den)) for Q in self.Pns[1:]]
+        self.floor = max(floors)
         if M is not None:
             for f, name in zip(floors, names):
-                if M <= f.bound * (1 + 1e-9):
+                if M <= f * (1 + 1e-9):
                     where = "this plant" if not several else f"plant {name!r} of the set"
                     raise InfeasibleError(
-                        f"max_sensitivity = {M:g} is below the Nevanlinna-Pick bound {f.bound:.6g} of {where}: "
+                        f"max_sensitivity = {M:g} is below the Nevanlinna-Pick bound {f:.6g} of {where}: "
                         "no stabilizing controller reaches it")
         # the roll-off time constant of the paper's structure, in normalized time
         self.par: Parameterization = make_parameterization(
@@ -335,32 +355,44 @@ class MultiStartSolver:
         red, notes = reduction_seeds(P, settings.order)
         self.notes += notes
         named += [(n, _to_normalized(C, self.w0, "reduction seed")) for n, C in red]
-        base = []
+        base, nominal_only = [], []
+        self.nominal_problem = LocalProblem(self.Pn, self.par, settings) if several else self.problem
         for name, C in named:
             x = self.par.from_controller(C)
             if x is None:
                 continue
             ev = self.problem.evaluate(x)
-            if not ev.stable and len(self.plants) > 1:
-                # a seed that does not stabilize every plant of the set: made stabilizing by a
-                # phase-one solve of the pole equalities of every plant started at it
-                x, _, _ = self.problem.phase_one(np.random.default_rng([settings.seed, len(base)]), x0=x, tries=1)
-                if x is None:
-                    self.notes.append(f"seed {name!r}: not stabilizing on every plant of the set")
-                    continue
-                name = f"{name} (stabilized on the set)"
-                ev = self.problem.evaluate(x)
             if ev.stable:
                 base.append((name, x, ev))
+            elif several:
+                # stabilizing the nominal plant only: made stabilizing on the set below, or a
+                # start of the homotopy over the set
+                ev0 = self.nominal_problem.evaluate(x)
+                if ev0.stable:
+                    nominal_only.append((name, x, ev0))
         # most promising seeds first: exact merit (margin, or the penalized margin over the bound)
         base.sort(key=lambda nxe: nxe[2].merit(M, settings.penalty)[1], reverse=True)
         self.base = [(n, x) for n, x, _ in base]
+        nominal_only.sort(key=lambda nxe: nxe[2].merit(M, settings.penalty)[1], reverse=True)
+        self.nominal_base = [(n, x) for n, x, _ in nominal_only]
+        # the best few seeds that stabilize the nominal plant only: a phase-one solve of the pole
+        # equalities of every plant, started at the seed (its unstable roots mirrored)
+        for j, (name, x, _) in enumerate(nominal_only[:SET_STABILIZED_SEEDS]):
+            xs, _, _ = self.problem.phase_one(np.random.default_rng([settings.seed, 7919, j]), x0=x, tries=1)
+            if xs is not None:
+                self.base.append((f"{name} (stabilized on the set)", xs))
+            else:
+                self.notes.append(f"seed {name!r}: stabilizes the nominal plant only; phase one on the set failed")
 
     # -- plan ---------------------------------------------------------------
     def plan(self) -> list[StartSpec]:
         """The starts in order: the best seed, the homotopy in ``M`` from it (with a bound),
         the other seeds, then basin hops up to ``settings.starts`` in all."""
         kinds: list[StartSpec] = []
+        if len(self.plants) > 1 and self.nominal_base and not self.base:
+            # over a plant set without a seed stabilizing every plant: grow the set from the
+            # nominal plant, from the best nominal seed
+            kinds.append(StartSpec(kind="set homotopy", index=0))
         if self.base:
             kinds.append(StartSpec(kind="seed", index=0))
             if self.bound is not None:
@@ -382,6 +414,9 @@ class MultiStartSolver:
         if spec.kind == "homotopy":
             name, x0 = self.base[spec.index]
             return name + " + homotopy in M", x0, 0, 0
+        if spec.kind == "set homotopy":
+            name, x0 = self.nominal_base[spec.index]
+            return name + " + homotopy over the set", x0, 0, 0
         if best is not None and best.stable:
             # basin hopping: perturb the best point so far (log parameters by +-scale, gains
             # by a factor e^{+-scale}), alternating two scales
@@ -425,6 +460,69 @@ class MultiStartSolver:
         return _Outcome(name="", start=None, best=self.problem.evaluate(res.x), rounds=rounds,
                         nlp_solves=solves, iterations=iters, kkt=kkt)
 
+    def interpolated_problem(self, t: float) -> LocalProblem:
+        """The local problem over the set shrunk towards the nominal plant by ``t`` in [0, 1].
+
+        Member ``i`` becomes ``P_0 + t (P_i - P_0)`` coefficient by coefficient
+        (normalized, monic denominators of equal degree; numerators padded),
+        so ``t = 1`` is the set itself.
+
+        Parameters
+        ----------
+        t : float
+            The homotopy parameter.
+        """
+        P0 = self.Pn
+        plants = [P0]
+        for Q in self.Pns[1:]:
+            if len(Q.den) != len(P0.den):
+                raise InvalidSystemError("the homotopy over a plant set needs plants of equal degree")
+            k = max(len(Q.num), len(P0.num))
+            n0 = np.concatenate([np.zeros(k - len(P0.num)), P0.num])
+            nq = np.concatenate([np.zeros(k - len(Q.num)), Q.num])
+            plants.append(structural_rational(n0 + t * (nq - n0), P0.den + t * (Q.den - P0.den)))
+        return LocalProblem(plants, self.par, self.settings)
+
+    def _set_homotopy(self, x0: np.ndarray, budget: float) -> _Outcome:
+        """Grow the set from the nominal plant (``t = 0``) to itself (``t = 1``), maximizing the
+        worst-case margin at each size from the previous solution; a step the current point does
+        not survive (a member unstable) is halved."""
+        st, M = self.settings, self.bound
+        t0 = time.perf_counter()
+        x = x0
+        t_prev, step = 0.0, 1.0 / st.homotopy_levels
+        rounds = solves = iters = 0
+        kkt = False
+        while t_prev < 1.0:
+            left = budget - (time.perf_counter() - t0)
+            if left <= 0:
+                break
+            t = min(1.0, t_prev + step)
+            prob = self.problem if t == 1.0 else self.interpolated_problem(t)
+            if not prob.evaluate(x).stable:
+                # repair: the pole equalities of the grown set from the current point, else a
+                # smaller step
+                xr, s1, i1 = prob.phase_one(np.random.default_rng([st.seed, 104729, rounds]), x0=x, tries=1)
+                solves, iters = solves + s1, iters + i1
+                if xr is None:
+                    step *= 0.5
+                    if step < 1e-3:
+                        break
+                    continue
+                x = xr
+            last = t == 1.0
+            levels_left = float(min(st.homotopy_levels, max(1, round((1.0 - t_prev) / step))))
+            run = prob.run(x, M, max_rounds=st.max_rounds if last else min(st.max_rounds, st.homotopy_rounds),
+                           time_limit=left if last else left / levels_left)
+            rounds, solves, iters = rounds + run.rounds, solves + run.nlp_solves, iters + run.iterations
+            x, kkt = run.best.x, run.kkt and last
+            self.say(f"  set homotopy: size {t:.3g} of the set, worst margin {run.best.margin / self.w0:.5g} s, "
+                     f"||S|| {run.best.peak:.4g}, {run.rounds} rounds")
+            t_prev = t
+            step = min(1.5 * step, 1.0 - t_prev) if t_prev < 1.0 else step
+        return _Outcome(name="", start=None, best=self.problem.evaluate(x), rounds=rounds,
+                        nlp_solves=solves, iterations=iters, kkt=kkt)
+
     def run_start(self, spec: StartSpec, x0: np.ndarray, budget: float) -> _Outcome:
         """Run one start from ``x0`` for at most ``budget`` seconds (exceptions are the caller's).
 
@@ -444,7 +542,10 @@ class MultiStartSolver:
         """
         st = self.settings
         first = self.problem.evaluate(x0)
-        if spec.kind == "homotopy":
+        if spec.kind == "set homotopy":
+            out = self._set_homotopy(x0, budget)
+            best = out.best
+        elif spec.kind == "homotopy":
             out = self._homotopy(x0, budget)
             best = out.best
         else:
@@ -538,7 +639,7 @@ class MultiStartSolver:
 
     def _budget(self, spec: StartSpec) -> float:
         st = self.settings
-        return min(st.start_time_limit * (2 if spec.kind == "homotopy" else 1),
+        return min(st.start_time_limit * (2 if spec.kind in ("homotopy", "set homotopy") else 1),
                    st.time_limit - (time.perf_counter() - self.t_start))
 
     def _run_guarded(self, job) -> tuple:
