@@ -102,3 +102,45 @@ def test_bad_plant_sets_give_clear_errors():
     pset = uncertain_acrobot({"lr": [0.52, 0.54]}, lr=0.53, sample=2, seed=4)
     with pytest.raises(InvalidSystemError, match="seed"):
         design(pset, validation_seed=4, time_limit=5)
+
+
+def test_cli_design_on_a_plant_set_reports_worst_case_and_validation(tmp_path):
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from synth.problems import load
+
+    path = tmp_path / "set.toml"
+    path.write_text('name = "narrow"\n[plant]\nfamily = "acrobot"\nlr = 0.53\n'
+                    '[plant.uncertain]\nlr = [0.528, 0.532]\n')
+    r = subprocess.run([sys.executable, "-m", "synth.cli", "design", str(path), "--starts", "1", "--max-rounds", "3",
+                        "--time-limit", "120", "--start-time-limit", "120", "--validation-sample", "4",
+                        "--validation-seed", "5", "--json"],
+                       capture_output=True, text=True, cwd=str(Path(__file__).resolve().parents[1]))
+    assert r.returncode in (0, 1), r.stderr
+    out = json.loads(r.stdout)
+    assert out["kind"] == "robust design" and out["set_size"] == 3 and out["validation"]["size"] == 4
+    num, den = out["design"]["controller"]["num"], out["design"]["controller"]["den"]
+    C = control.tf(num, den)
+    pset = load(path).plant_set
+    margins = [delay_margin(series(m.plant, C)).margin for m in pset]
+    assert out["worst_margin"] == pytest.approx(min(margins), rel=1e-7)
+    sample = uncertain_acrobot({"lr": [0.528, 0.532]}, lr=0.53, sample=4, seed=5, vertices=False).of_kind("sample")
+    assert out["validation"]["worst"] == pytest.approx(min(delay_margin(series(m.plant, C)).margin for m in sample),
+                                                       rel=1e-7)
+
+
+def test_pareto_over_a_plant_set_gives_worst_case_margins():
+    from synth.pareto import pareto_sweep
+
+    pset = uncertain_acrobot({"lr": [0.528, 0.532]}, lr=0.53)
+    res = pareto_sweep(pset, [30.0], order=3, starts=1, max_rounds=3, time_limit=120, start_time_limit=120)
+    assert res.plants == 3
+    pt = res.points[0]
+    assert pt.controller is not None
+    margins = [delay_margin(series(m.plant, pt.controller)).margin for m in pset]
+    peaks = [peak_sensitivity(series(m.plant, pt.controller)).peak for m in pset]
+    assert pt.delay_margin == pytest.approx(min(margins), rel=1e-7)
+    assert pt.peak_sensitivity == pytest.approx(max(peaks), rel=1e-7)

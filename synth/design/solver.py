@@ -520,7 +520,11 @@ class MultiStartSolver:
                      f"||S|| {run.best.peak:.4g}, {run.rounds} rounds")
             t_prev = t
             step = min(1.5 * step, 1.0 - t_prev) if t_prev < 1.0 else step
-        return _Outcome(name="", start=None, best=self.problem.evaluate(x), rounds=rounds,
+        final = self.problem.evaluate(x)
+        if t_prev < 1.0:
+            self.notes.append(f"homotopy over the set reached {t_prev:.3g} of the set's size "
+                              f"(deviation from the nominal plant) within its budget")
+        return _Outcome(name="", start=None, best=final, rounds=rounds,
                         nlp_solves=solves, iterations=iters, kkt=kkt)
 
     def run_start(self, spec: StartSpec, x0: np.ndarray, budget: float) -> _Outcome:

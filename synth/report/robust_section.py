@@ -82,18 +82,31 @@ def build(ctx: ReportContext) -> SectionResult:
                       "worst margin, validation sample", "status"], rows,
                      caption="Nominal against robust design on the uncertain acrobot."))
     if res.status != "verified":
-        md += f"\n\nThe robust design did not verify within the budget: {res.reason}.\n"
+        notes = "; ".join(res.design.stats.get("seed_notes", []))
+        md += (f"\n\nThe robust design did not verify within the section's {TIME_LIMIT:g} s budget: {res.reason}"
+               + (f" ({notes})" if notes else "") + ". The margin-optimal nominal designs are very sensitive "
+               "to the sensor position, and the worst-case margin under the bound shrinks quickly as the set "
+               "grows from the nominal plant; a longer budget (`synth design problems/acrobot_uncertain.toml "
+               "--time-limit 600`) or a higher order is needed for this box.\n")
+        numbers["robust"]["notes"] = res.design.stats.get("seed_notes", [])
     wc = res.worst_margin
-    worst = next(m for m in pset.members if m.label == res.worst_plant) if res.worst_plant else pset.nominal
-    if res.controller is not None and wc > 0 and math.isfinite(wc):
+    ref_name = "robust worst-case margin"
+    if not (wc > 0 and math.isfinite(wc)) and nom is not None:
+        # no robust margin to bracket: delays relative to the nominal design's own margin
+        wc, ref_name = nom.delay_margin, "nominal design's margin on lr = 0.53"
+    label = res.worst_plant or (res.nominal_margins.worst_label if res.nominal_margins is not None else "")
+    worst = next((m for m in pset.members if m.label == label), pset.nominal)
+    numbers["simulated_plant"] = worst.label
+    numbers["simulated_reference"] = {"name": ref_name, "delay": wc}
+    if wc > 0 and math.isfinite(wc):
         import matplotlib
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
         ctx.progress("robust: nonlinear simulations")
-        controllers = [("robust", res.controller)] + ([("nominal", nom.controller)] if nom is not None
-                                                      and nom.controller is not None else [])
+        controllers = ([("robust", res.controller)] if res.controller is not None else []) + (
+            [("nominal", nom.controller)] if nom is not None and nom.controller is not None else [])
         fig, axes = plt.subplots(len(DELAY_FACTORS), 1, figsize=(7.0, 5.5), sharex=True)
         sim_rows = []
         for ax, f in zip(axes, DELAY_FACTORS):
@@ -105,7 +118,7 @@ def build(ctx: ReportContext) -> SectionResult:
                 numbers["simulations"].append({"controller": name, "delay": h, "status": sim.status,
                                                "criterion": sim.criterion})
             ax.set_ylabel(r"$\theta_1$ (rad)")
-            ax.set_title(f"h = {h:.4g} s ({f:g} x robust worst-case margin), plant {worst.label}", fontsize="small")
+            ax.set_title(f"h = {h:.4g} s ({f:g} x {ref_name}), plant {worst.label}", fontsize="small")
             ax.set_ylim(-1.1, 1.1)
             ax.legend(loc="best", fontsize="small")
         axes[-1].set_xlabel("time (s)")
@@ -114,8 +127,8 @@ def build(ctx: ReportContext) -> SectionResult:
         plt.close(fig)
         figures.append("robust_simulations.png")
         md += ("\n\n" + md_table(["controller", "delay h (s)", "nonlinear acrobot", "criterion"], sim_rows,
-                                 caption=f"Nonlinear simulations on the set's worst plant ({worst.label}), "
-                                         "initial angle 0.02 rad, exact delay.")
+                                 caption=f"Nonlinear simulations on the set's worst plant ({worst.label}) at delays "
+                                         f"relative to the {ref_name}, initial angle 0.02 rad, exact delay.")
                + "\n\n" + md_figure("robust_simulations.png",
                                     "Nonlinear acrobot under the robust and the nominal controller below and "
                                     "above the robust worst-case margin.", "theta1 of the nonlinear acrobot"))
