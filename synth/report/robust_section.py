@@ -114,7 +114,7 @@ def build(ctx: ReportContext) -> SectionResult:
             for name, C in controllers:
                 sim = _simulate(C, worst, h)
                 ax.plot(sim.t, sim.theta1, label=f"{name}: {sim.status}")
-                sim_rows.append([name, f"{f:g} x {wc:.4g} = {h:.4g}", sim.status, sim.criterion])
+                sim_rows.append([name, f"{f:g} x {wc:.4g} = {h:.4g}", sim.status, sim.criterion.replace("|", "\\|")])
                 numbers["simulations"].append({"controller": name, "delay": h, "status": sim.status,
                                                "criterion": sim.criterion})
             ax.set_ylabel(r"$\theta_1$ (rad)")
@@ -130,6 +130,6 @@ def build(ctx: ReportContext) -> SectionResult:
                                  caption=f"Nonlinear simulations on the set's worst plant ({worst.label}) at delays "
                                          f"relative to the {ref_name}, initial angle 0.02 rad, exact delay.")
                + "\n\n" + md_figure("robust_simulations.png",
-                                    "Nonlinear acrobot under the robust and the nominal controller below and "
-                                    "above the robust worst-case margin.", "theta1 of the nonlinear acrobot"))
+                                    f"Nonlinear acrobot under the {' and the '.join(n for n, _ in controllers)} "
+                                    f"controller below and above the {ref_name}.", "theta1 of the nonlinear acrobot"))
     return SectionResult("robust", "One controller for the uncertain acrobot", md, figures, numbers)
