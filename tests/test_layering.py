@@ -24,7 +24,7 @@ LAYERS: list[tuple[str, ...]] = [
      "synth.optimal", "synth.reduce", "synth.limits"),
     ("synth.design", "synth.simulate"),
     ("synth.pareto", "synth.batch"),
-    ("synth.plots", "synth.report", "synth.cli", "synth.__main__"),
+    ("synth.plots", "synth.report", "synth.schema", "synth.cli", "synth.__main__"),
 ]
 
 

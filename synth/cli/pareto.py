@@ -60,7 +60,8 @@ def run(args: argparse.Namespace) -> int:
         sys.stderr.write(f"[pareto] {msg}\n")
         sys.stderr.flush()
 
-    res = pareto_sweep(prob.plant, bounds, st, progress=say)
+    several = prob.plant_set is not None and len(prob.plant_set) > 1
+    res = pareto_sweep(prob.plant_set if several else prob.plant, bounds, st, progress=say)
     if args.plot:
         import matplotlib
 
@@ -75,8 +76,10 @@ def run(args: argparse.Namespace) -> int:
         out["problem"] = prob.name
         print_json(out, args)
         return code
-    lines = [f"{prob.name}: order {res.order} ({res.structure}), Nevanlinna-Pick floor {res.sensitivity_floor:.5g}",
-             f"{'bound M':>9} {'||S||_inf':>10} {'delay margin (s)':>17}  status"]
+    lines = [f"{prob.name}: order {res.order} ({res.structure}), Nevanlinna-Pick floor {res.sensitivity_floor:.5g}"]
+    if several:
+        lines.append(f"worst case over a plant set of {res.plants} (margins and ||S||_inf: the worst plant)")
+    lines.append(f"{'bound M':>9} {'||S||_inf':>10} {'delay margin (s)':>17}  status")
     front = set(id(p) for p in res.front)
     for p in res.points:
         mark = " *" if id(p) in front else ""

@@ -122,11 +122,13 @@ from typing import Any
 # imported on first use (PEP 562), so that ``synth.design.settings`` (and the CLI's --help)
 # do not load CasADi
 _WHERE = {
-    "design": "solver",
+    "design": "api",
     "DesignResult": "solver",
     "MultiStartSolver": "solver",
     "StartRecord": "solver",
     "START_STATUSES": "solver",
+    "robust_design": "robust",
+    "RobustDesignResult": "robust",
     "DesignSettings": "settings",
     "STRUCTURES": "settings",
     "paper_seeds": "seeds",

@@ -35,9 +35,10 @@ import numpy as np
 
 from ..core.serialize import controller_dict, norm
 from ..core.status import DesignStatus
-from ..errors import InfeasibleError, NotStronglyStabilizableError, SynthError
+from ..errors import InfeasibleError, InvalidSystemError, NotStronglyStabilizableError, SynthError
 from ..lti import Rational, SystemLike, as_rational
 from ..plants import parity_interlacing
+from ..plantset import PlantSet
 from ..sensitivity_bound import min_sensitivity
 from .local import Evaluation, LocalProblem
 from .parameterize import Parameterization, characteristic_frequency, make_parameterization
@@ -47,6 +48,9 @@ from .settings import DesignSettings
 from .verify import Verification, verify_controller
 
 __all__ = ["DesignResult", "StartRecord", "StartSpec", "MultiStartSolver", "START_STATUSES"]
+
+#: Seeds stabilizing the nominal plant only that a set design tries to make stabilizing on the set.
+SET_STABILIZED_SEEDS = 3
 
 START_STATUSES = ("ok", "bound not met", "unstable", "no start point", "error")
 
@@ -136,6 +140,10 @@ class DesignResult:
     stop_reason : str
         Why the multistart ended: ``"converged"`` (the stopping rule of
         :class:`DesignSettings`), ``"starts exhausted"`` or ``"time limit"``.
+    plant_verifications : tuple of Verification
+        Over a plant set, the exact checks on every plant in the set's order
+        (``verification`` is then the one with the smallest margin, so
+        ``delay_margin`` is the worst case); empty for one plant.
     """
 
     controller: control.TransferFunction | None
@@ -154,15 +162,18 @@ class DesignResult:
     stats: dict
     wall_time: float
     stop_reason: str = ""
+    plant_verifications: tuple = ()
 
     @property
     def delay_margin(self) -> float:
-        """Exact delay margin (s) of the controller (0 without one)."""
+        """Exact delay margin (s) of the controller (0 without one); over a plant set the worst case."""
         return self.verification.delay_margin if self.verification is not None else 0.0
 
     @property
     def peak_sensitivity(self) -> float:
-        """Exact ``||S||_inf`` of the controller (inf without one)."""
+        """Exact ``||S||_inf`` of the controller (inf without one); over a plant set the worst case."""
+        if self.plant_verifications:
+            return max(v.peak_sensitivity for v in self.plant_verifications)
         return self.verification.peak_sensitivity if self.verification is not None else math.inf
 
     @property
@@ -195,12 +206,22 @@ class DesignResult:
             "stats": dict(self.stats),
             "stop_reason": self.stop_reason,
             "wall_time": self.wall_time,
+            "plant_verifications": [v.to_dict() for v in self.plant_verifications],
         }
 
 
 @dataclass(frozen=True, kw_only=True)
 class StartSpec:
-    """A start of the plan: ``kind`` is ``"seed"``, ``"homotopy"`` or ``"hop"``; ``index`` its seed."""
+    """A start of the plan.
+
+    Attributes
+    ----------
+    kind : str
+        ``"seed"``, ``"homotopy"`` (in ``M``), ``"set homotopy"`` (growing a
+        plant set from its nominal plant) or ``"hop"``.
+    index : int
+        Its seed (index into the seed list of its kind).
+    """
 
     kind: str
     index: int = 0
@@ -225,9 +246,40 @@ def _floor(num: tuple, den: tuple):
     return min_sensitivity(Rational(np.array(num), np.array(den)), rtol=0.01)
 
 
+@functools.lru_cache(maxsize=256)
+def _floor_bound(num: tuple, den: tuple) -> float:
+    """The Nevanlinna-Pick floor alone (no controller) of a normalized plant, memoized."""
+    return float(min_sensitivity(Rational(np.array(num), np.array(den)), rtol=0.01, build_controller=False).bound)
+
+
 def _to_normalized(C: SystemLike, w0: float, name: str) -> Rational:
     r = as_rational(C, name)
     return time_scaled(structural_rational(r.num, r.den), w0)
+
+
+def plants_of(plant) -> tuple[bool, list, list | None]:
+    """``(is a set, plants, labels)`` of a design's plant argument.
+
+    A :class:`synth.plantset.PlantSet`, a problem with a ``plant_set``, or a
+    list/tuple whose entries are all systems (``control`` LTI objects or
+    :class:`~synth.lti.Rational`) is a plant set; anything else (a
+    ``(num, den)`` pair included) is one plant.
+
+    Parameters
+    ----------
+    plant : object
+        What the caller passed as ``plant``.
+    """
+    if getattr(plant, "plant_set", None) is not None:
+        plant = plant.plant_set
+    if isinstance(plant, PlantSet):
+        return True, list(plant.plants), [m.label for m in plant.members]
+    if isinstance(plant, (list, tuple)) and (
+            not plant or all(isinstance(p, (control.LTI, Rational)) for p in plant)):
+        return True, list(plant), None
+    if getattr(plant, "plant", None) is not None and hasattr(plant, "family"):
+        return False, [plant.plant], None  # a problem without a plant set
+    return False, [plant], None
 
 
 class MultiStartSolver:
@@ -235,14 +287,19 @@ class MultiStartSolver:
 
     Parameters
     ----------
-    plant : SystemLike
+    plant : SystemLike or plant set
         The plant ``P`` (unity negative feedback, loop ``P C e^{-hs}``); validated once here.
+        A plant set (see :func:`plants_of`) makes one NLP block per plant: the
+        merit is the worst case over the set, the bound holds on every plant,
+        the result is verified on every plant.
     settings : DesignSettings
         Every knob of the design.
     extra_seeds : sequence of (name, controller)
         More seed controllers (stable; mapped into the parameterization).
     progress : callable, optional
         ``progress(message)`` for one line per start.
+    labels : sequence of str, optional
+        Names of the plants of a set (in messages and ``DesignResult.reason``).
 
     Raises
     ------
@@ -254,30 +311,50 @@ class MultiStartSolver:
         For a bad plant, order or structure.
     """
 
-    def __init__(self, plant: SystemLike, settings: DesignSettings, *, extra_seeds=(),
-                 progress: Callable[[str], None] | None = None):
+    def __init__(self, plant: SystemLike | Sequence[SystemLike], settings: DesignSettings, *, extra_seeds=(),
+                 progress: Callable[[str], None] | None = None, labels: Sequence[str] | None = None):
         self.t_start = time.perf_counter()
         self.settings = settings
         self.say = progress or (lambda msg: None)
-        P = as_rational(plant, "plant")
+        self.plant_input = plant
+        several, raw, set_labels = plants_of(plant)
+        if labels is None:
+            labels = set_labels
+        self.labels = labels
+        if not raw:
+            raise InvalidSystemError("a design needs at least one plant (got an empty plant set)")
+        names = list(labels) if labels is not None else [f"plant {i + 1}" for i in range(len(raw))]
+        if len(names) != len(raw):
+            raise InvalidSystemError(f"{len(names)} labels for {len(raw)} plants")
+        self.plant_labels = tuple(names) if several else ("plant",)
+        self.plants = tuple(as_rational(p, "plant" if not several else f"plant {n!r}") for p, n in zip(raw, names))
+        P = self.plants[0]
         self.plant = P
-        pip = parity_interlacing(P)
-        if not pip.holds:
-            raise NotStronglyStabilizableError(pip.reason)
+        for Pi, name in zip(self.plants, names):
+            pip = parity_interlacing(Pi)
+            if not pip.holds:
+                raise NotStronglyStabilizableError(pip.reason if not several else f"{name}: {pip.reason}")
         M = settings.max_sensitivity
         self.bound = M
-        # the engine works in sigma = s / w0: grids, bounds and tolerances become unit-free
+        # the engine works in sigma = s / w0 (w0 of the nominal plant, the first): grids, bounds
+        # and tolerances become unit-free
         self.w0 = characteristic_frequency(P)
-        self.Pn = time_scaled(structural_rational(P.num, P.den), self.w0)
+        self.Pns = tuple(time_scaled(structural_rational(Pi.num, Pi.den), self.w0) for Pi in self.plants)
+        self.Pn = self.Pns[0]
         self.nps = _floor(tuple(self.Pn.num), tuple(self.Pn.den))
-        if M is not None and M <= self.nps.bound * (1 + 1e-9):
-            raise InfeasibleError(
-                f"max_sensitivity = {M:g} is below the Nevanlinna-Pick bound {self.nps.bound:.6g} of this plant: "
-                "no stabilizing controller reaches it")
+        floors = [self.nps.bound] + [_floor_bound(tuple(Q.num), tuple(Q.den)) for Q in self.Pns[1:]]
+        self.floor = max(floors)
+        if M is not None:
+            for f, name in zip(floors, names):
+                if M <= f * (1 + 1e-9):
+                    where = "this plant" if not several else f"plant {name!r} of the set"
+                    raise InfeasibleError(
+                        f"max_sensitivity = {M:g} is below the Nevanlinna-Pick bound {f:.6g} of {where}: "
+                        "no stabilizing controller reaches it")
         # the roll-off time constant of the paper's structure, in normalized time
         self.par: Parameterization = make_parameterization(
             self.Pn, settings.structure, settings.order, settings.strictly_proper, settings.eps * self.w0)
-        self.problem = LocalProblem(self.Pn, self.par, settings)
+        self.problem = LocalProblem(self.Pns if several else self.Pn, self.par, settings)
         self.extra_seeds = tuple(extra_seeds)
         self.notes: list[str] = []
         named = [(n, _to_normalized(C, self.w0, "seed controller")) for n, C in paper_seeds(P)]
@@ -287,7 +364,8 @@ class MultiStartSolver:
         red, notes = reduction_seeds(P, settings.order)
         self.notes += notes
         named += [(n, _to_normalized(C, self.w0, "reduction seed")) for n, C in red]
-        base = []
+        base, nominal_only = [], []
+        self.nominal_problem = LocalProblem(self.Pn, self.par, settings) if several else self.problem
         for name, C in named:
             x = self.par.from_controller(C)
             if x is None:
@@ -295,15 +373,35 @@ class MultiStartSolver:
             ev = self.problem.evaluate(x)
             if ev.stable:
                 base.append((name, x, ev))
+            elif several:
+                # stabilizing the nominal plant only: made stabilizing on the set below, or a
+                # start of the homotopy over the set
+                ev0 = self.nominal_problem.evaluate(x)
+                if ev0.stable:
+                    nominal_only.append((name, x, ev0))
         # most promising seeds first: exact merit (margin, or the penalized margin over the bound)
         base.sort(key=lambda nxe: nxe[2].merit(M, settings.penalty)[1], reverse=True)
         self.base = [(n, x) for n, x, _ in base]
+        nominal_only.sort(key=lambda nxe: nxe[2].merit(M, settings.penalty)[1], reverse=True)
+        self.nominal_base = [(n, x) for n, x, _ in nominal_only]
+        # the best few seeds that stabilize the nominal plant only: a phase-one solve of the pole
+        # equalities of every plant, started at the seed (its unstable roots mirrored)
+        for j, (name, x, _) in enumerate(nominal_only[:SET_STABILIZED_SEEDS]):
+            xs, _, _ = self.problem.phase_one(np.random.default_rng([settings.seed, 7919, j]), x0=x, tries=1)
+            if xs is not None:
+                self.base.append((f"{name} (stabilized on the set)", xs))
+            else:
+                self.notes.append(f"seed {name!r}: stabilizes the nominal plant only; phase one on the set failed")
 
     # -- plan ---------------------------------------------------------------
     def plan(self) -> list[StartSpec]:
         """The starts in order: the best seed, the homotopy in ``M`` from it (with a bound),
         the other seeds, then basin hops up to ``settings.starts`` in all."""
         kinds: list[StartSpec] = []
+        if len(self.plants) > 1 and self.nominal_base and not self.base:
+            # over a plant set without a seed stabilizing every plant: grow the set from the
+            # nominal plant, from the best nominal seed
+            kinds.append(StartSpec(kind="set homotopy", index=0))
         if self.base:
             kinds.append(StartSpec(kind="seed", index=0))
             if self.bound is not None:
@@ -325,6 +423,9 @@ class MultiStartSolver:
         if spec.kind == "homotopy":
             name, x0 = self.base[spec.index]
             return name + " + homotopy in M", x0, 0, 0
+        if spec.kind == "set homotopy":
+            name, x0 = self.nominal_base[spec.index]
+            return name + " + homotopy over the set", x0, 0, 0
         if best is not None and best.stable:
             # basin hopping: perturb the best point so far (log parameters by +-scale, gains
             # by a factor e^{+-scale}), alternating two scales
@@ -368,6 +469,73 @@ class MultiStartSolver:
         return _Outcome(name="", start=None, best=self.problem.evaluate(res.x), rounds=rounds,
                         nlp_solves=solves, iterations=iters, kkt=kkt)
 
+    def interpolated_problem(self, t: float) -> LocalProblem:
+        """The local problem over the set shrunk towards the nominal plant by ``t`` in [0, 1].
+
+        Member ``i`` becomes ``P_0 + t (P_i - P_0)`` coefficient by coefficient
+        (normalized, monic denominators of equal degree; numerators padded),
+        so ``t = 1`` is the set itself.
+
+        Parameters
+        ----------
+        t : float
+            The homotopy parameter.
+        """
+        P0 = self.Pn
+        plants = [P0]
+        for Q in self.Pns[1:]:
+            if len(Q.den) != len(P0.den):
+                raise InvalidSystemError("the homotopy over a plant set needs plants of equal degree")
+            k = max(len(Q.num), len(P0.num))
+            n0 = np.concatenate([np.zeros(k - len(P0.num)), P0.num])
+            nq = np.concatenate([np.zeros(k - len(Q.num)), Q.num])
+            plants.append(structural_rational(n0 + t * (nq - n0), P0.den + t * (Q.den - P0.den)))
+        return LocalProblem(plants, self.par, self.settings)
+
+    def _set_homotopy(self, x0: np.ndarray, budget: float) -> _Outcome:
+        """Grow the set from the nominal plant (``t = 0``) to itself (``t = 1``), maximizing the
+        worst-case margin at each size from the previous solution; a step the current point does
+        not survive (a member unstable) is halved."""
+        st, M = self.settings, self.bound
+        t0 = time.perf_counter()
+        x = x0
+        t_prev, step = 0.0, 1.0 / st.homotopy_levels
+        rounds = solves = iters = 0
+        kkt = False
+        while t_prev < 1.0:
+            left = budget - (time.perf_counter() - t0)
+            if left <= 0:
+                break
+            t = min(1.0, t_prev + step)
+            prob = self.problem if t == 1.0 else self.interpolated_problem(t)
+            if not prob.evaluate(x).stable:
+                # repair: the pole equalities of the grown set from the current point, else a
+                # smaller step
+                xr, s1, i1 = prob.phase_one(np.random.default_rng([st.seed, 104729, rounds]), x0=x, tries=1)
+                solves, iters = solves + s1, iters + i1
+                if xr is None:
+                    step *= 0.5
+                    if step < 1e-3:
+                        break
+                    continue
+                x = xr
+            last = t == 1.0
+            levels_left = float(min(st.homotopy_levels, max(1, round((1.0 - t_prev) / step))))
+            run = prob.run(x, M, max_rounds=st.max_rounds if last else min(st.max_rounds, st.homotopy_rounds),
+                           time_limit=left if last else left / levels_left)
+            rounds, solves, iters = rounds + run.rounds, solves + run.nlp_solves, iters + run.iterations
+            x, kkt = run.best.x, run.kkt and last
+            self.say(f"  set homotopy: size {t:.3g} of the set, worst margin {run.best.margin / self.w0:.5g} s, "
+                     f"||S|| {run.best.peak:.4g}, {run.rounds} rounds")
+            t_prev = t
+            step = min(1.5 * step, 1.0 - t_prev) if t_prev < 1.0 else step
+        final = self.problem.evaluate(x)
+        if t_prev < 1.0:
+            self.notes.append(f"homotopy over the set reached {t_prev:.3g} of the set's size "
+                              f"(deviation from the nominal plant) within its budget")
+        return _Outcome(name="", start=None, best=final, rounds=rounds,
+                        nlp_solves=solves, iterations=iters, kkt=kkt)
+
     def run_start(self, spec: StartSpec, x0: np.ndarray, budget: float) -> _Outcome:
         """Run one start from ``x0`` for at most ``budget`` seconds (exceptions are the caller's).
 
@@ -387,7 +555,10 @@ class MultiStartSolver:
         """
         st = self.settings
         first = self.problem.evaluate(x0)
-        if spec.kind == "homotopy":
+        if spec.kind == "set homotopy":
+            out = self._set_homotopy(x0, budget)
+            best = out.best
+        elif spec.kind == "homotopy":
             out = self._homotopy(x0, budget)
             best = out.best
         else:
@@ -437,7 +608,7 @@ class MultiStartSolver:
             import concurrent.futures as cf
 
             pool = cf.ProcessPoolExecutor(max_workers=st.workers, initializer=_worker_init,
-                                          initargs=(self.plant, st, self.extra_seeds))
+                                          initargs=(self.plant_input, st, self.extra_seeds, self.labels))
         try:
             hop = 0
             for wave in self._waves():
@@ -481,7 +652,7 @@ class MultiStartSolver:
 
     def _budget(self, spec: StartSpec) -> float:
         st = self.settings
-        return min(st.start_time_limit * (2 if spec.kind == "homotopy" else 1),
+        return min(st.start_time_limit * (2 if spec.kind in ("homotopy", "set homotopy") else 1),
                    st.time_limit - (time.perf_counter() - self.t_start))
 
     def _run_guarded(self, job) -> tuple:
@@ -544,7 +715,7 @@ class MultiStartSolver:
         stats = {"nlp_solves": state.solves, "ipopt_iterations": state.iters, "starts_run": len(state.records),
                  "parameters": self.par.size, "time_to_best": math.nan, "seed_notes": list(self.notes)}
         common = dict(structure=st.structure, order=self.par.controller_order, settings=st,
-                      sensitivity_floor=self.nps.bound, ko=float(self.plant.num[0]), frequency_scale=self.w0,
+                      sensitivity_floor=self.floor, ko=float(self.plant.num[0]), frequency_scale=self.w0,
                       seeds=tuple(state.names), starts=tuple(state.records), stop_reason=state.stop_reason)
         if not state.found:
             return DesignResult(controller=None, status=DesignStatus.FAILED,
@@ -556,18 +727,25 @@ class MultiStartSolver:
         first = chosen = None
         for ev, name, t_found in found:
             C = self._physical(ev)
-            ver = verify_controller(self.plant, C, M)
+            vers = tuple(verify_controller(Pi, C, M) for Pi in self.plants)
             if first is None:
-                first = (C, ver, name, t_found)
-            if ver.verified:
-                chosen = (C, ver, name, t_found)
+                first = (C, vers, name, t_found)
+            if all(v.verified for v in vers):
+                chosen = (C, vers, name, t_found)
                 break
-        C, ver, name, t_found = chosen or first
+        C, vers, name, t_found = chosen or first
         stats["time_to_best"] = t_found
+        # the verification reported is that of the plant with the smallest exact margin (the
+        # only plant with one plant); every plant's is in plant_verifications
+        worst = min(range(len(vers)), key=lambda i: vers[i].delay_margin)
+        ok = all(v.verified for v in vers)
+        reason = "" if ok else "; ".join(v.reason if len(vers) == 1 else f"{lab}: {v.reason}"
+                                         for v, lab in zip(vers, self.plant_labels) if not v.verified)
         return DesignResult(controller=control.tf(C.num, C.den),
-                            status=DesignStatus.VERIFIED if ver.verified else DesignStatus.UNVERIFIED,
-                            reason=ver.reason, best_seed=name, verification=ver, stats=stats,
-                            wall_time=time.perf_counter() - self.t_start, **common)
+                            status=DesignStatus.VERIFIED if ok else DesignStatus.UNVERIFIED,
+                            reason=reason, best_seed=name, verification=vers[worst], stats=stats,
+                            wall_time=time.perf_counter() - self.t_start,
+                            plant_verifications=vers if len(vers) > 1 else (), **common)
 
 
 class _MergeState:
@@ -590,9 +768,9 @@ class _MergeState:
 _WORKER: "MultiStartSolver | None" = None
 
 
-def _worker_init(plant, settings, extra_seeds) -> None:
+def _worker_init(plant, settings, extra_seeds, labels=None) -> None:
     global _WORKER
-    _WORKER = MultiStartSolver(plant, settings.replace(workers=1), extra_seeds=extra_seeds)
+    _WORKER = MultiStartSolver(plant, settings.replace(workers=1), extra_seeds=extra_seeds, labels=labels)
 
 
 def _worker_run(spec, x0, budget):
@@ -602,46 +780,3 @@ def _worker_run(spec, x0, budget):
     except START_ERRORS as exc:
         out = f"{type(exc).__name__}: {exc}"
     return out, time.perf_counter() - t0
-
-
-def design(plant: SystemLike, settings: DesignSettings | None = None, *, extra_seeds: Sequence = (),
-           progress: Callable[[str], None] | None = None, **overrides) -> DesignResult:
-    """Maximize the delay margin of a stable controller, optionally under ``||S||_inf <= M``.
-
-    Parameters
-    ----------
-    plant : SystemLike
-        The plant ``P`` (unity negative feedback, loop ``P C e^{-hs}``).
-    settings : DesignSettings, optional
-        Every knob of the design (default: :class:`DesignSettings` defaults).
-    extra_seeds : sequence of (name, controller)
-        More seed controllers (stable; mapped into the parameterization).
-    progress : callable, optional
-        ``progress(message)`` for one line per start.
-    **overrides
-        Settings overriding ``settings`` by name (``order=4``,
-        ``max_sensitivity=13``, ``time_limit=20``...): any field of
-        :class:`DesignSettings`; an unknown name raises.
-
-    Returns
-    -------
-    DesignResult
-
-    Raises
-    ------
-    NotStronglyStabilizableError
-        When no stable controller can stabilize the plant (parity interlacing).
-    InfeasibleError
-        When ``max_sensitivity`` is below the Nevanlinna-Pick bound (no
-        stabilizing controller at all meets it).
-    InvalidSystemError
-        For a bad plant or a bad setting (the message names it).
-    """
-    if settings is None:
-        settings = DesignSettings()
-    elif not isinstance(settings, DesignSettings):
-        raise SynthError(f"settings must be a DesignSettings, got {type(settings).__name__} "
-                         "(pass order, structure, ... by keyword)")
-    if overrides:
-        settings = settings.replace(**overrides)
-    return MultiStartSolver(plant, settings, extra_seeds=extra_seeds, progress=progress).solve()
