@@ -23,11 +23,13 @@ import numpy as np
 from .core.status import DesignStatus
 from .errors import InfeasibleError, InvalidSystemError, NotStronglyStabilizableError, SynthError
 from .design import DesignSettings, design
+from .design.ceiling import ceiling_ratio, design_ceiling
+from .limits import CeilingResult
 from .design.scaling import coefficient_lists
 from .lti import SystemLike, as_rational
 from .plants import parity_interlacing
 
-__all__ = ["ParetoPoint", "ParetoResult", "pareto_sweep", "dominance_filter", "parse_bounds", "pareto_plot", "MAX_BOUNDS"]
+__all__ = ["ParetoPoint", "ParetoResult", "pareto_sweep", "dominance_filter", "parse_bounds", "pareto_plot", "ceiling_curve", "MAX_BOUNDS"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -45,6 +47,8 @@ class ParetoPoint:
         ``VERIFIED``, ``UNVERIFIED``, ``FAILED`` or ``INFEASIBLE``.
     reason : str
     wall_time : float
+    ceiling : CeilingResult or None
+        Certified delay-margin ceiling of the plant under ``||S||_inf <= bound``.
     """
 
     bound: float
@@ -54,10 +58,16 @@ class ParetoPoint:
     status: DesignStatus
     reason: str
     wall_time: float
+    ceiling: CeilingResult | None = None
 
     @property
     def verified(self) -> bool:
         return self.status == "verified"
+
+    @property
+    def ceiling_ratio(self) -> float:
+        """``delay_margin / ceiling`` (NaN without a ceiling or for an infeasible bound)."""
+        return ceiling_ratio(self.delay_margin, self.ceiling)
 
     def to_dict(self) -> dict:
         return {
@@ -68,6 +78,8 @@ class ParetoPoint:
             "status": self.status,
             "reason": self.reason,
             "wall_time": self.wall_time,
+            "ceiling": self.ceiling.to_dict() if self.ceiling is not None else None,
+            "ceiling_ratio": self.ceiling_ratio,
         }
 
 
@@ -87,6 +99,9 @@ class ParetoResult:
     sensitivity_floor : float
         Nevanlinna-Pick lower bound of ``||S||_inf`` for the plant.
     wall_time : float
+    ceiling : CeilingResult or None
+        Certified delay-margin ceiling of the plant without a bound (each
+        point carries the one under its own bound).
     """
 
     points: tuple[ParetoPoint, ...]
@@ -96,9 +111,11 @@ class ParetoResult:
     ko: float
     sensitivity_floor: float
     wall_time: float
+    ceiling: CeilingResult | None = None
 
     def to_dict(self) -> dict:
         return {
+            "ceiling": self.ceiling.to_dict() if self.ceiling is not None else None,
             "order": self.order,
             "structure": self.structure,
             "ko": self.ko,
@@ -246,7 +263,7 @@ def pareto_sweep(
         except InfeasibleError as exc:
             points.append(ParetoPoint(bound=M, controller=None, delay_margin=0.0, peak_sensitivity=math.inf,
                                       status=DesignStatus.INFEASIBLE, reason=str(exc),
-                                      wall_time=time.perf_counter() - t1))
+                                      wall_time=time.perf_counter() - t1, ceiling=design_ceiling(P, M)))
             say(f"[{i}/{len(bl)}] M = {M:.4g}: infeasible ({exc})")
             continue
         floor = res.sensitivity_floor
@@ -254,7 +271,7 @@ def pareto_sweep(
         order = res.order
         pt = ParetoPoint(bound=M, controller=res.controller, delay_margin=res.delay_margin,
                          peak_sensitivity=res.peak_sensitivity, status=res.status, reason=res.reason,
-                         wall_time=time.perf_counter() - t1)
+                         wall_time=time.perf_counter() - t1, ceiling=res.ceiling)
         points.append(pt)
         if pt.verified:
             warm.append((f"sweep M={M:.4g}", res.controller))
@@ -264,20 +281,59 @@ def pareto_sweep(
             f"{pt.status} ({pt.wall_time:.1f} s, ETA {eta:.0f} s)")
     return ParetoResult(points=tuple(points), front=dominance_filter(points), order=order,
                         structure=settings.structure, ko=ko, sensitivity_floor=floor,
-                        wall_time=time.perf_counter() - t0)
+                        wall_time=time.perf_counter() - t0, ceiling=design_ceiling(P))
 
 
-def pareto_plot(result: ParetoResult, plant: SystemLike | None = None, reference=None, title: str | None = None):
-    """``||S||_inf`` against delay margin: the front, and reference curves/points.
+def ceiling_curve(plant: SystemLike, bounds: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
+    """The certified delay-margin ceiling against the bound on ``||S||_inf``.
+
+    Parameters
+    ----------
+    plant : SystemLike
+        The plant.
+    bounds : sequence of float
+        Bounds ``M`` (those at or below the Nevanlinna-Pick floor give a ceiling of 0).
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray)
+        The bounds (ascending) and :func:`synth.limits.delay_margin_ceiling`
+        under each (NaN where the plant is outside its hypotheses).
+    """
+    P = as_rational(plant, "plant")
+    ms = np.sort(np.asarray([float(b) for b in bounds]))
+    cs = []
+    for M in ms:
+        c = design_ceiling(P, float(M))
+        cs.append(c.ceiling if c is not None else math.nan)
+    return ms, np.asarray(cs, float)
+
+
+def pareto_plot(result: ParetoResult, plant: SystemLike | None = None, reference=None, title: str | None = None,
+                ceiling_points: int = 16):
+    """``||S||_inf`` against delay margin: the front, reference curves/points and the unreachable region.
+
+    The region no LTI controller can reach is shaded: margins above the
+    certified ceiling under each bound (:func:`ceiling_curve`, computed on
+    ``ceiling_points`` bounds spanning the plotted range when ``plant`` is
+    given, else on the sweep's bounds) and ``||S||_inf`` below the
+    Nevanlinna-Pick floor.
 
     Parameters
     ----------
     result : ParetoResult
+        The sweep.
     plant : SystemLike, optional
-        Not used for drawing; kept for symmetry with other plots.
+        The plant of the sweep: the ceiling curve is computed on a grid of
+        bounds spanning the plot (without it, the ceilings stored with the
+        sweep's points are used).
     reference : dict, optional
         ``{"curves": [(label, dm_list, s_list)], "points": [(label, dm, s)]}``,
         e.g. the kappa C3 curve and the C3 / Co1 points.
+    title : str, optional
+        The title (a default one otherwise).
+    ceiling_points : int
+        Bounds at which the ceiling is computed when ``plant`` is given.
 
     Returns
     -------
@@ -301,10 +357,30 @@ def pareto_plot(result: ParetoResult, plant: SystemLike | None = None, reference
     if others:
         ax.plot([p.delay_margin for p in others], [p.peak_sensitivity for p in others], ".", color="C0",
                 alpha=0.4, label="dominated designs")
-    if math.isfinite(result.sensitivity_floor):
-        ax.axhline(result.sensitivity_floor, color="0.5", ls="--", lw=1,
-                   label=f"Nevanlinna-Pick optimum {result.sensitivity_floor:.4g}")
+    floor = result.sensitivity_floor
+    if math.isfinite(floor):
+        ax.axhline(floor, color="0.5", ls="--", lw=1, label=f"Nevanlinna-Pick optimum {floor:.4g}")
     ax.set_yscale("log")
+    # the unreachable region: right of the ceiling-vs-bound curve, and below the floor
+    y0, y1 = ax.get_ylim()
+    x0, x1 = ax.get_xlim()
+    if plant is not None:
+        lo = max(y0, floor * (1 + 1e-6)) if math.isfinite(floor) else y0
+        ms, cs = ceiling_curve(plant, np.geomspace(lo, max(y1, lo * 1.01), max(int(ceiling_points), 2)))
+    else:
+        pts = sorted((p.bound, p.ceiling.ceiling) for p in result.points if p.ceiling is not None)
+        ms, cs = np.array([b for b, _ in pts], float), np.array([c for _, c in pts], float)
+    ok = np.isfinite(cs) & (cs > 0)
+    if np.count_nonzero(ok) >= 2:
+        ms, cs = ms[ok], cs[ok]
+        xr = max(x1, float(np.max(cs)) * 1.05)
+        ax.fill_betweenx(ms, cs, xr, color="0.85", alpha=0.7, lw=0, zorder=0,
+                         label="no LTI controller (certified ceiling)")
+        ax.plot(cs, ms, "-", color="0.4", lw=1.0, zorder=1)
+        ax.set_xlim(x0, xr)
+    if math.isfinite(floor) and y0 < floor:
+        ax.axhspan(y0, floor, color="0.85", alpha=0.7, lw=0, zorder=0)
+    ax.set_ylim(y0, y1)
     ax.set_xlabel("delay margin (s)")
     ax.set_ylabel(r"$\|S\|_\infty$")
     ax.set_title(title or "Peak sensitivity against delay margin (every point verified exactly)")

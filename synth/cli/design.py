@@ -81,6 +81,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"delay margin     {res.delay_margin:.6g} s")
         print(f"||S||_inf        {res.peak_sensitivity:.6g}  (bound {M if M is not None else 'none'}, "
               f"Nevanlinna-Pick floor {res.sensitivity_floor:.6g})")
+        if res.ceiling is not None:
+            print(f"ceiling          {res.ceiling.ceiling:.6g} s (no LTI controller does better under this bound); "
+                  f"margin / ceiling {res.ceiling_ratio:.4f}")
         if res.controller is not None:
             c = coefficient_lists(res.controller)
             print(f"controller num   {c['num']}")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 
 from ..design.settings import DesignSettings
@@ -65,7 +66,7 @@ def run(args: argparse.Namespace) -> int:
 
         matplotlib.use("Agg")
         reference = _paper_reference(prob)
-        pareto_plot(res, reference=reference).savefig(args.plot, dpi=120)
+        pareto_plot(res, prob.plant, reference=reference).savefig(args.plot, dpi=120)
         say(f"wrote {args.plot}")
     if args.json:
         out = res.to_dict()
@@ -73,12 +74,16 @@ def run(args: argparse.Namespace) -> int:
         print_json(out)
         return 0
     print(f"{prob.name}: order {res.order} ({res.structure}), Nevanlinna-Pick floor {res.sensitivity_floor:.5g}")
-    print(f"{'bound M':>9} {'||S||_inf':>10} {'delay margin (s)':>17}  status")
+    if res.ceiling is not None:
+        print(f"delay-margin ceiling without a bound {res.ceiling.ceiling:.6g} s")
+    print(f"{'bound M':>9} {'||S||_inf':>10} {'delay margin (s)':>17} {'ceiling (s)':>11} {'ratio':>6}  status")
     front = set(id(p) for p in res.front)
     for p in res.points:
         mark = " *" if id(p) in front else ""
-        print(f"{p.bound:9.4g} {p.peak_sensitivity:10.5g} {p.delay_margin:17.5f}  {p.status}{mark}")
-    print("(* on the Pareto front)")
+        ceil = p.ceiling.ceiling if p.ceiling is not None else math.nan
+        print(f"{p.bound:9.4g} {p.peak_sensitivity:10.5g} {p.delay_margin:17.5f} {ceil:11.5f} {p.ceiling_ratio:6.3f}"
+              f"  {p.status}{mark}")
+    print("(* on the Pareto front; ceiling: certified bound on the margin of any LTI controller under M)")
     return 0
 
 

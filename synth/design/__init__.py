@@ -114,6 +114,13 @@ margin, exact ``||S||_inf``); ``status`` is ``"verified"`` only then.  A bound
 ``M`` at or below the Nevanlinna-Pick optimum raises
 :class:`~synth.errors.InfeasibleError` (the CLI exits with status 2); a bound
 above it that no start met returns ``status = "unverified"`` with the reason.
+
+Ceiling
+-------
+Every :class:`DesignResult` carries the certified delay-margin ceiling of its
+plant and bound (:func:`synth.limits.delay_margin_ceiling`, memoized per plant
+and bound by :func:`design_ceiling`) and ``ceiling_ratio = delay_margin /
+ceiling``: how much of what any LTI controller can reach the design reaches.
 """
 
 from importlib import import_module
@@ -134,6 +141,8 @@ _WHERE = {
     "Parameterization": "parameterize",
     "verify_controller": "verify",
     "Verification": "verify",
+    "design_ceiling": "ceiling",
+    "ceiling_ratio": "ceiling",
 }
 
 __all__ = list(_WHERE)

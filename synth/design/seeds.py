@@ -21,7 +21,7 @@ from ..lti import Rational, SystemLike, as_rational
 from ..strong import DEFAULT_P1, DEFAULT_P2
 from .scaling import structural_rational, time_scaled
 
-__all__ = ["paper_family", "paper_seeds", "reduction_seeds"]
+__all__ = ["higher_order_reduction_seeds", "paper_family", "paper_seeds", "reduction_seeds"]
 
 
 def paper_family(plant: SystemLike) -> tuple[float, float, float, float] | None:
@@ -134,3 +134,81 @@ def reduction_seeds(plant: SystemLike, order: int) -> tuple[list[tuple[str, Rati
         Ct = time_scaled(structural_rational(C.num[0][0], C.den[0][0]), 1.0 / t)
         out.append((f"reduction order {len(Ct.den) - 1}", Ct))
     return out, []
+
+
+@functools.lru_cache(maxsize=16)
+def _paper_scale_high_reductions(z: float, p1: float, p2: float, ko: float, orders: tuple,
+                                 h: float | None) -> tuple:
+    """Fitted reductions of the optimal controller of ``orders`` (raw fits, no gain tuning), memoized."""
+    from ..reduce import reduce_optimal
+
+    res = reduce_optimal(z, list(orders), "fit", p1=p1, p2=p2, ko=ko, tune=False, h=h)
+    return tuple(e.controller for e in res.entries if e.controller is not None)
+
+
+def higher_order_reduction_seeds(plant: SystemLike, order: int, from_orders=(7, 9, 11, 13),
+                                 gains=(1.0, 1.2, 1.5), h: float | None = None
+                                 ) -> tuple[list[tuple[str, Rational]], list[str]]:
+    """Seeds of order ``order`` from higher-order reductions of the optimal controller.
+
+    Each fitted reduction of an order in ``from_orders`` above ``order``
+    (:func:`synth.reduce.reduce_optimal`, method ``"fit"``: stable by
+    construction) is balanced-truncated down to ``order`` states
+    (:func:`synth.reduce.balred.balanced_truncation`) and scaled by each of
+    ``gains`` (the raw reductions are often unstable at small delays; a
+    larger gain often stabilizes them).  The design engine keeps only the
+    seeds that stabilize the loop at zero delay.  Computed at the paper's
+    time scale and mapped back (time-scale covariant); a plant outside the
+    paper's family gives no seeds.  Slow (seconds per reduction order),
+    hence not among the default seeds: pass them as ``extra_seeds``.
+
+    Parameters
+    ----------
+    plant : SystemLike
+        The plant.
+    order : int
+        The controller order of the design.
+    from_orders : sequence of int
+        Orders of the reductions that are truncated (those ``<= order`` are skipped).
+    gains : sequence of float
+        Gain factors applied to each truncated controller.
+    h : float, optional
+        Design delay of the optimal controller (s, for the plant as given;
+        default that of :func:`synth.reduce.reduce_optimal`, just below
+        ``h_max``).  The optimal controller for a delay near ``h_max`` is
+        usually unstable in closed loop at zero delay; a smaller ``h``
+        (e.g. a third of ``h_max``) gives seeds that stabilize at zero delay.
+
+    Returns
+    -------
+    (seeds, notes)
+        Named seeds (``"reduction order k -> n x g"``) and one line per failure.
+    """
+    from ..reduce.balred import balanced_truncation
+
+    fam = paper_family(plant)
+    if fam is None:
+        return [], []
+    z, p1, p2, ko = fam
+    t = _time_scale(p1, p2)
+    orders = tuple(k for k in from_orders if k > order)
+    if not orders:
+        return [], []
+    try:
+        highs = _paper_scale_high_reductions(z / t, p1 / t, p2 / t, ko / t ** 2, orders,
+                                             None if h is None else float(h) * t)
+    except (SynthError, np.linalg.LinAlgError, RuntimeError, FloatingPointError) as exc:
+        return [], [f"higher-order reductions {list(orders)}: {type(exc).__name__}: {exc}"]
+    out, notes = [], []
+    for C in highs:
+        k = len(C.den[0][0]) - 1
+        try:
+            red = control.ss2tf(balanced_truncation(control.tf2ss(C), order))
+        except (SynthError, np.linalg.LinAlgError, ValueError, RuntimeError) as exc:
+            notes.append(f"truncation of the order-{k} reduction to {order}: {type(exc).__name__}: {exc}")
+            continue
+        base = time_scaled(structural_rational(np.real(red.num[0][0]), np.real(red.den[0][0])), 1.0 / t)
+        for g in gains:
+            tag = "" if h is None else f", h = {h:g}"
+            out.append((f"reduction order {k} -> {order} x {g:g}{tag}", Rational(base.num * g, base.den)))
+    return out, notes

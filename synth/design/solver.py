@@ -33,6 +33,8 @@ from ..errors import InfeasibleError, NotStronglyStabilizableError, SynthError
 from ..lti import Rational, SystemLike, as_rational
 from ..plants import parity_interlacing
 from ..sensitivity_bound import min_sensitivity
+from ..limits import CeilingResult
+from .ceiling import ceiling_ratio, design_ceiling
 from .local import Evaluation, LocalProblem
 from .parameterize import Parameterization, characteristic_frequency, make_parameterization
 from .scaling import coefficient_lists, structural_rational, time_scaled
@@ -130,6 +132,10 @@ class DesignResult:
     stop_reason : str
         Why the multistart ended: ``"converged"`` (the stopping rule of
         :class:`DesignSettings`), ``"starts exhausted"`` or ``"time limit"``.
+    ceiling : CeilingResult or None
+        The certified delay-margin ceiling of the plant under the design's
+        bound (:func:`synth.limits.delay_margin_ceiling`); ``None`` for a plant
+        outside its hypotheses.
     """
 
     controller: control.TransferFunction | None
@@ -148,6 +154,12 @@ class DesignResult:
     stats: dict
     wall_time: float
     stop_reason: str = ""
+    ceiling: CeilingResult | None = None
+
+    @property
+    def ceiling_ratio(self) -> float:
+        """``delay_margin / ceiling`` (NaN without a ceiling)."""
+        return ceiling_ratio(self.delay_margin, self.ceiling)
 
     @property
     def delay_margin(self) -> float:
@@ -186,6 +198,8 @@ class DesignResult:
             "stats": dict(self.stats),
             "stop_reason": self.stop_reason,
             "wall_time": self.wall_time,
+            "ceiling": self.ceiling.to_dict() if self.ceiling is not None else None,
+            "ceiling_ratio": self.ceiling_ratio,
         }
 
 
@@ -536,7 +550,8 @@ class MultiStartSolver:
                  "parameters": self.par.size, "time_to_best": math.nan, "seed_notes": list(self.notes)}
         common = dict(structure=st.structure, order=self.par.controller_order, settings=st,
                       sensitivity_floor=self.nps.bound, ko=float(self.plant.num[0]), frequency_scale=self.w0,
-                      seeds=tuple(state.names), starts=tuple(state.records), stop_reason=state.stop_reason)
+                      seeds=tuple(state.names), starts=tuple(state.records), stop_reason=state.stop_reason,
+                      ceiling=design_ceiling(self.plant, M))
         if not state.found:
             return DesignResult(controller=None, status=DesignStatus.FAILED,
                                 reason="no start gave a stabilizing controller", best_seed="", verification=None,

@@ -33,6 +33,7 @@ SECTIONS = (
     "kappa_section",      # kappa C3 over the gain kappa; Figs. 8, 9
     "design_section",     # designed low-order controllers beside the paper's and the literature's
     "pareto_section",     # the sensitivity / delay-margin front against kappa C3
+    "limits_section",     # certified ceilings; margin / ceiling per controller order
 )
 
 

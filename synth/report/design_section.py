@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-from ..design import design, paper_seeds, verify_controller
+from ..design import design, design_ceiling, paper_seeds, verify_controller
 from ..plants import paper_plant
 from ..sensitivity_bound import min_sensitivity
 from .base import ReportContext, SectionResult, md_table
+from .shared import SWEEP_BOUNDS, SWEEP_ORDER, sweep_point
 
 # (label, z, order, M) of the designs in the table; small budgets keep `synth reproduce` quick
 CASES = (
@@ -16,7 +17,7 @@ CASES = (
     ("order 2, no bound", 1.7321, 2, None),
 )
 STARTS = 3
-TIME_LIMIT = 30.0
+TIME_LIMIT = 30.0  # a cap: designs stop on convergence (the default)
 
 # docs/theory/paper_numbers.md
 LITERATURE = (
@@ -45,25 +46,48 @@ def build(ctx: ReportContext) -> SectionResult:
     rows, numbers = [], {"designs": [], "paper": [], "literature": []}
     P = paper_plant(1.281)
     nps = min_sensitivity(P, build_controller=False)
+    c0 = design_ceiling(P)
     for name, C in paper_seeds(P):
         v = verify_controller(P, C)
-        rows.append([name.replace("paper ", "paper "), 1.281, 3, "-", v.delay_margin, v.peak_sensitivity, "verified"])
-        numbers["paper"].append({"name": name, "delay_margin": v.delay_margin, "peak_sensitivity": v.peak_sensitivity})
+        rows.append([name.replace("paper ", "paper "), 1.281, 3, "-", v.delay_margin, v.peak_sensitivity,
+                     c0.ceiling, c0.fraction(v.delay_margin), "verified"])
+        numbers["paper"].append({"name": name, "delay_margin": v.delay_margin, "peak_sensitivity": v.peak_sensitivity,
+                                 "ceiling": c0.ceiling, "ceiling_ratio": c0.fraction(v.delay_margin)})
     for label, z, order, ref in LITERATURE:
-        rows.append([label, z, order if order else "-", "-", ref, None, "published"])
-        numbers["literature"].append({"name": label, "z": z, "delay_margin": ref})
+        cz = design_ceiling(paper_plant(z))
+        rows.append([label, z, order if order else "-", "-", ref, None, cz.ceiling, cz.fraction(ref), "published"])
+        numbers["literature"].append({"name": label, "z": z, "delay_margin": ref, "ceiling": cz.ceiling,
+                                      "ceiling_ratio": cz.fraction(ref)})
     for label, z, order, M in CASES:
-        ctx.progress(f"design: z = {z}, {label}")
-        r = design(paper_plant(z), order=order, max_sensitivity=M, starts=STARTS, time_limit=TIME_LIMIT,
-                   start_time_limit=TIME_LIMIT / 2)
-        rows.append([f"synth design, {label}", z, r.order, "-" if M is None else M, r.delay_margin,
-                     r.peak_sensitivity, r.status])
-        numbers["designs"].append({"z": z, "order": order, "max_sensitivity": M, **{
-            k: r.to_dict()[k] for k in ("status", "delay_margin", "peak_sensitivity", "controller", "ko", "wall_time")}})
+        shared = (M is not None and z == 1.281 and order == SWEEP_ORDER and M in SWEEP_BOUNDS)
+        if shared:
+            # the same (plant, order, bound) is a point of the Pareto sweep: designed once
+            ctx.progress(f"design: z = {z}, {label} (the Pareto sweep's point)")
+            p = sweep_point(M, ctx.progress)
+            d = p.to_dict()
+            d["ko"] = float(P.num[0])
+            status = p.status
+        else:
+            ctx.progress(f"design: z = {z}, {label}")
+            r = design(paper_plant(z), order=order, max_sensitivity=M, starts=STARTS, time_limit=TIME_LIMIT,
+                       start_time_limit=TIME_LIMIT / 2)
+            d, status = r.to_dict(), r.status
+        ratio = d["ceiling_ratio"]
+        ceil = d["ceiling"]["ceiling"] if d["ceiling"] is not None else None
+        rows.append([f"synth design, {label}", z, order, "-" if M is None else M, d["delay_margin"],
+                     d["peak_sensitivity"], ceil, ratio, status])
+        numbers["designs"].append({"z": z, "order": order, "max_sensitivity": M, "shared_with_pareto": shared,
+                                   "ceiling": ceil, "ceiling_ratio": ratio, **{
+            k: d[k] for k in ("status", "delay_margin", "peak_sensitivity", "controller", "ko", "wall_time")}})
     md = (f"Exact delay margins (s) and peak sensitivities of stable controllers. The Nevanlinna-Pick "
           f"floor of ||S||_inf at z = 1.281 is {nps.bound:.4f}. Designed controllers are re-verified by "
           f"the exact analysis (controller poles, stability intervals, delay margin, ||S||_inf).\n\n"
-          + md_table(["controller", "z", "order", "bound M", "delay margin", "‖S‖∞", "status"], rows,
+          + "The ceiling is the certified upper bound on the delay margin of any LTI controller "
+          "(stable or not) for the plant, under the row's bound if any (`synth limits`); the published "
+          "rows are compared with the unbounded ceiling. The designs at ‖S‖∞ <= 13 and <= 20 are the "
+          "Pareto sweep's points of the same bounds (designed once).\n\n"
+          + md_table(["controller", "z", "order", "bound M", "delay margin", "‖S‖∞", "ceiling (s)",
+                      "margin / ceiling", "status"], rows,
                      caption="Published controllers beside synth's designs at the same zero, order and bound."))
     numbers["sensitivity_floor"] = nps.bound
     return SectionResult("design", "Designed controllers versus the paper and the literature", md, [], numbers)

@@ -4,17 +4,14 @@ from __future__ import annotations
 
 from ..analysis import delay_margin, peak_sensitivity
 from ..lti import series
-from ..pareto import pareto_plot, pareto_sweep
+from ..pareto import pareto_plot
 from ..problems import load
 from .analysis_section import kappa_sweep
 from .base import ReportContext, SectionResult, md_figure, md_table
 from .paths import problem_path
-
-# Bounds of the sweep in the report (geometric 6..40 plus the unbounded-ish end)
-BOUNDS = (6.0, 7.0, 8.5, 10.0, 13.0, 20.0, 40.0)
-ORDER = 3
-STARTS = 2
-TIME_LIMIT = 30.0
+from .shared import SWEEP_BOUNDS as BOUNDS
+from .shared import SWEEP_ORDER as ORDER
+from .shared import report_sweep
 
 
 def paper_reference(plant) -> dict:
@@ -53,11 +50,10 @@ def build(ctx: ReportContext) -> SectionResult:
     """
     P = load(problem_path("c3.toml")).plant
     ctx.progress(f"pareto: {len(BOUNDS)} designs of order {ORDER} (bounds {BOUNDS[0]:g} to {BOUNDS[-1]:g})")
-    res = pareto_sweep(P, BOUNDS, order=ORDER, structure="general", starts=STARTS, seed=0,
-                       time_limit=TIME_LIMIT, progress=lambda m: ctx.progress(f"pareto: {m}"))
+    res = report_sweep(ctx.progress)  # shared with the design table (computed once)
     ref = paper_reference(P)
     sw = ref["kappa_sweep"]
-    fig = pareto_plot(res, reference=ref,
+    fig = pareto_plot(res, P, reference=ref,
                       title="z = 1.281: synth's third-order front against the paper's kappa C3")
     fig.savefig(ctx.figure_path("pareto_front.png"), dpi=120)
 
@@ -68,11 +64,15 @@ def build(ctx: ReportContext) -> SectionResult:
     for dm, s in zip(sw["delay_margin"], sw["peak_sensitivity"]):
         if any(p.peak_sensitivity <= s and p.delay_margin >= dm for p in front):
             dominated += 1
-    rows = [[f"{p.bound:.3g}", p.peak_sensitivity, p.delay_margin, p.status + (" (front)" if p in front else "")]
+    rows = [[f"{p.bound:.3g}", p.peak_sensitivity, p.delay_margin,
+             p.ceiling.ceiling if p.ceiling is not None else None, p.ceiling_ratio,
+             p.status + (" (front)" if p in front else "")]
             for p in res.points]
-    table = md_table(["bound M", "‖S‖∞ (exact)", "delay margin (s, exact)", "status"], rows, digits=5,
+    table = md_table(["bound M", "‖S‖∞ (exact)", "delay margin (s, exact)", "ceiling (s)", "margin / ceiling",
+                      "status"], rows, digits=5,
                      caption="Each bound of the sweep: the designed controller's exact peak sensitivity and "
-                             "delay margin.")
+                             "delay margin, and the certified ceiling on the margin of any LTI controller "
+                             "under the same bound.")
     numbers = {
         "bounds": list(BOUNDS),
         "points": [p.to_dict() for p in res.points],
@@ -80,6 +80,7 @@ def build(ctx: ReportContext) -> SectionResult:
         "kappa_points_dominated": dominated,
         "kappa_points": len(sw["kappa"]),
         "wall_time": res.wall_time,
+        "ceiling": res.ceiling.ceiling if res.ceiling is not None else None,
     }
     md = f"""
 The paper blends sensitivity and delay by scaling C3's gain (Figs. 8 and 9). synth instead
@@ -90,10 +91,12 @@ maximizes the delay margin of a general stable third-order controller under each
 
 Of the {len(sw['kappa'])} points of the kappa C3 curve, **{dominated}** are dominated by the front
 (some front point has no larger `||S||_inf` and no smaller delay margin). Sweep time
-{res.wall_time:.0f} s.
+{res.wall_time:.0f} s. The shaded region of the figure is out of reach of every LTI controller:
+margins above the certified ceiling under each bound (`synth limits`), and `||S||_inf` below
+the Nevanlinna-Pick floor.
 
 {md_figure("pareto_front.png", "synth's verified front of third-order designs against the paper's "
-           "kappa C3 curve (Figs. 8 and 9 combined).", "Pareto front of peak sensitivity against delay margin")}
+           "kappa C3 curve (Figs. 8 and 9 combined); shaded: unreachable by any LTI controller.", "Pareto front of peak sensitivity against delay margin")}
 """
     return SectionResult("pareto", "Pareto front: peak sensitivity against delay margin", md,
                          ["pareto_front.png"], numbers)

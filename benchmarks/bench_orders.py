@@ -1,0 +1,153 @@
+"""Closing the gap from below: the best verified delay margin per controller order against the ceiling.
+
+    python benchmarks/bench_orders.py [--cases z1.281,z1.281-M13,z1.7321,z1.7321-M20]
+                                      [--orders 3,4,5,6] [--budget 150] [--start-budget 75]
+                                      [--starts 6] [--out benchmarks/results/orders.json]
+
+For each case (plant ``z``, bound on ``||S||_inf`` or none) the orders are designed in
+ascending order with :func:`synth.design.design` (general stable structure, stop on
+convergence, wall-time cap ``--budget`` per design).  The seeds of order ``n`` are the
+engine's default ones plus
+
+* the verified controllers of the lower orders of the same case (padded with fast poles
+  by the parameterization: a design of order ``n`` can only improve on order ``n - 1``);
+* higher-order reductions of the optimal controller (orders 7 to 13, fitted, stable) balanced-
+  truncated down to ``n`` (:func:`synth.design.seeds.higher_order_reduction_seeds`), for the
+  default design delay and for a third of the unbounded ceiling.
+
+Every margin is the exact, verified one; the ceiling is
+:func:`synth.limits.delay_margin_ceiling` under the same bound; ratio = margin / ceiling.
+
+``z = 1.7321`` has a Nevanlinna-Pick floor ``||S||_inf >= 14.02``: no controller meets
+``||S|| <= 13``, so its bounded case uses ``||S|| <= 20``.
+
+The JSON (``--out``) is rewritten after every design and merged with what it already holds
+(keyed by case and order), so cases can be run one at a time; the report's limits section
+reads it.  Timings depend on the load of the machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import platform
+import sys
+import time
+
+import control
+
+from synth.core.serialize import to_jsonable
+from synth.design import design, design_ceiling
+from synth.design.scaling import coefficient_lists
+from synth.design.seeds import higher_order_reduction_seeds
+from synth.plants import paper_plant
+
+CASES = {  # name: (z, bound)
+    "z1.281": (1.281, None),
+    "z1.281-M13": (1.281, 13.0),
+    "z1.7321": (1.7321, None),
+    "z1.7321-M20": (1.7321, 20.0),
+}
+DEFAULT_OUT = os.path.join(os.path.dirname(__file__), "results", "orders.json")
+
+
+def load(path: str) -> dict:
+    """The JSON written so far (an empty table if none)."""
+    if os.path.exists(path):
+        with open(path) as fh:
+            return json.load(fh)
+    return {"rows": {}}
+
+
+def save(path: str, data: dict) -> None:
+    """Write atomically (a finished design is never lost)."""
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    tmp = path + ".tmp"
+    with open(tmp, "w") as fh:
+        json.dump(to_jsonable(data), fh, indent=1)
+    os.replace(tmp, path)
+
+
+def run_case(name: str, orders, args, data: dict) -> None:
+    z, M = CASES[name]
+    P = paper_plant(z)
+    h_third = design_ceiling(P).ceiling / 3
+    lower: list[tuple[str, object]] = []
+    for key, row in data["rows"].items():  # verified lower-order designs of earlier runs
+        if row["case"] == name and row["status"] == "verified" and row["controller"] is not None:
+            lower.append((f"order {row['order']} design", control.tf(row["controller"]["num"], row["controller"]["den"])))
+    for n in orders:
+        seeds = list(lower)
+        notes = []
+        for h in (None, h_third):
+            s, nt = higher_order_reduction_seeds(P, n, h=h)
+            seeds += s
+            notes += nt
+        t0 = time.perf_counter()
+        c0 = time.process_time()
+        r = design(P, order=n, max_sensitivity=M, starts=args.starts, time_limit=args.budget,
+                   start_time_limit=args.start_budget, seed=args.seed, extra_seeds=seeds,
+                   progress=(lambda m: print(f"  [{name} o{n}] {m}", file=sys.stderr, flush=True)))
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        row = {"case": name, "z": z, "bound": M, "order": n, "status": str(r.status),
+               "delay_margin": r.delay_margin, "peak_sensitivity": r.peak_sensitivity,
+               "ceiling": r.ceiling.ceiling if r.ceiling is not None else math.nan,
+               "ratio": r.ceiling_ratio, "best_seed": r.best_seed, "stop_reason": r.stop_reason,
+               "wall_time": wall, "cpu_time": cpu, "budget": args.budget, "start_budget": args.start_budget,
+               "starts": args.starts, "seed": args.seed, "seed_notes": notes,
+               "controller": coefficient_lists(r.controller) if r.controller is not None else None}
+        key = f"{name}/o{n}"
+        old = data["rows"].get(key)
+        if old is None or old["status"] != "verified" or (r.status == "verified" and r.delay_margin > old["delay_margin"]):
+            data["rows"][key] = row
+        else:
+            print(f"  [{name} o{n}] kept the earlier, better row ({old['delay_margin']:.5f} s)", file=sys.stderr)
+        data["machine"] = {"python": platform.python_version(), "load_avg": os.getloadavg()}
+        save(args.out, data)
+        print(f"{name:12s} order {n}: margin {r.delay_margin:.5f} s, ||S|| {r.peak_sensitivity:.4g}, "
+              f"ceiling {row['ceiling']:.5f} s, ratio {row['ratio']:.4f}, {r.status}, {r.stop_reason}, "
+              f"{wall:.0f} s wall / {cpu:.0f} s CPU", flush=True)
+        if r.status == "verified":
+            lower.append((f"order {n} design", r.controller))
+
+
+def print_table(data: dict) -> None:
+    rows = data["rows"]
+    cases = [c for c in CASES if any(r["case"] == c for r in rows.values())]
+    orders = sorted({r["order"] for r in rows.values()})
+    print("\nmargin (s) / ceiling (s) = ratio, verified designs")
+    print(f"{'case':14s}" + "".join(f"{'order ' + str(n):>26s}" for n in orders))
+    for c in cases:
+        cells = []
+        for n in orders:
+            r = rows.get(f"{c}/o{n}")
+            cells.append("-" if r is None else f"{r['delay_margin']:.4f}/{r['ceiling']:.4f}={r['ratio']:.3f}")
+        print(f"{c:14s}" + "".join(f"{x:>26s}" for x in cells))
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--cases", default=",".join(CASES))
+    ap.add_argument("--orders", default="3,4,5,6")
+    ap.add_argument("--budget", type=float, default=150.0, help="wall-time cap per design (s)")
+    ap.add_argument("--start-budget", type=float, default=75.0, help="wall-time cap per start (s)")
+    ap.add_argument("--starts", type=int, default=6)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--out", default=DEFAULT_OUT)
+    ap.add_argument("--table-only", action="store_true", help="print the table of --out and exit")
+    args = ap.parse_args(argv)
+    data = load(args.out)
+    if not args.table_only:
+        orders = [int(o) for o in args.orders.split(",")]
+        for c in args.cases.split(","):
+            if c not in CASES:
+                ap.error(f"unknown case {c!r} (known: {', '.join(CASES)})")
+            run_case(c, orders, args, data)
+    print_table(data)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
