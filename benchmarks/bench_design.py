@@ -129,23 +129,31 @@ def de_baseline(z, order, M, budget, target, seed=0):
 
 def stopping_table(names, budget, starts):
     """Time to a verified design with and without the stopping rule, same settings otherwise."""
-    head = (f"{'case':11s} {'M':>5s} | {'stop: DM':>9s} {'time':>6s} {'reason':>16s} | "
-            f"{'full: DM':>9s} {'time':>6s} | {'ratio':>5s} {'dDM':>9s}")
+    head = (f"{'case':11s} {'M':>5s} | {'stop: DM':>9s} {'time':>6s} {'cpu':>6s} {'reason':>16s} | "
+            f"{'full: DM':>9s} {'time':>6s} {'cpu':>6s} | {'ratio':>5s} {'cpu r.':>6s} {'dDM':>9s}")
     print(head)
     print("-" * len(head))
-    ratios = []
+    ratios, cpu_ratios, worst = [], [], math.inf
     for name in names:
         z, order, M, _ = TARGETS[name]
         kw = dict(order=order, max_sensitivity=M, starts=starts, time_limit=budget,
                   start_time_limit=budget / 3)
+        c0 = time.process_time()
         a = design(paper_plant(z), stop_on_convergence=True, **kw)
+        c1 = time.process_time()
         b = design(paper_plant(z), stop_on_convergence=False, **kw)
+        c2 = time.process_time()
         ratio = a.wall_time / max(b.wall_time, 1e-9)
+        cpu_ratio = (c1 - c0) / max(c2 - c1, 1e-9)
         ratios.append(ratio)
+        cpu_ratios.append(cpu_ratio)
+        worst = min(worst, a.delay_margin - b.delay_margin)
         print(f"{name:11s} {('none' if M is None else f'{M:g}'):>5s} | {a.delay_margin:9.5f} {a.wall_time:6.1f} "
-              f"{a.stop_reason:>16s} | {b.delay_margin:9.5f} {b.wall_time:6.1f} | {ratio:5.2f} "
-              f"{a.delay_margin - b.delay_margin:+9.5f}", flush=True)
-    print(f"median time ratio (stopping / full budget) {statistics.median(ratios):.2f} over {len(ratios)} targets")
+              f"{c1 - c0:6.1f} {a.stop_reason:>16s} | {b.delay_margin:9.5f} {b.wall_time:6.1f} {c2 - c1:6.1f} | "
+              f"{ratio:5.2f} {cpu_ratio:6.2f} {a.delay_margin - b.delay_margin:+9.5f}", flush=True)
+    print(f"median time ratio (stopping / full budget) {statistics.median(ratios):.2f} wall, "
+          f"{statistics.median(cpu_ratios):.2f} CPU, over {len(ratios)} targets; "
+          f"worst margin difference (stopping - full) {worst:+.5f} s")
 
 
 def main(argv=None):

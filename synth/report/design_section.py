@@ -6,7 +6,7 @@ from ..design import design, design_ceiling, paper_seeds, verify_controller
 from ..plants import paper_plant
 from ..sensitivity_bound import min_sensitivity
 from .base import ReportContext, SectionResult, md_table
-from .shared import SWEEP_BOUNDS, SWEEP_ORDER, sweep_point
+from .shared import SWEEP_BOUNDS, SWEEP_ORDER, report_sweep, sweep_point
 
 # (label, z, order, M) of the designs in the table; small budgets keep `synth reproduce` quick
 CASES = (
@@ -65,7 +65,7 @@ def build(ctx: ReportContext) -> SectionResult:
             ctx.progress(f"design: z = {z}, {label} (the Pareto sweep's point)")
             p = sweep_point(M, ctx.progress)
             d = p.to_dict()
-            d["ko"] = float(P.num[0])
+            d["ko"] = report_sweep().ko
             status = p.status
         else:
             ctx.progress(f"design: z = {z}, {label}")
