@@ -54,6 +54,23 @@ def test_small_sweep_is_verified_monotone_and_reports_infeasible():
         assert np.all(np.real(np.roots(p.controller.den[0][0])) < 0)
     dms = [p.delay_margin for p in verified]
     assert dms == sorted(dms)  # warm starts: looser bounds never lose margin
+    # the ceiling: one pole p = 1 and one zero z = 3 give the closed form 2/p - 2/z = 4/3 without a bound
+    assert res.ceiling.ceiling == pytest.approx(4.0 / 3.0, rel=1e-6)
+    assert res.points[0].ceiling.status == "infeasible" and math.isnan(res.points[0].ceiling_ratio)
+    for p in verified:
+        assert p.ceiling.max_sensitivity == p.bound
+        assert p.delay_margin <= p.ceiling.ceiling <= res.ceiling.ceiling * (1 + 1e-9)
+        assert p.ceiling_ratio == pytest.approx(p.delay_margin / p.ceiling.ceiling, rel=1e-12)
+        d = p.to_dict()
+        assert d["ceiling"]["ceiling"] == p.ceiling.ceiling and d["ceiling_ratio"] == p.ceiling_ratio
+    # the plot shades the unreachable region right of the ceiling curve; no verified point lies in it
+    from synth.pareto import ceiling_curve, pareto_plot
+
+    fig = pareto_plot(res, P)
+    labels = [c.get_label() for c in fig.axes[0].collections]
+    assert any("no LTI controller" in lab for lab in labels)
+    ms, cs = ceiling_curve(P, [p.bound for p in verified])
+    assert np.all(cs >= np.array([p.delay_margin for p in verified]))
 
 
 def test_pareto_bound_count_is_capped():
