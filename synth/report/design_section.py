@@ -17,9 +17,7 @@ CASES = (
     ("order 2, no bound", 1.7321, 2, None),
 )
 STARTS = 3
-# a guard only: designs end on convergence (the default) or when the starts are exhausted, so
-# that the table does not depend on the machine's load (see shared.SWEEP_SETTINGS)
-TIME_LIMIT = 600.0
+TIME_LIMIT = 30.0  # a cap: designs stop on convergence (the default) before it when their starts agree
 
 # docs/theory/paper_numbers.md
 LITERATURE = (

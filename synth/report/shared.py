@@ -20,11 +20,12 @@ __all__ = ["SWEEP_BOUNDS", "SWEEP_ORDER", "SWEEP_SETTINGS", "report_sweep", "swe
 #: Bounds of the report's sweep (geometric 6..40); 13 and 20 are also rows of the design table.
 SWEEP_BOUNDS = (6.0, 7.0, 8.5, 10.0, 13.0, 20.0, 40.0)
 SWEEP_ORDER = 3
-#: Settings of every point: three starts, stop on convergence (the default).  The wall-time caps
-#: are only guards against a runaway start: a cap that binds makes the result depend on the
-#: machine's load (on a shared machine a 30 s cap cut points below the unloaded results), so the
-#: points end on convergence or when the starts are exhausted.  About 20 s of CPU per point.
-SWEEP_SETTINGS = {"structure": "general", "starts": 3, "seed": 0, "time_limit": 600.0, "start_time_limit": 300.0}
+#: Settings of every point: two starts, stop on convergence (the default), a 30 s cap per point.
+#: On an unloaded machine the points reach the front quoted in the README; under heavy load the
+#: cap binds earlier and points can fall short (at load average 8 on 2 cores: M = 7 gave 0.0520 s
+#: instead of 0.0542 s).  Without binding caps (600 s) the same sweep reached the quoted front
+#: under that load but took about 20 to 70 s of CPU per point (300 s in all).
+SWEEP_SETTINGS = {"structure": "general", "starts": 2, "seed": 0, "time_limit": 30.0}
 
 
 @functools.lru_cache(maxsize=1)
