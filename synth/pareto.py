@@ -180,6 +180,15 @@ def dominance_filter(points: Sequence[ParetoPoint]) -> tuple[ParetoPoint, ...]:
 
     ``a`` dominates ``b`` when ``a`` has ``||S|| <= `` and margin ``>=`` those
     of ``b``, with at least one strict.
+
+    Parameters
+    ----------
+    points : sequence of ParetoPoint
+        The designs of a sweep (unverified ones are ignored).
+
+    Returns
+    -------
+    tuple of ParetoPoint
     """
     pts = sorted((p for p in points if p.verified), key=lambda p: (p.peak_sensitivity, -p.delay_margin))
     front: list[ParetoPoint] = []
