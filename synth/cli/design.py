@@ -106,6 +106,9 @@ def run(args: argparse.Namespace) -> int:
                  f"delay margin     {res.delay_margin:.6g} s",
                  f"||S||_inf        {res.peak_sensitivity:.6g}  (bound {M if M is not None else 'none'}, "
                  f"Nevanlinna-Pick floor {res.sensitivity_floor:.6g})"]
+        if res.ceiling is not None:
+            lines.append(f"ceiling          {res.ceiling.ceiling:.6g} s (no LTI controller does better under this "
+                         f"bound); margin / ceiling {res.ceiling_ratio:.4f}")
         if res.controller is not None:
             c = coefficient_lists(res.controller)
             lines.append(f"controller num   {c['num']}")

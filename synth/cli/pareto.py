@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 
 from ..design.settings import DesignSettings
@@ -67,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
 
         matplotlib.use("Agg")
         reference = _paper_reference(prob)
-        pareto_plot(res, reference=reference).savefig(args.plot, dpi=120)
+        pareto_plot(res, prob.plant, reference=reference).savefig(args.plot, dpi=120)
         say(f"wrote {args.plot}")
     # exit 1: the sweep finished with points that are not verified (the JSON / table says which)
     code = EXIT_OK if all(p.verified for p in res.points) else EXIT_PARTIAL
@@ -79,12 +80,16 @@ def run(args: argparse.Namespace) -> int:
     lines = [f"{prob.name}: order {res.order} ({res.structure}), Nevanlinna-Pick floor {res.sensitivity_floor:.5g}"]
     if several:
         lines.append(f"worst case over a plant set of {res.plants} (margins and ||S||_inf: the worst plant)")
-    lines.append(f"{'bound M':>9} {'||S||_inf':>10} {'delay margin (s)':>17}  status")
+    if res.ceiling is not None:
+        lines.append(f"delay-margin ceiling without a bound {res.ceiling.ceiling:.6g} s")
+    lines.append(f"{'bound M':>9} {'||S||_inf':>10} {'delay margin (s)':>17} {'ceiling (s)':>11} {'ratio':>6}  status")
     front = set(id(p) for p in res.front)
     for p in res.points:
         mark = " *" if id(p) in front else ""
-        lines.append(f"{p.bound:9.4g} {p.peak_sensitivity:10.5g} {p.delay_margin:17.5f}  {p.status}{mark}")
-    lines.append("(* on the Pareto front)")
+        ceil = p.ceiling.ceiling if p.ceiling is not None else math.nan
+        lines.append(f"{p.bound:9.4g} {p.peak_sensitivity:10.5g} {p.delay_margin:17.5f} {ceil:11.5f} "
+                     f"{p.ceiling_ratio:6.3f}  {p.status}{mark}")
+    lines.append("(* on the Pareto front; ceiling: certified bound on the margin of any LTI controller under M)")
     emit("\n".join(lines), args)
     return code
 

@@ -34,6 +34,7 @@ SECTIONS = (
     "design_section",     # designed low-order controllers beside the paper's and the literature's
     "pareto_section",     # the sensitivity / delay-margin front against kappa C3
     "robust_section",     # one controller for the uncertain acrobot; nonlinear simulations
+    "limits_section",     # certified ceilings; margin / ceiling per controller order
 )
 
 
