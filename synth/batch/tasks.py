@@ -255,10 +255,26 @@ _DESIGN_PARAM_KINDS = {
 }
 
 
+# Scalar tuning goals a suite can grid over (keys of the [design.goals] table; the roll-off as
+# its two numbers).
+_DESIGN_GOAL_PARAMS = {
+    "max_control_sensitivity": "goal: bound on ||C S||_inf",
+    "max_complementary_sensitivity": "goal: bound on ||P C S||_inf",
+    "max_controller_gain": "goal: bound on ||C||_inf",
+    "max_controller_bandwidth": "goal: every controller pole in |s| <= this (rad/s)",
+    "min_gain_margin": "goal: gain margin at the nominal delay",
+    "min_phase_margin": "goal: phase margin (degrees) at the nominal delay",
+    "nominal_delay": "goal: nominal delay (s) of the gain and phase margins",
+    "rolloff_frequency": "goal: |L| <= rolloff_gain above this frequency (rad/s)",
+    "rolloff_gain": "goal: the roll-off bound on |L|",
+}
+
+
 def _design_params() -> dict[str, Param]:
     from ..design.settings import SETTING_DOCS, DesignSettings
 
     out = {k: Param(kind, None, doc=SETTING_DOCS[k]) for k, kind in _DESIGN_PARAM_KINDS.items()}
+    out.update({k: Param(float, None, doc=doc) for k, doc in _DESIGN_GOAL_PARAMS.items()})
     # the seed's default is stated (it enters the run's inputs hash); its value is DesignSettings'
     out["seed"] = Param(int, DesignSettings().seed, doc=SETTING_DOCS["seed"])
     out["order"] = Param(int, None, required=True, doc=SETTING_DOCS["order"])
@@ -283,6 +299,13 @@ def task_design(spec: dict) -> dict:
     # the task's parameters over the DesignSettings defaults (the problem's [design] table is not
     # read: a suite states its settings), validated before any work
     given = {k: v for k, v in spec["params"].items() if v is not None}
+    goals = {k: given.pop(k) for k in list(given) if k in _DESIGN_GOAL_PARAMS}
+    if "rolloff_frequency" in goals or "rolloff_gain" in goals:
+        if not ("rolloff_frequency" in goals and "rolloff_gain" in goals):
+            raise SynthError("task 'design': give both rolloff_frequency and rolloff_gain")
+        goals["rolloff"] = {"frequency": goals.pop("rolloff_frequency"), "gain": goals.pop("rolloff_gain")}
+    if goals:
+        given["goals"] = goals
     settings = DesignSettings.from_mapping(given, source=problem.source, table="parameters of task 'design'")
     d = design(problem.plant, settings).to_dict()
     # timings are not figures: they live in the row's wall_time / cpu_time and differ between reruns
@@ -291,6 +314,9 @@ def task_design(spec: dict) -> dict:
                if k not in skip and (v is None or isinstance(v, (int, float, str, bool)) or hasattr(v, "item"))}
     if isinstance(d.get("starts"), list):
         figures["starts"] = len(d["starts"])
+    for k, v in (d.get("figures") or {}).items():
+        if isinstance(v, (int, float, bool)):
+            figures[f"figure_{k}"] = _num(v)
     out: dict[str, Any] = {"figures": figures}
     ctrl = d.get("controller")
     if isinstance(ctrl, dict) and "num" in ctrl:

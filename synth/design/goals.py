@@ -38,8 +38,12 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from typing import TYPE_CHECKING
+
 from ..errors import InvalidSystemError
-from ..lti import Rational
+
+if TYPE_CHECKING:  # the goals are built by DesignSettings without loading python-control
+    from ..lti import Rational
 
 __all__ = [
     "Goal", "GoalCheck", "MaxSensitivity", "MaxControlSensitivity", "MaxComplementarySensitivity",
@@ -303,7 +307,7 @@ class LoopFigures:
         def compute():
             if signal != "L" and not self.stable():
                 return math.inf
-            from ..lti import series
+            from ..lti import Rational, series
 
             X = closed_loop_rational(self.P, self.C, signal)
             return sup_magnitude(series(Rational(np.array(num, float) / den[0], np.array(den, float) / den[0]), X))[0]
@@ -349,6 +353,20 @@ class Goal:
         float
         """
         raise NotImplementedError
+
+    def normalized(self, w0: float) -> "Goal":
+        """The same goal for the loop in normalized frequency ``sigma = s / w0`` (delays times ``w0``).
+
+        Parameters
+        ----------
+        w0 : float
+            The frequency scale (rad/s).
+
+        Returns
+        -------
+        Goal
+        """
+        return self
 
     def describe(self) -> str:
         """One line: the key, the relation and the bound."""
@@ -511,6 +529,9 @@ class MaxControllerBandwidth(_NormBound):
     def value(self, figures: LoopFigures) -> float:
         return figures.norms().controller_pole_magnitude
 
+    def normalized(self, w0: float) -> "Goal":
+        return MaxControllerBandwidth(self.limit / w0)
+
 
 @dataclass(frozen=True)
 class RollOff(Goal):
@@ -543,6 +564,9 @@ class RollOff(Goal):
 
     def value(self, figures: LoopFigures) -> float:
         return figures.rolloff(self.frequency)
+
+    def normalized(self, w0: float) -> "Goal":
+        return RollOff(self.frequency / w0, self.gain)
 
     def describe(self) -> str:
         return f"rolloff |L| <= {self.gain:g} for w >= {self.frequency:g} rad/s"
@@ -589,6 +613,9 @@ class MinGainMargin(Goal):
         gms = [max(g, 1.0 / g) for g in m.gain_margins if g > 0]
         return min(gms) if gms else math.inf
 
+    def normalized(self, w0: float) -> "Goal":
+        return MinGainMargin(self.margin, self.delay * w0)
+
     def describe(self) -> str:
         return f"min_gain_margin >= {self.margin:g} at delay {self.delay:g} s"
 
@@ -632,6 +659,9 @@ class MinPhaseMargin(Goal):
         if not m.stable:
             return 0.0
         return min((abs(p) for p in m.phase_margins_deg), default=180.0)
+
+    def normalized(self, w0: float) -> "Goal":
+        return MinPhaseMargin(self.degrees, self.delay * w0)
 
     def describe(self) -> str:
         return f"min_phase_margin >= {self.degrees:g} deg at delay {self.delay:g} s"
@@ -686,8 +716,22 @@ class WeightedBound(Goal):
 
     def weight(self) -> Rational:
         """``W`` as a :class:`~synth.lti.Rational`."""
+        from ..lti import Rational
+
         d0 = self.den[0]
         return Rational(np.array(self.num) / d0, np.array(self.den) / d0)
+
+    def normalized(self, w0: float) -> "Goal":
+        def scale(c):
+            n = len(c) - 1
+            return tuple(float(v) * w0 ** (n - i) for i, v in enumerate(c))
+
+        num, den = scale(self.num), scale(self.den)
+        # the same relative degree: W~(sigma) = W(w0 sigma) = num~/den~ after padding
+        k = len(self.den) - len(self.num)
+        num = scale((0.0,) * k + tuple(self.num))[k:] if k else num
+        lead = max(abs(v) for v in den)
+        return WeightedBound(self.signal, tuple(v / lead for v in num), tuple(v / lead for v in den))
 
     def describe(self) -> str:
         return f"weighted ||W {self.signal}|| <= 1 (W = {list(self.num)}/{list(self.den)})"

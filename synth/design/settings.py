@@ -17,6 +17,7 @@ from dataclasses import dataclass, field, fields
 from typing import Any, Mapping
 
 from ..errors import InvalidSystemError, ProblemFileError
+from .goals import Goal, MaxSensitivity, goals_from_table, goals_to_table
 
 __all__ = ["DesignSettings", "SETTING_DOCS", "STRUCTURES", "MAX_STARTS", "MAX_ORDER"]
 
@@ -29,7 +30,8 @@ STRUCTURES = ("general", "paper", "pid", "leadlag")
 SETTING_DOCS: dict[str, str] = {
     "order": "controller order (general, leadlag) or order of Co (paper); pid is always 2",
     "structure": "parameterization: general, paper, pid or leadlag",
-    "max_sensitivity": "bound M on ||S||_inf at zero delay (none: unbounded)",
+    "max_sensitivity": "bound M on ||S||_inf at zero delay (none: unbounded); shortcut of the goal MaxSensitivity(M)",
+    "goals": "tuning goals (synth.design.goals), or a [design.goals] table of them",
     "starts": "number of starts of the multistart",
     "seed": "seed of the random draws (a non-negative integer)",
     "strictly_proper": "strictly proper controller core",
@@ -111,7 +113,13 @@ class DesignSettings:
     structure : {"general", "paper", "pid", "leadlag"}
         Parameterization, see :mod:`synth.design.parameterize`.
     max_sensitivity : float or None
-        Bound ``M`` on ``||S||_inf`` at zero delay; ``None`` for none.
+        Bound ``M`` on ``||S||_inf`` at zero delay; ``None`` for none.  A
+        shortcut of the goal ``MaxSensitivity(M)`` (the tighter one counts
+        when both are given).
+    goals : tuple of Goal or mapping
+        Tuning goals of :mod:`synth.design.goals` every result must meet
+        exactly, or a ``[design.goals]`` table of them
+        (:func:`synth.design.goals.goals_from_table`).
     starts : int
         Number of starts (default 6; the same for designs and Pareto points).
     seed : int
@@ -181,6 +189,7 @@ class DesignSettings:
     order: int = 3
     structure: str = "general"
     max_sensitivity: float | None = None
+    goals: tuple = ()
     starts: int = 6
     seed: int = 0
     strictly_proper: bool = False
@@ -218,6 +227,15 @@ class DesignSettings:
             raise _fail("structure", "one of " + ", ".join(STRUCTURES), self.structure)
         if self.max_sensitivity is not None:
             s(self, "max_sensitivity", _float("max_sensitivity", self.max_sensitivity, lo=0.0))
+        goals = self.goals
+        if isinstance(goals, Mapping):
+            goals = goals_from_table(goals)
+        elif isinstance(goals, Goal):
+            goals = (goals,)
+        if isinstance(goals, (str, bytes)) or not isinstance(goals, (tuple, list)) or not all(
+                isinstance(g, Goal) for g in goals):
+            raise _fail("goals", "a sequence of goals (synth.design.goals) or a table of them", goals)
+        s(self, "goals", tuple(goals))
         s(self, "starts", _int("starts", self.starts, 1, MAX_STARTS))
         s(self, "seed", _int("seed", self.seed, 0, 2 ** 63 - 1))
         s(self, "strictly_proper", _bool("strictly_proper", self.strictly_proper))
@@ -323,10 +341,28 @@ class DesignSettings:
         return self.from_mapping(changes, base=self)
 
     def to_dict(self) -> dict:
-        """Every setting as a plain dict (``ipopt_options`` as a dict)."""
+        """Every setting as a plain dict (``ipopt_options`` as a dict, ``goals`` as their table)."""
         out = {f.name: getattr(self, f.name) for f in fields(self)}
         out["ipopt_options"] = dict(self.ipopt_options)
+        out["goals"] = goals_to_table(self.goals)
         return out
+
+    @property
+    def all_goals(self) -> tuple[Goal, ...]:
+        """Every goal, ``MaxSensitivity(max_sensitivity)`` first when the shortcut is set."""
+        extra = () if self.max_sensitivity is None else (MaxSensitivity(self.max_sensitivity),)
+        return extra + tuple(self.goals)
+
+    @property
+    def sensitivity_bound(self) -> float | None:
+        """The tightest bound on ``||S||_inf`` over the shortcut and the goals (``None``: none)."""
+        ms = [g.limit for g in self.all_goals if isinstance(g, MaxSensitivity)]
+        return min(ms) if ms else None
+
+    @property
+    def other_goals(self) -> tuple[Goal, ...]:
+        """The goals other than the bounds on ``||S||_inf``."""
+        return tuple(g for g in self.goals if not isinstance(g, MaxSensitivity))
 
     def ipopt(self) -> dict:
         """The IPOPT options of an NLP solve (CasADi ``ipopt.`` prefixed names)."""

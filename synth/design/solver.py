@@ -38,7 +38,9 @@ from .parameterize import Parameterization, characteristic_frequency, make_param
 from .scaling import coefficient_lists, structural_rational, time_scaled
 from .seeds import paper_seeds, reduction_seeds
 from .settings import DesignSettings
-from .verify import Verification, verify_controller
+from .feasibility import check_goal_floors
+from .goals import goals_to_table
+from .verify import LoopFigureSet, Verification, verify_controller
 
 __all__ = ["DesignResult", "StartRecord", "StartSpec", "MultiStartSolver", "START_STATUSES"]
 
@@ -161,8 +163,13 @@ class DesignResult:
 
     @property
     def max_sensitivity(self) -> float | None:
-        """The bound imposed (``settings.max_sensitivity``)."""
-        return self.settings.max_sensitivity
+        """The bound on ``||S||_inf`` imposed (``settings.sensitivity_bound``)."""
+        return self.settings.sensitivity_bound
+
+    @property
+    def figures(self) -> LoopFigureSet | None:
+        """Every exact figure of the loop and the check of every goal (``verification.figures``)."""
+        return self.verification.figures if self.verification is not None else None
 
     def to_dict(self) -> dict:
         ctrl = coefficient_lists(self.controller) if self.controller is not None else None
@@ -182,6 +189,8 @@ class DesignResult:
             "best_seed": self.best_seed,
             "starts": [s.to_dict() for s in self.starts],
             "verification": self.verification.to_dict() if self.verification is not None else None,
+            "figures": self.figures.to_dict() if self.figures is not None else None,
+            "goals": goals_to_table(self.settings.all_goals),
             "settings": self.settings.to_dict(),
             "stats": dict(self.stats),
             "stop_reason": self.stop_reason,
@@ -240,7 +249,9 @@ class MultiStartSolver:
     NotStronglyStabilizableError
         When the plant violates parity interlacing (no stable controller stabilizes it).
     InfeasibleError
-        When ``max_sensitivity`` is at or below the Nevanlinna-Pick bound.
+        When ``max_sensitivity`` is at or below the Nevanlinna-Pick bound, or
+        a goal is below its floor for every stabilizing controller
+        (:func:`synth.design.feasibility.check_goal_floors`).
     InvalidSystemError
         For a bad plant, order or structure.
     """
@@ -255,8 +266,10 @@ class MultiStartSolver:
         pip = parity_interlacing(P)
         if not pip.holds:
             raise NotStronglyStabilizableError(pip.reason)
-        M = settings.max_sensitivity
+        M = settings.sensitivity_bound
         self.bound = M
+        self.goals = settings.other_goals
+        check_goal_floors(P, self.goals)
         # the engine works in sigma = s / w0: grids, bounds and tolerances become unit-free
         self.w0 = characteristic_frequency(P)
         self.Pn = time_scaled(structural_rational(P.num, P.den), self.w0)
@@ -547,7 +560,7 @@ class MultiStartSolver:
         first = chosen = None
         for ev, name, t_found in found:
             C = self._physical(ev)
-            ver = verify_controller(self.plant, C, M)
+            ver = verify_controller(self.plant, C, M, goals=self.goals)
             if first is None:
                 first = (C, ver, name, t_found)
             if ver.verified:
