@@ -6,6 +6,7 @@ import argparse
 import sys
 
 from ..design.settings import DesignSettings
+from .design import GOAL_FLAGS, add_goal_flags
 
 _DEFAULTS = DesignSettings()
 SETTING_FLAGS = ("order", "structure", "starts", "seed", "strictly_proper", "time_limit", "start_time_limit",
@@ -32,6 +33,11 @@ def register(sub) -> None:
     p.add_argument("--start-time-limit", type=float,
                    help=f"seconds per start (default {_DEFAULTS.start_time_limit:g})")
     p.add_argument("--max-rounds", type=int, help=f"trust-region rounds per start (default {_DEFAULTS.max_rounds})")
+    p.add_argument("--vary", action="append", metavar="KEY=START:STOP:COUNT",
+                   help="vary a goal level over a geometric grid (repeatable; keys: max_sensitivity, "
+                   "max_control_sensitivity, max_complementary_sensitivity, max_controller_gain, "
+                   "max_controller_bandwidth); the front is then over every varied quantity and the margin")
+    add_goal_flags(p)
     p.add_argument("--plot", metavar="PATH", help="write the front to PATH (PNG, PDF, SVG, ...)")
     p.add_argument("--workers", type=int,
                    help="processes running the starts (same result as 1; default 1)")
@@ -50,15 +56,32 @@ def run(args: argparse.Namespace) -> int:
 
     check_outputs(args)  # before the sweep: a bad --plot path must not waste it
     prob = load(args.problem)
-    bounds = parse_bounds(args.bounds)
-    table = {k: v for k, v in dict(prob.design or {}).items() if k != "max_sensitivity"}
+    from ..design.goals import goals_from_table, goals_to_table
+
+    vary = None
+    if args.vary:
+        from ..pareto_vary import parse_vary
+
+        vary = [parse_vary(v) for v in args.vary]
+    bounds = parse_bounds(args.bounds) if vary is None else None
+    table = dict(prob.design or {})
+    if vary is None or any(k == "max_sensitivity" for k, _ in vary):
+        table.pop("max_sensitivity", None)
     st = DesignSettings.from_mapping(table, source=str(args.problem))
-    st = st.replace(**{k: getattr(args, k) for k in SETTING_FLAGS if getattr(args, k, None) is not None})
+    changes = {k: getattr(args, k) for k in SETTING_FLAGS if getattr(args, k, None) is not None}
+    goal_flags = {k: getattr(args, k) for k in GOAL_FLAGS if getattr(args, k, None) is not None}
+    if goal_flags:
+        merged = goals_to_table(st.goals)
+        merged.update(goal_flags)
+        changes["goals"] = goals_from_table(merged)
+    st = st.replace(**changes)
 
     def say(msg: str) -> None:
         sys.stderr.write(f"[pareto] {msg}\n")
         sys.stderr.flush()
 
+    if vary is not None:
+        return _run_vary(args, prob, vary, st, say)
     res = pareto_sweep(prob.plant, bounds, st, progress=say)
     if args.plot:
         import matplotlib
@@ -79,6 +102,36 @@ def run(args: argparse.Namespace) -> int:
         mark = " *" if id(p) in front else ""
         print(f"{p.bound:9.4g} {p.peak_sensitivity:10.5g} {p.delay_margin:17.5f}  {p.status}{mark}")
     print("(* on the Pareto front)")
+    return 0
+
+
+def _run_vary(args, prob, vary, st, say) -> int:
+    """``--vary``: the grid of goal levels, its non-dominated set, the table and the plot."""
+    from ..pareto_vary import vary_plot, vary_sweep
+    from ._common import print_json
+
+    extra = [("problem controller", prob.controller)] if prob.controller is not None else []
+    res = vary_sweep(prob.plant, vary, st, extra_seeds=extra, progress=say)
+    if args.plot:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        vary_plot(res).savefig(args.plot, dpi=120)
+        say(f"wrote {args.plot}")
+    if args.json:
+        out = res.to_dict()
+        out["problem"] = prob.name
+        print_json(out)
+        return 0
+    front = set(id(p) for p in res.front)
+    head = "".join(f" {k[:24]:>24}" for k in res.keys)
+    print(f"{prob.name}: {len(res.points)} points, {len(res.front)} on the front")
+    print(f"{'levels':>{25 * len(res.keys)}} |{head} {'margin (s)':>11}  status")
+    for p in res.points:
+        lv = "".join(f" {p.levels[k]:24.5g}" for k in res.keys)
+        va = "".join(f" {p.values.get(k, float('nan')):24.5g}" for k in res.keys)
+        print(f"{lv} |{va} {p.delay_margin:11.5f}  {p.status}{' *' if id(p) in front else ''}")
+    print("(levels asked | exact values reached; * on the front)")
     return 0
 
 
