@@ -65,21 +65,23 @@ def parse_vary(spec: str) -> tuple[str, list[float]]:
     if key not in VARIABLE_GOALS:
         raise SynthError(f"--vary: unknown quantity {key!r}; choose one of {', '.join(VARIABLE_GOALS)}")
     text = text.strip()
+    geometric = ":" in text
     try:
-        if ":" in text:
+        if geometric:
             parts = text.split(":")
             if len(parts) != 3:
-                raise ValueError
+                raise ValueError(text)
             a, b, n = float(parts[0]), float(parts[1]), int(parts[2])
-            if not (math.isfinite(a) and math.isfinite(b)) or a <= 0 or b < a or n < 1:
-                raise SynthError(f"--vary {key}: need 0 < START <= STOP and COUNT >= 1, got {text!r}")
-            if n > MAX_POINTS:
-                raise SynthError(f"--vary {key}: COUNT = {n} is too many; at most {MAX_POINTS}")
-            vals = [float(v) for v in np.geomspace(a, b, n)] if n > 1 else [a]
         else:
             vals = sorted(float(t) for t in text.split(",") if t.strip())
     except ValueError:
         raise SynthError(f"--vary {key}: levels must be START:STOP:COUNT or a list of numbers, got {text!r}") from None
+    if geometric:
+        if not (math.isfinite(a) and math.isfinite(b)) or a <= 0 or b < a or n < 1:
+            raise SynthError(f"--vary {key}: need 0 < START <= STOP and COUNT >= 1, got {text!r}")
+        if n > MAX_POINTS:
+            raise SynthError(f"--vary {key}: COUNT = {n} is too many; at most {MAX_POINTS}")
+        vals = [float(v) for v in np.geomspace(a, b, n)] if n > 1 else [a]
     if not vals or any(not math.isfinite(v) or v <= 0 for v in vals):
         raise SynthError(f"--vary {key}: every level must be a finite number > 0, got {text!r}")
     return key, vals
