@@ -22,7 +22,9 @@ import scipy.optimize as sopt
 from ..analysis import delay_margin, peak_sensitivity
 from ..errors import InvalidSystemError
 from ..lti import Rational
-from .nlp import LoopModel, PlantBlock, Rows, roots_to_y, solve_gridded
+from .goals import (Goal, LoopFigures, MaxComplementarySensitivity, MaxControllerBandwidth, MaxControllerGain,
+                    MaxControlSensitivity, MinPhaseMargin, RollOff, WeightedBound)
+from .nlp import BoundRows, LoopModel, PlantBlock, Rows, roots_to_y, solve_gridded
 from .parameterize import Parameterization
 from .refine import dense_grid, level_frequencies, sensitivity_peaks
 from .scaling import loop_of
@@ -85,6 +87,11 @@ class Evaluation:
         Frequency of the peak of ``|S|`` of the plant with the worst peak.
     plants : tuple of PlantEvaluation
         The figures plant by plant (empty when built by hand for one plant).
+    goal_values : tuple of float
+        The exact value of every tuning goal other than the bound on ``||S||``
+        (worst case over the plants), in the order of ``LocalProblem.goals``.
+    violation : float
+        Sum over those goals of ``ln`` of how far each is past its bound (0: all met).
     """
 
     x: np.ndarray
@@ -94,6 +101,18 @@ class Evaluation:
     crossings: tuple
     peak_w: float
     plants: tuple = ()
+    goal_values: tuple = ()
+    violation: float = 0.0
+
+    def meets(self, bound: float | None) -> bool:
+        """Stable, ``||S||_inf <= bound`` and every other goal met.
+
+        Parameters
+        ----------
+        bound : float or None
+            The bound on ``||S||_inf``.
+        """
+        return self.stable and (bound is None or self.peak <= bound) and self.violation == 0.0
 
     @classmethod
     def of_plants(cls, x: np.ndarray, plants: tuple) -> "Evaluation":
@@ -128,7 +147,9 @@ class Evaluation:
         """
         if not self.stable:
             return (-math.inf, -math.inf)
-        viol = 0.0 if bound is None else max(0.0, math.log(self.peak / bound))
+        viol = (0.0 if bound is None else max(0.0, math.log(self.peak / bound))) + self.violation
+        if not math.isfinite(viol):
+            return (0.0, -math.inf)
         if viol == 0.0:
             return (1.0, self.margin)
         return (0.0, self.margin - penalty * viol)
@@ -189,6 +210,42 @@ class LocalProblem:
         self.model = self.models[0]
         self.kinds = np.array([k == "log" for k in par._kinds])
         self.ipopt = settings.ipopt()
+        # the tuning goals other than ||S|| <= M, in normalized frequency
+        self.goals: tuple[Goal, ...] = tuple(g.normalized(par.w0) for g in settings.other_goals)
+        self.x_lower, self.x_upper, self.x_rows = self._bandwidth_bounds()
+
+    def _bandwidth_bounds(self):
+        """Bounds and smooth rows on the pole parameters for ``MaxControllerBandwidth``.
+
+        ``general``/``paper``: a factor ``(s/wq)^2 + 2 zeta (s/wq) + 1`` with
+        ``wq = w0 e^{x_w}``, ``zeta = e^{x_z}`` has both roots in ``|s| <= W``
+        iff ``x_w <= ln(W / w0)`` and ``x_z <= ln cosh(ln(W / w0) - x_w)``
+        (:func:`synth.design.goals.quadratic_in_disk`); a first-order factor
+        ``x_p <= ln(W / w0)``.  ``leadlag``: every ``logp_i <= ln(W / w0)``;
+        ``pid``: ``loga <= ln(W / w0)`` and ``logTf >= -ln(W / w0)``.  Frequencies
+        here are normalized (``w0 = 1``).
+        """
+        import casadi as ca
+
+        par = self.par
+        lo, hi = par.lb.copy(), par.ub.copy()
+        rows = []
+        bw = [g.limit for g in self.goals if isinstance(g, MaxControllerBandwidth)]
+        if not bw:
+            return lo, hi, ()
+        lw = math.log(min(bw))
+        names = list(par.names)
+        xs = ca.SX.sym("x", par.size)
+        for i, nm in enumerate(names):
+            if nm.startswith("logw"):
+                hi[i] = min(hi[i], lw)
+                j = names.index("logzeta" + nm[4:])
+                rows.append((ca.Function("bw", [xs], [xs[j] - ca.log(ca.cosh(lw - xs[i]))]), -math.inf, 0.0))
+            elif nm in ("logp", "loga") or (nm.startswith("logp") and par.structure == "leadlag"):
+                hi[i] = min(hi[i], lw)
+            elif nm == "logTf":
+                lo[i] = max(lo[i], -lw)
+        return lo, hi, tuple(rows)
 
     def G(self, w, i: int = 0):
         """``P_i(jw) F(jw)``: plant ``i`` times the fixed factor of the parameterization.
@@ -268,7 +325,89 @@ class LocalProblem:
         x : numpy.ndarray
             The parameters.
         """
-        return Evaluation.of_plants(x, tuple(self.evaluate_plant(x, i) for i in range(len(self.plants))))
+        ev = Evaluation.of_plants(x, tuple(self.evaluate_plant(x, i) for i in range(len(self.plants))))
+        if not self.goals or not ev.stable:
+            return ev
+        C = self.par.controller_rational(x)
+        figs = [LoopFigures(P, C) for P in self.plants]
+        values, viol = [], 0.0
+        for g in self.goals:
+            vals = [g.value(f) for f in figs]
+            v = max(vals) if g.upper else min(vals)
+            values.append(float(v))
+            viol += g.violation(v)
+        return dataclasses.replace(ev, goal_values=tuple(values), violation=viol)
+
+    def _trust_box(self, x, dx):
+        """The trust region ``x +- dx`` within the bandwidth bounds (a start outside them is pulled in)."""
+        lo = np.minimum(np.maximum(x - dx, self.x_lower), self.x_upper)
+        return lo, np.maximum(np.minimum(x + dx, self.x_upper), lo)
+
+    def goal_bounds(self, cur: Evaluation, wg: np.ndarray, rad: float, i: int = 0) -> tuple:
+        """The NLP rows of the closed-loop goals of plant ``i`` for one round at ``cur``.
+
+        Every goal bounding a closed-loop map (``KS``, ``T``, ``C``, roll-off,
+        weighted) becomes a :class:`synth.design.nlp.BoundRows`: grid rows
+        where ``|W X|`` exceeds a third of the round's level, the top of the
+        grid and far above it (``|X(inf)|``), and the local maxima above
+        ``peak_level`` times the level as tracked frequencies.  From a point
+        over a bound the round asks for ``max(1, (1 - r/2) u)`` (``r`` the radius, at most 1) of it first
+        (``u = value / bound``; continuation, like the bound on ``||S||``).
+
+        Parameters
+        ----------
+        cur : Evaluation
+            The current point.
+        wg : numpy.ndarray
+            The frequency grid (normalized).
+        rad : float
+            The trust-region radius.
+        i : int
+            The plant.
+
+        Returns
+        -------
+        tuple of BoundRows
+        """
+        st = self.settings
+        x = cur.x
+        out = []
+        Cg = lambda w: self.par.fixed_response(w) * self.par.core_response(x, w)  # noqa: E731
+        Lf = lambda w: self.G(w, i) * Cg(w)  # noqa: E731
+        for g, val in zip(self.goals, cur.goal_values or (math.nan,) * len(self.goals)):
+            if isinstance(g, MaxControlSensitivity):
+                kind, num, den, lower = "KS", (1.0 / g.limit,), (1.0,), 0.0
+            elif isinstance(g, MaxComplementarySensitivity):
+                kind, num, den, lower = "T", (1.0 / g.limit,), (1.0,), 0.0
+            elif isinstance(g, MaxControllerGain):
+                kind, num, den, lower = "C", (1.0 / g.limit,), (1.0,), 0.0
+            elif isinstance(g, RollOff):
+                kind, num, den, lower = "L", (1.0 / g.gain,), (1.0,), g.frequency
+            elif isinstance(g, WeightedBound):
+                kind, num, den, lower = g.signal, g.num, g.den, 0.0
+            else:
+                continue
+            u = val / g.bound if math.isfinite(val) else 1.0
+            ur = 1.0 if u <= 1.0 else max(1.0, u * (1 - 0.5 * min(rad, 1.0)))
+            scale = 1.0 / (ur * (1 + st.bound_safety))
+            num = tuple(c * scale for c in num)
+            W = lambda w, num=num, den=den: np.polyval(num, 1j * w) / np.polyval(den, 1j * w)  # noqa: E731
+
+            def mag(w, kind=kind, W=W):
+                Lw = Lf(w)
+                X = {"S": 1.0 / (1 + Lw), "T": Lw / (1 + Lw), "KS": Cg(w) / (1 + Lw), "L": Lw, "C": Cg(w)}[kind]
+                return np.abs(W(w) * X)
+
+            wb = wg[wg >= lower] if lower > 0 else wg
+            wb = np.union1d(wb, [wg[-1] * 1e2, wg[-1] * 1e4] + ([lower] if lower > 0 else []))
+            mv = mag(wb)
+            grid = wb[mv > 1.0 / 3.0]
+            peaks = ()
+            if st.track_peaks:
+                peaks = tuple(w for w, _ in sensitivity_peaks(mag, wb[wb <= wg[-1]], st.peak_level, ())
+                              if w > lower * (1 + 1e-9))
+            out.append(BoundRows(kind=kind, num=num, den=den, grid=grid, peaks=peaks, lower=lower))
+        return tuple(out)
 
     def guards(self, x, wg, cross_w=(), tau_hi=0.0, box=1.15, i: int = 0):
         """Rows keeping ``|L|`` of plant ``i`` on its side of 1 where a new crossover could appear.
@@ -393,8 +532,11 @@ class LocalProblem:
             rows.sens_w = np.union1d(sens_keep, wg[Sg > bound / 3.0])
             if st.track_peaks:
                 peaks = tuple(w for w, _ in self.peaks(x, wg, st.peak_level * bound, pe.peak_w, i))
+        pms = [g for g in self.goals if isinstance(g, MinPhaseMargin)]
+        pm = (math.radians(max(g.degrees for g in pms)), max(g.delay for g in pms)) if pms else None
         block = PlantBlock(model=self.models[i], G=self._G(i), y0=y, rows=rows, crossovers=tuple(cross),
-                           guards=guards, peaks=peaks, y_bounds=(y - 2 * rad, y + 2 * rad))
+                           guards=guards, peaks=peaks, y_bounds=(y - 2 * rad, y + 2 * rad),
+                           bounds=self.goal_bounds(cur, wg, rad, i), phase_margin=pm)
         return block, extrema
 
     def run(self, x0, bound: float | None, *, max_rounds: int, time_limit: float,
@@ -454,12 +596,14 @@ class LocalProblem:
             dx = np.where(self.kinds, rad, rad * np.abs(x) + 1e-6)
             kw = dict(
                 delta=0.0, max_sensitivity=None if Mr is None else Mr * (1 - st.bound_safety),
-                tau_bounds=(0.0, tau_ub), x_bounds=(x - dx, x + dx),
+                tau_bounds=(0.0, tau_ub),
+                x_bounds=self._trust_box(x, dx),
+                x_rows=self.x_rows,
                 crossover_box=1 + min(rad, st.cross_box),
                 max_iter=st.ipopt_max_iter, peak_box=1 + min(rad, 0.5),
                 ipopt_options=self.ipopt,
             )
-            use_ext = st.track_extrema and (M is None or cur.peak <= M) and any(e for _, e in made)
+            use_ext = st.track_extrema and cur.meets(M) and any(e for _, e in made)
             tau0 = min(cur.margin, tau_ub)
             if use_ext:
                 sol = solve_gridded([dataclasses.replace(b, extrema=e) for b, e in made], x, tau0, **kw)
@@ -473,7 +617,7 @@ class LocalProblem:
                 sol = solve_gridded(blocks, x, tau0, **kw)
             solves += 1
             iters += sol.iterations
-            feasible_now = M is None or cur.peak <= M
+            feasible_now = cur.meets(M)
             if feasible_now and sol.success and abs(sol.tau - cur.margin) <= st.stop_gain * max(cur.margin, MARGIN_FLOOR):
                 kkt = True
                 break  # the local model predicts no gain: a KKT point of the NLP at the exact figures

@@ -46,7 +46,7 @@ from .parameterize import Parameterization, _pmul
 PRINT_LEVEL = 0
 EXPAND = False  # expanding the MX graph to SX was measured slower here (nlpsol construction dominates)
 
-__all__ = ["Rows", "NLPSolution", "LoopModel", "PlantBlock", "block_rows", "solve_gridded", "group_stable_roots", "roots_to_y"]
+__all__ = ["Rows", "NLPSolution", "LoopModel", "BoundRows", "PlantBlock", "block_rows", "solve_gridded", "group_stable_roots", "roots_to_y"]
 
 
 @dataclass
@@ -155,6 +155,13 @@ class LoopModel:
         lr = gr * cr - gi * ci
         li = gr * ci + gi * cr
         self.fL = ca.Function("L", [x, w], [lr, li])
+        # the full controller F(jw) n(jw)/d(jw) (the closed-loop bounds on K S and on C)
+        fr, fi = horner([float(c) for c in par.fixed_num])
+        er, ei = horner([float(c) for c in par.fixed_den])
+        ee = er * er + ei * ei
+        Fr, Fi = (fr * er + fi * ei) / ee, (fi * er - fr * ei) / ee
+        self._sym = (x, w, lr, li, Fr * cr - Fi * ci, Fr * ci + Fi * cr, horner)
+        self._bound_functions: dict = {}
         # |1 + L(jw)|^2 and its logarithmic slope d ln|1+L|^2 / d ln w (zero at a
         # local maximum of |S|: the tracked sensitivity peaks)
         fs = (1 + lr) ** 2 + li ** 2
@@ -176,6 +183,33 @@ class LoopModel:
         self.fphi = ca.Function("phi", [x], [ca.vertcat(*[p / lead for p in phis[1:]])])
         self.plant_num, self.plant_den = plant_num, plant_den
 
+    def bound_function(self, kind: str, num: tuple, den: tuple) -> ca.Function:
+        """``(x, w) -> (ln r, d ln r / d ln w)`` with ``r = |W N_X|^2 / |D_X|^2`` (memoized).
+
+        ``N_S = 1``, ``N_T = L``, ``N_KS = C``, ``N_L = L``, ``N_C = C``;
+        ``D = 1 + L`` for the closed-loop maps ``S, T, KS`` and ``D = 1`` for
+        ``L`` and ``C``.  The row ``ln r <= 0`` is ``|W X(jw)| <= 1``.
+
+        Parameters
+        ----------
+        kind : {"S", "T", "KS", "L", "C"}
+            The bounded map.
+        num, den : tuple of float
+            The weight ``W`` (normalized frequency, bound folded in).
+        """
+        key = (kind, tuple(num), tuple(den))
+        if key not in self._bound_functions:
+            x, w, lr, li, cr, ci, horner = self._sym
+            ar, ai = horner([float(c) for c in num])
+            br, bi = horner([float(c) for c in den])
+            ww = (ar * ar + ai * ai) / (br * br + bi * bi)
+            nn = {"S": 1.0, "T": lr ** 2 + li ** 2, "KS": cr ** 2 + ci ** 2, "L": lr ** 2 + li ** 2,
+                  "C": cr ** 2 + ci ** 2}[kind]
+            dd = (1 + lr) ** 2 + li ** 2 if kind in ("S", "T", "KS") else 1.0
+            lnr = ca.log(ww) + (ca.log(nn) if kind != "S" else 0.0) - (ca.log(dd) if kind in ("S", "T", "KS") else 0.0)
+            self._bound_functions[key] = ca.Function(f"bound_{kind}", [x, w], [lnr, w * ca.jacobian(lnr, w)])
+        return self._bound_functions[key]
+
     def closed_loop_roots(self, xv) -> np.ndarray:
         num, den = self.par.coefficients(xv)
         phi = np.polyadd(np.polymul(self.plant_den, den), np.polymul(self.plant_num, num))
@@ -187,6 +221,36 @@ def _padd_list(a, b):
     a = [0] * (n - len(a)) + list(a)
     b = [0] * (n - len(b)) + list(b)
     return [p + q for p, q in zip(a, b)]
+
+
+@dataclass(frozen=True, kw_only=True)
+class BoundRows:
+    """The rows of one closed-loop bound ``|W(jw) N_X(jw)|^2 <= |D_X(jw)|^2`` (a tuning goal).
+
+    Grid rows ``ln r(w_i) <= 0`` and tracked local maxima: frequency variables
+    ``v_k`` with ``d ln r / d ln w = 0`` and ``ln r(v_k) <= 0``, like the
+    tracked peaks of ``|S|`` (see :meth:`LoopModel.bound_function`).
+
+    Attributes
+    ----------
+    kind : {"S", "T", "KS", "L", "C"}
+        The bounded map.
+    num, den : tuple of float
+        The weight (normalized frequency; a plain bound ``b`` is ``W = 1 / b``).
+    grid : numpy.ndarray
+        Grid frequencies of the rows.
+    peaks : tuple of float
+        Starting frequencies of the tracked maxima.
+    lower : float
+        Tracked maxima stay at or above this frequency (the roll-off band's edge; 0 otherwise).
+    """
+
+    kind: str
+    num: tuple
+    den: tuple
+    grid: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    peaks: tuple = ()
+    lower: float = 0.0
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -219,6 +283,10 @@ class PlantBlock:
         Tracked local extrema of ``|L|``: ``(u, lo, hi)`` on ``|L(ju)|^2``.
     y_bounds : tuple of arrays or None
         Trust region on ``y`` (``(lo, hi)``).
+    bounds : tuple of BoundRows
+        Closed-loop bounds of the tuning goals (grid rows and tracked maxima).
+    phase_margin : (float, float) or None
+        ``(PM, h0)``: at every tracked crossover ``PM <= psi(w_k) - w_k h0 <= 2 pi - PM`` (radians).
     """
 
     model: LoopModel
@@ -230,11 +298,13 @@ class PlantBlock:
     peaks: tuple = ()
     extrema: tuple = ()
     y_bounds: tuple | None = None
+    bounds: tuple = ()
+    phase_margin: tuple | None = None
 
     def active(self, *, feasibility_only: bool, bounded: bool) -> "PlantBlock":
         """The block as one solve uses it (tracked sets dropped in phase one, peaks without a bound)."""
         if feasibility_only:
-            return dataclasses.replace(self, crossovers=(), guards=(), peaks=(), extrema=())
+            return dataclasses.replace(self, crossovers=(), guards=(), peaks=(), extrema=(), bounds=())
         return dataclasses.replace(
             self, crossovers=tuple((float(wc), float(ps)) for wc, ps in self.crossovers),
             peaks=tuple(float(w) for w in self.peaks) if bounded else (),
@@ -243,20 +313,23 @@ class PlantBlock:
     @property
     def frequency_count(self) -> int:
         """Tracked frequency variables of the block (crossovers, peaks, extrema)."""
-        return len(self.crossovers) + len(self.peaks) + len(self.extrema)
+        return len(self.crossovers) + len(self.peaks) + len(self.extrema) + sum(len(b.peaks) for b in self.bounds)
 
     def frequency_start(self) -> np.ndarray:
         """Starting values of the tracked frequencies (crossovers, peaks, extrema)."""
         return np.concatenate([np.array([c[0] for c in self.crossovers]), np.array(self.peaks, float),
-                               np.array([e[0] for e in self.extrema])])
+                               np.array([e[0] for e in self.extrema]),
+                               *[np.array(b.peaks, float) for b in self.bounds]])
 
     def frequency_bounds(self, crossover_box: float, peak_box: float) -> tuple[np.ndarray, np.ndarray]:
         """Boxes of the tracked frequencies: ``w / box .. w box``."""
         wc0 = np.array([c[0] for c in self.crossovers])
         wp0 = np.array(self.peaks, float)
         we0 = np.array([e[0] for e in self.extrema])
-        return (np.concatenate([wc0 / crossover_box, wp0 / peak_box, we0 / peak_box]),
-                np.concatenate([wc0 * crossover_box, wp0 * peak_box, we0 * peak_box]))
+        bl = [np.maximum(np.array(b.peaks, float) / peak_box, b.lower) for b in self.bounds]
+        bu = [np.array(b.peaks, float) * peak_box for b in self.bounds]
+        return (np.concatenate([wc0 / crossover_box, wp0 / peak_box, we0 / peak_box, *bl]),
+                np.concatenate([wc0 * crossover_box, wp0 * peak_box, we0 * peak_box, *bu]))
 
 
 def block_rows(block: PlantBlock, xs, ys, tau, freqs, *, delta: float, max_sensitivity: float | None,
@@ -285,8 +358,9 @@ def block_rows(block: PlantBlock, xs, ys, tau, freqs, *, delta: float, max_sensi
     """
     model, rows = block.model, block.rows
     g, lbg, ubg = [], [], []
-    nc, npk = len(block.crossovers), len(block.peaks)
-    wcs, wps, wes = freqs[:nc], freqs[nc:nc + npk], freqs[nc + npk:]
+    nc, npk, nex = len(block.crossovers), len(block.peaks), len(block.extrema)
+    wcs, wps, wes = freqs[:nc], freqs[nc:nc + npk], freqs[nc + npk:nc + npk + nex]
+    wbs = freqs[nc + npk + nex:]
     # nominal stability: coefficient matching, each row scaled by the start's magnitude
     ny = len(block.y0)
     ysx = ca.SX.sym("y", ny)
@@ -342,6 +416,11 @@ def block_rows(block: PlantBlock, xs, ys, tau, freqs, *, delta: float, max_sensi
         psi = psi0 + ca.atan2(ui, ur)
         g.append(psi - wcs[k] * tau)
         lbg.append([0.0]); ubg.append([np.inf])
+        if block.phase_margin is not None:
+            # phase margin at the nominal delay h0 (goal MinPhaseMargin)
+            pm, h0 = block.phase_margin
+            g.append(psi - wcs[k] * h0)
+            lbg.append([pm]); ubg.append([2 * math.pi - pm])
     for k in range(npk):
         # tracked local maximum of |S| (local reduction of the semi-infinite bound):
         # frequency v_k with d|1+L|^2/dw = 0 and |1+L(j v_k)|^2 >= 1/M^2
@@ -357,6 +436,21 @@ def block_rows(block: PlantBlock, xs, ys, tau, freqs, *, delta: float, max_sensi
         lbg.append([lo]); ubg.append([hi])
         g.append(slope)
         lbg.append([0.0]); ubg.append([0.0])
+    j = 0
+    for br in block.bounds:
+        # closed-loop bound of a tuning goal: grid rows and tracked maxima of ln |W X|^2
+        fb = model.bound_function(br.kind, br.num, br.den)
+        if len(br.grid):
+            vals = fb.map(len(br.grid))(xs, np.asarray(br.grid, float)[None, :])[0]
+            g.append(vals.T)
+            lbg.append(np.full(len(br.grid), -np.inf)); ubg.append(np.zeros(len(br.grid)))
+        for _ in br.peaks:
+            v, slope = fb(xs, wbs[j])
+            g.append(v)
+            lbg.append([-np.inf]); ubg.append([0.0])
+            g.append(slope)
+            lbg.append([0.0]); ubg.append([0.0])
+            j += 1
     return g, lbg, ubg
 
 
@@ -374,6 +468,7 @@ def solve_gridded(
     crossover_box: float = 4.0,
     peak_box: float = 1.2,
     ipopt_options: dict | None = None,
+    x_rows: tuple = (),
 ) -> NLPSolution:
     """Solve the NLP of one or several plants once with IPOPT from ``x0``, ``tau0``.
 
@@ -411,6 +506,8 @@ def solve_gridded(
         Relative boxes of the tracked crossovers and of the tracked peaks/extrema.
     ipopt_options : dict, optional
         CasADi/IPOPT options.
+    x_rows : tuple of (casadi.Function, float, float)
+        Rows ``lo <= f(x) <= hi`` on the parameters alone (the controller-bandwidth goal).
 
     Returns
     -------
@@ -435,6 +532,9 @@ def solve_gridded(
                                 max_sensitivity=max_sensitivity, feasibility_only=feasibility_only)
         g += gb; lbg += lb; ubg += ub
         yo, fo = yo + nyb, fo + nfb
+    if not feasibility_only:
+        for fx, lo, hi in x_rows:
+            g.append(fx(xs)); lbg.append([lo]); ubg.append([hi])
     gg = ca.vertcat(*g)
     f = 0 * tau if feasibility_only else -tau
     ylbs, yubs = [], []

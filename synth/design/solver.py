@@ -300,7 +300,7 @@ class MultiStartSolver:
             if ev.stable:
                 base.append((name, x, ev))
         # most promising seeds first: exact merit (margin, or the penalized margin over the bound)
-        base.sort(key=lambda nxe: nxe[2].merit(M, settings.penalty)[1], reverse=True)
+        base.sort(key=lambda nxe: nxe[2].merit(M, settings.penalty), reverse=True)
         self.base = [(n, x) for n, x, _ in base]
 
     # -- plan ---------------------------------------------------------------
@@ -522,7 +522,7 @@ class MultiStartSolver:
         state.solves += out.nlp_solves
         state.iters += out.iterations
         res = out.best
-        ok = res.stable and (M is None or res.peak <= M)
+        ok = res.meets(M)
         rec = StartRecord(seed=name, status="ok" if ok else ("bound not met" if res.stable else "unstable"),
                           delay_margin=res.margin / self.w0, peak_sensitivity=res.peak, rounds=out.rounds,
                           iterations=out.iterations + i0, time=dt, kkt=out.kkt)
