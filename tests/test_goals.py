@@ -1,0 +1,155 @@
+"""Tuning goals: exact verifiers against closed forms and dense grids, parsing, floors, designs."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from synth.cli import main
+from synth.design import DesignSettings
+from synth.design.feasibility import check_goal_floors
+from synth.design.goals import (GOAL_KEYS, LoopFigures, MaxComplementarySensitivity, MaxControllerBandwidth,
+                                MaxControllerGain, MaxControlSensitivity, MaxSensitivity, MinGainMargin,
+                                MinPhaseMargin, RollOff, WeightedBound, goals_from_table, goals_to_table,
+                                quadratic_in_disk, sup_magnitude)
+from synth.errors import InfeasibleError, InvalidSystemError
+from synth.lti import Rational, as_rational
+
+# P = 1/(s - 1), C = 2: L = 2/(s - 1), closed loop s + 1.  Closed forms:
+# S = (s - 1)/(s + 1) (all-pass: |S| = 1), T = 2/(s + 1) (||T|| = 2 at w = 0),
+# KS = 2 (s - 1)/(s + 1) (||KS|| = 2), ||C|| = 2, |L(jw)| = 2 / sqrt(1 + w^2),
+# gain crossover at w = sqrt(3) with phase margin 60 degrees (minus w h in radians with a delay h),
+# phase crossover at w = 0 with L(0) = -2: stable for every gain in (1/2, inf), so the gain margin is 2.
+P1 = Rational(np.array([1.0]), np.array([1.0, -1.0]))
+C1 = Rational(np.array([2.0]), np.array([1.0]))
+
+
+def figs(C=C1, P=P1):
+    return LoopFigures(P, C)
+
+
+def test_norm_goals_closed_form():
+    f = figs()
+    assert MaxSensitivity(1.5).value(f) == pytest.approx(1.0, rel=1e-9)
+    assert MaxComplementarySensitivity(3).value(f) == pytest.approx(2.0, rel=1e-9)
+    assert MaxControlSensitivity(3).value(f) == pytest.approx(2.0, rel=1e-9)
+    assert MaxControllerGain(3).value(f) == pytest.approx(2.0, rel=1e-12)
+    chk = MaxControlSensitivity(2.0).check(f)
+    assert chk.met and chk.active
+    assert not MaxControlSensitivity(1.99).check(f).met
+
+
+def test_margin_goals_closed_form():
+    f = figs()
+    assert MinPhaseMargin(30).value(f) == pytest.approx(60.0, abs=1e-7)
+    h = 0.1
+    assert MinPhaseMargin(10, delay=h).value(f) == pytest.approx(60.0 - math.degrees(math.sqrt(3) * h), abs=1e-6)
+    assert MinGainMargin(1.5).value(f) == pytest.approx(2.0, rel=1e-9)
+    assert MinGainMargin(1.5).check(f).met and not MinGainMargin(2.5).check(f).met
+
+
+def test_rolloff_closed_form_and_resonance():
+    f = figs()
+    assert RollOff(3.0, 0.7).value(f) == pytest.approx(2 / math.sqrt(10), rel=1e-12)
+    assert RollOff(3.0, 0.7).check(f).met and not RollOff(3.0, 0.6).check(f).met
+    # a resonance far above the band edge: |G| peak 1 / (2 zeta wn^2 sqrt(1 - zeta^2))
+    zeta, wn = 5e-4, 10.0
+    G = Rational(np.array([1.0]), np.array([1.0, 2 * zeta * wn, wn * wn]))
+    peak = 1 / (2 * zeta * wn * wn * math.sqrt(1 - zeta * zeta))
+    assert sup_magnitude(G, 5.0)[0] == pytest.approx(peak, rel=1e-9)
+    assert sup_magnitude(G, 20.0)[0] == pytest.approx(abs(1 / complex(wn * wn - 400, 2 * zeta * wn * 20)), rel=1e-12)
+
+
+def test_weighted_closed_form_and_dense_grid():
+    f = figs()
+    # W T with W = 1/(s + 1): 2/(s + 1)^2, peak 2 at w = 0
+    assert WeightedBound("T", (1.0,), (1.0, 1.0)).value(f) == pytest.approx(2.0, rel=1e-9)
+    # 0.5 L = 1/(s - 1): peak 1 at w = 0, exactly on the bound: met and active
+    chk = WeightedBound("L", (0.5,), (1.0,)).check(f)
+    assert chk.value == pytest.approx(1.0, rel=1e-12) and chk.met and chk.active
+    # the paper's C3 at z = 1.281 with a high-pass weight on S: against a dense grid
+    from synth.problems import load
+
+    prob = load("problems/c3.toml")
+    P, C = as_rational(prob.plant), as_rational(prob.controller)
+    g = WeightedBound("KS", (1.0, 0.0), (1.0, 50.0))
+    v = g.value(LoopFigures(P, C))
+    w = np.logspace(-3, 7, 200_001)
+    L = P.freqresp(w) * C.freqresp(w)
+    grid = np.max(np.abs(1j * w / (1j * w + 50) * C.freqresp(w) / (1 + L)))
+    assert grid <= v * (1 + 1e-9) and v <= grid * (1 + 1e-4)
+    # S of C3 against loop_norms (a second method: a realization of the interconnection)
+    assert WeightedBound("S").value(LoopFigures(P, C)) == pytest.approx(
+        MaxSensitivity(1000).value(LoopFigures(P, C)), rel=1e-8)
+
+
+def test_bandwidth_goal_and_disk_test():
+    C = Rational(np.array([1.0, 3.0]), np.polymul([1.0, 40.0], [1.0, 2.0, 400.0]))  # poles 40 and |.| = 20
+    f = figs(C=C)
+    assert MaxControllerBandwidth(40.0).value(f) == pytest.approx(40.0, rel=1e-12)
+    assert MaxControllerBandwidth(40.0).check(f).met and not MaxControllerBandwidth(39.0).check(f).met
+    rng = np.random.default_rng(3)
+    for _ in range(2000):
+        a, b, R = np.exp(rng.uniform(-3, 3, 3))
+        roots = np.roots([1.0, a, b])
+        assert quadratic_in_disk(a, b, R) == bool(np.max(np.abs(roots)) <= R * (1 + 1e-12)) or \
+            abs(np.max(np.abs(roots)) - R) < 1e-9 * R
+
+
+def test_table_round_trip_and_validation():
+    table = {"max_sensitivity": 13, "max_control_sensitivity": 1e3, "rolloff": {"frequency": 100, "gain": 0.5},
+             "min_phase_margin": 30, "nominal_delay": 0.05,
+             "weighted": [{"signal": "T", "num": [1, 0], "den": [1, 100]}]}
+    goals = goals_from_table(table)
+    assert goals_from_table(goals_to_table(goals)) == goals
+    st = DesignSettings.from_mapping({"goals": table})
+    assert st.sensitivity_bound == 13
+    assert DesignSettings.from_mapping(st.to_dict()).goals == st.goals
+    assert DesignSettings(max_sensitivity=20, goals=(MaxSensitivity(13),)).sensitivity_bound == 13
+    assert set(goals_to_table(goals)) <= set(GOAL_KEYS)
+    for bad, frag in [({"colour": 1}, "unknown goal"), ({"max_control_sensitivity": -1}, "MaxControlSensitivity"),
+                      ({"rolloff": {"frequency": 1}}, "RollOff"), ({"min_gain_margin": 1.0}, "MinGainMargin"),
+                      ({"weighted": [{"signal": "S", "den": [1, -2]}]}, "Hurwitz"),
+                      ({"nominal_delay": 1.0}, "nominal_delay")]:
+        with pytest.raises(InvalidSystemError, match=frag):
+            goals_from_table(bad)
+    with pytest.raises(InvalidSystemError, match="goal RollOff: 'gain'"):
+        RollOff(1.0, math.nan)
+
+
+def test_floors_refuse_before_work():
+    # Glover's floor of 1/(s - 1) is 2 (the K S of C = 2 reaches it), T's floor is 1
+    with pytest.raises(InfeasibleError, match="floor 2"):
+        check_goal_floors(P1, (MaxControlSensitivity(1.9),))
+    check_goal_floors(P1, (MaxControlSensitivity(2.1),))
+    with pytest.raises(InfeasibleError, match="MaxComplementarySensitivity|max_complementary"):
+        check_goal_floors(P1, (MaxComplementarySensitivity(0.99),))
+    with pytest.raises(InfeasibleError):
+        check_goal_floors(P1, (WeightedBound("KS", (1.0,), (1.0,)),))  # ||KS|| <= 1 < 2
+
+
+def test_cli_infeasible_goal_exits_3(capsys):
+    code = main(["design", "problems/design_z1281_M20.toml", "--max-control-sensitivity", "100"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 3 and len(err) == 1 and "Glover" in err[0] and "503.5" in err[0]
+
+
+def test_short_design_meets_a_control_sensitivity_bound():
+    from synth.design import design, verify_controller
+    from synth.plants import paper_plant
+
+    P = paper_plant(1.281)
+    res = design(P, order=2, max_sensitivity=20, goals=(MaxControlSensitivity(5e4),), starts=1,
+                 max_rounds=40, time_limit=60, start_time_limit=60)
+    assert res.status == "verified", res.reason
+    ks = res.figures.control_sensitivity
+    assert ks <= 5e4 * (1 + 1e-9)
+    # re-verified independently on a dense grid
+    Pr, Cr = as_rational(P), as_rational(res.controller)
+    w = np.logspace(-3, 8, 100_001)
+    grid = np.max(np.abs(Cr.freqresp(w) / (1 + Pr.freqresp(w) * Cr.freqresp(w))))
+    assert grid <= ks * (1 + 1e-9)
+    ver = verify_controller(P, res.controller, 20, goals=(MaxControlSensitivity(5e4),))
+    assert ver.verified and ver.figures.goals[0].met
