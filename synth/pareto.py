@@ -163,6 +163,11 @@ def dominance_filter(points: Sequence[ParetoPoint]) -> tuple[ParetoPoint, ...]:
 
     ``a`` dominates ``b`` when ``a`` has ``||S|| <= `` and margin ``>=`` those
     of ``b``, with at least one strict.
+
+    Parameters
+    ----------
+    points : sequence of ParetoPoint
+        The points of a sweep.
     """
     pts = sorted((p for p in points if p.verified), key=lambda p: (p.peak_sensitivity, -p.delay_margin))
     front: list[ParetoPoint] = []
@@ -273,11 +278,14 @@ def pareto_plot(result: ParetoResult, plant: SystemLike | None = None, reference
     Parameters
     ----------
     result : ParetoResult
+        The sweep.
     plant : SystemLike, optional
         Not used for drawing; kept for symmetry with other plots.
     reference : dict, optional
         ``{"curves": [(label, dm_list, s_list)], "points": [(label, dm, s)]}``,
         e.g. the kappa C3 curve and the C3 / Co1 points.
+    title : str, optional
+        The figure's title.
 
     Returns
     -------

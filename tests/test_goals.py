@@ -142,7 +142,7 @@ def test_short_design_meets_a_control_sensitivity_bound():
 
     P = paper_plant(1.281)
     res = design(P, order=2, max_sensitivity=20, goals=(MaxControlSensitivity(5e4),), starts=1,
-                 max_rounds=40, time_limit=60, start_time_limit=60)
+                 max_rounds=25, time_limit=30, start_time_limit=30)
     assert res.status == "verified", res.reason
     ks = res.figures.control_sensitivity
     assert ks <= 5e4 * (1 + 1e-9)
@@ -153,3 +153,31 @@ def test_short_design_meets_a_control_sensitivity_bound():
     assert grid <= ks * (1 + 1e-9)
     ver = verify_controller(P, res.controller, 20, goals=(MaxControlSensitivity(5e4),))
     assert ver.verified and ver.figures.goals[0].met
+
+
+def test_front_with_two_varied_goals_every_point_reverified():
+    from synth.design import verify_controller
+    from synth.pareto_vary import dominates, vary_sweep
+    from synth.plants import paper_plant
+
+    P = paper_plant(1.281)
+    st = DesignSettings(order=2, starts=1, max_rounds=6, time_limit=10, start_time_limit=10)
+    res = vary_sweep(P, [("max_sensitivity", [15.0, 30.0]), ("max_control_sensitivity", [3e4, 1e5])], st)
+    assert len(res.points) == 4
+    assert any(p.verified for p in res.points)
+    for p in res.points:
+        if not p.verified:
+            continue
+        goals = (MaxControlSensitivity(p.levels["max_control_sensitivity"]),)
+        ctrl = (p.controller["num"], p.controller["den"])
+        ver = verify_controller(P, ctrl, p.levels["max_sensitivity"], goals=goals)
+        assert ver.verified, ver.reason
+        assert ver.delay_margin == pytest.approx(p.delay_margin, rel=1e-9)
+        assert p.values["max_sensitivity"] <= p.levels["max_sensitivity"] * (1 + 1e-9)
+        assert p.values["max_control_sensitivity"] == pytest.approx(ver.figures.control_sensitivity, rel=1e-9)
+    keys = res.keys
+    for p in res.front:
+        assert p.verified and not any(dominates(q, p, keys) for q in res.points if q.verified and q is not p)
+    for p in res.points:
+        if p.verified and p not in res.front:
+            assert any(dominates(q, p, keys) for q in res.front)

@@ -60,7 +60,7 @@ def register(sub) -> None:
         description="Design a stable controller maximizing the exact delay margin, optionally "
         "under ||S||_inf <= M. Settings come from the problem's [design] table (any field of "
         "synth.design.DesignSettings); options override them. Exit status 2 on bad input, when M is "
-        "below the Nevanlinna-Pick bound or when no stable controller can stabilize the plant.",
+        "below the Nevanlinna-Pick bound (a goal below its floor: exit 3) or when no stable controller can stabilize the plant.",
     )
     p.add_argument("problem", help="problem file (TOML) with a [plant] (and optionally [design])")
     p.add_argument("--order", type=int, help=f"controller order (default {_DEFAULTS.order})")

@@ -106,13 +106,30 @@ the starts are exhausted or on the time budget.  Every knob is a field of
 :func:`design` its thin wrapper.  The engine works in normalized frequency
 ``s / w0`` and maps the controller back (see :mod:`synth.design.scaling`).
 
+Tuning goals
+------------
+Besides ``M`` a design can carry any goal of :mod:`synth.design.goals`
+(``DesignSettings.goals``, the ``[design.goals]`` table, the CLI's goal
+flags): bounds on ``||KS||``, ``||T||``, ``||C||``, a roll-off of ``|L|``
+above a frequency, a bound on the controller's poles, gain and phase margins
+at a nominal delay, weighted bounds ``||W X|| <= 1``.  Each enters the NLP in
+the smooth form its class documents (closed-loop bounds as grid rows plus
+tracked maxima like the peaks of ``|S|``, the bandwidth on the pole
+parameters, the phase margin at the tracked crossovers) and the exact merit
+of every step as ``ln(value / bound)`` past its bound (the gain margin has no
+NLP rows: the exact merit alone enforces it).  Goals below their floor for
+every stabilizing controller are refused before any work
+(:mod:`synth.design.feasibility`).  The homotopy start tightens their upper
+bounds from ``homotopy_goal_ratio`` times theirs together with ``M``.
+
 Verification and infeasibility
 ------------------------------
 The returned controller is re-checked by :func:`synth.design.verify.verify_controller`
 (controller poles, closed-loop stability, stability intervals, exact delay
-margin, exact ``||S||_inf``); ``status`` is ``"verified"`` only then.  A bound
+margin, exact ``||S||_inf``, every goal exactly, every figure of
+:class:`~synth.design.verify.LoopFigureSet`); ``status`` is ``"verified"`` only then.  A bound
 ``M`` at or below the Nevanlinna-Pick optimum raises
-:class:`~synth.errors.InfeasibleError` (the CLI exits with status 2); a bound
+:class:`~synth.errors.InfeasibleError` (the CLI exits with status 3); a bound
 above it that no start met returns ``status = "unverified"`` with the reason.
 """
 

@@ -287,7 +287,13 @@ class LoopFigures:
         return self._get("norms", lambda: loop_norms(self.P, self.C))
 
     def margins(self, delay: float = 0.0):
-        """:func:`synth.analysis.margins` of ``L e^{-s delay}``."""
+        """:func:`synth.analysis.margins` of ``L e^{-s delay}``.
+
+        Parameters
+        ----------
+        delay : float
+            The delay (s).
+        """
         from ..analysis import margins
 
         return self._get(("margins", delay), lambda: margins(self.loop(), delay))
@@ -303,7 +309,15 @@ class LoopFigures:
         return self._get("stable", lambda: as_loop(self.loop()).unstable_count() == 0)
 
     def weighted(self, signal: str, num: tuple, den: tuple) -> float:
-        """``||W X||_inf`` (``inf`` when ``X`` is a closed-loop map of an unstable loop)."""
+        """``||W X||_inf`` (``inf`` when ``X`` is a closed-loop map of an unstable loop).
+
+        Parameters
+        ----------
+        signal : {"S", "T", "KS", "L"}
+            The map.
+        num, den : tuple of float
+            The weight.
+        """
         def compute():
             if signal != "L" and not self.stable():
                 return math.inf
@@ -315,7 +329,13 @@ class LoopFigures:
         return self._get(("weighted", signal, num, den), compute)
 
     def rolloff(self, frequency: float) -> float:
-        """``sup_{w >= frequency} |L(jw)|``."""
+        """``sup_{w >= frequency} |L(jw)|``.
+
+        Parameters
+        ----------
+        frequency : float
+            Lower end of the band (rad/s).
+        """
         return self._get(("rolloff", frequency), lambda: sup_magnitude(self.loop(), frequency)[0])
 
 
@@ -366,6 +386,26 @@ class Goal:
         -------
         Goal
         """
+        return self
+
+    def loosened(self, factor: float) -> "Goal":
+        """The goal with its upper bound multiplied by ``factor`` (lower bounds unchanged; the homotopy).
+
+        Parameters
+        ----------
+        factor : float
+            The factor (>= 1 loosens).
+
+        Returns
+        -------
+        Goal
+        """
+        if isinstance(self, _NormBound) and not isinstance(self, MaxControllerBandwidth):
+            return type(self)(self.limit * factor)
+        if isinstance(self, RollOff):
+            return RollOff(self.frequency, self.gain * factor)
+        if isinstance(self, WeightedBound):
+            return WeightedBound(self.signal, tuple(c / factor for c in self.num), self.den)
         return self
 
     def describe(self) -> str:

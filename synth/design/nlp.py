@@ -12,6 +12,18 @@ core ``n/d`` symbolic, ``L(jw) = G(jw) n(jw)/d(jw)``::
                 phi(sigma; x) / lead(x) = m(sigma; y)                 (nominal stability)
                 bounds on x, y and tau
 
+Tuning goals (:mod:`synth.design.goals`) add, per plant block, the rows of
+:class:`BoundRows` for every closed-loop bound (``||KS||``, ``||T||``,
+``||C||``, roll-off, weighted)::
+
+                ln |W(jw_i) N_X(jw_i)|^2 - ln |D_X(jw_i)|^2 <= 0          (goal grid rows)
+                same at tracked maxima v_k, with d/d ln w of it = 0     (goal peaks)
+
+(``N_S = 1``, ``N_T = L``, ``N_KS = C``, ``D = 1 + L``; ``N = L`` or ``C``
+and ``D = 1`` for the roll-off and the controller gain), the phase-margin rows
+``PM <= psi(w_k) - w_k h0 <= 2 pi - PM`` at the tracked crossovers, and rows
+on ``x`` alone (the controller bandwidth, ``x_rows``).
+
 ``phi = D_P F_den d + N_P F_num n`` is the closed-loop characteristic
 polynomial at zero delay, written in ``sigma = s / w0``, and ``m(sigma; y)`` a
 monic product of factors ``sigma^2 + e^{y_a} sigma + e^{y_b}`` and
@@ -51,7 +63,17 @@ __all__ = ["Rows", "NLPSolution", "LoopModel", "BoundRows", "PlantBlock", "block
 
 @dataclass
 class Rows:
-    """The grid rows of one solve (frequencies in rad/s, ``h = theta tau``)."""
+    """The grid rows of one solve (frequencies in rad/s, ``h = theta tau``).
+
+    Attributes
+    ----------
+    delay_w, delay_theta : numpy.ndarray
+        Delay rows ``|1 + L(jw) e^{-j w theta tau}|^2 >= delta^2``.
+    rolloff_w : numpy.ndarray
+        Rows ``|L(jw)|^2 <= (1 - delta)^2``.
+    sens_w : numpy.ndarray
+        Sensitivity rows ``|1 + L(jw)|^2 >= 1 / M^2``.
+    """
 
     delay_w: np.ndarray = field(default_factory=lambda: np.zeros(0))
     delay_theta: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -65,7 +87,29 @@ class Rows:
 
 @dataclass(frozen=True)
 class NLPSolution:
-    """Outcome of one IPOPT solve (``ys`` and ``block_crossovers``: one entry per plant block)."""
+    """Outcome of one IPOPT solve (``ys`` and ``block_crossovers``: one entry per plant block).
+
+    Attributes
+    ----------
+    x : numpy.ndarray
+        Controller parameters.
+    ys : tuple of numpy.ndarray
+        Pole variables per block.
+    tau : float
+        The certified delay of the NLP.
+    block_crossovers : tuple of numpy.ndarray
+        Tracked crossover frequencies per block.
+    success : bool
+        IPOPT converged.
+    return_status : str
+        IPOPT's status.
+    iterations : int
+        IPOPT iterations.
+    time : float
+        Seconds.
+    constraints : int
+        Number of rows.
+    """
 
     x: np.ndarray
     ys: tuple
@@ -89,7 +133,13 @@ class NLPSolution:
 
 
 def group_stable_roots(roots: np.ndarray):
-    """Split stable roots into quadratic factors (pairs) and at most one real root."""
+    """Split stable roots into quadratic factors (pairs) and at most one real root.
+
+    Parameters
+    ----------
+    roots : numpy.ndarray
+        Stable roots (conjugate pairs complete).
+    """
     roots = np.asarray(roots, complex)
     tol = 1e-9
     cplx = [r for r in roots if r.imag > tol * max(1.0, abs(r))]
@@ -102,7 +152,15 @@ def group_stable_roots(roots: np.ndarray):
 
 
 def roots_to_y(roots: np.ndarray, w0: float) -> np.ndarray | None:
-    """Log parameters ``y`` of the monic stable polynomial with these roots (in sigma = s/w0)."""
+    """Log parameters ``y`` of the monic stable polynomial with these roots (in sigma = s/w0).
+
+    Parameters
+    ----------
+    roots : numpy.ndarray
+        The roots (rad/s).
+    w0 : float
+        The frequency scale.
+    """
     roots = np.asarray(roots, complex) / w0
     if roots.size and np.max(roots.real) >= 0:
         return None
@@ -124,7 +182,15 @@ def _poly_from_y(y, nq: int, nr: int):
 
 
 class LoopModel:
-    """CasADi pieces for one (plant, parameterization): ``C(jw)`` and the closed-loop polynomial."""
+    """CasADi pieces for one (plant, parameterization): ``C(jw)`` and the closed-loop polynomial.
+
+    Parameters
+    ----------
+    par : Parameterization
+        The controller parameterization.
+    plant_num, plant_den : numpy.ndarray
+        The plant's coefficients (normalized frequency).
+    """
 
     def __init__(self, par: Parameterization, plant_num: np.ndarray, plant_den: np.ndarray):
         self.par = par
@@ -211,6 +277,13 @@ class LoopModel:
         return self._bound_functions[key]
 
     def closed_loop_roots(self, xv) -> np.ndarray:
+        """Roots of the closed-loop characteristic polynomial at zero delay.
+
+        Parameters
+        ----------
+        xv : numpy.ndarray
+            The controller parameters.
+        """
         num, den = self.par.coefficients(xv)
         phi = np.polyadd(np.polymul(self.plant_den, den), np.polymul(self.plant_num, num))
         return np.roots(phi)
@@ -302,7 +375,15 @@ class PlantBlock:
     phase_margin: tuple | None = None
 
     def active(self, *, feasibility_only: bool, bounded: bool) -> "PlantBlock":
-        """The block as one solve uses it (tracked sets dropped in phase one, peaks without a bound)."""
+        """The block as one solve uses it (tracked sets dropped in phase one, peaks without a bound).
+
+        Parameters
+        ----------
+        feasibility_only : bool
+            Phase one (pole equalities only).
+        bounded : bool
+            A bound on ||S|| is set (the peaks are used).
+        """
         if feasibility_only:
             return dataclasses.replace(self, crossovers=(), guards=(), peaks=(), extrema=(), bounds=())
         return dataclasses.replace(
@@ -322,7 +403,15 @@ class PlantBlock:
                                *[np.array(b.peaks, float) for b in self.bounds]])
 
     def frequency_bounds(self, crossover_box: float, peak_box: float) -> tuple[np.ndarray, np.ndarray]:
-        """Boxes of the tracked frequencies: ``w / box .. w box``."""
+        """Boxes of the tracked frequencies: ``w / box .. w box``.
+
+        Parameters
+        ----------
+        crossover_box : float
+            Relative box of the crossovers.
+        peak_box : float
+            Relative box of the peaks and extrema.
+        """
         wc0 = np.array([c[0] for c in self.crossovers])
         wp0 = np.array(self.peaks, float)
         we0 = np.array([e[0] for e in self.extrema])

@@ -152,18 +152,36 @@ class Parameterization:
 
     # -- symbolic ---------------------------------------------------------
     def core(self, x):
-        """Core numerator and denominator coefficient lists (CasADi, highest power first)."""
+        """Core numerator and denominator coefficient lists (CasADi, highest power first).
+
+        Parameters
+        ----------
+        x : casadi.SX or numpy.ndarray
+            The decision vector (symbolic or numeric).
+        """
         return _core(self.structure, self.order, self.strictly_proper, self.w0, x)
 
     def coefficients(self, x) -> tuple[np.ndarray, np.ndarray]:
-        """Numeric coefficients ``(num, den)`` of the full controller ``F n / d``."""
+        """Numeric coefficients ``(num, den)`` of the full controller ``F n / d``.
+
+        Parameters
+        ----------
+        x : numpy.ndarray
+            The decision vector.
+        """
         cn, cd = self._fun(np.asarray(x, float))
         cn = np.asarray(cn, float).ravel()
         cd = np.asarray(cd, float).ravel()
         return np.polymul(self.fixed_num, cn), np.polymul(self.fixed_den, cd)
 
     def controller(self, x) -> control.TransferFunction:
-        """The controller as a :class:`control.TransferFunction` (monic denominator)."""
+        """The controller as a :class:`control.TransferFunction` (monic denominator).
+
+        Parameters
+        ----------
+        x : numpy.ndarray
+            The decision vector.
+        """
         r = self.controller_rational(x)
         return control.tf(r.num, r.den)
 
@@ -173,17 +191,37 @@ class Parameterization:
         The denominator has the structure's degree however small its leading
         coefficient is relative to the others (fast poles); the numerator loses
         only exactly zero leading coefficients.
+
+        Parameters
+        ----------
+        x : numpy.ndarray
+            The decision vector.
         """
         num, den = self.coefficients(x)
         return structural_rational(num, den)
 
     def core_response(self, x, w) -> np.ndarray:
-        """``n(jw)/d(jw)`` numerically (for checks)."""
+        """``n(jw)/d(jw)`` numerically (for checks).
+
+        Parameters
+        ----------
+        x : numpy.ndarray
+            The decision vector.
+        w : numpy.ndarray
+            Angular frequencies (rad/s).
+        """
         cn, cd = self._fun(np.asarray(x, float))
         s = 1j * np.asarray(w, float)
         return np.polyval(np.asarray(cn).ravel(), s) / np.polyval(np.asarray(cd).ravel(), s)
 
     def fixed_response(self, w) -> np.ndarray:
+        """``F(jw)``, the fixed factor's frequency response.
+
+        Parameters
+        ----------
+        w : numpy.ndarray
+            Angular frequencies (rad/s).
+        """
         s = 1j * np.asarray(w, float)
         return np.polyval(self.fixed_num, s) / np.polyval(self.fixed_den, s)
 
@@ -194,6 +232,11 @@ class Parameterization:
         A controller of lower order is padded with fast poles (outside the
         loop's bandwidth); one whose core has higher order, unstable poles, or
         the wrong structure gives ``None``.
+
+        Parameters
+        ----------
+        C : SystemLike
+            The controller.
         """
         try:
             r = as_rational(C, "seed controller")
@@ -217,7 +260,17 @@ class Parameterization:
         return x
 
     def random(self, rng: np.random.Generator, base: np.ndarray | None = None, scale: float = 0.3) -> np.ndarray:
-        """A random point: ``base`` perturbed (log parameters additively, gains multiplicatively)."""
+        """A random point: ``base`` perturbed (log parameters additively, gains multiplicatively).
+
+        Parameters
+        ----------
+        rng : numpy.random.Generator
+            The random stream.
+        base : numpy.ndarray, optional
+            The point to perturb (default: a uniform draw within the bounds).
+        scale : float
+            Size of the perturbation.
+        """
         if base is None:
             x = np.empty(self.size)
             for i, kind in enumerate(self._kinds):

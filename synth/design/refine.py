@@ -27,7 +27,17 @@ TWO_PI = 2.0 * math.pi
 
 
 def worst_over_arc(L: np.ndarray, w: np.ndarray, tau: float):
-    """Smallest ``|1 + L(jw) e^{-jwh}|`` over ``h in [0, tau]`` and the ``theta = h / tau`` where it occurs."""
+    """Smallest ``|1 + L(jw) e^{-jwh}|`` over ``h in [0, tau]`` and the ``theta = h / tau`` where it occurs.
+
+    Parameters
+    ----------
+    L : numpy.ndarray
+        Loop response at ``w``.
+    w : numpy.ndarray
+        Frequencies.
+    tau : float
+        The delay range ``[0, tau]``.
+    """
     L = np.asarray(L, complex)
     w = np.asarray(w, float)
     mag = np.abs(L)
@@ -49,7 +59,25 @@ def dense_grid(w0: float, w_top: float, per_decade: int = 80) -> np.ndarray:
 
 def select_rows(Lfun, wgrid: np.ndarray, tau: float, M: float | None, keep: Rows,
                 n_theta: int = 10, band: float = 2.5) -> Rows:
-    """Rows near where they can bind at the current point, plus every refinement row kept so far."""
+    """Rows near where they can bind at the current point, plus every refinement row kept so far.
+
+    Parameters
+    ----------
+    Lfun : callable
+        ``w -> L(jw)``.
+    wgrid : numpy.ndarray
+        The frequency grid.
+    tau : float
+        The current delay.
+    M : float or None
+        The sensitivity bound.
+    keep : Rows
+        Rows kept from earlier refinements.
+    n_theta : int
+        Delay fractions per delay row frequency.
+    band : float
+        Delay rows where ``1/band <= |L| <= band``.
+    """
     wc = wgrid[::2]
     L = Lfun(wc)
     mag = np.abs(L)
@@ -85,6 +113,25 @@ def _local_minima(v: np.ndarray) -> np.ndarray:
 def find_violations(Lfun, wgrid: np.ndarray, tau: float, delta: float, M: float | None,
                     crossings=(), peak=None, tol: float = 1e-3):
     """Points where the gridded constraints lied at ``(x, tau)``.
+
+    Parameters
+    ----------
+    Lfun : callable
+        ``w -> L(jw)``.
+    wgrid : numpy.ndarray
+        The dense grid.
+    tau : float
+        The delay.
+    delta : float
+        Distance of the delay rows from -1.
+    M : float or None
+        The sensitivity bound.
+    crossings : sequence
+        Exact crossings to include.
+    peak : tuple, optional
+        The exact peak ``(value, frequency)`` of ``|S|``.
+    tol : float
+        Relative tolerance.
 
     Returns ``(delay_pairs, rolloff_w, sens_w)`` with ``delay_pairs`` a list of
     ``(w, theta)``.  Empty lists mean the continuum constraints hold (to ``tol``

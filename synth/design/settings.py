@@ -48,6 +48,7 @@ SETTING_DOCS: dict[str, str] = {
     "bound_safety": "relative safety margin on the bound inside the NLP",
     "penalty": "exact-penalty weight over the bound: margin in units of 1/w0 per unit of ln ||S||",
     "homotopy_ratio": "first bound of the homotopy start, relative to M",
+    "homotopy_goal_ratio": "first upper bounds of the other goals in the homotopy start, relative to theirs",
     "homotopy_levels": "bounds on the homotopy's geometric path down to M (M included)",
     "homotopy_rounds": "trust-region rounds at each intermediate homotopy level",
     "ipopt_max_iter": "IPOPT iterations per NLP solve",
@@ -160,6 +161,10 @@ class DesignSettings:
         The homotopy start: first bound ``homotopy_ratio * M``, tightened
         geometrically to ``M`` in ``homotopy_levels`` bounds, with
         ``homotopy_rounds`` rounds at each intermediate one.
+    homotopy_goal_ratio : float
+        The homotopy start's first upper bounds of the other goals (``||KS||``,
+        ``||T||``, ``||C||``, roll-off, weighted), relative to theirs; they
+        tighten on the same geometric path.
     ipopt_max_iter, ipopt_max_cpu_time, ipopt_tol, ipopt_acceptable_tol, ipopt_acceptable_iter
         IPOPT options of every NLP solve.
     ipopt_options : mapping
@@ -208,6 +213,7 @@ class DesignSettings:
     homotopy_ratio: float = 1.6
     homotopy_levels: int = 5
     homotopy_rounds: int = 12
+    homotopy_goal_ratio: float = 10.0
     ipopt_max_iter: int = 200
     ipopt_max_cpu_time: float = 30.0
     ipopt_tol: float = 1e-9
@@ -252,6 +258,7 @@ class DesignSettings:
         s(self, "bound_safety", _float("bound_safety", self.bound_safety, lo=0.0, hi=0.5, open_lo=False))
         s(self, "penalty", _float("penalty", self.penalty, lo=0.0))
         s(self, "homotopy_ratio", _float("homotopy_ratio", self.homotopy_ratio, lo=1.0, open_lo=False))
+        s(self, "homotopy_goal_ratio", _float("homotopy_goal_ratio", self.homotopy_goal_ratio, lo=1.0, open_lo=False))
         s(self, "homotopy_levels", _int("homotopy_levels", self.homotopy_levels, 1, 100))
         s(self, "homotopy_rounds", _int("homotopy_rounds", self.homotopy_rounds, 1, 100_000))
         s(self, "ipopt_max_iter", _int("ipopt_max_iter", self.ipopt_max_iter, 1, 1_000_000))

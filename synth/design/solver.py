@@ -200,7 +200,15 @@ class DesignResult:
 
 @dataclass(frozen=True, kw_only=True)
 class StartSpec:
-    """A start of the plan: ``kind`` is ``"seed"``, ``"homotopy"`` or ``"hop"``; ``index`` its seed."""
+    """A start of the plan.
+
+    Attributes
+    ----------
+    kind : str
+        ``"seed"``, ``"homotopy"`` or ``"hop"``.
+    index : int
+        Its seed (an index into the seeds).
+    """
 
     kind: str
     index: int = 0
@@ -310,7 +318,7 @@ class MultiStartSolver:
         kinds: list[StartSpec] = []
         if self.base:
             kinds.append(StartSpec(kind="seed", index=0))
-            if self.bound is not None:
+            if self.bound is not None or self.goals:
                 kinds.append(StartSpec(kind="homotopy", index=0))
             kinds += [StartSpec(kind="seed", index=i) for i in range(1, len(self.base))]
         n = self.settings.starts
@@ -328,7 +336,7 @@ class MultiStartSolver:
             return name, x0, 0, 0
         if spec.kind == "homotopy":
             name, x0 = self.base[spec.index]
-            return name + " + homotopy in M", x0, 0, 0
+            return name + (" + homotopy in M" if self.bound is not None else " + homotopy in the goals"), x0, 0, 0
         if best is not None and best.stable:
             # basin hopping: perturb the best point so far (log parameters by +-scale, gains
             # by a factor e^{+-scale}), alternating two scales
@@ -350,12 +358,31 @@ class MultiStartSolver:
         x0, solves, iters = prob.phase_one(rng)
         return f"random #{k + 1}", x0, solves, iters
 
+    def _level_problem(self, factor: float) -> LocalProblem:
+        """The local problem with every upper goal bound loosened by ``factor`` (memoized)."""
+        if factor == 1.0 or not self.goals:
+            return self.problem
+        cache = self.__dict__.setdefault("_level_problems", {})
+        key = round(factor, 12)
+        if key not in cache:
+            goals = tuple(g.loosened(factor) for g in self.settings.goals)
+            cache[key] = LocalProblem(self.Pn, self.par, self.settings.replace(goals=goals))
+        return cache[key]
+
     def _homotopy(self, x0: np.ndarray, budget: float) -> _Outcome:
         """Maximize under ``homotopy_ratio * M`` first, then tighten geometrically to ``M``,
-        each level starting from the previous solution (intermediate levels: a few rounds)."""
+        each level starting from the previous solution (intermediate levels: a few rounds).
+        The upper bounds of the other goals follow the same path from ``homotopy_goal_ratio``
+        times their bound (no bound on ``||S||``: their path alone)."""
         st, M = self.settings, self.bound
-        levels = [float(v) for v in np.geomspace(st.homotopy_ratio * M, M, st.homotopy_levels)]
-        levels[-1] = M
+        nl = st.homotopy_levels
+        if M is not None:
+            levels = [float(v) for v in np.geomspace(st.homotopy_ratio * M, M, nl)]
+            levels[-1] = M
+        else:
+            levels = [None] * nl
+        factors = [float(v) for v in np.geomspace(st.homotopy_goal_ratio, 1.0, nl)] if self.goals else [1.0] * nl
+        factors[-1] = 1.0
         t0 = time.perf_counter()
         res = self.problem.evaluate(x0)
         rounds = solves = iters = 0
@@ -365,7 +392,7 @@ class MultiStartSolver:
             if left <= 0 or not res.stable:
                 break
             last = j == len(levels) - 1
-            run = self.problem.run(res.x, Mj, max_rounds=st.max_rounds if last else min(st.max_rounds, st.homotopy_rounds),
+            run = self._level_problem(factors[j]).run(res.x, Mj, max_rounds=st.max_rounds if last else min(st.max_rounds, st.homotopy_rounds),
                                    time_limit=left if last else left / (len(levels) - j))
             rounds, solves, iters = rounds + run.rounds, solves + run.nlp_solves, iters + run.iterations
             res, kkt = run.best, run.kkt and last
