@@ -251,7 +251,7 @@ def task_margin(spec: dict) -> dict:
 _DESIGN_PARAM_KINDS = {
     "order": int, "structure": str, "max_sensitivity": float, "starts": int, "seed": int,
     "strictly_proper": bool, "time_limit": float, "start_time_limit": float, "max_rounds": int,
-    "eps": float,
+    "eps": float, "objective": str, "min_delay_margin": float,
 }
 
 

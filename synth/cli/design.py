@@ -11,7 +11,7 @@ from ._common import finite_float
 _DEFAULTS = DesignSettings()
 
 # flags that set a field of DesignSettings (flag dest == field name); defaults come from it
-SETTING_FLAGS = ("order", "structure", "max_sensitivity", "starts", "seed", "strictly_proper", "time_limit",
+SETTING_FLAGS = ("order", "structure", "max_sensitivity", "objective", "min_delay_margin", "starts", "seed", "strictly_proper", "time_limit",
                  "start_time_limit", "max_rounds", "workers", "stop_on_convergence")
 
 
@@ -80,6 +80,10 @@ def register(sub) -> None:
     p.add_argument("--no-stop", dest="stop_on_convergence", action="store_false", default=None,
                    help="run every start within the budget instead of stopping when the starts agree")
     add_goal_flags(p)
+    p.add_argument("--minimize", dest="objective", choices=("s", "ks", "t", "controller_gain"),
+                   help="minimize this norm subject to --min-delay-margin instead of maximizing the margin")
+    p.add_argument("--min-delay-margin", type=finite_float(0.0, lo_open=True), metavar="H",
+                   help="required delay margin (s) with --minimize")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
@@ -114,10 +118,18 @@ def run(args: argparse.Namespace) -> int:
 
     M = st.sensitivity_bound
     # every check (settings, parity interlacing, the Nevanlinna-Pick floor) before the first line
-    solver = MultiStartSolver(prob.plant, st, extra_seeds=extra, progress=progress)
-    progress(f"{prob.name}: structure {st.structure}, order {st.order}, "
-             f"M = {M if M is not None else 'none'}, {st.starts} starts, seed {st.seed}")
-    res = solver.solve()
+    if st.objective != "delay_margin":
+        from ..design.objective import minimize_norm
+
+        MultiStartSolver(prob.plant, st.replace(objective="delay_margin", min_delay_margin=None),
+                         extra_seeds=extra)  # validation before the work
+        progress(f"{prob.name}: minimize {st.objective} with delay margin >= {st.min_delay_margin:g} s")
+        res = minimize_norm(prob.plant, st, extra_seeds=extra, progress=progress)
+    else:
+        solver = MultiStartSolver(prob.plant, st, extra_seeds=extra, progress=progress)
+        progress(f"{prob.name}: structure {st.structure}, order {st.order}, "
+                 f"M = {M if M is not None else 'none'}, {st.starts} starts, seed {st.seed}")
+        res = solver.solve()
     if args.json:
         out = res.to_dict()
         out["problem"] = prob.name

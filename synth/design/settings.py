@@ -19,9 +19,11 @@ from typing import Any, Mapping
 from ..errors import InvalidSystemError, ProblemFileError
 from .goals import Goal, MaxSensitivity, goals_from_table, goals_to_table
 
-__all__ = ["DesignSettings", "SETTING_DOCS", "STRUCTURES", "MAX_STARTS", "MAX_ORDER"]
+__all__ = ["DesignSettings", "SETTING_DOCS", "STRUCTURES", "OBJECTIVE_NAMES", "MAX_STARTS", "MAX_ORDER"]
 
 MAX_STARTS = 10_000
+#: Values of ``DesignSettings.objective`` (see :mod:`synth.design.objective`).
+OBJECTIVE_NAMES = ("delay_margin", "s", "ks", "t", "controller_gain")
 MAX_ORDER = 12
 #: The controller parameterizations of :mod:`synth.design.parameterize`.
 STRUCTURES = ("general", "paper", "pid", "leadlag")
@@ -32,6 +34,9 @@ SETTING_DOCS: dict[str, str] = {
     "structure": "parameterization: general, paper, pid or leadlag",
     "max_sensitivity": "bound M on ||S||_inf at zero delay (none: unbounded); shortcut of the goal MaxSensitivity(M)",
     "goals": "tuning goals (synth.design.goals), or a [design.goals] table of them",
+    "objective": "delay_margin (maximize it, default) or a norm to minimize: s, ks, t, controller_gain",
+    "min_delay_margin": "required delay margin (s) when a norm is minimized",
+    "objective_steps": "bisection steps of a minimized norm",
     "starts": "number of starts of the multistart",
     "seed": "seed of the random draws (a non-negative integer)",
     "strictly_proper": "strictly proper controller core",
@@ -121,6 +126,13 @@ class DesignSettings:
         Tuning goals of :mod:`synth.design.goals` every result must meet
         exactly, or a ``[design.goals]`` table of them
         (:func:`synth.design.goals.goals_from_table`).
+    objective : {"delay_margin", "s", "ks", "t", "controller_gain"}
+        Maximize the delay margin (default), or minimize that norm subject to
+        ``min_delay_margin`` (:func:`synth.design.objective.minimize_norm`).
+    min_delay_margin : float or None
+        The required delay margin (s) of a minimized norm.
+    objective_steps : int
+        Bisection steps (designs after the first) of a minimized norm.
     starts : int
         Number of starts (default 6; the same for designs and Pareto points).
     seed : int
@@ -195,6 +207,9 @@ class DesignSettings:
     structure: str = "general"
     max_sensitivity: float | None = None
     goals: tuple = ()
+    objective: str = "delay_margin"
+    min_delay_margin: float | None = None
+    objective_steps: int = 6
     starts: int = 6
     seed: int = 0
     strictly_proper: bool = False
@@ -242,6 +257,13 @@ class DesignSettings:
                 isinstance(g, Goal) for g in goals):
             raise _fail("goals", "a sequence of goals (synth.design.goals) or a table of them", goals)
         s(self, "goals", tuple(goals))
+        if not isinstance(self.objective, str) or self.objective not in OBJECTIVE_NAMES:
+            raise _fail("objective", "one of " + ", ".join(OBJECTIVE_NAMES), self.objective)
+        if self.min_delay_margin is not None:
+            s(self, "min_delay_margin", _float("min_delay_margin", self.min_delay_margin, lo=0.0))
+        if self.objective != "delay_margin" and self.min_delay_margin is None:
+            raise _fail("min_delay_margin", f"a positive number (s) when minimizing {self.objective!r}", None)
+        s(self, "objective_steps", _int("objective_steps", self.objective_steps, 0, 100))
         s(self, "starts", _int("starts", self.starts, 1, MAX_STARTS))
         s(self, "seed", _int("seed", self.seed, 0, 2 ** 63 - 1))
         s(self, "strictly_proper", _bool("strictly_proper", self.strictly_proper))

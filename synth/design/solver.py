@@ -376,15 +376,23 @@ class MultiStartSolver:
         times their bound (no bound on ``||S||``: their path alone)."""
         st, M = self.settings, self.bound
         nl = st.homotopy_levels
+        res = self.problem.evaluate(x0)
+        ratio = st.homotopy_goal_ratio
+        if self.goals and res.stable:
+            # start at least as loose as the seed: from a seed far over a bound (an unbounded
+            # design's ||KS|| is ~1e9 times a practical bound) the path has a level per factor 4
+            over = [v / g.bound for g, v in zip(self.problem.goals, res.goal_values)
+                    if g.upper and math.isfinite(v) and g.bound > 0]
+            ratio = max([ratio] + over)
+            nl = max(nl, int(math.ceil(math.log(ratio) / math.log(4.0))) + 1)
         if M is not None:
             levels = [float(v) for v in np.geomspace(st.homotopy_ratio * M, M, nl)]
             levels[-1] = M
         else:
             levels = [None] * nl
-        factors = [float(v) for v in np.geomspace(st.homotopy_goal_ratio, 1.0, nl)] if self.goals else [1.0] * nl
+        factors = [float(v) for v in np.geomspace(ratio, 1.0, nl)] if self.goals else [1.0] * nl
         factors[-1] = 1.0
         t0 = time.perf_counter()
-        res = self.problem.evaluate(x0)
         rounds = solves = iters = 0
         kkt = False
         for j, Mj in enumerate(levels):
@@ -675,4 +683,8 @@ def design(plant: SystemLike, settings: DesignSettings | None = None, *, extra_s
                          "(pass order, structure, ... by keyword)")
     if overrides:
         settings = settings.replace(**overrides)
+    if settings.objective != "delay_margin":
+        from .objective import minimize_norm
+
+        return minimize_norm(plant, settings, extra_seeds=extra_seeds, progress=progress)
     return MultiStartSolver(plant, settings, extra_seeds=extra_seeds, progress=progress).solve()
