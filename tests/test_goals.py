@@ -181,3 +181,22 @@ def test_front_with_two_varied_goals_every_point_reverified():
     for p in res.points:
         if p.verified and p not in res.front:
             assert any(dominates(q, p, keys) for q in res.front)
+
+
+def test_minimize_control_sensitivity_subject_to_a_margin():
+    from synth.design import design, verify_controller
+    from synth.limits import control_sensitivity_floor
+    from synth.plants import paper_plant
+
+    P = paper_plant(1.281)
+    res = design(P, order=2, objective="ks", min_delay_margin=0.05, objective_steps=2, starts=1,
+                 max_rounds=10, time_limit=15, start_time_limit=15)
+    tried = res.stats["objective"]
+    assert tried[0]["bound"] is None and len(tried) >= 2
+    assert res.status == "verified", res.reason
+    ks = res.figures.control_sensitivity
+    assert res.delay_margin >= 0.05
+    assert control_sensitivity_floor(P).floor <= ks <= tried[0]["value"] * (1 + 1e-9)
+    assert min(t["value"] for t in tried if t["meets"]) == pytest.approx(ks, rel=1e-12)
+    ver = verify_controller(P, res.controller, goals=(MaxControlSensitivity(ks * (1 + 1e-9)),))
+    assert ver.verified and ver.delay_margin == pytest.approx(res.delay_margin, rel=1e-9)
