@@ -36,6 +36,7 @@ __all__ = ["PlantEvaluation", "Evaluation", "LocalRun", "LocalProblem", "TAU_CAP
 # (w0 = 2.596 rad/s), where they were tuned.
 TAU_CAP = 26.0        # upper bound of the delay variable of the NLP
 MARGIN_FLOOR = 2.6e-3  # margins below this are taken as this in relative tests
+GOAL_SAFETY = 1e-4     # relative safety of the goal rows inside the NLP (well within ACTIVE_RTOL)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -389,7 +390,9 @@ class LocalProblem:
                 continue
             u = val / g.bound if math.isfinite(val) else 1.0
             ur = 1.0 if u <= 1.0 else max(1.0, u * (1 - 0.5 * min(rad, 1.0)))
-            scale = 1.0 / (ur * (1 + st.bound_safety))
+            # a wider safety than the bound on S (whose exact peaks are kept as rows): the goal
+            # rows only track the grid and polished maxima, so the exact value may lie a little above
+            scale = 1.0 / (ur * (1 + max(st.bound_safety, GOAL_SAFETY)))
             num = tuple(c * scale for c in num)
             W = lambda w, num=num, den=den: np.polyval(num, 1j * w) / np.polyval(den, 1j * w)  # noqa: E731
 
