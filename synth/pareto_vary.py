@@ -300,6 +300,9 @@ def vary_plot(result: VaryResult):
                 xs.append(p.values[k0]); ys.append(p.delay_margin); best = p.delay_margin
         ax.plot(xs, ys, "o-", label=f"{k1} <= {lvl:g}" if k1 else None)
     ax.set_xscale("log")
+    from matplotlib.ticker import NullFormatter
+
+    ax.xaxis.set_minor_formatter(NullFormatter())  # a narrow range would print every minor tick
     ax.set_xlabel(f"{VARIABLE_GOALS[k0]} (exact)")
     ax.set_ylabel("delay margin (s)")
     ax.grid(True, which="both", alpha=0.3)
