@@ -392,7 +392,7 @@ class LocalProblem:
             ur = 1.0 if u <= 1.0 else max(1.0, u * (1 - 0.5 * min(rad, 1.0)))
             # a wider safety than the bound on S (whose exact peaks are kept as rows): the goal
             # rows only track the grid and polished maxima, so the exact value may lie a little above
-            scale = 1.0 / (ur * (1 + max(st.bound_safety, GOAL_SAFETY)))
+            scale = (1 + max(st.bound_safety, GOAL_SAFETY)) / ur  # a larger weight: a tighter bound
             num = tuple(c * scale for c in num)
             W = lambda w, num=num, den=den: np.polyval(num, 1j * w) / np.polyval(den, 1j * w)  # noqa: E731
 
