@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from typing import Callable, Sequence
 
+from .objective import minimize_norm
 from .robust import DEFAULT_VALIDATION_SAMPLE, DEFAULT_VALIDATION_SEED, robust_design
 from ..errors import InvalidSystemError, SynthError
 from .settings import DesignSettings
@@ -76,6 +77,8 @@ def design(plant, settings: DesignSettings | None = None, *, extra_seeds: Sequen
                              validation_seed=DEFAULT_VALIDATION_SEED if validation_seed is None else validation_seed)
     if validation_size is not None or validation_seed is not None:
         raise InvalidSystemError("validation_size and validation_seed apply to plant sets only")
+    if settings.objective != "delay_margin":
+        return minimize_norm(plant, settings, extra_seeds=extra_seeds, progress=progress)
     if getattr(plant, "plant", None) is not None and hasattr(plant, "family"):
         plant = plant.plant  # a problem without a plant set
     return MultiStartSolver(plant, settings, extra_seeds=extra_seeds, progress=progress).solve()

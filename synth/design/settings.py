@@ -17,10 +17,13 @@ from dataclasses import dataclass, field, fields
 from typing import Any, Mapping
 
 from ..errors import InvalidSystemError, ProblemFileError
+from .goals import Goal, MaxSensitivity, goals_from_table, goals_to_table
 
-__all__ = ["DesignSettings", "SETTING_DOCS", "STRUCTURES", "MAX_STARTS", "MAX_ORDER"]
+__all__ = ["DesignSettings", "SETTING_DOCS", "STRUCTURES", "OBJECTIVE_NAMES", "MAX_STARTS", "MAX_ORDER"]
 
 MAX_STARTS = 10_000
+#: Values of ``DesignSettings.objective`` (see :mod:`synth.design.objective`).
+OBJECTIVE_NAMES = ("delay_margin", "s", "ks", "t", "controller_gain")
 MAX_ORDER = 12
 #: The controller parameterizations of :mod:`synth.design.parameterize`.
 STRUCTURES = ("general", "paper", "pid", "leadlag")
@@ -29,7 +32,11 @@ STRUCTURES = ("general", "paper", "pid", "leadlag")
 SETTING_DOCS: dict[str, str] = {
     "order": "controller order (general, leadlag) or order of Co (paper); pid is always 2",
     "structure": "parameterization: general, paper, pid or leadlag",
-    "max_sensitivity": "bound M on ||S||_inf at zero delay (none: unbounded)",
+    "max_sensitivity": "bound M on ||S||_inf at zero delay (none: unbounded); shortcut of the goal MaxSensitivity(M)",
+    "goals": "tuning goals (synth.design.goals), or a [design.goals] table of them",
+    "objective": "delay_margin (maximize it, default) or a norm to minimize: s, ks, t, controller_gain",
+    "min_delay_margin": "required delay margin (s) when a norm is minimized",
+    "objective_steps": "bisection steps of a minimized norm",
     "starts": "number of starts of the multistart",
     "seed": "seed of the random draws (a non-negative integer)",
     "strictly_proper": "strictly proper controller core",
@@ -46,6 +53,7 @@ SETTING_DOCS: dict[str, str] = {
     "bound_safety": "relative safety margin on the bound inside the NLP",
     "penalty": "exact-penalty weight over the bound: margin in units of 1/w0 per unit of ln ||S||",
     "homotopy_ratio": "first bound of the homotopy start, relative to M",
+    "homotopy_goal_ratio": "first upper bounds of the other goals in the homotopy start, relative to theirs",
     "homotopy_levels": "bounds on the homotopy's geometric path down to M (M included)",
     "homotopy_rounds": "trust-region rounds at each intermediate homotopy level",
     "ipopt_max_iter": "IPOPT iterations per NLP solve",
@@ -111,7 +119,20 @@ class DesignSettings:
     structure : {"general", "paper", "pid", "leadlag"}
         Parameterization, see :mod:`synth.design.parameterize`.
     max_sensitivity : float or None
-        Bound ``M`` on ``||S||_inf`` at zero delay; ``None`` for none.
+        Bound ``M`` on ``||S||_inf`` at zero delay; ``None`` for none.  A
+        shortcut of the goal ``MaxSensitivity(M)`` (the tighter one counts
+        when both are given).
+    goals : tuple of Goal or mapping
+        Tuning goals of :mod:`synth.design.goals` every result must meet
+        exactly, or a ``[design.goals]`` table of them
+        (:func:`synth.design.goals.goals_from_table`).
+    objective : {"delay_margin", "s", "ks", "t", "controller_gain"}
+        Maximize the delay margin (default), or minimize that norm subject to
+        ``min_delay_margin`` (:func:`synth.design.objective.minimize_norm`).
+    min_delay_margin : float or None
+        The required delay margin (s) of a minimized norm.
+    objective_steps : int
+        Bisection steps (designs after the first) of a minimized norm.
     starts : int
         Number of starts (default 6; the same for designs and Pareto points).
     seed : int
@@ -152,6 +173,10 @@ class DesignSettings:
         The homotopy start: first bound ``homotopy_ratio * M``, tightened
         geometrically to ``M`` in ``homotopy_levels`` bounds, with
         ``homotopy_rounds`` rounds at each intermediate one.
+    homotopy_goal_ratio : float
+        The homotopy start's first upper bounds of the other goals (``||KS||``,
+        ``||T||``, ``||C||``, roll-off, weighted), relative to theirs; they
+        tighten on the same geometric path.
     ipopt_max_iter, ipopt_max_cpu_time, ipopt_tol, ipopt_acceptable_tol, ipopt_acceptable_iter
         IPOPT options of every NLP solve.
     ipopt_options : mapping
@@ -181,6 +206,10 @@ class DesignSettings:
     order: int = 3
     structure: str = "general"
     max_sensitivity: float | None = None
+    goals: tuple = ()
+    objective: str = "delay_margin"
+    min_delay_margin: float | None = None
+    objective_steps: int = 6
     starts: int = 6
     seed: int = 0
     strictly_proper: bool = False
@@ -199,6 +228,7 @@ class DesignSettings:
     homotopy_ratio: float = 1.6
     homotopy_levels: int = 5
     homotopy_rounds: int = 12
+    homotopy_goal_ratio: float = 10.0
     ipopt_max_iter: int = 200
     ipopt_max_cpu_time: float = 30.0
     ipopt_tol: float = 1e-9
@@ -218,6 +248,22 @@ class DesignSettings:
             raise _fail("structure", "one of " + ", ".join(STRUCTURES), self.structure)
         if self.max_sensitivity is not None:
             s(self, "max_sensitivity", _float("max_sensitivity", self.max_sensitivity, lo=0.0))
+        goals = self.goals
+        if isinstance(goals, Mapping):
+            goals = goals_from_table(goals)
+        elif isinstance(goals, Goal):
+            goals = (goals,)
+        if isinstance(goals, (str, bytes)) or not isinstance(goals, (tuple, list)) or not all(
+                isinstance(g, Goal) for g in goals):
+            raise _fail("goals", "a sequence of goals (synth.design.goals) or a table of them", goals)
+        s(self, "goals", tuple(goals))
+        if not isinstance(self.objective, str) or self.objective not in OBJECTIVE_NAMES:
+            raise _fail("objective", "one of " + ", ".join(OBJECTIVE_NAMES), self.objective)
+        if self.min_delay_margin is not None:
+            s(self, "min_delay_margin", _float("min_delay_margin", self.min_delay_margin, lo=0.0))
+        if self.objective != "delay_margin" and self.min_delay_margin is None:
+            raise _fail("min_delay_margin", f"a positive number (s) when minimizing {self.objective!r}", None)
+        s(self, "objective_steps", _int("objective_steps", self.objective_steps, 0, 100))
         s(self, "starts", _int("starts", self.starts, 1, MAX_STARTS))
         s(self, "seed", _int("seed", self.seed, 0, 2 ** 63 - 1))
         s(self, "strictly_proper", _bool("strictly_proper", self.strictly_proper))
@@ -234,6 +280,7 @@ class DesignSettings:
         s(self, "bound_safety", _float("bound_safety", self.bound_safety, lo=0.0, hi=0.5, open_lo=False))
         s(self, "penalty", _float("penalty", self.penalty, lo=0.0))
         s(self, "homotopy_ratio", _float("homotopy_ratio", self.homotopy_ratio, lo=1.0, open_lo=False))
+        s(self, "homotopy_goal_ratio", _float("homotopy_goal_ratio", self.homotopy_goal_ratio, lo=1.0, open_lo=False))
         s(self, "homotopy_levels", _int("homotopy_levels", self.homotopy_levels, 1, 100))
         s(self, "homotopy_rounds", _int("homotopy_rounds", self.homotopy_rounds, 1, 100_000))
         s(self, "ipopt_max_iter", _int("ipopt_max_iter", self.ipopt_max_iter, 1, 1_000_000))
@@ -323,10 +370,28 @@ class DesignSettings:
         return self.from_mapping(changes, base=self)
 
     def to_dict(self) -> dict:
-        """Every setting as a plain dict (``ipopt_options`` as a dict)."""
+        """Every setting as a plain dict (``ipopt_options`` as a dict, ``goals`` as their table)."""
         out = {f.name: getattr(self, f.name) for f in fields(self)}
         out["ipopt_options"] = dict(self.ipopt_options)
+        out["goals"] = goals_to_table(self.goals)
         return out
+
+    @property
+    def all_goals(self) -> tuple[Goal, ...]:
+        """Every goal, ``MaxSensitivity(max_sensitivity)`` first when the shortcut is set."""
+        extra = () if self.max_sensitivity is None else (MaxSensitivity(self.max_sensitivity),)
+        return extra + tuple(self.goals)
+
+    @property
+    def sensitivity_bound(self) -> float | None:
+        """The tightest bound on ``||S||_inf`` over the shortcut and the goals (``None``: none)."""
+        ms = [g.limit for g in self.all_goals if isinstance(g, MaxSensitivity)]
+        return min(ms) if ms else None
+
+    @property
+    def other_goals(self) -> tuple[Goal, ...]:
+        """The goals other than the bounds on ``||S||_inf``."""
+        return tuple(g for g in self.goals if not isinstance(g, MaxSensitivity))
 
     def ipopt(self) -> dict:
         """The IPOPT options of an NLP solve (CasADi ``ipopt.`` prefixed names)."""

@@ -47,7 +47,9 @@ from .parameterize import Parameterization, characteristic_frequency, make_param
 from .scaling import coefficient_lists, structural_rational, time_scaled
 from .seeds import paper_seeds, reduction_seeds
 from .settings import DesignSettings
-from .verify import Verification, verify_controller
+from .feasibility import check_goal_floors
+from .goals import goals_to_table
+from .verify import LoopFigureSet, Verification, verify_controller
 
 __all__ = ["DesignResult", "StartRecord", "StartSpec", "MultiStartSolver", "START_STATUSES"]
 
@@ -190,8 +192,13 @@ class DesignResult:
 
     @property
     def max_sensitivity(self) -> float | None:
-        """The bound imposed (``settings.max_sensitivity``)."""
-        return self.settings.max_sensitivity
+        """The bound on ``||S||_inf`` imposed (``settings.sensitivity_bound``)."""
+        return self.settings.sensitivity_bound
+
+    @property
+    def figures(self) -> LoopFigureSet | None:
+        """Every exact figure of the loop and the check of every goal (``verification.figures``)."""
+        return self.verification.figures if self.verification is not None else None
 
     def to_dict(self) -> dict:
         # the JSON schema (docs/json.md): controller {num, den, ko}; ||S|| null when infinite,
@@ -214,6 +221,8 @@ class DesignResult:
             "best_seed": self.best_seed,
             "starts": [s.to_dict() for s in self.starts],
             "verification": self.verification.to_dict() if self.verification is not None else None,
+            "figures": self.figures.to_dict() if self.figures is not None else None,
+            "goals": goals_to_table(self.settings.all_goals),
             "settings": self.settings.to_dict(),
             "stats": dict(self.stats),
             "stop_reason": self.stop_reason,
@@ -320,7 +329,9 @@ class MultiStartSolver:
     NotStronglyStabilizableError
         When the plant violates parity interlacing (no stable controller stabilizes it).
     InfeasibleError
-        When ``max_sensitivity`` is at or below the Nevanlinna-Pick bound.
+        When ``max_sensitivity`` is at or below the Nevanlinna-Pick bound, or
+        a goal is below its floor for every stabilizing controller
+        (:func:`synth.design.feasibility.check_goal_floors`).
     InvalidSystemError
         For a bad plant, order or structure.
     """
@@ -348,8 +359,11 @@ class MultiStartSolver:
             pip = parity_interlacing(Pi)
             if not pip.holds:
                 raise NotStronglyStabilizableError(pip.reason if not several else f"{name}: {pip.reason}")
-        M = settings.max_sensitivity
+        M = settings.sensitivity_bound
         self.bound = M
+        self.goals = settings.other_goals
+        for Pi in self.plants:
+            check_goal_floors(Pi, self.goals)
         # the engine works in sigma = s / w0 (w0 of the nominal plant, the first): grids, bounds
         # and tolerances become unit-free
         self.w0 = characteristic_frequency(P)
@@ -394,7 +408,7 @@ class MultiStartSolver:
                 if ev0.stable:
                     nominal_only.append((name, x, ev0))
         # most promising seeds first: exact merit (margin, or the penalized margin over the bound)
-        base.sort(key=lambda nxe: nxe[2].merit(M, settings.penalty)[1], reverse=True)
+        base.sort(key=lambda nxe: nxe[2].merit(M, settings.penalty), reverse=True)
         self.base = [(n, x) for n, x, _ in base]
         nominal_only.sort(key=lambda nxe: nxe[2].merit(M, settings.penalty)[1], reverse=True)
         self.nominal_base = [(n, x) for n, x, _ in nominal_only]
@@ -418,7 +432,7 @@ class MultiStartSolver:
             kinds.append(StartSpec(kind="set homotopy", index=0))
         if self.base:
             kinds.append(StartSpec(kind="seed", index=0))
-            if self.bound is not None:
+            if self.bound is not None or self.goals:
                 kinds.append(StartSpec(kind="homotopy", index=0))
             kinds += [StartSpec(kind="seed", index=i) for i in range(1, len(self.base))]
         n = self.settings.starts
@@ -436,7 +450,7 @@ class MultiStartSolver:
             return name, x0, 0, 0
         if spec.kind == "homotopy":
             name, x0 = self.base[spec.index]
-            return name + " + homotopy in M", x0, 0, 0
+            return name + (" + homotopy in M" if self.bound is not None else " + homotopy in the goals"), x0, 0, 0
         if spec.kind == "set homotopy":
             name, x0 = self.nominal_base[spec.index]
             return name + " + homotopy over the set", x0, 0, 0
@@ -461,14 +475,41 @@ class MultiStartSolver:
         x0, solves, iters = prob.phase_one(rng)
         return f"random #{k + 1}", x0, solves, iters
 
+    def _level_problem(self, factor: float) -> LocalProblem:
+        """The local problem with every upper goal bound loosened by ``factor`` (memoized)."""
+        if factor == 1.0 or not self.goals:
+            return self.problem
+        cache = self.__dict__.setdefault("_level_problems", {})
+        key = round(factor, 12)
+        if key not in cache:
+            goals = tuple(g.loosened(factor) for g in self.settings.goals)
+            cache[key] = LocalProblem(self.Pn, self.par, self.settings.replace(goals=goals))
+        return cache[key]
+
     def _homotopy(self, x0: np.ndarray, budget: float) -> _Outcome:
         """Maximize under ``homotopy_ratio * M`` first, then tighten geometrically to ``M``,
-        each level starting from the previous solution (intermediate levels: a few rounds)."""
+        each level starting from the previous solution (intermediate levels: a few rounds).
+        The upper bounds of the other goals follow the same path from ``homotopy_goal_ratio``
+        times their bound (no bound on ``||S||``: their path alone)."""
         st, M = self.settings, self.bound
-        levels = [float(v) for v in np.geomspace(st.homotopy_ratio * M, M, st.homotopy_levels)]
-        levels[-1] = M
-        t0 = time.perf_counter()
+        nl = st.homotopy_levels
         res = self.problem.evaluate(x0)
+        ratio = st.homotopy_goal_ratio
+        if self.goals and res.stable:
+            # start at least as loose as the seed: from a seed far over a bound (an unbounded
+            # design's ||KS|| is ~1e9 times a practical bound) the path has a level per factor 4
+            over = [v / g.bound for g, v in zip(self.problem.goals, res.goal_values)
+                    if g.upper and math.isfinite(v) and g.bound > 0]
+            ratio = max([ratio] + over)
+            nl = max(nl, int(math.ceil(math.log(ratio) / math.log(4.0))) + 1)
+        if M is not None:
+            levels = [float(v) for v in np.geomspace(st.homotopy_ratio * M, M, nl)]
+            levels[-1] = M
+        else:
+            levels = [None] * nl
+        factors = [float(v) for v in np.geomspace(ratio, 1.0, nl)] if self.goals else [1.0] * nl
+        factors[-1] = 1.0
+        t0 = time.perf_counter()
         rounds = solves = iters = 0
         kkt = False
         for j, Mj in enumerate(levels):
@@ -476,7 +517,7 @@ class MultiStartSolver:
             if left <= 0 or not res.stable:
                 break
             last = j == len(levels) - 1
-            run = self.problem.run(res.x, Mj, max_rounds=st.max_rounds if last else min(st.max_rounds, st.homotopy_rounds),
+            run = self._level_problem(factors[j]).run(res.x, Mj, max_rounds=st.max_rounds if last else min(st.max_rounds, st.homotopy_rounds),
                                    time_limit=left if last else left / (len(levels) - j))
             rounds, solves, iters = rounds + run.rounds, solves + run.nlp_solves, iters + run.iterations
             res, kkt = run.best, run.kkt and last
@@ -703,7 +744,7 @@ class MultiStartSolver:
         state.solves += out.nlp_solves
         state.iters += out.iterations
         res = out.best
-        ok = res.stable and (M is None or res.peak <= M)
+        ok = res.meets(M)
         rec = StartRecord(seed=name, status="ok" if ok else ("bound not met" if res.stable else "unstable"),
                           delay_margin=res.margin / self.w0, peak_sensitivity=res.peak, rounds=out.rounds,
                           iterations=out.iterations + i0, time=dt, kkt=out.kkt)
@@ -742,7 +783,7 @@ class MultiStartSolver:
         first = chosen = None
         for ev, name, t_found in found:
             C = self._physical(ev)
-            vers = tuple(verify_controller(Pi, C, M) for Pi in self.plants)
+            vers = tuple(verify_controller(Pi, C, M, goals=self.goals) for Pi in self.plants)
             if first is None:
                 first = (C, vers, name, t_found)
             if all(v.verified for v in vers):
