@@ -152,7 +152,7 @@ def sup_magnitude(G: Rational, w_from: float = 0.0) -> tuple[float, float]:
 
     Parameters
     ----------
-    G : Rational
+    G : SystemLike
         A proper system.
     w_from : float
         Lower end of the frequency range (rad/s, ``>= 0``).
@@ -164,9 +164,11 @@ def sup_magnitude(G: Rational, w_from: float = 0.0) -> tuple[float, float]:
         high-frequency limit).
     """
     from ..loop import as_loop
+    from ..lti import as_rational
 
+    G = as_rational(G, "system")  # series() returns python-control objects
     poles = G.poles()
-    axis = poles[np.abs(poles.real) <= 1e-12 * np.maximum(1.0, np.abs(poles))]
+    axis = poles[np.abs(poles.real) <= 1e-12 * np.abs(poles)]
     if axis.size and np.any(np.abs(axis.imag) >= w_from * (1 - 1e-12)):
         return math.inf, float(np.min(np.abs(axis.imag)))
     g_inf = abs(G.high_frequency_gain)
