@@ -20,6 +20,7 @@ from typing import Callable, Sequence
 import control
 import numpy as np
 
+from .core.display import Display, data_frame
 from .core.serialize import controller_dict, norm
 from .core.status import DesignStatus
 from .errors import InfeasibleError, InvalidSystemError, NotStronglyStabilizableError, SynthError
@@ -35,7 +36,7 @@ __all__ = ["ParetoPoint", "ParetoResult", "pareto_sweep", "dominance_filter", "p
 
 
 @dataclass(frozen=True, kw_only=True)
-class ParetoPoint:
+class ParetoPoint(Display):
     """One design of the sweep.
 
     Attributes
@@ -52,6 +53,8 @@ class ParetoPoint:
     ceiling : CeilingResult or None
         Certified delay-margin ceiling of the plant under ``||S||_inf <= bound``.
     """
+
+    _headline = ("bound", ("delay_margin", "s"), "peak_sensitivity", "status")
 
     bound: float
     controller: control.TransferFunction | None
@@ -100,7 +103,7 @@ class ParetoPoint:
 
 
 @dataclass(frozen=True, kw_only=True)
-class ParetoResult:
+class ParetoResult(Display):
     """Outcome of :func:`pareto_sweep`.
 
     Attributes
@@ -122,6 +125,8 @@ class ParetoResult:
         Certified delay-margin ceiling of the plant without a bound (each
         point carries the one under its own bound).
     """
+
+    _headline = ("order", "structure", "plants", ("sensitivity_floor", ""), ("wall_time", "s"))
 
     points: tuple[ParetoPoint, ...]
     front: tuple[ParetoPoint, ...]
@@ -145,6 +150,30 @@ class ParetoResult:
             "points": [p.to_dict(self.ko) for p in self.points],
             "front": [p.to_dict(self.ko) for p in self.front],
         }
+
+    def to_pandas(self):
+        """Every point of the sweep as a :class:`pandas.DataFrame` indexed by the bound.
+
+        Columns: ``peak_sensitivity``, ``delay_margin``, ``ceiling`` (the certified
+        ceiling under the bound), ``ceiling_ratio``, ``status``, ``on_front``,
+        ``wall_time`` (needs pandas: ``pip install 'synth[pandas]'``).
+
+        Returns
+        -------
+        pandas.DataFrame
+        """
+        front = {id(p) for p in self.front}
+        pts = self.points
+        return data_frame({
+            "bound": [p.bound for p in pts],
+            "peak_sensitivity": [p.peak_sensitivity for p in pts],
+            "delay_margin": [p.delay_margin for p in pts],
+            "ceiling": [p.ceiling.ceiling if p.ceiling is not None else math.nan for p in pts],
+            "ceiling_ratio": [p.ceiling_ratio for p in pts],
+            "status": [str(p.status) for p in pts],
+            "on_front": [id(p) in front for p in pts],
+            "wall_time": [p.wall_time for p in pts],
+        }, index="bound")
 
 
 MAX_BOUNDS = 200  # a sweep of more designs than this is refused (each point is a full design)

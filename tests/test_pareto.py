@@ -79,3 +79,19 @@ def test_pareto_bound_count_is_capped():
     assert len(parse_bounds(f"6:40:{MAX_BOUNDS}")) == MAX_BOUNDS
     with pytest.raises(SynthError, match=f"at most {MAX_BOUNDS}"):
         parse_bounds("6:40:1000000000")
+
+
+def test_sweep_result_reads_as_a_table_and_a_repr():
+    """ParetoResult.to_pandas: one row per bound with the exact figures of each point."""
+    pytest.importorskip("pandas")
+    from synth.pareto import pareto_sweep
+    from synth.plants import paper_plant
+
+    res = pareto_sweep(paper_plant(1.281), [20.0], order=2, starts=1, time_limit=20, max_rounds=10)
+    df = res.to_pandas()
+    assert list(df.index) == [20.0]
+    p = res.points[0]
+    assert df.loc[20.0, "delay_margin"] == p.delay_margin
+    assert df.loc[20.0, "peak_sensitivity"] == p.peak_sensitivity
+    assert bool(df.loc[20.0, "on_front"]) == (p in res.front)
+    assert "ParetoResult(" in repr(res) and "<table" in res._repr_html_()

@@ -34,6 +34,7 @@ import control
 import numpy as np
 
 from ..core.serialize import controller_dict, norm
+from ..core.display import Display
 from ..core.status import DesignStatus
 from ..errors import InfeasibleError, InvalidSystemError, NotStronglyStabilizableError, SynthError
 from ..lti import Rational, SystemLike, as_rational
@@ -101,7 +102,7 @@ class StartRecord:
 
 
 @dataclass(frozen=True, kw_only=True)
-class DesignResult:
+class DesignResult(Display):
     """Outcome of :func:`synth.design.design`.
 
     Attributes
@@ -153,6 +154,8 @@ class DesignResult:
         bound (:func:`synth.limits.delay_margin_ceiling`); ``None`` for a plant
         outside its hypotheses.
     """
+
+    _headline = (("delay_margin", "s"), "peak_sensitivity", "status", "order", "structure", "stop_reason")
 
     controller: control.TransferFunction | None
     status: DesignStatus
