@@ -133,9 +133,12 @@ def find_violations(Lfun, wgrid: np.ndarray, tau: float, delta: float, M: float 
     tol : float
         Relative tolerance.
 
-    Returns ``(delay_pairs, rolloff_w, sens_w)`` with ``delay_pairs`` a list of
-    ``(w, theta)``.  Empty lists mean the continuum constraints hold (to ``tol``
-    relative).
+    Returns
+    -------
+    tuple of list
+        ``(delay_pairs, rolloff_w, sens_w)`` with ``delay_pairs`` a list of
+        ``(w, theta)``.  Empty lists mean the continuum constraints hold (to
+        ``tol`` relative).
     """
     delay_pairs, roll, sens = [], [], []
     w_roll = TWO_PI / max(tau, 1e-6)
