@@ -29,6 +29,8 @@ from typing import Any
 from ..errors import SynthError
 
 __all__ = [
+    "POSITIVE",
+    "NONNEGATIVE",
     "EXIT_OK",
     "EXIT_PARTIAL",
     "EXIT_BAD_INPUT",
@@ -150,6 +152,12 @@ def finite_float(
 
     parse.__name__ = "number"
     return parse
+
+
+#: ``type=`` of a flag that takes a finite positive number.
+POSITIVE = finite_float(0.0, lo_open=True)
+#: ``type=`` of a flag that takes a finite number ``>= 0``.
+NONNEGATIVE = finite_float(0.0)
 
 
 def bounded_int(lo: int | None = None, hi: int | None = None) -> Callable[[str], int]:

@@ -12,10 +12,10 @@ from ..errors import SynthError
 from ..plants import DEFAULT_P1, DEFAULT_P2
 from ._common import (
     EXIT_STATUS_HELP,
+    POSITIVE,
     bounded_int,
     check_outputs,
     emit,
-    finite_float,
     output_options,
     parse_float_list,
     parse_range,
@@ -25,7 +25,6 @@ from ._common import (
 #: Most points of a sweep (``--points``).
 MAX_POINTS = 100_000
 
-POSITIVE = finite_float(0.0, lo_open=True)
 
 LEVEL_HELP = ("level L of the condition gamma_h < L (default 1, the small-gain bound; "
               "the paper's printed numbers match 0.95)")

@@ -9,6 +9,7 @@ from ..errors import SynthError
 from ._common import (
     EXIT_OK,
     EXIT_STATUS_HELP,
+    POSITIVE,
     check_outputs,
     emit,
     finite_float,
@@ -17,7 +18,6 @@ from ._common import (
     print_json,
 )
 
-POSITIVE = finite_float(0.0, lo_open=True)
 
 
 def register(sub) -> None:

@@ -13,6 +13,7 @@ from ._common import (
     EXIT_OK,
     EXIT_PARTIAL,
     EXIT_STATUS_HELP,
+    POSITIVE,
     check_outputs,
     emit,
     finite_float,
@@ -24,7 +25,6 @@ from ._common import (
 #: Highest controller order ``--orders`` accepts.
 MAX_ORDER = 60
 
-POSITIVE = finite_float(0.0, lo_open=True)
 
 
 def register(sub) -> None:

@@ -10,17 +10,16 @@ from ..errors import SynthError
 from ._common import (
     EXIT_OK,
     EXIT_STATUS_HELP,
+    NONNEGATIVE,
+    POSITIVE,
     check_outputs,
     emit,
-    finite_float,
     output_options,
     parse_float_list,
     print_json,
     seed_type,
 )
 
-NONNEGATIVE = finite_float(0.0)
-POSITIVE = finite_float(0.0, lo_open=True)
 
 
 def register(sub) -> None:
