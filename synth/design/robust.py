@@ -43,6 +43,7 @@ from dataclasses import dataclass
 from typing import Callable, Sequence
 
 import control
+import numpy as np
 
 from ..core.display import Display
 from ..core.status import DesignStatus
@@ -50,6 +51,8 @@ from ..errors import InvalidSystemError, NotStronglyStabilizableError, SynthErro
 from ..lti import as_rational
 from ..plants import parity_interlacing
 from ..plantset import PlantSet, SetMargins, plant_set, set_delay_margins, uncertain_acrobot
+from .seeds import paper_seeds
+from .set_seeds import SetSeed, set_stability_score, set_stabilizing_seed
 from .settings import DesignSettings
 from .solver import DesignResult, MultiStartSolver, plants_of
 
@@ -274,6 +277,18 @@ def _as_plant_set(plants) -> PlantSet:
     return plant_set(raw)
 
 
+def _set_seed(pset: PlantSet, extra: Sequence) -> SetSeed | None:
+    """A seed stabilizing every plant of the set when no given seed does (None if one does, or if
+    the search fails): candidates are the given seeds and the paper's controllers built for each
+    member of the set."""
+    plants = [as_rational(p, "plant") for p in pset.plants]
+    given = [(n, as_rational(C, f"seed controller {n!r}")) for n, C in extra]
+    if any(bool(np.all(set_stability_score(plants, C) > 0)) for _, C in given):
+        return None
+    candidates = given + [(f"{n} for {m.label}", C) for m in pset.members for n, C in paper_seeds(m.plant)]
+    return set_stabilizing_seed(plants, candidates)
+
+
 def robust_design(plants, settings: DesignSettings | None = None, *, nominal: DesignResult | None = None,
                   validation_size: int = DEFAULT_VALIDATION_SAMPLE, validation_seed: int = DEFAULT_VALIDATION_SEED,
                   extra_seeds: Sequence = (), progress: Callable[[str], None] | None = None,
@@ -339,6 +354,10 @@ def robust_design(plants, settings: DesignSettings | None = None, *, nominal: De
                                    extra_seeds=extra, progress=progress).solve()
     if nominal is not None and nominal.controller is not None:
         extra.append(("nominal design", nominal.controller))
+    set_seed = _set_seed(pset, extra) if len(pset) > 1 else None
+    if set_seed is not None:
+        say(f"seed stabilizing the whole set: from {set_seed.name} ({set_seed.evaluations} root evaluations)")
+        extra.append((f"set-stabilizing seed (from {set_seed.name})", set_seed.controller))
     left = max(settings.time_limit - (time.perf_counter() - t0), 1e-3)
     solver = MultiStartSolver(list(pset.plants), settings.replace(time_limit=left), extra_seeds=extra,
                               progress=progress, labels=labels)
