@@ -140,6 +140,9 @@ class RobustDesignResult(Display):
         The validation sample (or why there is none).
     wall_time : float
         Seconds, nominal design included.
+    set_seed : SetSeed or None
+        The seed found to stabilize every plant of the set when no given seed
+        did (:func:`synth.design.set_seeds.set_stabilizing_seed`); ``None`` otherwise.
     """
 
     _headline = ("status", ("worst_margin", "s"), "worst_plant", ("nominal_margin", "s"),
@@ -152,6 +155,7 @@ class RobustDesignResult(Display):
     nominal_margins: SetMargins | None
     validation: Validation
     wall_time: float
+    set_seed: SetSeed | None = None
 
     @property
     def controller(self) -> control.TransferFunction | None:
@@ -216,6 +220,7 @@ class RobustDesignResult(Display):
             "nominal_design": self.nominal_design.to_dict() if self.nominal_design is not None else None,
             "plants": self.plants.to_dict(),
             "wall_time": self.wall_time,
+            "set_seed": self.set_seed.to_dict() if self.set_seed is not None else None,
         }
 
 
@@ -374,4 +379,5 @@ def robust_design(plants, settings: DesignSettings | None = None, *, nominal: De
                          nominal=(set_delay_margins(sample, nominal.controller)
                                   if nominal is not None and nominal.controller is not None else None))
     return RobustDesignResult(design=res, nominal_design=nominal, plants=pset, margins=margins,
-                              nominal_margins=nom_margins, validation=val, wall_time=time.perf_counter() - t0)
+                              nominal_margins=nom_margins, validation=val, wall_time=time.perf_counter() - t0,
+                              set_seed=set_seed)
