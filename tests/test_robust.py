@@ -144,3 +144,23 @@ def test_pareto_over_a_plant_set_gives_worst_case_margins():
     peaks = [peak_sensitivity(series(m.plant, pt.controller)).peak for m in pset]
     assert pt.delay_margin == pytest.approx(min(margins), rel=1e-7)
     assert pt.peak_sensitivity == pytest.approx(max(peaks), rel=1e-7)
+
+
+def test_robust_design_on_the_uncertain_acrobot_box_starts_from_a_set_stabilizing_seed():
+    # +-10 % on both masses and lr in [0.50, 0.56]: no paper or nominal seed stabilizes the box,
+    # the set-stabilizing seed does, and the set design from it is verified on every vertex
+    pset = uncertain_acrobot({"m1": "+-10%", "m2": "+-10%", "lr": [0.50, 0.56]}, lr=0.53)
+    res = design(pset, order=3, starts=1, max_rounds=1, time_limit=600, start_time_limit=600,
+                 validation_size=5, validation_seed=11)
+    assert res.set_seed is not None
+    assert res.status == "verified" and res.worst_margin > 0
+    C = res.controller
+    margins = [delay_margin(series(m.plant, C)).margin for m in pset]
+    assert min(margins) > 0
+    assert res.worst_margin == pytest.approx(min(margins), rel=1e-9)
+    assert res.validation.unstable == 0 and res.validation.worst > 0
+    # the nominal design, margin-optimal on lr = 0.53, leaves vertices of the box unstable
+    nominal = [delay_margin(series(m.plant, res.nominal_design.controller)) for m in pset]
+    assert nominal[0].margin > 0.1
+    assert not all(r.stable_at_zero for r in nominal)
+    assert res.nominal_margins.worst == 0.0

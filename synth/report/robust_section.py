@@ -26,14 +26,21 @@ TIME_LIMIT = 300.0       # a safety cap (wall seconds); the work is bounded by S
 STARTS = 1
 VALIDATION = 50          # a smaller validation sample than the CLI's default, to keep the report quick
 VALIDATION_SEED = 2026
-DELAY_FACTORS = (0.8, 1.25)  # simulated delays, relative to each controller's margin
+DELAY_FACTORS = (0.5, 1.5)  # simulated delays, relative to each controller's margin
+# The nonlinear runs: a small initial angle, a short horizon (the margin-optimal controllers have
+# controller poles near 1e5-1e6 rad/s and lightly damped slow modes, so the runs are costly and
+# settle slowly); balanced = |theta| within SETTLE rad over the last SETTLE_WINDOW s.
+X0 = 1e-3
+DURATION = 1.5
+SETTLE = 0.05
+SETTLE_WINDOW = 0.3
 
 
 def _simulate(C, member, delay):
     from ..simulate import simulate
 
-    return simulate(C, lr=member.lr, params=member.params, delay=delay, duration=10.0, x0=(0.02, 0.0, 0.0, 0.0),
-                    samples=801)
+    return simulate(C, lr=member.lr, params=member.params, delay=delay, duration=DURATION, x0=(X0, 0.0, 0.0, 0.0),
+                    samples=301, settle_tolerance=SETTLE, settle_window=SETTLE_WINDOW, rtol=1e-6, atol=1e-12)
 
 
 def _bound_text() -> str:
@@ -135,6 +142,7 @@ def build(ctx: ReportContext) -> SectionResult:
                                                "criterion": sim.criterion})
             ax.set_ylabel(r"$\theta_1$ (rad)")
             ax.set_title(f"{f:g} x each controller's margin", fontsize="small")
+            ax.set_yscale("symlog", linthresh=X0)
             ax.set_ylim(-1.1, 1.1)
             ax.legend(loc="best", fontsize="x-small")
         axes[-1].set_xlabel("time (s)")
@@ -143,10 +151,12 @@ def build(ctx: ReportContext) -> SectionResult:
         plt.close(fig)
         figures.append("robust_simulations.png")
         md += ("\n\n" + md_table(["controller", "plant", "delay h (s)", "nonlinear acrobot", "criterion"], sim_rows,
-                                 caption="Nonlinear simulations below and above each controller's margin (the "
-                                         "robust controller on the set's worst plant, the nominal design on the "
-                                         "nominal plant and on that worst plant), initial angle 0.02 rad, exact "
-                                         "delay.")
+                                 caption=f"Nonlinear simulations below and above each controller's margin (the "
+                                         f"robust controller on the set's worst plant, the nominal design on the "
+                                         f"nominal plant and on that worst plant): initial angle {X0:g} rad, "
+                                         f"exact delay, {DURATION:g} s; balanced means |theta| <= {SETTLE:g} rad "
+                                         f"over the last {SETTLE_WINDOW:g} s, fell that it reached 1 rad or did "
+                                         f"not come back within {SETTLE:g} rad.")
                + "\n\n" + md_figure("robust_simulations.png",
                                     "Nonlinear acrobot under the robust and the nominal controller below and "
                                     "above their margins.", "theta1 of the nonlinear acrobot"))
