@@ -14,7 +14,11 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
+from ..analysis import closed_loop_poles
 from ..design.robust import robust_design
+from ..lti import series
 from ..plantset import uncertain_acrobot
 from .base import ReportContext, SectionResult, md_figure, md_table
 
@@ -45,6 +49,21 @@ def _simulate(C, member, delay):
 
 def _bound_text() -> str:
     return "no bound on ||S||_inf" if BOUND is None else f"||S||_inf <= {BOUND:g} on every plant"
+
+
+def _slow_roots_text(slowest: dict) -> str:
+    """Why a short run does not settle: the slowest closed-loop roots, as time constants."""
+    stable = {k: r for k, r in slowest.items() if r.real < 0}
+    unstable = [k for k, r in slowest.items() if r.real >= 0]
+    parts = [f"{name} on {plant}: {-1.0 / r.real:.3g} s" for (name, plant), r in stable.items()]
+    text = ("Decay time constants of the slowest closed-loop root of the linear loops without delay: "
+            + "; ".join(parts) + ".")
+    if unstable:
+        text += " Unstable without delay: " + ", ".join(f"{n} on {p}" for n, p in unstable) + "."
+    return (text + " The margin-optimal designs leave a closed-loop root next to the imaginary axis, so "
+            "even below the margin a run cannot settle within any affordable horizon; the runs separate the "
+            "cases by growth (reaching 1 rad, or the largest angle over the last window) rather than by "
+            "settling.")
 
 
 def build(ctx: ReportContext) -> SectionResult:
@@ -130,13 +149,24 @@ def build(ctx: ReportContext) -> SectionResult:
         ctx.progress("robust: nonlinear simulations")
         fig, axes = plt.subplots(len(DELAY_FACTORS), 1, figsize=(7.0, 5.5), sharex=True)
         sim_rows = []
+        slowest = {}
+        for name, C, member, _, _ in cases:
+            # the slowest closed-loop root of the linear loop without delay (exact roots): why a
+            # short run cannot show it settle
+            roots = closed_loop_poles(series(member.plant, C))
+            r = roots[int(np.argmax(roots.real))]
+            slowest[(name, member.label)] = r
+            numbers.setdefault("slowest_roots", []).append({"controller": name, "plant": member.label,
+                                                            "root": [float(r.real), float(r.imag)]})
         for ax, f in zip(axes, DELAY_FACTORS):
             for name, C, member, ref, ref_name in cases:
                 h = f * ref
                 sim = _simulate(C, member, h)
                 ax.plot(sim.t, sim.theta1, label=f"{name} on {member.label}, h = {h:.3g} s: {sim.status}")
+                r = slowest[(name, member.label)]
                 sim_rows.append([name, member.label, f"{f:g} x {ref:.4g} ({ref_name}) = {h:.4g}", sim.status,
-                                 sim.criterion.replace("|", "\\|")])
+                                 sim.criterion.replace("|", "\\|"), f"{r.real:.3g} {'+-' if r.imag else ''}"
+                                 + (f"{abs(r.imag):.3g}j" if r.imag else "")])
                 numbers["simulations"].append({"controller": name, "plant": member.label, "delay": h,
                                                "reference": ref_name, "factor": f, "status": sim.status,
                                                "criterion": sim.criterion})
@@ -150,14 +180,17 @@ def build(ctx: ReportContext) -> SectionResult:
         fig.savefig(ctx.figure_path("robust_simulations.png"), dpi=110)
         plt.close(fig)
         figures.append("robust_simulations.png")
-        md += ("\n\n" + md_table(["controller", "plant", "delay h (s)", "nonlinear acrobot", "criterion"], sim_rows,
+        md += ("\n\n" + md_table(["controller", "plant", "delay h (s)", "nonlinear acrobot", "criterion",
+                                   "slowest closed-loop root, linear, h = 0 (1/s)"], sim_rows,
                                  caption=f"Nonlinear simulations below and above each controller's margin (the "
                                          f"robust controller on the set's worst plant, the nominal design on the "
                                          f"nominal plant and on that worst plant): initial angle {X0:g} rad, "
                                          f"exact delay, {DURATION:g} s; balanced means |theta| <= {SETTLE:g} rad "
                                          f"over the last {SETTLE_WINDOW:g} s, fell that it reached 1 rad or did "
                                          f"not come back within {SETTLE:g} rad.")
-               + "\n\n" + md_figure("robust_simulations.png",
+               + "\n\n" + _slow_roots_text(slowest)
+               + "\n\n"
+               + md_figure("robust_simulations.png",
                                     "Nonlinear acrobot under the robust and the nominal controller below and "
                                     "above their margins.", "theta1 of the nonlinear acrobot"))
     return SectionResult("robust", "One controller for the uncertain acrobot", md, figures, numbers)
