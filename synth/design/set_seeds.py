@@ -27,8 +27,8 @@ seed.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 from scipy.optimize import minimize
@@ -37,7 +37,7 @@ from ..lti import Rational, SystemLike, as_rational
 from .parameterize import characteristic_frequency
 from .scaling import structural_rational, time_scaled
 
-__all__ = ["SetSeed", "set_stabilizing_seed", "set_stability_score"]
+__all__ = ["SetSeed", "set_stability_score", "set_stabilizing_seed"]
 
 #: Stability degree (normalized frequency) the search aims at once every plant is stable.
 TARGET_DEGREE = 1e-2
@@ -74,7 +74,7 @@ def _factored(C: Rational) -> tuple[float, list[tuple[str, float, float]], list[
     """``(gain, zero factors, pole factors)`` of a controller with a nonzero leading denominator."""
     k = float(C.num[0] / C.den[0])
 
-    def factors(roots, stable_only):
+    def factors(roots):
         out = []
         for r in roots:
             if abs(r.imag) <= 1e-9 * max(abs(r), 1e-300):
@@ -83,7 +83,7 @@ def _factored(C: Rational) -> tuple[float, list[tuple[str, float, float]], list[
                 out.append(("pair", float(abs(r)), float(np.angle(r))))
         return out
 
-    return k, factors(np.roots(C.num), False), factors(np.roots(C.den), True)
+    return k, factors(np.roots(C.num)), factors(np.roots(C.den))
 
 
 class _Search:
