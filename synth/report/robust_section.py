@@ -160,6 +160,8 @@ def build(ctx: ReportContext) -> SectionResult:
                                                             "root": [float(r.real), float(r.imag)]})
         for ax, f in zip(axes, DELAY_FACTORS):
             for name, C, member, ref, ref_name in cases:
+                if name == "nominal" and member.label != pset.nominal.label and f != DELAY_FACTORS[0]:
+                    continue  # unstable on the worst plant even without delay: one run shows it
                 h = f * ref
                 sim = _simulate(C, member, h)
                 ax.plot(sim.t, sim.theta1, label=f"{name} on {member.label}, h = {h:.3g} s: {sim.status}")
@@ -184,7 +186,7 @@ def build(ctx: ReportContext) -> SectionResult:
                                    "slowest closed-loop root, linear, h = 0 (1/s)"], sim_rows,
                                  caption=f"Nonlinear simulations below and above each controller's margin (the "
                                          f"robust controller on the set's worst plant, the nominal design on the "
-                                         f"nominal plant and on that worst plant): initial angle {X0:g} rad, "
+                                         f"nominal plant, and once on that worst plant): initial angle {X0:g} rad, "
                                          f"exact delay, {DURATION:g} s; balanced means |theta| <= {SETTLE:g} rad "
                                          f"over the last {SETTLE_WINDOW:g} s, fell that it reached 1 rad or did "
                                          f"not come back within {SETTLE:g} rad.")
