@@ -83,9 +83,9 @@ def register(sub) -> None:
     p.add_argument("--seed", type=int, help=f"random seed, >= 0 (default {_DEFAULTS.seed})")
     p.add_argument("--strictly-proper", action="store_true", default=None, help="strictly proper controller")
     p.add_argument("--time-limit", type=float,
-                   help=f"wall-time budget in seconds (default {_DEFAULTS.time_limit:g})")
+                   help=f"CPU-time budget of the design in seconds (default {_DEFAULTS.time_limit:g})")
     p.add_argument("--start-time-limit", type=float,
-                   help=f"wall-time budget of one start in seconds (default {_DEFAULTS.start_time_limit:g})")
+                   help=f"CPU-time budget of one start in seconds (default {_DEFAULTS.start_time_limit:g})")
     p.add_argument("--max-rounds", type=int,
                    help=f"trust-region rounds per start (default {_DEFAULTS.max_rounds})")
     p.add_argument("--workers", type=int,

@@ -34,9 +34,9 @@ def register(sub) -> None:
     p.add_argument("--starts", type=int, help=f"multistart starts per bound (default {_DEFAULTS.starts})")
     p.add_argument("--seed", type=int, help=f"random seed, >= 0 (default {_DEFAULTS.seed})")
     p.add_argument("--strictly-proper", action="store_true", default=None, help="strictly proper controller")
-    p.add_argument("--time-limit", type=float, help=f"seconds per bound (default {_DEFAULTS.time_limit:g})")
+    p.add_argument("--time-limit", type=float, help=f"CPU seconds per bound (default {_DEFAULTS.time_limit:g})")
     p.add_argument("--start-time-limit", type=float,
-                   help=f"seconds per start (default {_DEFAULTS.start_time_limit:g})")
+                   help=f"CPU seconds per start (default {_DEFAULTS.start_time_limit:g})")
     p.add_argument("--max-rounds", type=int, help=f"trust-region rounds per start (default {_DEFAULTS.max_rounds})")
     p.add_argument("--vary", action="append", metavar="KEY=START:STOP:COUNT",
                    help="vary a goal level over a geometric grid (repeatable; keys: max_sensitivity, "

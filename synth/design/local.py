@@ -543,7 +543,8 @@ class LocalProblem:
         return block, extrema
 
     def run(self, x0, bound: float | None, *, max_rounds: int, time_limit: float,
-            tau_cap: float | None = None) -> LocalRun:
+            tau_cap: float | None = None, deadline: float | None = None,
+            max_iterations: int | None = None) -> LocalRun:
         """Trust-region rounds from ``x0`` under ``||S||_inf <= bound`` (``None``: no bound).
 
         Each round solves the local NLP (:func:`synth.design.nlp.solve_gridded`,
@@ -559,16 +560,26 @@ class LocalProblem:
         max_rounds : int
             Trust-region rounds.
         time_limit : float
-            Wall-time budget (s).
+            CPU-time budget (s): ``time.process_time`` of this process, checked
+            between rounds (at least one round runs), so the budget does not
+            depend on the machine's load.
         tau_cap : float, optional
             Upper bound of the delay variable (default :data:`TAU_CAP`).
+        deadline : float, optional
+            Wall-time cap: ``time.perf_counter()`` value after which no round
+            starts (a last resort; ``None``: none).
+        max_iterations : int, optional
+            Budget in IPOPT iterations (summed over the rounds' NLP solves,
+            checked between rounds; ``None``: none).  Unlike a time budget
+            it is exactly reproducible: the same run on a loaded or an idle
+            machine stops after the same round.
 
         Returns
         -------
         LocalRun
         """
         st = self.settings
-        t0 = time.perf_counter()
+        c0 = time.process_time()
         solves = iters = 0
         cur = self.evaluate(x0)
         if not cur.stable:
@@ -587,7 +598,9 @@ class LocalProblem:
         kkt = False
         tau_ub = TAU_CAP if tau_cap is None else tau_cap
         merit = lambda e: e.merit(M, st.penalty)
-        while rounds < max_rounds and rad > 1e-4 and time.perf_counter() - t0 < time_limit:
+        while rounds < max_rounds and rad > 1e-4 and (rounds == 0 or (
+                (max_iterations is None or iters < max_iterations) and time.process_time() - c0 < time_limit
+                and (deadline is None or time.perf_counter() < deadline))):
             rounds += 1
             x = cur.x
             Mr = None

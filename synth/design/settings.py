@@ -40,8 +40,11 @@ SETTING_DOCS: dict[str, str] = {
     "starts": "number of starts of the multistart",
     "seed": "seed of the random draws (a non-negative integer)",
     "strictly_proper": "strictly proper controller core",
-    "time_limit": "wall-time budget (s) of the whole design (a cap)",
-    "start_time_limit": "wall-time budget (s) of one start (twice that for the homotopy start)",
+    "time_limit": "CPU-time budget (s) of the whole design: its starts' CPU seconds summed in plan order (a cap)",
+    "start_time_limit": "CPU-time budget (s) of one start, in the process running it (twice that for the homotopy start)",
+    "wall_time_limit": "wall-time cap (s) of the whole design, a last resort (none: 4 x time_limit)",
+    "iteration_limit": "IPOPT iterations of the whole design, summed over its starts in plan order (exactly reproducible)",
+    "start_iteration_limit": "IPOPT iterations of one start (twice that for the homotopy start; exactly reproducible)",
     "max_rounds": "trust-region rounds per start (a budget independent of speed)",
     "eps": "roll-off time constant (s) of the paper's structure",
     "track_peaks": "track the local maxima of |S| as NLP variables (local reduction of the bound)",
@@ -140,9 +143,33 @@ class DesignSettings:
     strictly_proper : bool
         Strictly proper controller core.
     time_limit : float
-        Wall-time budget (s) of the whole design: a cap, not a target.
+        CPU-time budget (s) of the whole design: a cap, not a target.  The
+        CPU seconds of the starts (``time.process_time`` in the process that
+        runs each, its starting point included) are summed in plan order, and
+        no start begins once they reach it, so the count is the same with any
+        number of workers and does not depend on the machine's load.
     start_time_limit : float
-        Wall-time budget (s) of one start (twice that for the homotopy start).
+        CPU-time budget (s) of one start, checked between trust-region rounds
+        (twice that for the homotopy start; at most what the design has left
+        before the start's wave).  A CPU budget is independent of the load but
+        not bit-exact: a run whose result is decided by a binding CPU budget
+        can end a round earlier or later on another run; ``max_rounds`` is the
+        budget that is exactly reproducible.
+    wall_time_limit : float or None
+        Wall-time cap (s) of the whole design, a last resort against an
+        overloaded machine (``None``, the default: four times ``time_limit``;
+        see :attr:`wall_cap`).  Results depend on the load only when it binds
+        (``stop_reason = "wall-time cap"``).
+    iteration_limit : int or None
+        Budget of the whole design in IPOPT iterations, summed over its starts
+        in plan order (default 7500; ``None``: none).  The budget that decides
+        results: it is exactly reproducible (the same on a loaded and an idle
+        machine, with any number of workers); the CPU budgets above are set to
+        bind after it on this project's reference machine (about 5 to 7 ms of
+        CPU per iteration for a third-order design) and are caps.
+    start_iteration_limit : int or None
+        Budget of one start in IPOPT iterations, checked between trust-region
+        rounds (twice that for the homotopy start; default 2500; ``None``: none).
     max_rounds : int
         Trust-region rounds per start.
     eps : float
@@ -194,8 +221,9 @@ class DesignSettings:
         Basin hops per wave: each wave perturbs the best point of the waves
         before it (the structured starts form the first wave).
     workers : int
-        Processes running the starts of a wave; the merge is in plan order, so
-        the result is the serial one (up to wall-time budgets).
+        Processes running the starts of a wave; the merge is in plan order and
+        the budgets are CPU seconds fixed before each wave, so the result is
+        the serial one (unless a CPU budget binds mid-start or the wall cap binds).
 
     Raises
     ------
@@ -215,6 +243,9 @@ class DesignSettings:
     strictly_proper: bool = False
     time_limit: float = 60.0
     start_time_limit: float = 20.0
+    wall_time_limit: float | None = None
+    iteration_limit: int | None = 7500
+    start_iteration_limit: int | None = 2500
     max_rounds: int = 150
     eps: float = 1e-3
     track_peaks: bool = True
@@ -269,6 +300,11 @@ class DesignSettings:
         s(self, "strictly_proper", _bool("strictly_proper", self.strictly_proper))
         s(self, "time_limit", _float("time_limit", self.time_limit, lo=0.0))
         s(self, "start_time_limit", _float("start_time_limit", self.start_time_limit, lo=0.0))
+        if self.wall_time_limit is not None:
+            s(self, "wall_time_limit", _float("wall_time_limit", self.wall_time_limit, lo=0.0))
+        for name in ("iteration_limit", "start_iteration_limit"):
+            if getattr(self, name) is not None:
+                s(self, name, _int(name, getattr(self, name), 1, 10 ** 9))
         s(self, "max_rounds", _int("max_rounds", self.max_rounds, 1, 100_000))
         s(self, "eps", _float("eps", self.eps, lo=0.0))
         s(self, "track_peaks", _bool("track_peaks", self.track_peaks))
@@ -375,6 +411,11 @@ class DesignSettings:
         out["ipopt_options"] = dict(self.ipopt_options)
         out["goals"] = goals_to_table(self.goals)
         return out
+
+    @property
+    def wall_cap(self) -> float:
+        """The wall-time cap (s) of a design: ``wall_time_limit``, or four times ``time_limit``."""
+        return self.wall_time_limit if self.wall_time_limit is not None else 4.0 * self.time_limit
 
     @property
     def all_goals(self) -> tuple[Goal, ...]:

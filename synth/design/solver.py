@@ -81,6 +81,9 @@ class StartRecord:
         Trust-region rounds and IPOPT iterations.
     time : float
         Wall time of the start (s).
+    cpu_time : float
+        CPU time of the start (s, in the process that ran it, its starting
+        point included): what the budgets count.
     kkt : bool
         The start ended at a KKT point of its NLP.
     error : str
@@ -94,6 +97,7 @@ class StartRecord:
     rounds: int
     iterations: int
     time: float
+    cpu_time: float = 0.0
     kkt: bool = False
     error: str = ""
 
@@ -137,14 +141,17 @@ class DesignResult(Display):
         The exact checks of the returned controller.
     stats : dict
         Solver statistics: NLP solves, IPOPT iterations, starts run, number
-        of parameters, ``time_to_best`` (s from the call to the end of the
-        start that produced the returned controller) and ``seed_notes``
-        (seeds that could not be built, and why).
+        of parameters, ``time_to_best`` (wall s from the call to the end of
+        the start that produced the returned controller), ``cpu_to_best``
+        (the starts' CPU s up to that start), ``cpu_time`` (the starts' CPU
+        s in all) and ``seed_notes`` (seeds that could not be built, and why).
     wall_time : float
         Seconds.
     stop_reason : str
         Why the multistart ended: ``"converged"`` (the stopping rule of
-        :class:`DesignSettings`), ``"starts exhausted"`` or ``"time limit"``.
+        :class:`DesignSettings`), ``"starts exhausted"``, ``"CPU budget"``
+        (``settings.time_limit`` CPU seconds used by the starts) or
+        ``"wall-time cap"`` (``settings.wall_cap``, a last resort).
     plant_verifications : tuple of Verification
         Over a plant set, the exact checks on every plant in the set's order
         (``verification`` is then the one with the smallest margin, so
@@ -489,7 +496,8 @@ class MultiStartSolver:
             cache[key] = LocalProblem(self.Pn, self.par, self.settings.replace(goals=goals))
         return cache[key]
 
-    def _homotopy(self, x0: np.ndarray, budget: float) -> _Outcome:
+    def _homotopy(self, x0: np.ndarray, budget: float, deadline: float | None = None,
+                  iterations: int | None = None) -> _Outcome:
         """Maximize under ``homotopy_ratio * M`` first, then tighten geometrically to ``M``,
         each level starting from the previous solution (intermediate levels: a few rounds).
         The upper bounds of the other goals follow the same path from ``homotopy_goal_ratio``
@@ -512,16 +520,17 @@ class MultiStartSolver:
             levels = [None] * nl
         factors = [float(v) for v in np.geomspace(ratio, 1.0, nl)] if self.goals else [1.0] * nl
         factors[-1] = 1.0
-        t0 = time.perf_counter()
+        c0 = time.process_time()
         rounds = solves = iters = 0
         kkt = False
         for j, Mj in enumerate(levels):
-            left = budget - (time.perf_counter() - t0)
-            if left <= 0 or not res.stable:
+            left = budget - (time.process_time() - c0)
+            if left <= 0 or not res.stable or _past(deadline) or (iterations is not None and iters >= iterations):
                 break
             last = j == len(levels) - 1
             run = self._level_problem(factors[j]).run(res.x, Mj, max_rounds=st.max_rounds if last else min(st.max_rounds, st.homotopy_rounds),
-                                   time_limit=left if last else left / (len(levels) - j))
+                                   time_limit=left if last else left / (len(levels) - j), deadline=deadline,
+                                   max_iterations=_share(iterations, iters, 1 if last else len(levels) - j))
             rounds, solves, iters = rounds + run.rounds, solves + run.nlp_solves, iters + run.iterations
             res, kkt = run.best, run.kkt and last
         return _Outcome(name="", start=None, best=self.problem.evaluate(res.x), rounds=rounds,
@@ -550,19 +559,20 @@ class MultiStartSolver:
             plants.append(structural_rational(n0 + t * (nq - n0), P0.den + t * (Q.den - P0.den)))
         return LocalProblem(plants, self.par, self.settings)
 
-    def _set_homotopy(self, x0: np.ndarray, budget: float) -> _Outcome:
+    def _set_homotopy(self, x0: np.ndarray, budget: float, deadline: float | None = None,
+                      iterations: int | None = None) -> _Outcome:
         """Grow the set from the nominal plant (``t = 0``) to itself (``t = 1``), maximizing the
         worst-case margin at each size from the previous solution; a step the current point does
         not survive (a member unstable) is halved."""
         st, M = self.settings, self.bound
-        t0 = time.perf_counter()
+        c0 = time.process_time()
         x = x0
         t_prev, step = 0.0, 1.0 / st.homotopy_levels
         rounds = solves = iters = 0
         kkt = False
         while t_prev < 1.0:
-            left = budget - (time.perf_counter() - t0)
-            if left <= 0:
+            left = budget - (time.process_time() - c0)
+            if left <= 0 or _past(deadline) or (iterations is not None and iters >= iterations):
                 break
             t = min(1.0, t_prev + step)
             prob = self.problem if t == 1.0 else self.interpolated_problem(t)
@@ -579,8 +589,10 @@ class MultiStartSolver:
                 x = xr
             last = t == 1.0
             levels_left = float(min(st.homotopy_levels, max(1, round((1.0 - t_prev) / step))))
+            it_left = None if iterations is None else iterations - iters
             run = prob.run(x, M, max_rounds=st.max_rounds if last else min(st.max_rounds, st.homotopy_rounds),
-                           time_limit=left if last else left / levels_left)
+                           time_limit=left if last else left / levels_left, deadline=deadline,
+                           max_iterations=it_left if last or it_left is None else max(1, int(it_left // levels_left)))
             rounds, solves, iters = rounds + run.rounds, solves + run.nlp_solves, iters + run.iterations
             x, kkt = run.best.x, run.kkt and last
             self.say(f"  set homotopy: size {t:.3g} of the set, worst margin {run.best.margin / self.w0:.5g} s, "
@@ -594,8 +606,9 @@ class MultiStartSolver:
         return _Outcome(name="", start=None, best=final, rounds=rounds,
                         nlp_solves=solves, iterations=iters, kkt=kkt)
 
-    def run_start(self, spec: StartSpec, x0: np.ndarray, budget: float) -> _Outcome:
-        """Run one start from ``x0`` for at most ``budget`` seconds (exceptions are the caller's).
+    def run_start(self, spec: StartSpec, x0: np.ndarray, budget: float, deadline: float | None = None,
+                  iterations: int | None = None) -> _Outcome:
+        """Run one start from ``x0`` for at most ``budget`` CPU seconds (exceptions are the caller's).
 
         Parameters
         ----------
@@ -604,7 +617,12 @@ class MultiStartSolver:
         x0 : numpy.ndarray
             Its starting parameters (normalized frequency).
         budget : float
-            Wall-time budget (s).
+            CPU-time budget (s, ``time.process_time`` of the process running
+            the start): the result does not depend on the machine's load.
+        deadline : float, optional
+            Wall-time cap (a ``time.perf_counter()`` value; ``None``: none).
+        iterations : int, optional
+            Budget in IPOPT iterations (exactly reproducible; ``None``: none).
 
         Returns
         -------
@@ -614,13 +632,14 @@ class MultiStartSolver:
         st = self.settings
         first = self.problem.evaluate(x0)
         if spec.kind == "set homotopy":
-            out = self._set_homotopy(x0, budget)
+            out = self._set_homotopy(x0, budget, deadline, iterations)
             best = out.best
         elif spec.kind == "homotopy":
-            out = self._homotopy(x0, budget)
+            out = self._homotopy(x0, budget, deadline, iterations)
             best = out.best
         else:
-            run = self.problem.run(x0, self.bound, max_rounds=st.max_rounds, time_limit=budget)
+            run = self.problem.run(x0, self.bound, max_rounds=st.max_rounds, time_limit=budget, deadline=deadline,
+                                   max_iterations=iterations)
             best = self.problem.evaluate(run.best.x)
             out = _Outcome(name="", start=None, best=best, rounds=run.rounds, nlp_solves=run.nlp_solves,
                            iterations=run.iterations, kkt=run.kkt)
@@ -661,88 +680,115 @@ class MultiStartSolver:
         """
         st = self.settings
         state = _MergeState(self.bound, st, self.w0)
+        deadline = self.t_start + st.wall_cap
         pool = None
         if st.workers > 1:
-            import concurrent.futures as cf
-
-            pool = cf.ProcessPoolExecutor(max_workers=st.workers, initializer=_worker_init,
-                                          initargs=(self.plant_input, st, self.extra_seeds, self.labels))
+            pool = self._pool()
         try:
             hop = 0
             for wave in self._waves():
-                if state.stop_reason:
+                if state.stop_reason or self._out_of_budget(state, deadline):
                     break
                 jobs = []
                 for k, spec in wave:
                     if spec.kind == "hop" and state.best is not None and state.best.stable:
                         hop += 1
                     rng = np.random.default_rng([st.seed, k])
-                    t0 = time.perf_counter()
+                    c0 = time.process_time()
                     try:
                         name, x0, s0, i0 = self._start_point(spec, k, hop, state.best, state.best_name, rng)
                         err = ""
                     except START_ERRORS as exc:
                         name, x0, s0, i0 = f"start {k + 1}", None, 0, 0
                         err = f"{type(exc).__name__}: {exc}"
-                    jobs.append((spec, name, x0, s0, i0, time.perf_counter() - t0, err))
+                    jobs.append((spec, name, x0, s0, i0, time.process_time() - c0, err))
+                # every start of a wave gets its budget from the CPU time used before the wave, so
+                # the budgets (and the results) are the same with any number of workers
+                budgets = [self._budget(job[0], state) for job in jobs]
                 if pool is None:
-                    for job in jobs:
-                        if state.stop_reason:
+                    for job, budget in zip(jobs, budgets):
+                        if state.stop_reason or self._out_of_budget(state, deadline):
                             break
-                        if time.perf_counter() - self.t_start > st.time_limit:
-                            state.stop_reason = "time limit"
-                            break
-                        self._merge(state, job, *self._run_guarded(job))
+                        self._merge(state, job, *self._run_guarded(job, *budget, deadline))
                 else:
-                    futs = [pool.submit(_worker_run, job[0], job[2], self._budget(job[0]))
-                            if job[2] is not None else None for job in jobs]
+                    futs = [pool.submit(_worker_run, job[0], job[2], *budget, deadline)
+                            if job[2] is not None else None for job, budget in zip(jobs, budgets)]
                     for job, fut in zip(jobs, futs):
-                        out = fut.result() if fut is not None else (None, 0.0)
-                        if not state.stop_reason:
+                        out = fut.result() if fut is not None else (None, 0.0, 0.0)
+                        if not state.stop_reason and not self._out_of_budget(state, deadline):
                             self._merge(state, job, *out)
         finally:
             if pool is not None:
                 pool.shutdown(wait=True, cancel_futures=True)
+                _release_worker()
         if not state.stop_reason:
-            state.stop_reason = ("time limit" if time.perf_counter() - self.t_start > st.time_limit
-                                 else "starts exhausted")
+            state.stop_reason = "starts exhausted"
         return self._result(state)
 
-    def _budget(self, spec: StartSpec) -> float:
-        st = self.settings
-        return min(st.start_time_limit * (2 if spec.kind in ("homotopy", "set homotopy") else 1),
-                   st.time_limit - (time.perf_counter() - self.t_start))
+    def _pool(self):
+        """The worker processes: forked from this one (they inherit the solver, no rebuild) where
+        the platform forks, else each builds its own from the inputs."""
+        import concurrent.futures as cf
+        import multiprocessing as mp
 
-    def _run_guarded(self, job) -> tuple:
-        """Run one start: ``(outcome, seconds)``; its exception (one of :data:`START_ERRORS`)
-        comes back as text, a start without a starting point as ``None``."""
+        global _WORKER
+        if "fork" in mp.get_all_start_methods():
+            _WORKER = self  # until the pool is shut down (its processes start at the first submit)
+            return cf.ProcessPoolExecutor(max_workers=self.settings.workers, mp_context=mp.get_context("fork"))
+        return cf.ProcessPoolExecutor(max_workers=self.settings.workers, initializer=_worker_init,
+                                      initargs=(self.plant_input, self.settings, self.extra_seeds, self.labels))
+
+    def _out_of_budget(self, state: "_MergeState", deadline: float) -> bool:
+        """Set ``state.stop_reason`` when the CPU budget (the starts' CPU seconds summed in plan
+        order) or the wall-time cap is used up; whether it is."""
+        st = self.settings
+        if not state.stop_reason and state.records:  # the first start always runs
+            if st.iteration_limit is not None and state.iters >= st.iteration_limit:
+                state.stop_reason = "iteration budget"
+            elif state.cpu >= st.time_limit:
+                state.stop_reason = "CPU budget"
+            elif time.perf_counter() >= deadline:
+                state.stop_reason = "wall-time cap"
+        return state.stop_reason in ("iteration budget", "CPU budget", "wall-time cap")
+
+    def _budget(self, spec: StartSpec, state: "_MergeState") -> tuple[float, int | None]:
+        """``(CPU seconds, IPOPT iterations)`` of one start: its own budgets, at most what the
+        design has left after the starts merged so far."""
+        st = self.settings
+        k = 2 if spec.kind in ("homotopy", "set homotopy") else 1
+        its = [v for v in (None if st.start_iteration_limit is None else k * st.start_iteration_limit,
+                           None if st.iteration_limit is None else st.iteration_limit - state.iters) if v is not None]
+        return min(st.start_time_limit * k, st.time_limit - state.cpu), (max(1, min(its)) if its else None)
+
+    def _run_guarded(self, job, budget: float, iterations: int | None, deadline: float | None) -> tuple:
+        """Run one start: ``(outcome, wall seconds, CPU seconds)``; its exception (one of
+        :data:`START_ERRORS`) comes back as text, a start without a starting point as ``None``."""
         spec, x0 = job[0], job[2]
         if x0 is None:
-            return None, 0.0
-        t0 = time.perf_counter()
-        try:
-            out = self.run_start(spec, x0, self._budget(spec))
-        except START_ERRORS as exc:
-            out = f"{type(exc).__name__}: {exc}"
-        return out, time.perf_counter() - t0
+            return None, 0.0, 0.0
+        return _timed_start(self, spec, x0, budget, deadline, iterations)
 
-    def _merge(self, state: "_MergeState", job, out, run_time: float) -> None:
-        """Record one start (in plan order) and apply the stopping rule."""
-        spec, name, x0, s0, i0, prep_time, err = job
+    def _merge(self, state: "_MergeState", job, out, run_time: float, run_cpu: float) -> None:
+        """Record one start (in plan order), add its CPU time and apply the stopping rule."""
+        spec, name, x0, s0, i0, prep_cpu, err = job
         st, M = self.settings, self.bound
         state.names.append(name)
         state.solves += s0
         state.iters += i0
-        dt = prep_time + run_time
+        dt = run_time
+        cpu = prep_cpu + run_cpu
+        state.cpu += cpu
         if isinstance(out, str) or err:
             msg = err or out
             state.records.append(StartRecord(seed=name, status="error", delay_margin=0.0,
-                                             peak_sensitivity=math.inf, rounds=0, iterations=0, time=dt, error=msg))
+                                             peak_sensitivity=math.inf, rounds=0, iterations=0, time=dt, cpu_time=cpu,
+                                             error=msg))
             self.say(f"start {len(state.records)}/{st.starts} [{name}]: error ({msg}); continuing")
             return
         if out is None:
             state.records.append(StartRecord(seed=name, status="no start point", delay_margin=0.0,
-                                             peak_sensitivity=math.inf, rounds=0, iterations=i0, time=dt))
+                                             peak_sensitivity=math.inf, rounds=0, iterations=i0, time=dt,
+                                             cpu_time=cpu))
             return
         state.solves += out.nlp_solves
         state.iters += out.iterations
@@ -750,12 +796,12 @@ class MultiStartSolver:
         ok = res.meets(M)
         rec = StartRecord(seed=name, status="ok" if ok else ("bound not met" if res.stable else "unstable"),
                           delay_margin=res.margin / self.w0, peak_sensitivity=res.peak, rounds=out.rounds,
-                          iterations=out.iterations + i0, time=dt, kkt=out.kkt)
+                          iterations=out.iterations + i0, time=dt, cpu_time=cpu, kkt=out.kkt)
         state.records.append(rec)
         self.say(f"start {len(state.records)}/{st.starts} [{name}]: margin {rec.delay_margin:.5g} s, "
-                 f"||S|| {res.peak:.4g}, {rec.status}, {rec.time:.1f} s")
+                 f"||S|| {res.peak:.4g}, {rec.status}, {rec.cpu_time:.1f} s CPU")
         if res.stable:
-            state.found.append((res, name, time.perf_counter() - self.t_start))
+            state.found.append((res, name, (time.perf_counter() - self.t_start, state.cpu)))
         if state.best is None or res.merit(M, st.penalty) > state.best.merit(M, st.penalty):
             state.best, state.best_name = res, name
         # stopping rule: converged starts that did not raise the best margin meeting the bound
@@ -771,7 +817,8 @@ class MultiStartSolver:
     def _result(self, state: "_MergeState") -> DesignResult:
         st, M = self.settings, self.bound
         stats = {"nlp_solves": state.solves, "ipopt_iterations": state.iters, "starts_run": len(state.records),
-                 "parameters": self.par.size, "time_to_best": math.nan, "seed_notes": list(self.notes)}
+                 "parameters": self.par.size, "time_to_best": math.nan, "cpu_to_best": math.nan,
+                 "cpu_time": state.cpu, "seed_notes": list(self.notes)}
         common = dict(structure=st.structure, order=self.par.controller_order, settings=st,
                       sensitivity_floor=self.floor, ko=float(self.plant.num[0]), frequency_scale=self.w0,
                       seeds=tuple(state.names), starts=tuple(state.records), stop_reason=state.stop_reason,
@@ -793,7 +840,7 @@ class MultiStartSolver:
                 chosen = (C, vers, name, t_found)
                 break
         C, vers, name, t_found = chosen or first
-        stats["time_to_best"] = t_found
+        stats["time_to_best"], stats["cpu_to_best"] = t_found
         # the verification reported is that of the plant with the smallest exact margin (the
         # only plant with one plant); every plant's is in plant_verifications
         worst = min(range(len(vers)), key=lambda i: vers[i].delay_margin)
@@ -813,7 +860,7 @@ class _MergeState:
     def __init__(self, bound, settings, w0):
         self.records: list[StartRecord] = []
         self.names: list[str] = []
-        self.found: list[tuple[Evaluation, str, float]] = []
+        self.found: list[tuple[Evaluation, str, tuple[float, float]]] = []
         self.best: Evaluation | None = None
         self.best_name = ""
         self.solves = 0
@@ -821,10 +868,35 @@ class _MergeState:
         self.top: float | None = None   # best margin meeting the bound (normalized)
         self.quiet = 0                  # converged starts in a row without improving it
         self.stop_reason = ""
+        self.cpu = 0.0                  # CPU seconds of the starts merged so far
+
+
+def _past(deadline: float | None) -> bool:
+    return deadline is not None and time.perf_counter() >= deadline
+
+
+def _share(budget: int | None, used: int, parts: int) -> int | None:
+    """What is left of an iteration budget, split over ``parts`` levels (at least 1)."""
+    return None if budget is None else max(1, (budget - used) // parts)
+
+
+def _timed_start(solver: "MultiStartSolver", spec, x0, budget, deadline, iterations=None) -> tuple:
+    """``(outcome or error text, wall seconds, CPU seconds)`` of one start in this process."""
+    t0, c0 = time.perf_counter(), time.process_time()
+    try:
+        out = solver.run_start(spec, x0, budget, deadline, iterations)
+    except START_ERRORS as exc:
+        out = f"{type(exc).__name__}: {exc}"
+    return out, time.perf_counter() - t0, time.process_time() - c0
 
 
 # -- worker processes (settings.workers > 1) -----------------------------------
 _WORKER: "MultiStartSolver | None" = None
+
+
+def _release_worker() -> None:
+    global _WORKER
+    _WORKER = None
 
 
 def _worker_init(plant, settings, extra_seeds, labels=None) -> None:
@@ -832,10 +904,5 @@ def _worker_init(plant, settings, extra_seeds, labels=None) -> None:
     _WORKER = MultiStartSolver(plant, settings.replace(workers=1), extra_seeds=extra_seeds, labels=labels)
 
 
-def _worker_run(spec, x0, budget):
-    t0 = time.perf_counter()
-    try:
-        out = _WORKER.run_start(spec, x0, budget)
-    except START_ERRORS as exc:
-        out = f"{type(exc).__name__}: {exc}"
-    return out, time.perf_counter() - t0
+def _worker_run(spec, x0, budget, iterations, deadline):
+    return _timed_start(_WORKER, spec, x0, budget, deadline, iterations)
