@@ -252,7 +252,7 @@ def task_margin(spec: dict) -> dict:
 _DESIGN_PARAM_KINDS = {
     "order": int, "structure": str, "max_sensitivity": float, "starts": int, "seed": int,
     "strictly_proper": bool, "time_limit": float, "start_time_limit": float, "max_rounds": int,
-    "eps": float, "objective": str, "min_delay_margin": float,
+    "iteration_limit": int, "start_iteration_limit": int, "eps": float, "objective": str, "min_delay_margin": float,
 }
 
 
@@ -279,7 +279,7 @@ def _design_params() -> dict[str, Param]:
     # the seed's default is stated (it enters the run's inputs hash); its value is DesignSettings'
     out["seed"] = Param(int, DesignSettings().seed, doc=SETTING_DOCS["seed"])
     out["order"] = Param(int, None, required=True, doc=SETTING_DOCS["order"])
-    out["time_limit"] = Param(float, None, doc=SETTING_DOCS["time_limit"] + "; results then depend on speed")
+    out["time_limit"] = Param(float, None, doc=SETTING_DOCS["time_limit"] + "; results then depend on the CPU's speed")
     return out
 
 

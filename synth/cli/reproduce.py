@@ -6,7 +6,7 @@ import argparse
 
 from ..errors import SynthError
 from ..report import SECTIONS, build_report, default_progress
-from ._common import EXIT_OK, EXIT_STATUS_HELP, check_output_dir, output_options, print_json
+from ._common import EXIT_OK, EXIT_STATUS_HELP, bounded_int, check_output_dir, output_options, print_json
 
 
 def register(sub) -> None:
@@ -20,6 +20,9 @@ def register(sub) -> None:
     )
     p.add_argument("--sections", help=f"comma-separated subset of report sections (default: all; "
                    f"known: {', '.join(SECTIONS)})")
+    p.add_argument("--jobs", type=bounded_int(1, 64), default=None,
+                   help="processes running the sections in parallel (default: the usable CPUs, at most 2; "
+                        "1: serial; the numbers are the same)")
     p.set_defaults(func=run)
 
 
@@ -57,7 +60,8 @@ def run(args: argparse.Namespace) -> int:
     import matplotlib
 
     matplotlib.use("Agg")
-    numbers = build_report(out, sections=sections, progress=None if args.quiet else default_progress)
+    numbers = build_report(out, sections=sections, progress=None if args.quiet else default_progress,
+                           jobs=args.jobs)
     if args.json:
         print_json(numbers, argparse.Namespace(command="reproduce"))  # stdout: --out is the folder
     return EXIT_OK

@@ -10,17 +10,22 @@ from __future__ import annotations
 
 import importlib
 import json
+import multiprocessing as mp
+import os
 import time
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
-from typing import Sequence
+from typing import Any, Sequence
 
 from ..core.serialize import to_jsonable
 from ..progress import Progress, stderr_progress
+from . import shared as shared_jobs
 from .base import ReportContext, SectionResult, md_table
 from .provenance import provenance, provenance_rows
 from .render import TOC_MARKER, render_html
 
-__all__ = ["SECTIONS", "build_report", "default_progress", "report_markdown", "report_html"]
+__all__ = ["SECTIONS", "SECTION_COST", "build_report", "default_jobs", "default_progress", "report_markdown",
+           "report_html"]
 
 #: The progress callback of ``synth reproduce``: ``[reproduce] ...`` lines on stderr.
 default_progress: Progress = stderr_progress("reproduce")
@@ -37,13 +42,39 @@ SECTIONS = (
     "limits_section",     # certified ceilings; margin / ceiling per controller order
 )
 
+#: Rough CPU seconds of each job (sections and shared computations of
+#: :mod:`synth.report.shared`): the parallel report starts the longest first.
+#: Unlisted sections count as 5 s.
+SECTION_COST = {
+    "sweep": 150.0, "table_designs": 40.0, "robust_section": 60.0, "reduce_section": 14.0,
+    "hmax_section": 10.0, "limits_section": 2.0, "kappa_section": 1.0, "analysis_section": 0.2,
+    "design_section": 0.5, "pareto_section": 3.0,
+}
+
+
+def default_jobs() -> int:
+    """Processes of a parallel report: the CPUs this process may use, at most 2 (``1``: serial)."""
+    try:
+        n = len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not on Linux
+        n = os.cpu_count() or 1
+    return max(1, min(2, n))
+
 
 def build_report(
     out_dir: str | Path = "reproduce",
     sections: Sequence[str] | None = None,
     progress: Progress | None = default_progress,
+    jobs: int | None = None,
 ) -> dict:
     """Recompute every section and write ``report.md``, ``report.html``, ``report.json``.
+
+    With ``jobs > 1`` the shared computations of :mod:`synth.report.shared`
+    and the sections run in that many processes (forked; the longest first,
+    see :data:`SECTION_COST`); a section that ``NEEDS`` a shared computation
+    starts when it is done and receives its value.  The numbers are the same
+    as with ``jobs = 1``: the computations are independent and every budget
+    that decides a result is counted in IPOPT iterations, not in time.
 
     Parameters
     ----------
@@ -53,28 +84,31 @@ def build_report(
         Section module names to build (default: all of :data:`SECTIONS`).
     progress : callable, optional
         Receives one line per step; ``None`` silences progress.
+    jobs : int, optional
+        Processes (default :func:`default_jobs`; ``1``: serial, in this
+        process; the serial run is also used where processes cannot fork).
 
     Returns
     -------
     dict
-        The content of ``report.json``: section key -> numbers.
+        The content of ``report.json``: section key -> numbers; ``_timings_s``
+        (wall seconds) and ``_cpu_s`` (CPU seconds, in the process that ran
+        it) of every section and shared computation.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     say = progress or (lambda msg: None)
-    ctx = ReportContext(out_dir=out, progress=say)
     names = tuple(sections) if sections is not None else SECTIONS
-    results: list[SectionResult] = []
-    timings: dict[str, float] = {}
-    for i, name in enumerate(names, 1):
-        say(f"({i}/{len(names)}) {name} ...")
-        t0 = time.perf_counter()
-        module = importlib.import_module(f"{__name__}.{name}")
-        results.append(module.build(ctx))
-        timings[name] = time.perf_counter() - t0
-        say(f"({i}/{len(names)}) {name} done in {timings[name]:.1f} s")
+    modules = {name: importlib.import_module(f"{__name__}.{name}") for name in names}
+    jobs = default_jobs() if jobs is None else int(jobs)
+    if jobs > 1 and "fork" in mp.get_all_start_methods():
+        built, timings, cpu = _build_parallel(out, names, modules, say, jobs)
+    else:
+        built, timings, cpu = _build_serial(out, names, modules, say)
+    results = [built[name] for name in names]
     numbers = {r.key: r.numbers for r in results}
     numbers["_timings_s"] = timings
+    numbers["_cpu_s"] = cpu
     prov = provenance()
     numbers["_provenance"] = prov
     (out / "report.json").write_text(json.dumps(to_jsonable(numbers), indent=2) + "\n")
@@ -83,6 +117,93 @@ def build_report(
     (out / "report.html").write_text(report_html(md, out))
     say(f"wrote {out / 'report.md'}, {out / 'report.html'}, {out / 'report.json'}")
     return numbers
+
+
+def _build_serial(out: Path, names, modules, say):
+    ctx = ReportContext(out_dir=out, progress=say)
+    built, timings, cpu = {}, {}, {}
+    for i, name in enumerate(names, 1):
+        say(f"({i}/{len(names)}) {name} ...")
+        t0, c0 = time.perf_counter(), time.process_time()
+        built[name] = modules[name].build(ctx)
+        timings[name], cpu[name] = time.perf_counter() - t0, time.process_time() - c0
+        say(f"({i}/{len(names)}) {name} done in {timings[name]:.1f} s")
+    return built, timings, cpu
+
+
+# -- the parallel report: jobs in forked processes, progress lines through a queue --------------
+_QUEUE: Any = None
+
+
+def _child_say(msg: str) -> None:
+    _QUEUE.put(msg)
+
+
+def _run_shared(name: str):
+    t0, c0 = time.perf_counter(), time.process_time()
+    value = shared_jobs.shared(name, _child_say)
+    return value, time.perf_counter() - t0, time.process_time() - c0
+
+
+def _run_section(name: str, out: Path, values: dict):
+    for key, value in values.items():
+        shared_jobs.adopt(key, value)
+    t0, c0 = time.perf_counter(), time.process_time()
+    module = importlib.import_module(f"{__name__}.{name}")
+    result = module.build(ReportContext(out_dir=out, progress=_child_say))
+    return result, time.perf_counter() - t0, time.process_time() - c0
+
+
+def _build_parallel(out: Path, names, modules, say, jobs: int):
+    global _QUEUE
+    needs = {name: tuple(getattr(modules[name], "NEEDS", ())) for name in names}
+    wanted = [k for k in shared_jobs.SHARED_JOBS if any(k in v for v in needs.values())]
+    cost = lambda job: SECTION_COST.get(job, 5.0)  # noqa: E731
+    ctx = mp.get_context("fork")
+    _QUEUE = ctx.SimpleQueue()
+    built, timings, cpu, values = {}, {}, {}, {}
+    index = {name: i for i, name in enumerate(names, 1)}
+    n = len(names)
+    try:
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
+            pending = {}
+
+            def start_section(name):
+                say(f"({index[name]}/{n}) {name} ...")
+                pending[pool.submit(_run_section, name, out, {k: values[k] for k in needs[name]})] = ("section", name)
+
+            # the shared computations and the sections that need none of them, longest first
+            first = [("shared", k) for k in wanted] + [("section", s) for s in names if not needs[s]]
+            for kind, job in sorted(first, key=lambda kj: -cost(kj[1])):
+                if kind == "shared":
+                    say(f"shared computation {job} ...")
+                    pending[pool.submit(_run_shared, job)] = ("shared", job)
+                else:
+                    start_section(job)
+            waiting = [s for s in names if needs[s]]
+            while pending:
+                done, _ = wait(list(pending), timeout=0.2, return_when=FIRST_COMPLETED)
+                while not _QUEUE.empty():
+                    say(_QUEUE.get())
+                for fut in done:
+                    kind, job = pending.pop(fut)
+                    value, wall, used = fut.result()
+                    timings[job], cpu[job] = wall, used
+                    if kind == "shared":
+                        values[job] = value
+                        say(f"shared computation {job} done in {wall:.1f} s ({used:.1f} s CPU)")
+                        ready = [s for s in waiting if all(k in values for k in needs[s])]
+                        for s in ready:
+                            waiting.remove(s)
+                            start_section(s)
+                    else:
+                        built[job] = value
+                        say(f"({index[job]}/{n}) {job} done in {wall:.1f} s ({used:.1f} s CPU)")
+            while not _QUEUE.empty():
+                say(_QUEUE.get())
+    finally:
+        _QUEUE = None
+    return built, timings, cpu
 
 
 def report_markdown(results: Sequence[SectionResult], prov: dict | None = None) -> str:

@@ -2,22 +2,15 @@
 
 from __future__ import annotations
 
-from ..design import design, design_ceiling, paper_seeds, verify_controller
+from ..design import design_ceiling, paper_seeds, verify_controller
 from ..plants import paper_plant
 from ..sensitivity_bound import min_sensitivity
 from .base import ReportContext, SectionResult, md_table
-from .shared import SWEEP_BOUNDS, SWEEP_ORDER, report_sweep, sweep_point
+from .shared import TABLE_CASES as CASES
+from .shared import is_sweep_case, report_sweep, sweep_point, table_designs
 
-# (label, z, order, M) of the designs in the table; small budgets keep `synth reproduce` quick
-CASES = (
-    ("order 3, no bound", 1.281, 3, None),
-    ("order 3, ‖S‖∞ <= 20", 1.281, 3, 20.0),
-    ("order 3, ‖S‖∞ <= 13", 1.281, 3, 13.0),
-    ("order 3, no bound", 1.7321, 3, None),
-    ("order 2, no bound", 1.7321, 2, None),
-)
-STARTS = 3
-TIME_LIMIT = 30.0  # a cap: designs stop on convergence (the default) before it when their starts agree
+#: The shared computations (synth.report.shared) this section reads.
+NEEDS = ("sweep", "table_designs")
 
 # docs/theory/paper_numbers.md
 LITERATURE = (
@@ -58,19 +51,16 @@ def build(ctx: ReportContext) -> SectionResult:
         rows.append([label, z, order if order else "-", "-", ref, None, cz.ceiling, cz.fraction(ref), "published"])
         numbers["literature"].append({"name": label, "z": z, "delay_margin": ref, "ceiling": cz.ceiling,
                                       "ceiling_ratio": cz.fraction(ref)})
-    for label, z, order, M in CASES:
-        shared = (M is not None and z == 1.281 and order == SWEEP_ORDER and M in SWEEP_BOUNDS)
+    own = table_designs(ctx.progress)
+    for (label, z, order, M), r in zip(CASES, own):
+        shared = is_sweep_case(z, order, M)
         if shared:
             # the same (plant, order, bound) is a point of the Pareto sweep: designed once
-            ctx.progress(f"design: z = {z}, {label} (the Pareto sweep's point)")
             p = sweep_point(M, ctx.progress)
             d = p.to_dict()
             d["ko"] = report_sweep().ko
             status = p.status
         else:
-            ctx.progress(f"design: z = {z}, {label}")
-            r = design(paper_plant(z), order=order, max_sensitivity=M, starts=STARTS, time_limit=TIME_LIMIT,
-                       start_time_limit=TIME_LIMIT / 2)
             d, status = r.to_dict(), r.status
         ratio = d["ceiling_ratio"]
         ceil = d["ceiling"]["ceiling"] if d["ceiling"] is not None else None

@@ -13,6 +13,9 @@ from .shared import SWEEP_BOUNDS as BOUNDS
 from .shared import SWEEP_ORDER as ORDER
 from .shared import report_sweep
 
+#: The shared computation (synth.report.shared) this section reads.
+NEEDS = ("sweep",)
+
 
 def paper_reference(plant) -> dict:
     """The paper's kappa C3 curve and its C3 / Co1 points for ``plant`` (exact), for :func:`pareto_plot`.

@@ -1,45 +1,131 @@
-"""Designs the report needs in more than one section, computed once per process.
+"""The report's long computations, each computed once per report and read by the sections.
 
 The design table quotes the third-order designs at ``||S||_inf <= 13`` and
 ``<= 20`` at ``z = 1.281``; the Pareto sweep designs exactly those (same plant,
-order, structure and bounds) as two of its points.  :func:`report_sweep` runs
-the sweep once and both sections read it, so ``synth reproduce`` designs each
-(plant, order, bound) once.
+order, structure and bounds) as two of its points, so both sections read the
+one sweep.  The table's other designs are a shared computation too, so the
+table section only assembles.
+
+Each entry of :data:`SHARED_JOBS` is a computation a section can declare in
+its module attribute ``NEEDS``; :func:`synth.report.build_report` runs them
+first, in their own processes when the report runs in parallel, and hands the
+results to the sections that need them (:func:`adopt`).  Run serially, the
+first call of :func:`shared` computes the value and later calls reuse it.
+Either way the value does not depend on where it is computed: every budget
+that decides a design is counted in IPOPT iterations (exactly reproducible),
+the CPU and wall budgets are caps set above them.
 """
 
 from __future__ import annotations
 
-import functools
+from typing import Any, Callable
 
+from ..design import DesignResult, design
 from ..pareto import ParetoResult, pareto_sweep
+from ..plants import paper_plant
 from ..problems import load
 from .paths import problem_path
 
-__all__ = ["SWEEP_BOUNDS", "SWEEP_ORDER", "SWEEP_SETTINGS", "report_sweep", "sweep_point"]
+__all__ = ["SWEEP_BOUNDS", "SWEEP_ORDER", "SWEEP_SETTINGS", "TABLE_CASES", "TABLE_SETTINGS", "SHARED_JOBS",
+           "shared", "adopt", "report_sweep", "sweep_point", "table_designs", "is_sweep_case"]
 
 #: Bounds of the report's sweep (geometric 6..40); 13 and 20 are also rows of the design table.
 SWEEP_BOUNDS = (6.0, 7.0, 8.5, 10.0, 13.0, 20.0, 40.0)
 SWEEP_ORDER = 3
-#: Settings of every point: two starts, stop on convergence (the default), a 30 s cap per point.
-#: On an unloaded machine the points reach the front quoted in the README; under heavy load the
-#: cap binds earlier and points can fall short (at load average 8 on 2 cores: M = 7 gave 0.0520 s
-#: instead of 0.0542 s).  Without binding caps (600 s) the same sweep reached the quoted front
-#: under that load but took about 20 to 70 s of CPU per point (300 s in all).
-SWEEP_SETTINGS = {"structure": "general", "starts": 2, "seed": 0, "time_limit": 30.0}
+#: Settings of every point: two starts, stop on convergence (the default).  The budgets that
+#: decide a point are IPOPT iterations (the same result on a loaded and an idle machine); the
+#: CPU budget (s) and the wall-time cap (four times it) are caps above them.
+SWEEP_SETTINGS = {"structure": "general", "starts": 2, "seed": 0, "time_limit": 60.0, "start_time_limit": 30.0,
+                  "iteration_limit": 6000, "start_iteration_limit": 2000}
+
+#: (label, z, order, M) of the design table's designs.
+TABLE_CASES = (
+    ("order 3, no bound", 1.281, 3, None),
+    ("order 3, ‖S‖∞ <= 20", 1.281, 3, 20.0),
+    ("order 3, ‖S‖∞ <= 13", 1.281, 3, 13.0),
+    ("order 3, no bound", 1.7321, 3, None),
+    ("order 2, no bound", 1.7321, 2, None),
+)
+#: Settings of the table's own designs (those that are not sweep points): iteration budgets
+#: decide, CPU and wall budgets are caps; they stop on convergence when their starts agree.
+TABLE_SETTINGS = {"starts": 3, "time_limit": 60.0, "start_time_limit": 30.0, "iteration_limit": 6000,
+                  "start_iteration_limit": 2000}
 
 
-@functools.lru_cache(maxsize=1)
-def _sweep() -> ParetoResult:
+def is_sweep_case(z: float, order: int, M: float | None) -> bool:
+    """Whether the table's design ``(z, order, M)`` is a point of the report's sweep.
+
+    Parameters
+    ----------
+    z : float
+        The plant's zero.
+    order : int
+        Controller order.
+    M : float or None
+        Bound on ``||S||_inf``.
+    """
+    return M is not None and z == 1.281 and order == SWEEP_ORDER and M in SWEEP_BOUNDS
+
+
+def _compute_sweep(say: Callable[[str], None]) -> ParetoResult:
     P = load(problem_path("c3.toml")).plant
-    return pareto_sweep(P, SWEEP_BOUNDS, order=SWEEP_ORDER, progress=_say, **SWEEP_SETTINGS)
+    return pareto_sweep(P, SWEEP_BOUNDS, order=SWEEP_ORDER, progress=lambda m: say(f"pareto: {m}"),
+                        **SWEEP_SETTINGS)
 
 
-def _say(msg: str) -> None:
-    if _PROGRESS[0] is not None:
-        _PROGRESS[0](f"pareto: {msg}")
+def _compute_table_designs(say: Callable[[str], None]) -> tuple[DesignResult | None, ...]:
+    out = []
+    for label, z, order, M in TABLE_CASES:
+        if is_sweep_case(z, order, M):
+            out.append(None)  # read from the sweep
+            continue
+        say(f"design: z = {z}, {label}")
+        out.append(design(paper_plant(z), order=order, max_sensitivity=M, **TABLE_SETTINGS))
+    return tuple(out)
 
 
-_PROGRESS: list = [None]
+#: The shared computations by name, longest first (the order the parallel report starts them).
+SHARED_JOBS: dict[str, Callable[[Callable[[str], None]], Any]] = {
+    "sweep": _compute_sweep,
+    "table_designs": _compute_table_designs,
+}
+
+_MEMO: dict[str, Any] = {}
+
+
+def shared(name: str, progress: Callable[[str], None] | None = None) -> Any:
+    """The shared computation ``name`` of :data:`SHARED_JOBS` (computed on the first call, then reused).
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`SHARED_JOBS`.
+    progress : callable, optional
+        ``progress(message)`` for its lines (used by the call that computes it).
+
+    Returns
+    -------
+    object
+        What the computation returns.
+    """
+    if name not in _MEMO:
+        _MEMO[name] = SHARED_JOBS[name](progress or (lambda msg: None))
+    return _MEMO[name]
+
+
+def adopt(name: str, value: Any) -> None:
+    """Hand this process the value of ``name`` computed elsewhere (another process of the report).
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`SHARED_JOBS`.
+    value : object
+        Its value.
+    """
+    if name not in SHARED_JOBS:
+        raise KeyError(f"unknown shared computation {name!r}")
+    _MEMO[name] = value
 
 
 def report_sweep(progress=None) -> ParetoResult:
@@ -54,11 +140,22 @@ def report_sweep(progress=None) -> ParetoResult:
     -------
     ParetoResult
     """
-    _PROGRESS[0] = progress
-    try:
-        return _sweep()
-    finally:
-        _PROGRESS[0] = None
+    return shared("sweep", progress)
+
+
+def table_designs(progress=None) -> tuple[DesignResult | None, ...]:
+    """The design table's own designs, one per :data:`TABLE_CASES` entry (``None`` for a sweep point).
+
+    Parameters
+    ----------
+    progress : callable, optional
+        ``progress(message)`` for their lines (used by the call that computes them).
+
+    Returns
+    -------
+    tuple
+    """
+    return shared("table_designs", progress)
 
 
 def sweep_point(bound: float, progress=None):
