@@ -13,6 +13,7 @@ has no larger ``||S||_inf`` and no smaller margin, one of them strictly).
 from __future__ import annotations
 
 import math
+import multiprocessing as mp
 import time
 from dataclasses import dataclass
 from typing import Callable, Sequence
@@ -257,9 +258,19 @@ def pareto_sweep(
     *,
     extra_seeds=(),
     progress: Callable[[str], None] | None = None,
+    chains: int = 1,
     **overrides,
 ) -> ParetoResult:
     """Epsilon-constraint sweep of the delay margin over sensitivity bounds.
+
+    The bounds are designed in ascending order, each point warm-started from
+    the verified controllers of the points before it (the last three).  With
+    ``chains > 1`` the ascending bounds are cut into that many contiguous
+    chains of nearly equal length, each warm-started along itself and run in
+    its own (forked) process; the first point of a later chain starts from
+    the structured seeds only.  The result depends on ``chains`` but not on
+    the machine or its load: point ``i`` has seed ``seed + i`` in every case,
+    and the budgets that decide a design are IPOPT iterations.
 
     Parameters
     ----------
@@ -279,6 +290,9 @@ def pareto_sweep(
         Seeds added to every design (warm starts are added automatically).
     progress : callable, optional
         ``progress(message)``, one line per bound.
+    chains : int
+        Processes, each sweeping a contiguous chain of the bounds (default 1:
+        one chain in this process; more than the bounds count as one per bound).
     **overrides
         Settings overriding ``settings`` by name (``order=3``, ``starts=2``...).
 
@@ -318,13 +332,34 @@ def pareto_sweep(
     if any(not math.isfinite(b) or b <= 0 for b in bl):
         raise InvalidSystemError(f"sensitivity bounds must be finite positive numbers, got {bl}")
     say = progress or (lambda msg: None)
+    if isinstance(chains, bool) or not isinstance(chains, int) or chains < 1:
+        raise InvalidSystemError(f"chains must be a positive integer, got {chains!r}")
+    t0 = time.perf_counter()
+    job = (P, members, several, labels, settings, tuple(extra_seeds))
+    chains = min(chains, len(bl))
+    if chains > 1 and "fork" in mp.get_all_start_methods():
+        cut = [round(k * len(bl) / chains) for k in range(chains + 1)]
+        parts = _run_chains(job, [(cut[k], bl[cut[k]:cut[k + 1]]) for k in range(chains)], len(bl), say)
+    else:
+        parts = [_sweep_chain(job, 0, bl, len(bl), say)]
+    points = [p for part in parts for p in part[0]]
+    known = [part for part in parts if part[1] is not None]
+    floor, ko, order = known[0][1] if known else (math.nan, float(P.num[0]), settings.order)
+    return ParetoResult(points=tuple(points), front=dominance_filter(points), order=order,
+                        structure=settings.structure, ko=ko, sensitivity_floor=floor,
+                        wall_time=time.perf_counter() - t0, plants=len(members), ceiling=design_ceiling(P))
+
+
+def _sweep_chain(job, first: int, bl: list[float], total: int, say) -> tuple[list, tuple | None]:
+    """One chain of a sweep: ``(points, (floor, ko, order) or None)``; point ``first + i`` has seed
+    ``seed + first + i + 1`` and warm starts from the verified points before it in the chain."""
+    P, members, several, labels, settings, extra_seeds = job
     t0 = time.perf_counter()
     points: list[ParetoPoint] = []
     warm: list[tuple[str, control.TransferFunction]] = []
-    floor = math.nan
-    ko = float(P.num[0])
-    order = settings.order
-    for i, M in enumerate(bl, 1):
+    facts = None
+    for j, M in enumerate(bl):
+        i = first + j + 1
         t1 = time.perf_counter()
         try:
             st_i = settings.replace(max_sensitivity=M, seed=settings.seed + i)
@@ -337,11 +372,9 @@ def pareto_sweep(
             points.append(ParetoPoint(bound=M, controller=None, delay_margin=0.0, peak_sensitivity=math.inf,
                                       status=DesignStatus.INFEASIBLE, reason=str(exc),
                                       wall_time=time.perf_counter() - t1, ceiling=design_ceiling(P, M)))
-            say(f"[{i}/{len(bl)}] M = {M:.4g}: infeasible ({exc})")
+            say(f"[{i}/{total}] M = {M:.4g}: infeasible ({exc})")
             continue
-        floor = res.sensitivity_floor
-        ko = res.ko
-        order = res.order
+        facts = facts or (res.sensitivity_floor, res.ko, res.order)
         pt = ParetoPoint(bound=M, controller=res.controller, delay_margin=res.delay_margin,
                          peak_sensitivity=res.peak_sensitivity, status=res.status, reason=res.reason,
                          wall_time=time.perf_counter() - t1, ceiling=res.ceiling)
@@ -349,12 +382,41 @@ def pareto_sweep(
         if pt.verified:
             warm.append((f"sweep M={M:.4g}", res.controller))
         elapsed = time.perf_counter() - t0
-        eta = elapsed / i * (len(bl) - i)
-        say(f"[{i}/{len(bl)}] M = {M:.4g}: margin {pt.delay_margin:.5f} s, ||S|| {pt.peak_sensitivity:.4g}, "
-            f"{pt.status} ({pt.wall_time:.1f} s, ETA {eta:.0f} s)")
-    return ParetoResult(points=tuple(points), front=dominance_filter(points), order=order,
-                        structure=settings.structure, ko=ko, sensitivity_floor=floor,
-                        wall_time=time.perf_counter() - t0, plants=len(members), ceiling=design_ceiling(P))
+        eta = elapsed / (j + 1) * (len(bl) - j - 1)
+        say(f"[{i}/{total}] M = {M:.4g}: margin {pt.delay_margin:.5f} s, ||S|| {pt.peak_sensitivity:.4g}, "
+            f"{pt.status} ({pt.wall_time:.1f} s, {res.stats.get('cpu_time', math.nan):.1f} s CPU, "
+            f"{res.stop_reason}; chain ETA {eta:.0f} s)")
+    return points, facts
+
+
+_CHAIN_QUEUE = None
+_CHAIN_JOB = None
+
+
+def _chain_worker(first, bl, total):
+    return _sweep_chain(_CHAIN_JOB, first, bl, total, _CHAIN_QUEUE.put)
+
+
+def _run_chains(job, chains, total, say) -> list:
+    """Run the chains in forked processes (they inherit the job), relaying their progress lines."""
+    global _CHAIN_QUEUE, _CHAIN_JOB
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    ctx = mp.get_context("fork")
+    _CHAIN_QUEUE, _CHAIN_JOB = ctx.SimpleQueue(), job
+    try:
+        with ProcessPoolExecutor(max_workers=len(chains), mp_context=ctx) as pool:
+            futs = [pool.submit(_chain_worker, first, bl, total) for first, bl in chains]
+            pending = set(futs)
+            while pending:
+                _, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
+                while not _CHAIN_QUEUE.empty():
+                    say(_CHAIN_QUEUE.get())
+            while not _CHAIN_QUEUE.empty():
+                say(_CHAIN_QUEUE.get())
+            return [f.result() for f in futs]
+    finally:
+        _CHAIN_QUEUE = _CHAIN_JOB = None
 
 
 def ceiling_curve(plant: SystemLike, bounds: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:

@@ -339,7 +339,8 @@ def robust_design(plants, settings: DesignSettings | None = None, *, nominal: De
                                    extra_seeds=extra, progress=progress).solve()
     if nominal is not None and nominal.controller is not None:
         extra.append(("nominal design", nominal.controller))
-    left = max(settings.time_limit - (time.perf_counter() - t0), 1e-3)
+    # the CPU budget left after the nominal design's starts (CPU seconds: independent of the load)
+    left = max(settings.time_limit - (nominal.stats.get("cpu_time", 0.0) if nominal is not None else 0.0), 1e-3)
     solver = MultiStartSolver(list(pset.plants), settings.replace(time_limit=left), extra_seeds=extra,
                               progress=progress, labels=labels)
     say(f"set design over {len(pset)} plants")

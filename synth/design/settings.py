@@ -164,9 +164,10 @@ class DesignSettings:
         Budget of the whole design in IPOPT iterations, summed over its starts
         in plan order (default 7500; ``None``: none).  The budget that decides
         results: it is exactly reproducible (the same on a loaded and an idle
-        machine, with any number of workers); the CPU budgets above are set to
-        bind after it on this project's reference machine (about 5 to 7 ms of
-        CPU per iteration for a third-order design) and are caps.
+        machine, with any number of workers).  The CPU budgets above (defaults
+        120 s and 40 s) are caps set to bind after it on this project's
+        2-core reference machine, where an iteration of a third-order design
+        costs about 5 to 8 ms of CPU (7500 iterations: 40 to 60 s).
     start_iteration_limit : int or None
         Budget of one start in IPOPT iterations, checked between trust-region
         rounds (twice that for the homotopy start; default 2500; ``None``: none).
@@ -241,8 +242,8 @@ class DesignSettings:
     starts: int = 6
     seed: int = 0
     strictly_proper: bool = False
-    time_limit: float = 60.0
-    start_time_limit: float = 20.0
+    time_limit: float = 120.0
+    start_time_limit: float = 40.0
     wall_time_limit: float | None = None
     iteration_limit: int | None = 7500
     start_iteration_limit: int | None = 2500

@@ -433,17 +433,21 @@ class MultiStartSolver:
 
     # -- plan ---------------------------------------------------------------
     def plan(self) -> list[StartSpec]:
-        """The starts in order: the best seed, the homotopy in ``M`` from it (with a bound),
-        the other seeds, then basin hops up to ``settings.starts`` in all."""
+        """The starts in order: with a bound (or goals) the homotopy from the best seed first,
+        then that seed itself, the other seeds, then basin hops up to ``settings.starts`` in all.
+
+        The homotopy comes first because it is the most promising start of a bounded
+        design: over the report's sweep (bounds 6 to 40 at ``z = 1.281``) it reached a
+        margin at least that of the plain seed's start at every bound, higher at most."""
         kinds: list[StartSpec] = []
         if len(self.plants) > 1 and self.nominal_base and not self.base:
             # over a plant set without a seed stabilizing every plant: grow the set from the
             # nominal plant, from the best nominal seed
             kinds.append(StartSpec(kind="set homotopy", index=0))
         if self.base:
-            kinds.append(StartSpec(kind="seed", index=0))
             if self.bound is not None or self.goals:
                 kinds.append(StartSpec(kind="homotopy", index=0))
+            kinds.append(StartSpec(kind="seed", index=0))
             kinds += [StartSpec(kind="seed", index=i) for i in range(1, len(self.base))]
         n = self.settings.starts
         kinds = kinds[:n]

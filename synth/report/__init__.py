@@ -46,7 +46,7 @@ SECTIONS = (
 #: :mod:`synth.report.shared`): the parallel report starts the longest first.
 #: Unlisted sections count as 5 s.
 SECTION_COST = {
-    "sweep": 150.0, "table_designs": 40.0, "robust_section": 60.0, "reduce_section": 14.0,
+    "sweep": 200.0, "table_designs": 40.0, "robust_section": 60.0, "reduce_section": 14.0,
     "hmax_section": 10.0, "limits_section": 2.0, "kappa_section": 1.0, "analysis_section": 0.2,
     "design_section": 0.5, "pareto_section": 3.0,
 }
@@ -140,12 +140,14 @@ def _child_say(msg: str) -> None:
 
 
 def _run_shared(name: str):
+    _child_say(f"shared computation {name} ...")
     t0, c0 = time.perf_counter(), time.process_time()
     value = shared_jobs.shared(name, _child_say)
     return value, time.perf_counter() - t0, time.process_time() - c0
 
 
-def _run_section(name: str, out: Path, values: dict):
+def _run_section(name: str, out: Path, values: dict, label: str):
+    _child_say(f"{label} {name} ...")
     for key, value in values.items():
         shared_jobs.adopt(key, value)
     t0, c0 = time.perf_counter(), time.process_time()
@@ -169,14 +171,13 @@ def _build_parallel(out: Path, names, modules, say, jobs: int):
             pending = {}
 
             def start_section(name):
-                say(f"({index[name]}/{n}) {name} ...")
-                pending[pool.submit(_run_section, name, out, {k: values[k] for k in needs[name]})] = ("section", name)
+                args = (name, out, {k: values[k] for k in needs[name]}, f"({index[name]}/{n})")
+                pending[pool.submit(_run_section, *args)] = ("section", name)
 
             # the shared computations and the sections that need none of them, longest first
             first = [("shared", k) for k in wanted] + [("section", s) for s in names if not needs[s]]
             for kind, job in sorted(first, key=lambda kj: -cost(kj[1])):
                 if kind == "shared":
-                    say(f"shared computation {job} ...")
                     pending[pool.submit(_run_shared, job)] = ("shared", job)
                 else:
                     start_section(job)

@@ -26,17 +26,18 @@ from ..plants import paper_plant
 from ..problems import load
 from .paths import problem_path
 
-__all__ = ["SWEEP_BOUNDS", "SWEEP_ORDER", "SWEEP_SETTINGS", "TABLE_CASES", "TABLE_SETTINGS", "SHARED_JOBS",
+__all__ = ["SWEEP_BOUNDS", "SWEEP_ORDER", "SWEEP_SETTINGS", "SWEEP_CHAINS", "TABLE_CASES", "TABLE_SETTINGS", "SHARED_JOBS",
            "shared", "adopt", "report_sweep", "sweep_point", "table_designs", "is_sweep_case"]
 
 #: Bounds of the report's sweep (geometric 6..40); 13 and 20 are also rows of the design table.
 SWEEP_BOUNDS = (6.0, 7.0, 8.5, 10.0, 13.0, 20.0, 40.0)
 SWEEP_ORDER = 3
-#: Settings of every point: two starts, stop on convergence (the default).  The budgets that
-#: decide a point are IPOPT iterations (the same result on a loaded and an idle machine); the
-#: CPU budget (s) and the wall-time cap (four times it) are caps above them.
-SWEEP_SETTINGS = {"structure": "general", "starts": 2, "seed": 0, "time_limit": 60.0, "start_time_limit": 30.0,
-                  "iteration_limit": 6000, "start_iteration_limit": 2000}
+#: Settings of every point: two starts (the homotopy in M from the best seed, then that seed),
+#: stop on convergence, the default budgets: IPOPT iterations decide (the same result on a
+#: loaded and an idle machine), the CPU budget and the wall-time cap are caps above them.
+SWEEP_SETTINGS = {"structure": "general", "starts": 2, "seed": 0}
+#: The sweep runs as two warm-started chains (bounds 6..10 and 13..40) in two processes.
+SWEEP_CHAINS = 2
 
 #: (label, z, order, M) of the design table's designs.
 TABLE_CASES = (
@@ -48,8 +49,7 @@ TABLE_CASES = (
 )
 #: Settings of the table's own designs (those that are not sweep points): iteration budgets
 #: decide, CPU and wall budgets are caps; they stop on convergence when their starts agree.
-TABLE_SETTINGS = {"starts": 3, "time_limit": 60.0, "start_time_limit": 30.0, "iteration_limit": 6000,
-                  "start_iteration_limit": 2000}
+TABLE_SETTINGS = {"starts": 3}
 
 
 def is_sweep_case(z: float, order: int, M: float | None) -> bool:
@@ -70,7 +70,7 @@ def is_sweep_case(z: float, order: int, M: float | None) -> bool:
 def _compute_sweep(say: Callable[[str], None]) -> ParetoResult:
     P = load(problem_path("c3.toml")).plant
     return pareto_sweep(P, SWEEP_BOUNDS, order=SWEEP_ORDER, progress=lambda m: say(f"pareto: {m}"),
-                        **SWEEP_SETTINGS)
+                        chains=SWEEP_CHAINS, **SWEEP_SETTINGS)
 
 
 def _compute_table_designs(say: Callable[[str], None]) -> tuple[DesignResult | None, ...]:
