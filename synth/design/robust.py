@@ -333,14 +333,15 @@ def robust_design(plants, settings: DesignSettings | None = None, *, nominal: De
     sample, note = validation_sample(pset, validation_size, validation_seed)
     say = progress or (lambda msg: None)
     extra = list(extra_seeds)
+    used = 0.0  # CPU seconds of this call's nominal design (independent of the load)
     if len(pset) > 1 and nominal is None:
         say("nominal design (first plant of the set)")
         nominal = MultiStartSolver(pset.plants[0], settings.replace(time_limit=NOMINAL_SHARE * settings.time_limit),
                                    extra_seeds=extra, progress=progress).solve()
+        used = float(nominal.stats.get("cpu_time", 0.0))
     if nominal is not None and nominal.controller is not None:
         extra.append(("nominal design", nominal.controller))
-    # the CPU budget left after the nominal design's starts (CPU seconds: independent of the load)
-    left = max(settings.time_limit - (nominal.stats.get("cpu_time", 0.0) if nominal is not None else 0.0), 1e-3)
+    left = max(settings.time_limit - used, 1e-3)
     solver = MultiStartSolver(list(pset.plants), settings.replace(time_limit=left), extra_seeds=extra,
                               progress=progress, labels=labels)
     say(f"set design over {len(pset)} plants")
