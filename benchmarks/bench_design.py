@@ -3,10 +3,11 @@
     python benchmarks/bench_design.py [--quick] [--budget 50] [--runs 1] [--cases nobound,M20,...]
     python benchmarks/bench_design.py --stopping [--quick] [--budget 60] [--cases ...]
 
-``--stopping``: each target designed twice in this process, with the stopping rule
-(``stop_on_convergence``, the default) and without it (every start runs to the budget, the
-old behaviour): wall time to the result, verified margin, stop reason, the time ratio, and
-the median ratio at the end.
+``--stopping``: each target designed twice in this process, with the stopping rules
+(``stop_on_convergence``, the default) and without them (every start runs to the budget, the
+old behaviour), both with ``--budget`` as a CPU budget (``time_limit``, a third of it per
+start) and no iteration budget, after the process's memos are filled: wall and CPU time to
+the result, verified margin, stop reason, the ratios, and the median ratios at the end.
 
 Every margin printed is the exact, verified one (synth.design.verify_controller).
 
@@ -42,7 +43,7 @@ import numpy as np
 import scipy.optimize as sopt
 
 from synth.analysis import closed_loop_poles
-from synth.design import design, make_parameterization, paper_seeds, verify_controller
+from synth.design import DesignSettings, MultiStartSolver, design, make_parameterization, paper_seeds, verify_controller
 from synth.lti import series
 from synth.plants import paper_plant
 
@@ -129,15 +130,20 @@ def de_baseline(z, order, M, budget, target, seed=0):
 
 def stopping_table(names, budget, starts):
     """Time to a verified design with and without the stopping rule, same settings otherwise."""
-    head = (f"{'case':11s} {'M':>5s} | {'stop: DM':>9s} {'time':>6s} {'cpu':>6s} {'reason':>16s} | "
+    head = (f"{'case':11s} {'M':>5s} | {'stop: DM':>9s} {'time':>6s} {'cpu':>6s} {'reason':>36s} | "
             f"{'full: DM':>9s} {'time':>6s} {'cpu':>6s} | {'ratio':>5s} {'cpu r.':>6s} {'dDM':>9s}")
     print(head)
     print("-" * len(head))
     ratios, cpu_ratios, worst = [], [], math.inf
     for name in names:
         z, order, M, _ = TARGETS[name]
+        # the budget in CPU seconds decides both runs (no iteration budgets): the full run is the
+        # old behaviour, every start to its budget
         kw = dict(order=order, max_sensitivity=M, starts=starts, time_limit=budget,
-                  start_time_limit=budget / 3)
+                  start_time_limit=budget / 3, iteration_limit=None, start_iteration_limit=None)
+        # the per-process memos (Nevanlinna-Pick floor, reduction seeds) are filled before either run
+        # is timed, so neither pays them
+        MultiStartSolver(paper_plant(z), DesignSettings(**kw))
         c0 = time.process_time()
         a = design(paper_plant(z), stop_on_convergence=True, **kw)
         c1 = time.process_time()
@@ -149,7 +155,7 @@ def stopping_table(names, budget, starts):
         cpu_ratios.append(cpu_ratio)
         worst = min(worst, a.delay_margin - b.delay_margin)
         print(f"{name:11s} {('none' if M is None else f'{M:g}'):>5s} | {a.delay_margin:9.5f} {a.wall_time:6.1f} "
-              f"{c1 - c0:6.1f} {a.stop_reason:>16s} | {b.delay_margin:9.5f} {b.wall_time:6.1f} {c2 - c1:6.1f} | "
+              f"{c1 - c0:6.1f} {a.stop_reason:>36s} | {b.delay_margin:9.5f} {b.wall_time:6.1f} {c2 - c1:6.1f} | "
               f"{ratio:5.2f} {cpu_ratio:6.2f} {a.delay_margin - b.delay_margin:+9.5f}", flush=True)
     print(f"median time ratio (stopping / full budget) {statistics.median(ratios):.2f} wall, "
           f"{statistics.median(cpu_ratios):.2f} CPU, over {len(ratios)} targets; "

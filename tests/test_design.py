@@ -303,10 +303,16 @@ def test_stopping_rule_ends_when_starts_agree(monkeypatch):
 
     monkeypatch.setattr(LocalProblem, "run", at_start)
     kw = dict(order=3, starts=6, max_sensitivity=1000.0, time_limit=300)
-    a = design(P1281, stop_patience=2, **kw)
+    a = design(P1281, stop_patience=2, stop_agree=0, **kw)
     b = design(P1281, stop_on_convergence=False, **kw)
     assert b.stop_reason == "starts exhausted" and len(b.starts) == 6
-    assert a.stop_reason == "converged" and len(a.starts) == 3
+    assert a.stop_reason == "converged: 2 starts without improvement" and len(a.starts) == 3
+    # the homotopy start (first with a bound) and the plain seed end at the same point: two
+    # converged starts agree on the best margin, which ends the design after them by default
+    c = design(P1281, **kw)
+    assert c.stop_reason == "converged: 2 starts agree" and len(c.starts) == 2
+    assert c.starts[0].seed.endswith("homotopy in M") and c.starts[0].delay_margin == c.starts[1].delay_margin
+    assert c.delay_margin == b.delay_margin
     assert a.status == b.status == "verified"
     assert a.delay_margin == b.delay_margin
     # the margin of the first (best) seed is the exact one of its controller

@@ -68,6 +68,7 @@ SETTING_DOCS: dict[str, str] = {
     "stop_on_convergence": "end the design when its starts agree (false: run every start within the budget)",
     "stop_tol": "relative margin improvement below which a start does not count as an improvement",
     "stop_patience": "converged starts in a row without improvement that end the design",
+    "stop_agree": "converged starts reaching the best margin (within stop_tol) that end the design (0: off)",
     "hop_batch": "basin hops drawn per wave from the best point of the previous waves",
     "workers": "processes running the starts of a wave (results identical to workers = 1)",
 }
@@ -218,6 +219,13 @@ class DesignSettings:
         Relative tolerance of the stopping rule (default ``1e-4``).
     stop_patience : int
         Starts of the stopping rule (default 2).
+    stop_agree : int
+        Second stopping rule: the design also ends when this many locally
+        converged starts (KKT point or collapsed trust region) have reached
+        the best margin meeting the bound within ``stop_tol`` (default 2, the
+        best start itself included: its optimum found twice, e.g. by the
+        homotopy and by the plain seed); ``0`` turns it off.
+        ``stop_reason`` names the rule that ended the design.
     hop_batch : int
         Basin hops per wave: each wave perturbs the best point of the waves
         before it (the structured starts form the first wave).
@@ -270,6 +278,7 @@ class DesignSettings:
     stop_on_convergence: bool = True
     stop_tol: float = 1e-4
     stop_patience: int = 2
+    stop_agree: int = 2
     hop_batch: int = 2
     workers: int = 1
 
@@ -328,6 +337,7 @@ class DesignSettings:
         s(self, "stop_on_convergence", _bool("stop_on_convergence", self.stop_on_convergence))
         s(self, "stop_tol", _float("stop_tol", self.stop_tol, lo=0.0, open_lo=False))
         s(self, "stop_patience", _int("stop_patience", self.stop_patience, 1, MAX_STARTS))
+        s(self, "stop_agree", _int("stop_agree", self.stop_agree, 0, MAX_STARTS))
         s(self, "hop_batch", _int("hop_batch", self.hop_batch, 1, MAX_STARTS))
         s(self, "workers", _int("workers", self.workers, 1, 256))
         opts = self.ipopt_options

@@ -148,8 +148,10 @@ class DesignResult(Display):
     wall_time : float
         Seconds.
     stop_reason : str
-        Why the multistart ended: ``"converged"`` (the stopping rule of
-        :class:`DesignSettings`), ``"starts exhausted"``, ``"CPU budget"``
+        Why the multistart ended: ``"converged: N starts agree"`` or
+        ``"converged: N starts without improvement"`` (the stopping rules of
+        :class:`DesignSettings`), ``"starts exhausted"``, ``"iteration budget"``,
+        ``"CPU budget"``
         (``settings.time_limit`` CPU seconds used by the starts) or
         ``"wall-time cap"`` (``settings.wall_cap``, a last resort).
     plant_verifications : tuple of Verification
@@ -808,15 +810,22 @@ class MultiStartSolver:
             state.found.append((res, name, (time.perf_counter() - self.t_start, state.cpu)))
         if state.best is None or res.merit(M, st.penalty) > state.best.merit(M, st.penalty):
             state.best, state.best_name = res, name
-        # stopping rule: converged starts that did not raise the best margin meeting the bound
+        # stopping rules: converged starts that did not raise the best margin meeting the bound
+        # (stop_patience), or converged starts that reached that best margin (stop_agree)
         if ok and (state.top is None or res.margin > state.top * (1 + st.stop_tol)):
             state.quiet = 0
+            state.agree = 1 if out.kkt else 0
         elif out.kkt and state.top is not None:
             state.quiet += 1
+            if ok and res.margin >= state.top * (1 - st.stop_tol):
+                state.agree += 1
         if ok:
             state.top = res.margin if state.top is None else max(state.top, res.margin)
-        if st.stop_on_convergence and state.top is not None and state.quiet >= st.stop_patience:
-            state.stop_reason = "converged"
+        if st.stop_on_convergence and state.top is not None:
+            if st.stop_agree and state.agree >= st.stop_agree:
+                state.stop_reason = f"converged: {state.agree} starts agree"
+            elif state.quiet >= st.stop_patience:
+                state.stop_reason = f"converged: {state.quiet} starts without improvement"
 
     def _result(self, state: "_MergeState") -> DesignResult:
         st, M = self.settings, self.bound
@@ -871,6 +880,7 @@ class _MergeState:
         self.iters = 0
         self.top: float | None = None   # best margin meeting the bound (normalized)
         self.quiet = 0                  # converged starts in a row without improving it
+        self.agree = 0                  # converged starts that reached it (within stop_tol)
         self.stop_reason = ""
         self.cpu = 0.0                  # CPU seconds of the starts merged so far
 
