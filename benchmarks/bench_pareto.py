@@ -5,14 +5,15 @@
 
 Runs :func:`synth.pareto.pareto_sweep` exactly as ``synth pareto PROBLEM`` does with its
 defaults (the problem's ``[design]`` table, bounds ``6:40:12``, the
-:class:`~synth.design.DesignSettings` defaults), then prints per point the bound, the
+:class:`~synth.design.DesignSettings` defaults, 2 chains), then prints per point the bound, the
 exact ``||S||_inf`` and delay margin, the ceiling under the bound, the point's wall time,
 the stop reasons of its design, and the whole sweep's wall and CPU time.
 
 "today" is the front the README quoted before stopping on convergence (the report's
 sweep, order 3): for every point the margin must be at least today's margin at the largest
 quoted bound not above the point's bound (the front cannot fall as the bound loosens).
-Timings depend on the load of the machine (2 cores shared); CPU time is printed beside.
+Timings depend on the load of the machine (2 cores shared); CPU time (this process and the
+chains' processes) is printed beside.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import sys
 import time
 
@@ -44,6 +46,7 @@ def main(argv=None) -> int:
     ap.add_argument("--problem", default=os.path.join(here, "..", "problems", "c3.toml"))
     ap.add_argument("--bounds", default="6:40:12")
     ap.add_argument("--no-stop", action="store_true", help="stop_on_convergence = False (the old behaviour)")
+    ap.add_argument("--chains", type=int, default=2, help="chains of the sweep (synth pareto's default 2)")
     ap.add_argument("--json", help="write the sweep's to_dict() and the timings here")
     args = ap.parse_args(argv)
     prob = load(args.problem)
@@ -52,10 +55,15 @@ def main(argv=None) -> int:
     if args.no_stop:
         st = st.replace(stop_on_convergence=False)
     bounds = parse_bounds(args.bounds)
+    ru0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    child0 = ru0.ru_utime + ru0.ru_stime
     t0, c0 = time.perf_counter(), time.process_time()
-    res = pareto_sweep(prob.plant, bounds, st,
+    res = pareto_sweep(prob.plant, bounds, st, chains=args.chains,
                        progress=lambda m: print(f"  {m}", file=sys.stderr, flush=True))
-    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    wall = time.perf_counter() - t0
+    # CPU of this process and of the chains' processes (children, waited for)
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = time.process_time() - c0 + ru.ru_utime + ru.ru_stime - child0
     print(f"{'bound':>7} {'||S||':>8} {'margin (s)':>11} {'today':>7} {'ceiling':>8} {'ratio':>6} {'time':>6}  status")
     worse = 0
     for p in res.points:

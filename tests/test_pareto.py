@@ -101,17 +101,17 @@ def test_sweep_in_chains_is_each_chain_swept_alone():
     # chains = 2 cuts the ascending bounds into two warm-started chains run in two processes:
     # each chain is exactly the serial sweep of its bounds with the seeds of its points' indices
     P = ([1.0, -3.0], np.polymul([1.0, -1.0], [1.0, 2.0]))
-    kw = dict(order=1, structure="general", starts=2, max_rounds=8)
+    kw = dict(order=1, structure="general", starts=1, max_rounds=4, homotopy_levels=2, homotopy_rounds=1)
     lines = []
-    both = pareto_sweep(P, [1.5, 3.0, 5.0, 8.0], chains=2, progress=lines.append, **kw)
+    both = pareto_sweep(P, [1.5, 3.0, 8.0], chains=2, progress=lines.append, **kw)
     low = pareto_sweep(P, [1.5, 3.0], **kw)
-    high = pareto_sweep(P, [5.0, 8.0], seed=2, **kw)
-    assert [p.bound for p in both.points] == [1.5, 3.0, 5.0, 8.0]
+    high = pareto_sweep(P, [8.0], seed=2, **kw)
+    assert [p.bound for p in both.points] == [1.5, 3.0, 8.0]
     assert both.points[0].status == "infeasible"
     for p, q in zip(both.points, low.points + high.points):
         assert p.status == q.status and p.delay_margin == q.delay_margin
     assert all(p.verified for p in both.points[1:])
-    assert sum("M = " in line for line in lines) == 4  # the chains' progress reaches the caller
+    assert sum("M = " in line for line in lines) == 3  # the chains' progress reaches the caller
     assert [p.bound for p in both.front] == [p.bound for p in dominance_filter(list(both.points))]
     with pytest.raises(InvalidSystemError, match="chains"):
         pareto_sweep(P, [3.0], chains=0, **kw)

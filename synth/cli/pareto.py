@@ -7,7 +7,8 @@ import math
 import sys
 
 from ..design.settings import DesignSettings
-from ._common import EXIT_OK, EXIT_PARTIAL, EXIT_STATUS_HELP, check_outputs, emit, output_options, print_json
+from ._common import (EXIT_OK, EXIT_PARTIAL, EXIT_STATUS_HELP, bounded_int, check_outputs, emit, output_options,
+                      print_json)
 from .design import GOAL_FLAGS, add_goal_flags
 
 _DEFAULTS = DesignSettings()
@@ -45,6 +46,9 @@ def register(sub) -> None:
     add_goal_flags(p)
     p.add_argument("--workers", type=int,
                    help="processes running the starts (same result as 1; default 1)")
+    p.add_argument("--chains", type=bounded_int(1, 64), default=2,
+                   help="processes each sweeping a contiguous, warm-started chain of the bounds (default 2; "
+                        "the result depends on this number, not on the machine or its load)")
     p.add_argument("--no-stop", dest="stop_on_convergence", action="store_false", default=None,
                    help="run every start within the budget instead of stopping when the starts agree")
     p.set_defaults(func=run)
@@ -85,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
     several = prob.plant_set is not None and len(prob.plant_set) > 1
     if vary is not None:
         return _run_vary(args, prob, vary, st, say)
-    res = pareto_sweep(prob.plant_set if several else prob.plant, bounds, st, progress=say)
+    res = pareto_sweep(prob.plant_set if several else prob.plant, bounds, st, progress=say, chains=args.chains)
     if args.plot:
         import matplotlib
 

@@ -13,13 +13,11 @@ import json
 import multiprocessing as mp
 import os
 import time
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 from typing import Any, Sequence
 
 from ..core.serialize import to_jsonable
 from ..progress import Progress, stderr_progress
-from . import shared as shared_jobs
 from .base import ReportContext, SectionResult, md_table
 from .provenance import provenance, provenance_rows
 from .render import TOC_MARKER, render_html
@@ -140,6 +138,8 @@ def _child_say(msg: str) -> None:
 
 
 def _run_shared(name: str):
+    from . import shared as shared_jobs
+
     _child_say(f"shared computation {name} ...")
     t0, c0 = time.perf_counter(), time.process_time()
     value = shared_jobs.shared(name, _child_say)
@@ -147,6 +147,8 @@ def _run_shared(name: str):
 
 
 def _run_section(name: str, out: Path, values: dict, label: str):
+    from . import shared as shared_jobs
+
     _child_say(f"{label} {name} ...")
     for key, value in values.items():
         shared_jobs.adopt(key, value)
@@ -157,6 +159,10 @@ def _run_section(name: str, out: Path, values: dict, label: str):
 
 
 def _build_parallel(out: Path, names, modules, say, jobs: int):
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    from . import shared as shared_jobs
+
     global _QUEUE
     needs = {name: tuple(getattr(modules[name], "NEEDS", ())) for name in names}
     wanted = [k for k in shared_jobs.SHARED_JOBS if any(k in v for v in needs.values())]
