@@ -80,7 +80,8 @@ stalled).  From an infeasible point the NLP asks for
 ``max(M, 0.7 ||S||)`` first (continuation).  The radius grows by 1.5 on
 acceptance and halves on rejection; a start ends when the NLP, solved from a
 point meeting the bound, predicts no gain (a KKT point at the exact
-figures), when the radius falls below 1e-4, or on its time budget.  So the
+figures), when the radius falls below 1e-4, or on its budget (IPOPT iterations,
+then CPU seconds, checked between rounds).  So the
 gridded pieces can lie without harm: where they lied the exact check rejects
 the step, and the next round tracks the new peaks, extrema and crossovers.
 
@@ -89,19 +90,22 @@ the plant is of the acrobot family, the Nevanlinna-Pick controller
 (:func:`synth.sensitivity_bound.min_sensitivity`), user seeds and the reduced
 optimal controllers of :func:`synth.reduce.seeds_for_design` (orders ``k`` and
 ``k - 1``, acrobot family; imported lazily, absent is fine), ordered by the
-exact merit.  Starts: the best seed; with a bound, a *homotopy in M* from that
+exact merit.  Starts: with a bound, first a *homotopy in M* from the best
 seed (maximize under ``1.6 M``, then tighten geometrically to ``M`` in 5
 levels, each level starting from the previous solution: it reaches better
 optima below ``M = 10`` than a direct run, e.g. 0.098 against 0.073 at
-``M = 8``); the other seeds; then basin hops (perturbations of the best point
+``M = 8``), then that seed itself; the other seeds; then basin hops (perturbations of the best point
 so far, drawn with ``seed``), or random points made stabilizing by a
 phase-one solve of the pole equalities when no structured seed fits.
 The structured starts form the first wave and the hops follow in waves of
 ``hop_batch`` drawn from the best point of the waves before, so the starts of a
 wave are independent (``workers > 1`` runs them in processes; the merge in plan
 order gives the serial result).  The design stops when its starts agree (the
-stopping rule of :class:`DesignSettings`, ``stop_reason = "converged"``), when
-the starts are exhausted or on the time budget.  Every knob is a field of
+stopping rules of :class:`DesignSettings`: ``stop_reason = "converged: 2 starts
+agree"`` or ``"converged: 2 starts without improvement"``), when the starts are
+exhausted or on a budget: IPOPT iterations (``"iteration budget"``, exactly
+reproducible), CPU seconds (``"CPU budget"``) or the wall-time cap (``"wall-time
+cap"``, the only one that depends on the machine's load).  Every knob is a field of
 :class:`DesignSettings`; :class:`MultiStartSolver` is the solver object and
 :func:`design` its thin wrapper.  The engine works in normalized frequency
 ``s / w0`` and maps the controller back (see :mod:`synth.design.scaling`).
