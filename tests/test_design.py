@@ -78,11 +78,12 @@ def test_general_order3_no_bound_beats_paper():
 
 
 def test_bound_13_reaches_target_and_verifies():
-    # issue-5 target at ||S|| <= 13 (>= 0.19); one start (the Nevanlinna-Pick controller,
-    # ||S|| = 5.68, margin 0.017) must climb along the bound, which must hold exactly
+    # issue-5 target at ||S|| <= 13 (>= 0.19); one start from the Nevanlinna-Pick controller
+    # (||S|| = 5.68, margin 0.017; with a bound the first start is its homotopy in M) must climb
+    # along the bound, which must hold exactly
     res = design(P1281, order=3, max_sensitivity=13.0, starts=1, time_limit=40, start_time_limit=40)
     assert res.status == "verified"
-    assert res.best_seed == "Nevanlinna-Pick"
+    assert res.best_seed == "Nevanlinna-Pick + homotopy in M"
     assert res.peak_sensitivity <= 13.0
     assert res.peak_sensitivity > 12.9  # the bound is active at the optimum
     assert res.delay_margin >= 0.19
