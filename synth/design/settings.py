@@ -168,7 +168,8 @@ class DesignSettings:
         machine, with any number of workers).  The CPU budgets above (defaults
         120 s and 40 s) are caps set to bind after it on this project's
         2-core reference machine, where an iteration of a third-order design
-        costs about 5 to 8 ms of CPU (7500 iterations: 40 to 60 s).
+        costs about 5 to 10 ms of CPU (7500 iterations: 40 to 75 s; the more the
+        machine is loaded, the more an iteration costs).
     start_iteration_limit : int or None
         Budget of one start in IPOPT iterations, checked between trust-region
         rounds (twice that for the homotopy start; default 2500; ``None``: none).
