@@ -78,11 +78,12 @@ def test_general_order3_no_bound_beats_paper():
 
 
 def test_bound_13_reaches_target_and_verifies():
-    # issue-5 target at ||S|| <= 13 (>= 0.19); one start (the Nevanlinna-Pick controller,
-    # ||S|| = 5.68, margin 0.017) must climb along the bound, which must hold exactly
+    # issue-5 target at ||S|| <= 13 (>= 0.19); one start from the Nevanlinna-Pick controller
+    # (||S|| = 5.68, margin 0.017; with a bound the first start is its homotopy in M) must climb
+    # along the bound, which must hold exactly
     res = design(P1281, order=3, max_sensitivity=13.0, starts=1, time_limit=40, start_time_limit=40)
     assert res.status == "verified"
-    assert res.best_seed == "Nevanlinna-Pick"
+    assert res.best_seed == "Nevanlinna-Pick + homotopy in M"
     assert res.peak_sensitivity <= 13.0
     assert res.peak_sensitivity > 12.9  # the bound is active at the optimum
     assert res.delay_margin >= 0.19
@@ -303,10 +304,16 @@ def test_stopping_rule_ends_when_starts_agree(monkeypatch):
 
     monkeypatch.setattr(LocalProblem, "run", at_start)
     kw = dict(order=3, starts=6, max_sensitivity=1000.0, time_limit=300)
-    a = design(P1281, stop_patience=2, **kw)
+    a = design(P1281, stop_patience=2, stop_agree=0, **kw)
     b = design(P1281, stop_on_convergence=False, **kw)
     assert b.stop_reason == "starts exhausted" and len(b.starts) == 6
-    assert a.stop_reason == "converged" and len(a.starts) == 3
+    assert a.stop_reason == "converged: 2 starts without improvement" and len(a.starts) == 3
+    # the homotopy start (first with a bound) and the plain seed end at the same point: two
+    # converged starts agree on the best margin, which ends the design after them by default
+    c = design(P1281, **kw)
+    assert c.stop_reason == "converged: 2 starts agree" and len(c.starts) == 2
+    assert c.starts[0].seed.endswith("homotopy in M") and c.starts[0].delay_margin == c.starts[1].delay_margin
+    assert c.delay_margin == b.delay_margin
     assert a.status == b.status == "verified"
     assert a.delay_margin == b.delay_margin
     # the margin of the first (best) seed is the exact one of its controller

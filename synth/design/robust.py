@@ -353,17 +353,21 @@ def robust_design(plants, settings: DesignSettings | None = None, *, nominal: De
     sample, note = validation_sample(pset, validation_size, validation_seed)
     say = progress or (lambda msg: None)
     extra = list(extra_seeds)
+    used = 0.0  # CPU seconds of this call's nominal design (independent of the load)
     if len(pset) > 1 and nominal is None:
         say("nominal design (first plant of the set)")
         nominal = MultiStartSolver(pset.plants[0], settings.replace(time_limit=NOMINAL_SHARE * settings.time_limit),
                                    extra_seeds=extra, progress=progress).solve()
+        used = float(nominal.stats.get("cpu_time", 0.0))
     if nominal is not None and nominal.controller is not None:
         extra.append(("nominal design", nominal.controller))
+    t_seed = time.process_time()
     set_seed = _set_seed(pset, extra) if len(pset) > 1 else None
+    used += time.process_time() - t_seed  # the seed search runs in this process
     if set_seed is not None:
         say(f"seed stabilizing the whole set: from {set_seed.name} ({set_seed.evaluations} root evaluations)")
         extra.append((f"set-stabilizing seed (from {set_seed.name})", set_seed.controller))
-    left = max(settings.time_limit - (time.perf_counter() - t0), 1e-3)
+    left = max(settings.time_limit - used, 1e-3)
     solver = MultiStartSolver(list(pset.plants), settings.replace(time_limit=left), extra_seeds=extra,
                               progress=progress, labels=labels)
     say(f"set design over {len(pset)} plants")
