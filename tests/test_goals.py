@@ -200,3 +200,71 @@ def test_minimize_control_sensitivity_subject_to_a_margin():
     assert min(t["value"] for t in tried if t["meets"]) == pytest.approx(ks, rel=1e-12)
     ver = verify_controller(P, res.controller, goals=(MaxControlSensitivity(ks * (1 + 1e-9)),))
     assert ver.verified and ver.delay_margin == pytest.approx(res.delay_margin, rel=1e-9)
+
+
+def test_gain_margin_rows_make_a_design_meet_the_margin_exactly():
+    # P = 1/(s - 1), order 1: without the goal the optimum has L(0) = -1.0003 (gain margin about 1);
+    # with min_gain_margin = 2 the NLP's rows at the phase crossover w = 0 must raise |L(0)| to 2
+    from synth.design import design
+
+    free = design(P1, order=1, starts=3, time_limit=30, start_time_limit=10, max_rounds=30)
+    assert min(max(g, 1 / g) for g in free.figures.gain_margins) < 1.01
+    res = design(P1, order=1, goals=(MinGainMargin(2.0),), starts=3, time_limit=30, start_time_limit=10,
+                 max_rounds=30)
+    assert res.status == "verified", res.reason
+    chk = res.figures.goals[0]
+    assert chk.met and chk.active and 2.0 <= chk.value <= 2.0 * (1 + 1e-3)
+    # independently: the closed loop den + k num is Hurwitz for k just above 1/2 and not just below
+    C = as_rational(res.controller)
+    gm = chk.value
+
+    def hurwitz(k):
+        phi = np.polyadd(np.polymul(P1.den, C.den), k * np.polymul(P1.num, C.num))
+        return bool(np.all(np.roots(phi).real < 0))
+
+    assert hurwitz(1 / gm * (1 + 1e-6)) and hurwitz(1.0) and not hurwitz(1 / gm * (1 - 1e-6))
+    assert res.delay_margin < free.delay_margin
+
+
+def test_gain_margin_rows_track_a_phase_crossover_above_zero():
+    # order 2 on the paper plant: the margins of the M = 13 design are about 1.08 at w = 0 and at
+    # 1.6 rad/s; the rows of both crossovers (one tracked frequency) must lift both to 1.2
+    from synth.design import design, verify_controller
+    from synth.plants import paper_plant
+
+    P = paper_plant(1.281)
+    goal = MinGainMargin(1.2)
+    res = design(P, order=2, max_sensitivity=13, goals=(goal,), starts=2, time_limit=40, start_time_limit=20,
+                 max_rounds=25)
+    assert res.status == "verified", res.reason
+    assert min(max(g, 1 / g) for g in res.figures.gain_margins) >= 1.2
+    from synth.analysis import margins
+
+    m = margins(
+        Rational(np.polymul(as_rational(P).num, as_rational(res.controller).num),
+                 np.polymul(as_rational(P).den, as_rational(res.controller).den)))
+    assert any(w > 0 for w in m.phase_crossover_frequencies) and min(max(g, 1 / g) for g in m.gain_margins) >= 1.2
+    ver = verify_controller(P, res.controller, 13, goals=(goal,))
+    assert ver.verified and ver.figures.goals[0].met
+
+
+def test_moved_pole_controllers_keep_low_frequencies_and_divide_the_high_frequency_gain():
+    from synth.design.goal_seeds import moved_pole_controllers
+
+    # C = 1e6 (s + 1)(s + 3) / ((s + 2)(s + 1e3)(s + 1e4)): |C(inf)| is 0 (strictly proper), so add a zero
+    num = 1e6 * np.poly([-1.0, -3.0, -5.0])
+    den = np.poly([-2.0, -1e3, -1e4])
+    C = Rational(num, den)
+    cands = moved_pole_controllers(C)
+    assert {k for k, _, _ in cands} == {1, 2}
+    for k, q, Cq in cands:
+        moved = [1e4, 1e3][:k]
+        factor = np.prod([q / p for p in moved])
+        assert Cq.num[0] / Cq.den[0] == pytest.approx(1e6 * factor, rel=1e-12)  # |C(inf)| times the factor
+        poles = np.sort(np.abs(np.roots(Cq.den)))
+        kept = np.sort(np.array([2.0, 1e3, 1e4][: 3 - k]))
+        assert np.allclose(poles[: 3 - k], kept, rtol=1e-9) and np.allclose(poles[3 - k:], q, rtol=1e-6)
+        # below the cut the response is the same: |C_q / C - 1| <= a few (w / q)
+        w = np.array([1e-2, 1e-1]) * min(q, 2.0)
+        ratio = Cq.freqresp(w) / C.freqresp(w)
+        assert np.all(np.abs(ratio - 1) <= 3 * k * w / q)

@@ -120,6 +120,7 @@ def settings_from(args: argparse.Namespace, table: dict, source: str) -> DesignS
 
 def run(args: argparse.Namespace) -> int:
     from ..design import MultiStartSolver
+    from ..design.continuation import uses_loose_first
     from ..design.scaling import coefficient_lists
     from ..problems import load
 
@@ -151,6 +152,12 @@ def run(args: argparse.Namespace) -> int:
                          extra_seeds=extra)  # validation before the work
         progress(f"{prob.name}: minimize {st.objective} with delay margin >= {st.min_delay_margin:g} s")
         res = minimize_norm(prob.plant, st, extra_seeds=extra, progress=progress)
+    elif uses_loose_first(st):
+        from ..design.continuation import loose_first_design
+
+        progress(f"{prob.name}: structure {st.structure}, order {st.order}, "
+                 f"M = {M if M is not None else 'none'}, {st.starts} starts, seed {st.seed}")
+        res = loose_first_design(prob.plant, st, extra_seeds=extra, progress=progress)
     else:
         solver = MultiStartSolver(prob.plant, st, extra_seeds=extra, progress=progress)
         progress(f"{prob.name}: structure {st.structure}, order {st.order}, "

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from typing import Callable, Sequence
 
+from .continuation import loose_first_design, uses_loose_first
 from .objective import minimize_norm
 from .robust import DEFAULT_VALIDATION_SAMPLE, DEFAULT_VALIDATION_SEED, robust_design
 from ..errors import InvalidSystemError, SynthError
@@ -81,4 +82,6 @@ def design(plant, settings: DesignSettings | None = None, *, extra_seeds: Sequen
         return minimize_norm(plant, settings, extra_seeds=extra_seeds, progress=progress)
     if getattr(plant, "plant", None) is not None and hasattr(plant, "family"):
         plant = plant.plant  # a problem without a plant set
+    if uses_loose_first(settings):
+        return loose_first_design(plant, settings, extra_seeds=extra_seeds, progress=progress)
     return MultiStartSolver(plant, settings, extra_seeds=extra_seeds, progress=progress).solve()

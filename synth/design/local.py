@@ -19,11 +19,12 @@ from typing import Sequence
 import numpy as np
 import scipy.optimize as sopt
 
-from ..analysis import delay_margin, peak_sensitivity
+from ..analysis import delay_margin, margins, peak_sensitivity
 from ..errors import InvalidSystemError
 from ..lti import Rational
 from .goals import (Goal, LoopFigures, MaxComplementarySensitivity, MaxControllerBandwidth, MaxControllerGain,
-                    MaxControlSensitivity, MinPhaseMargin, RollOff, WeightedBound)
+                    MaxControlSensitivity, MinGainMargin, MinPhaseMargin, RollOff, WeightedBound,
+                    closed_loop_rational)
 from .nlp import BoundRows, LoopModel, PlantBlock, Rows, roots_to_y, solve_gridded
 from .parameterize import Parameterization
 from .refine import dense_grid, level_frequencies, sensitivity_peaks
@@ -481,6 +482,47 @@ class LocalProblem:
                     out[k] = (wg[k], b * b, math.inf)
         return tuple(out[k] for k in sorted(out) if out[k] is not None), tuple(ext), Lg
 
+    def phase_crossover_rows(self, x, margin: float, delay: float, rad: float, i: int = 0) -> tuple:
+        """The tracked phase crossovers of ``L e^{-s delay}`` of plant ``i`` for the gain-margin goal.
+
+        Each exact phase crossover ``w_k`` (:func:`synth.analysis.margins`)
+        becomes ``(w_k, side, level)``: ``|L(jw_k)|`` stays on its side of 1
+        (``side``) by ``level = min(ln margin + safety, m_k + rad ln margin)``
+        in ``ln |L|``, ``m_k = |ln |L(jw_k)||`` its current distance (a
+        continuation from a point inside the margin; ``safety`` that of the
+        other goal rows).
+
+        Parameters
+        ----------
+        x : numpy.ndarray
+            The parameters.
+        margin : float
+            The required gain margin (factor > 1).
+        delay : float
+            The nominal delay (normalized time).
+        rad : float
+            The trust-region radius.
+        i : int
+            The plant.
+
+        Returns
+        -------
+        tuple of (float, int, float)
+        """
+        L = closed_loop_rational(self.plants[i], self.par.controller_rational(x), "L")
+        m = margins(L, delay)
+        # the goal's margin with the relative safety of the goal rows (the exact check decides)
+        target = math.log(margin) + max(self.settings.bound_safety, GOAL_SAFETY)
+        out = []
+        for w, gmk in zip(m.phase_crossover_frequencies, m.gain_margins):
+            if not (gmk > 0 and math.isfinite(gmk)):
+                continue
+            lnl = -math.log(gmk)  # ln |L(jw_k)|
+            side = 1 if lnl > 0 else -1
+            level = min(target, abs(lnl) + min(rad, 1.0) * target)
+            out.append((float(w), side, float(level)))
+        return tuple(out)
+
     def pole_variables(self, x) -> list:
         """The closed-loop pole variables ``y`` of every plant at ``x`` (``None`` where unstable).
 
@@ -537,9 +579,16 @@ class LocalProblem:
                 peaks = tuple(w for w, _ in self.peaks(x, wg, st.peak_level * bound, pe.peak_w, i))
         pms = [g for g in self.goals if isinstance(g, MinPhaseMargin)]
         pm = (math.radians(max(g.degrees for g in pms)), max(g.delay for g in pms)) if pms else None
+        gms = [g for g in self.goals if isinstance(g, MinGainMargin)]
+        pcs, h0 = (), 0.0
+        if gms:
+            gm = max(gms, key=lambda g: g.margin)
+            h0 = gm.delay
+            pcs = self.phase_crossover_rows(x, gm.margin, h0, rad, i)
         block = PlantBlock(model=self.models[i], G=self._G(i), y0=y, rows=rows, crossovers=tuple(cross),
                            guards=guards, peaks=peaks, y_bounds=(y - 2 * rad, y + 2 * rad),
-                           bounds=self.goal_bounds(cur, wg, rad, i), phase_margin=pm)
+                           bounds=self.goal_bounds(cur, wg, rad, i), phase_margin=pm,
+                           phase_crossovers=pcs, gain_margin_delay=h0)
         return block, extrema
 
     def run(self, x0, bound: float | None, *, max_rounds: int, time_limit: float,

@@ -360,6 +360,14 @@ class PlantBlock:
         Closed-loop bounds of the tuning goals (grid rows and tracked maxima).
     phase_margin : (float, float) or None
         ``(PM, h0)``: at every tracked crossover ``PM <= psi(w_k) - w_k h0 <= 2 pi - PM`` (radians).
+    phase_crossovers : tuple of (float, int, float)
+        Tracked phase crossovers of ``L e^{-s h0}`` (goal ``MinGainMargin``):
+        ``(w_k, side, level)`` with the rows ``arg(-L(jv_k) e^{-j v_k h0}) = 0``
+        and ``ln|L(jv_k)| <= -level`` (``side = -1``) or ``>= level``
+        (``side = +1``) at the frequency variable ``v_k``; ``w_k = 0`` is the
+        fixed crossing at zero frequency (``L(0)`` real), a row without variable.
+    gain_margin_delay : float
+        The nominal delay ``h0`` of those rows.
     """
 
     model: LoopModel
@@ -373,6 +381,13 @@ class PlantBlock:
     y_bounds: tuple | None = None
     bounds: tuple = ()
     phase_margin: tuple | None = None
+    phase_crossovers: tuple = ()
+    gain_margin_delay: float = 0.0
+
+    @property
+    def tracked_phase_crossovers(self) -> tuple:
+        """The phase crossovers with a frequency variable (``w > 0``)."""
+        return tuple(pc for pc in self.phase_crossovers if pc[0] > 0)
 
     def active(self, *, feasibility_only: bool, bounded: bool) -> "PlantBlock":
         """The block as one solve uses it (tracked sets dropped in phase one, peaks without a bound).
@@ -385,7 +400,8 @@ class PlantBlock:
             A sensitivity bound is imposed (peaks are tracked only then).
         """
         if feasibility_only:
-            return dataclasses.replace(self, crossovers=(), guards=(), peaks=(), extrema=(), bounds=())
+            return dataclasses.replace(self, crossovers=(), guards=(), peaks=(), extrema=(), bounds=(),
+                                       phase_crossovers=())
         return dataclasses.replace(
             self, crossovers=tuple((float(wc), float(ps)) for wc, ps in self.crossovers),
             peaks=tuple(float(w) for w in self.peaks) if bounded else (),
@@ -394,13 +410,15 @@ class PlantBlock:
     @property
     def frequency_count(self) -> int:
         """Tracked frequency variables of the block (crossovers, peaks, extrema)."""
-        return len(self.crossovers) + len(self.peaks) + len(self.extrema) + sum(len(b.peaks) for b in self.bounds)
+        return (len(self.crossovers) + len(self.peaks) + len(self.extrema) + sum(len(b.peaks) for b in self.bounds)
+                + len(self.tracked_phase_crossovers))
 
     def frequency_start(self) -> np.ndarray:
         """Starting values of the tracked frequencies (crossovers, peaks, extrema)."""
         return np.concatenate([np.array([c[0] for c in self.crossovers]), np.array(self.peaks, float),
                                np.array([e[0] for e in self.extrema]),
-                               *[np.array(b.peaks, float) for b in self.bounds]])
+                               *[np.array(b.peaks, float) for b in self.bounds],
+                               np.array([pc[0] for pc in self.tracked_phase_crossovers], float)])
 
     def frequency_bounds(self, crossover_box: float, peak_box: float) -> tuple[np.ndarray, np.ndarray]:
         """Boxes of the tracked frequencies: ``w / box .. w box``.
@@ -417,8 +435,9 @@ class PlantBlock:
         we0 = np.array([e[0] for e in self.extrema])
         bl = [np.maximum(np.array(b.peaks, float) / peak_box, b.lower) for b in self.bounds]
         bu = [np.array(b.peaks, float) * peak_box for b in self.bounds]
-        return (np.concatenate([wc0 / crossover_box, wp0 / peak_box, we0 / peak_box, *bl]),
-                np.concatenate([wc0 * crossover_box, wp0 * peak_box, we0 * peak_box, *bu]))
+        wx0 = np.array([pc[0] for pc in self.tracked_phase_crossovers], float)
+        return (np.concatenate([wc0 / crossover_box, wp0 / peak_box, we0 / peak_box, *bl, wx0 / crossover_box]),
+                np.concatenate([wc0 * crossover_box, wp0 * peak_box, we0 * peak_box, *bu, wx0 * crossover_box]))
 
 
 def block_rows(block: PlantBlock, xs, ys, tau, freqs, *, delta: float, max_sensitivity: float | None,
@@ -449,7 +468,9 @@ def block_rows(block: PlantBlock, xs, ys, tau, freqs, *, delta: float, max_sensi
     g, lbg, ubg = [], [], []
     nc, npk, nex = len(block.crossovers), len(block.peaks), len(block.extrema)
     wcs, wps, wes = freqs[:nc], freqs[nc:nc + npk], freqs[nc + npk:nc + npk + nex]
-    wbs = freqs[nc + npk + nex:]
+    nbp = sum(len(b.peaks) for b in block.bounds)
+    wbs = freqs[nc + npk + nex:nc + npk + nex + nbp]
+    wxs = freqs[nc + npk + nex + nbp:]
     # nominal stability: coefficient matching, each row scaled by the start's magnitude
     ny = len(block.y0)
     ysx = ca.SX.sym("y", ny)
@@ -540,6 +561,23 @@ def block_rows(block: PlantBlock, xs, ys, tau, freqs, *, delta: float, max_sensi
             g.append(slope)
             lbg.append([0.0]); ubg.append([0.0])
             j += 1
+    k = 0
+    h0 = block.gain_margin_delay
+    for w, side, level in block.phase_crossovers:
+        # gain margin at the nominal delay h0 (goal MinGainMargin): a tracked phase crossover
+        # v_k of L e^{-s h0} (-L e^{-j v_k h0} real positive) with |L| on its side of 1 by the margin
+        if w > 0:
+            wv = wxs[k]
+            k += 1
+            lr, li = model.fL(xs, wv)
+            c, s = ca.cos(wv * h0), ca.sin(wv * h0)
+            er, ei = lr * c + li * s, li * c - lr * s
+            g.append(ca.atan2(-ei, -er))
+            lbg.append([0.0]); ubg.append([0.0])
+        else:
+            lr, li = model.fL(xs, 0.0)
+        g.append(0.5 * ca.log(lr * lr + li * li))
+        lbg.append([level if side > 0 else -np.inf]); ubg.append([np.inf if side > 0 else -level])
     return g, lbg, ubg
 
 

@@ -67,6 +67,8 @@ SETTING_DOCS: dict[str, str] = {
     "stop_patience": "converged starts in a row without improvement that end the design",
     "hop_batch": "basin hops drawn per wave from the best point of the previous waves",
     "workers": "processes running the starts of a wave (results identical to workers = 1)",
+    "loose_share": "with effort goals (||KS||, ||C||, roll-off, ||T||...): share of the budget for a first design "
+                   "without them, whose optimum seeds the design (0: none)",
 }
 
 
@@ -181,6 +183,12 @@ class DesignSettings:
         IPOPT options of every NLP solve.
     ipopt_options : mapping
         Further IPOPT options passed through as is (``{"linear_solver": "mumps"}``).
+    loose_share : float
+        With upper goals other than ``||S||`` (effort, roll-off, ``||T||``,
+        weighted, bandwidth): the share of ``time_limit`` and of the starts
+        given to a first design without them, whose verified optimum is
+        turned into seeds meeting them (its fastest poles moved down,
+        :mod:`synth.design.goal_seeds`); ``0`` skips it.
     stop_on_convergence : bool
         End the design when its starts agree: ``stop_patience`` locally
         converged starts in a row (KKT point or collapsed trust region) have
@@ -240,6 +248,7 @@ class DesignSettings:
     stop_patience: int = 2
     hop_batch: int = 2
     workers: int = 1
+    loose_share: float = 0.4
 
     def __post_init__(self) -> None:
         s = object.__setattr__
@@ -293,6 +302,7 @@ class DesignSettings:
         s(self, "stop_patience", _int("stop_patience", self.stop_patience, 1, MAX_STARTS))
         s(self, "hop_batch", _int("hop_batch", self.hop_batch, 1, MAX_STARTS))
         s(self, "workers", _int("workers", self.workers, 1, 256))
+        s(self, "loose_share", _float("loose_share", self.loose_share, lo=0.0, hi=0.9, open_lo=False))
         opts = self.ipopt_options
         if not isinstance(opts, Mapping):
             raise _fail("ipopt_options", "a table of IPOPT options", opts)

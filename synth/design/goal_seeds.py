@@ -1,0 +1,156 @@
+"""Seeds for goal-bounded designs: controllers with their fastest poles moved down.
+
+The controllers that maximize the delay margin without a bound on the control
+effort hold ``|L(jw)|`` near 1 far above the loop's bandwidth, so their
+high-frequency gain ``|C(inf)|`` (and ``||KS||_inf``, ``||C||_inf``) is huge;
+the seeds of the multistart inherit that, and a local search started there
+from a bound a million times smaller ends in poor local optima.  A controller
+that meets such a bound and keeps the loop where it matters is obtained by
+*moving its fastest poles down*: each of the ``k`` fastest poles ``p_i`` is
+replaced by ``-q`` and the gain multiplied by ``q / |p_i|``::
+
+    C_q(s) = C(s) prod_i (s - p_i) q / ((s + q) |p_i|)
+
+which leaves ``C`` unchanged for ``|s| << q`` and divides ``|C(inf)|`` by
+``prod |p_i| / q``.  The cut ``q`` runs over a geometric grid between the
+slowest moved pole and the next pole (in the engine's normalized frequency,
+so the seeds do not depend on the time unit); every candidate is judged on
+its exact figures (:meth:`synth.design.local.LocalProblem.evaluate`: margin,
+``||S||_inf``, every goal) and the best of each source and ``k`` kept.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import numpy as np
+
+from ..lti import Rational
+from .goals import Goal, MaxControllerBandwidth
+from .scaling import structural_rational
+
+__all__ = ["moved_pole_controllers", "goal_seeds", "has_effort_goals", "CUTS_PER_DECADE"]
+
+#: Cut frequencies ``q`` per decade tried for each number of moved poles.
+CUTS_PER_DECADE = 5
+
+
+def has_effort_goals(goals: Sequence[Goal]) -> bool:
+    """Whether ``goals`` bound the loop from above anywhere but ``||S||`` (effort, roll-off, ``||T||``...).
+
+    Parameters
+    ----------
+    goals : sequence of Goal
+        The goals other than the bounds on ``||S||_inf``.
+
+    Returns
+    -------
+    bool
+    """
+    return any(g.upper for g in goals)
+
+
+def _groups(poles: np.ndarray) -> list[list[complex]]:
+    """The poles as conjugate groups (a real pole, or a complex pair), fastest first."""
+    rest = sorted(poles.tolist(), key=lambda p: -abs(p))
+    out: list[list[complex]] = []
+    while rest:
+        p = rest.pop(0)
+        if abs(p.imag) > 1e-9 * abs(p) and rest:
+            j = min(range(len(rest)), key=lambda i: abs(rest[i] - np.conj(p)))
+            out.append([p, rest.pop(j)])
+        else:
+            out.append([complex(p.real, 0.0)])
+    return out
+
+
+def moved_pole_controllers(C: Rational, *, cuts_per_decade: int = CUTS_PER_DECADE,
+                           span: float = 1e4) -> list[tuple[int, float, Rational]]:
+    """Every ``C_q`` of ``C`` (see the module docstring): ``(poles moved, cut q, controller)``.
+
+    For ``k`` conjugate groups of fastest poles (``k`` from 1 to all groups
+    but the slowest), the cut ``q`` runs geometrically from the magnitude of
+    the slowest moved pole down to ``max(|next pole|, that / span)``
+    (``cuts_per_decade`` per decade, ends excluded).  A complex pair is moved
+    as a pair (to a double real pole ``-q``).
+
+    Parameters
+    ----------
+    C : Rational
+        A stable controller.
+    cuts_per_decade : int
+        Grid density of ``q``.
+    span : float
+        At most this ratio between the moved pole and the cut.
+
+    Returns
+    -------
+    list of (int, float, Rational)
+    """
+    den = np.asarray(C.den, float)
+    num = np.asarray(C.num, float)
+    if len(den) < 2:
+        return []
+    groups = _groups(np.roots(den))
+    out = []
+    for k in range(1, len(groups)):
+        moved = [p for g in groups[:k] for p in g]
+        kept = [p for g in groups[k:] for p in g]
+        hi = min(abs(p) for p in moved)
+        lo = max(max(abs(p) for p in kept), hi / span)
+        if not (hi > lo > 0):
+            continue
+        n = max(2, int(math.ceil(cuts_per_decade * math.log10(hi / lo))) + 1)
+        for q in np.geomspace(hi, lo, n)[1:-1]:
+            gain = float(np.prod([q / abs(p) for p in moved]))
+            new_den = np.real(np.poly(kept + [-q] * len(moved)))
+            # the numerator keeps its roots; den's leading coefficient is den[0] (monic here)
+            out.append((k, float(q), structural_rational(num * gain, new_den * den[0])))
+    return out
+
+
+def goal_seeds(problem, par, sources: Sequence[tuple[str, np.ndarray]], bound: float | None,
+               penalty: float) -> list[tuple[str, np.ndarray]]:
+    """The best moved-pole variant of every source and number of moved poles, judged exactly.
+
+    Parameters
+    ----------
+    problem : LocalProblem
+        The design's local problem (its ``evaluate`` gives the exact merit with every goal).
+    par : Parameterization
+        The parameterization (normalized frequency).
+    sources : sequence of (str, numpy.ndarray)
+        Named parameter vectors of stable controllers (the seeds).
+    bound : float or None
+        The bound on ``||S||_inf``.
+    penalty : float
+        The exact-penalty weight of the merit.
+
+    Returns
+    -------
+    list of (str, numpy.ndarray, Evaluation)
+        Named parameter vectors with their exact figures, each stabilizing;
+        variants no better than their source are left out.
+    """
+    bw = [g for g in problem.goals if isinstance(g, MaxControllerBandwidth)]
+    out = []
+    for name, x in sources:
+        C = par.controller_rational(x)
+        base = problem.evaluate(x).merit(bound, penalty)
+        best: dict[int, tuple] = {}
+        for k, q, Cq in moved_pole_controllers(C):
+            if bw and q > min(g.limit for g in bw):
+                continue  # the bandwidth goal would fail (the cut is a pole)
+            xq = par.from_controller(Cq)
+            if xq is None:
+                continue
+            ev = problem.evaluate(xq)
+            if not ev.stable:
+                continue
+            m = ev.merit(bound, penalty)
+            if m > base and (k not in best or m > best[k][0]):
+                best[k] = (m, q, xq, ev)
+        for k, (m, q, xq, ev) in sorted(best.items()):
+            out.append((f"{name} + {k} pole{'s' if k > 1 else ''} moved to {q:.3g} w0", xq, ev))
+    return out
