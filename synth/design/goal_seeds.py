@@ -16,7 +16,8 @@ which leaves ``C`` unchanged for ``|s| << q`` and divides ``|C(inf)|`` by
 slowest moved pole and the next pole (in the engine's normalized frequency,
 so the seeds do not depend on the time unit); every candidate is judged on
 its exact figures (:meth:`synth.design.local.LocalProblem.evaluate`: margin,
-``||S||_inf``, every goal) and the best of each source and ``k`` kept.
+``||S||_inf``, every goal), the best cut refined by bisection, and the best of
+each source and ``k`` kept.
 """
 
 from __future__ import annotations
@@ -30,10 +31,15 @@ from ..lti import Rational
 from .goals import Goal, MaxControllerBandwidth
 from .scaling import structural_rational
 
-__all__ = ["moved_pole_controllers", "goal_seeds", "has_effort_goals", "CUTS_PER_DECADE"]
+__all__ = ["moved_pole_controllers", "goal_seeds", "has_effort_goals", "CUTS_PER_DECADE", "REFINE_STEPS",
+           "SOURCE_SEEDS", "seed_sources"]
 
 #: Cut frequencies ``q`` per decade tried for each number of moved poles.
-CUTS_PER_DECADE = 5
+CUTS_PER_DECADE = 3
+#: Bisection steps in ``ln q`` refining the best cut.
+REFINE_STEPS = 4
+#: Structured seeds (best exact merit first) turned into moved-pole seeds, besides every extra seed.
+SOURCE_SEEDS = 3
 
 
 def has_effort_goals(goals: Sequence[Goal]) -> bool:
@@ -63,6 +69,34 @@ def _groups(poles: np.ndarray) -> list[list[complex]]:
         else:
             out.append([complex(p.real, 0.0)])
     return out
+
+
+def seed_sources(base: Sequence[tuple], extra_names: Sequence[str], bound: float | None, penalty: float,
+                 limit: int = SOURCE_SEEDS) -> list[tuple[str, np.ndarray]]:
+    """The seeds whose moved-pole variants are tried: every extra seed and the best ``limit`` others.
+
+    Parameters
+    ----------
+    base : sequence of (str, numpy.ndarray, Evaluation)
+        The stabilizing seeds with their exact figures.
+    extra_names : sequence of str
+        Names of the caller's extra seeds (a warm start, the loose optimum).
+    bound : float or None
+        The bound on ``||S||_inf``.
+    penalty : float
+        The exact-penalty weight of the merit.
+    limit : int
+        Structured seeds kept.
+
+    Returns
+    -------
+    list of (str, numpy.ndarray)
+    """
+    extra = set(extra_names)
+    ranked = sorted(base, key=lambda e: e[2].merit(bound, penalty), reverse=True)
+    mine = [(n, x) for n, x, _ in ranked if n in extra]
+    rest = [(n, x) for n, x, _ in ranked if n not in extra][:limit]
+    return mine + rest
 
 
 def moved_pole_controllers(C: Rational, *, cuts_per_decade: int = CUTS_PER_DECADE,
@@ -103,16 +137,19 @@ def moved_pole_controllers(C: Rational, *, cuts_per_decade: int = CUTS_PER_DECAD
             continue
         n = max(2, int(math.ceil(cuts_per_decade * math.log10(hi / lo))) + 1)
         for q in np.geomspace(hi, lo, n)[1:-1]:
-            gain = float(np.prod([q / abs(p) for p in moved]))
-            new_den = np.real(np.poly(kept + [-q] * len(moved)))
-            # the numerator keeps its roots; den's leading coefficient is den[0] (monic here)
-            out.append((k, float(q), structural_rational(num * gain, new_den * den[0])))
+            out.append((k, float(q), _moved(C, k, float(q))))
     return out
 
 
 def goal_seeds(problem, par, sources: Sequence[tuple[str, np.ndarray]], bound: float | None,
-               penalty: float) -> list[tuple[str, np.ndarray]]:
+               penalty: float) -> list[tuple[str, np.ndarray, object]]:
     """The best moved-pole variant of every source and number of moved poles, judged exactly.
+
+    The cuts of :func:`moved_pole_controllers` (``CUTS_PER_DECADE`` per
+    decade) are judged on their exact merit; the best one is then refined by
+    bisection in ``ln q`` towards its neighbour at the larger cut (where the
+    margin is larger and the effort goals are violated), ``REFINE_STEPS``
+    times.
 
     Parameters
     ----------
@@ -133,24 +170,53 @@ def goal_seeds(problem, par, sources: Sequence[tuple[str, np.ndarray]], bound: f
         Named parameter vectors with their exact figures, each stabilizing;
         variants no better than their source are left out.
     """
-    bw = [g for g in problem.goals if isinstance(g, MaxControllerBandwidth)]
+    bw = [g.limit for g in problem.goals if isinstance(g, MaxControllerBandwidth)]
+    q_max = min(bw) if bw else math.inf  # a cut above the bandwidth goal would fail it
+
+    def judge(Cq):
+        xq = par.from_controller(Cq)
+        if xq is None:
+            return None
+        ev = problem.evaluate(xq)
+        return (ev.merit(bound, penalty), xq, ev) if ev.stable else None
+
     out = []
     for name, x in sources:
         C = par.controller_rational(x)
         base = problem.evaluate(x).merit(bound, penalty)
-        best: dict[int, tuple] = {}
+        by_k: dict[int, list] = {}
         for k, q, Cq in moved_pole_controllers(C):
-            if bw and q > min(g.limit for g in bw):
-                continue  # the bandwidth goal would fail (the cut is a pole)
-            xq = par.from_controller(Cq)
-            if xq is None:
+            if q <= q_max:
+                by_k.setdefault(k, []).append((q, Cq))
+        for k, cands in sorted(by_k.items()):
+            judged = [(q, judge(Cq)) for q, Cq in cands]  # q decreasing
+            ok = [(i, q, j) for i, (q, j) in enumerate(judged) if j is not None]
+            if not ok:
                 continue
-            ev = problem.evaluate(xq)
-            if not ev.stable:
-                continue
-            m = ev.merit(bound, penalty)
-            if m > base and (k not in best or m > best[k][0]):
-                best[k] = (m, q, xq, ev)
-        for k, (m, q, xq, ev) in sorted(best.items()):
-            out.append((f"{name} + {k} pole{'s' if k > 1 else ''} moved to {q:.3g} w0", xq, ev))
+            i, q, best = max(ok, key=lambda t: t[2][0])
+            if i > 0:
+                hi = judged[i - 1][0]  # the larger cut next to the best one
+                lo = q
+                for _ in range(REFINE_STEPS):
+                    mid = math.sqrt(hi * lo)
+                    Cm = _moved(C, k, mid)
+                    jm = judge(Cm) if Cm is not None else None
+                    if jm is not None and jm[0] > best[0]:
+                        best, q, lo = jm, mid, mid
+                    else:
+                        hi = mid
+            if best[0] > base:
+                out.append((f"{name} + {k} pole{'s' if k > 1 else ''} moved to {q:.3g} w0", best[1], best[2]))
     return out
+
+
+def _moved(C: Rational, k: int, q: float) -> Rational | None:
+    """``C`` with its ``k`` fastest conjugate groups of poles moved to ``-q`` (see :func:`moved_pole_controllers`)."""
+    den = np.asarray(C.den, float)
+    groups = _groups(np.roots(den))
+    if k >= len(groups):
+        return None
+    moved = [p for g in groups[:k] for p in g]
+    kept = [p for g in groups[k:] for p in g]
+    gain = float(np.prod([q / abs(p) for p in moved]))
+    return structural_rational(np.asarray(C.num, float) * gain, np.real(np.poly(kept + [-q] * len(moved))) * den[0])

@@ -624,8 +624,11 @@ class MinGainMargin(Goal):
     Exact check: the phase crossovers of :func:`synth.analysis.margins` at
     ``delay``; the figure is ``min_i max(g_i, 1/g_i)`` over the gain margins
     ``g_i`` there (``0`` when the loop is unstable at that delay, ``inf``
-    without phase crossover).  NLP form: not imposed by rows; the exact merit
-    of the trust-region step enforces it.
+    without phase crossover).  NLP form: every exact phase crossover ``w_k``
+    becomes a tracked frequency ``v_k`` with ``arg(-L(jv_k) e^{-j v_k delay}) = 0``
+    and ``ln |L(jv_k)|`` kept on its side of 0 by ``ln margin`` (the crossing
+    at ``w = 0``, where ``L(0)`` is real, a row without variable); see
+    :meth:`synth.design.local.LocalProblem.phase_crossover_rows`.
 
     Parameters
     ----------

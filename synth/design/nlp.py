@@ -21,8 +21,11 @@ Tuning goals (:mod:`synth.design.goals`) add, per plant block, the rows of
 
 (``N_S = 1``, ``N_T = L``, ``N_KS = C``, ``D = 1 + L``; ``N = L`` or ``C``
 and ``D = 1`` for the roll-off and the controller gain), the phase-margin rows
-``PM <= psi(w_k) - w_k h0 <= 2 pi - PM`` at the tracked crossovers, and rows
-on ``x`` alone (the controller bandwidth, ``x_rows``).
+``PM <= psi(w_k) - w_k h0 <= 2 pi - PM`` at the tracked crossovers, the
+gain-margin rows at tracked phase crossovers ``v_k`` of ``L e^{-s h0}``
+(``arg(-L(jv_k) e^{-j v_k h0}) = 0`` and ``|ln |L(jv_k)|| >= ln GM`` on the
+crossover's side of 1), and rows on ``x`` alone (the controller bandwidth,
+``x_rows``).
 
 ``phi = D_P F_den d + N_P F_num n`` is the closed-loop characteristic
 polynomial at zero delay, written in ``sigma = s / w0``, and ``m(sigma; y)`` a

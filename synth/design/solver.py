@@ -50,7 +50,7 @@ from .seeds import paper_seeds, reduction_seeds
 from .settings import DesignSettings
 from .feasibility import check_goal_floors
 from .goals import goals_to_table
-from .goal_seeds import goal_seeds, has_effort_goals
+from .goal_seeds import goal_seeds, has_effort_goals, seed_sources
 from .verify import LoopFigureSet, Verification, verify_controller
 
 __all__ = ["DesignResult", "StartRecord", "StartSpec", "MultiStartSolver", "START_STATUSES"]
@@ -413,7 +413,8 @@ class MultiStartSolver:
                     nominal_only.append((name, x, ev0))
         if has_effort_goals(self.goals):
             # seeds meeting the effort goals: the seeds with their fastest poles moved down
-            base += goal_seeds(self.problem, self.par, [(n, x) for n, x, _ in base], M, settings.penalty)
+            src = seed_sources(base, [n for n, _ in extra_seeds], M, settings.penalty)
+            base += goal_seeds(self.problem, self.par, src, M, settings.penalty)
         # most promising seeds first: exact merit (margin, or the penalized margin over the bound)
         base.sort(key=lambda nxe: nxe[2].merit(M, settings.penalty), reverse=True)
         self.base = [(n, x) for n, x, _ in base]

@@ -35,6 +35,7 @@ SECTIONS = (
     "pareto_section",     # the sensitivity / delay-margin front against kappa C3
     "robust_section",     # one controller for the uncertain acrobot; nonlinear simulations
     "limits_section",     # certified ceilings; margin / ceiling per controller order
+    "practical_section",  # effort-bounded designs (||KS||) beside C3, every figure
 )
 
 

@@ -1,0 +1,139 @@
+"""Report section: practical designs (bounded control effort) beside the paper's C3.
+
+The third-order design at ``||S||_inf <= 13`` reaches its margin with a huge
+high-frequency gain (``|C(inf)|`` about 6e10).  This section bounds
+``||KS||_inf`` too and puts every figure of each loop side by side.  It stays
+cheap: the unbounded-effort design is read from
+``benchmarks/results/orders.json`` (the limits section's source) and
+re-verified, and each effort-bounded design is a short continuation from it
+(its fastest poles moved down, :mod:`synth.design.goal_seeds`, then a few
+trust-region rounds), about five seconds of CPU each.  Every number is
+re-verified exactly (:func:`synth.design.verify_controller` with the goals).
+"""
+
+from __future__ import annotations
+
+import json
+
+import control
+import numpy as np
+
+from ..design import design, verify_controller
+from ..design.goals import MaxControlSensitivity
+from ..limits import control_sensitivity_floor
+from ..lti import as_rational
+from ..plants import paper_plant
+from ..plots import new_figure
+from ..problems import load
+from .base import ReportContext, SectionResult, md_figure, md_table
+from .limits_section import orders_json
+from .paths import problem_path
+
+#: Bounds on ||KS||_inf of the effort-bounded designs (z = 1.281, order 3, ||S||_inf <= 13).
+KS_BOUNDS = (1e4, 3000.0, 1000.0)
+M = 13.0
+#: Budget of each short continuation (rounds of its one start; a time cap).
+ROUNDS = 4
+TIME_LIMIT = 120.0  # a cap only (wall time under load); ROUNDS bounds the work
+FIGURE = "practical_bode.png"
+
+
+def _figures_row(label: str, ver) -> list:
+    f = ver.figures
+    return [label, f.delay_margin, f.sensitivity, f.complementary_sensitivity, f.control_sensitivity,
+            f.controller_high_frequency_gain, f.controller_pole_magnitude, f.gain_margin, f.phase_margin_deg,
+            "verified" if ver.verified else ver.reason]
+
+
+def _numbers(label: str, ver, C) -> dict:
+    f = ver.figures
+    r = as_rational(C)
+    return {"label": label, "verified": ver.verified, "delay_margin": f.delay_margin, "sensitivity": f.sensitivity,
+            "complementary_sensitivity": f.complementary_sensitivity, "control_sensitivity": f.control_sensitivity,
+            "controller_high_frequency_gain": f.controller_high_frequency_gain,
+            "controller_pole_magnitude": f.controller_pole_magnitude, "gain_margin": f.gain_margin,
+            "phase_margin_deg": f.phase_margin_deg, "active_goals": list(f.active_goals),
+            "controller": {"num": r.num.tolist(), "den": r.den.tolist()}}
+
+
+def _unbounded_design():
+    """The order-3 design at ``||S||_inf <= 13`` of ``orders.json`` (``None`` without the file)."""
+    path = orders_json()
+    if path is None:
+        return None
+    row = json.loads(path.read_text()).get("rows", {}).get("z1.281-M13/o3")
+    if not row or row.get("controller") is None:
+        return None
+    return control.tf(row["controller"]["num"], row["controller"]["den"])
+
+
+def build(ctx: ReportContext) -> SectionResult:
+    """Compute and write the report section: practical designs beside C3 with every exact figure.
+
+    Parameters
+    ----------
+    ctx : ReportContext
+        Output folder (the Bode figure is written there) and progress callback.
+
+    Returns
+    -------
+    SectionResult
+        The section's Markdown, figure file name and machine-readable numbers.
+    """
+    ctx.progress("practical: C3, the ||S|| <= 13 design and effort-bounded designs")
+    P = paper_plant(1.281)
+    c3 = load(problem_path("c3.toml")).controller
+    loops = [("paper C3", c3, verify_controller(P, c3))]
+    C13 = _unbounded_design()
+    if C13 is not None:
+        loops.append(("order 3, ‖S‖∞ <= 13", C13, verify_controller(P, C13, M)))
+        seeds = [("the ||S|| <= 13 design", C13)]
+        for K in KS_BOUNDS:
+            ctx.progress(f"practical: ||KS|| <= {K:g}")
+            goal = MaxControlSensitivity(K)
+            r = design(P, order=3, max_sensitivity=M, goals=(goal,), extra_seeds=seeds, loose_share=0.0, starts=1,
+                       max_rounds=ROUNDS, time_limit=TIME_LIMIT, start_time_limit=TIME_LIMIT)
+            if r.controller is None:
+                continue
+            ver = verify_controller(P, r.controller, M, goals=(goal,))  # re-verified here
+            loops.append((f"order 3, ‖S‖∞ <= 13, ‖KS‖∞ <= {K:g}", r.controller, ver))
+    floor = control_sensitivity_floor(P).floor
+    rows = [_figures_row(label, ver) for label, _, ver in loops]
+    numbers = {"ks_floor": floor, "loops": [_numbers(label, ver, C) for label, C, ver in loops]}
+    table = md_table(["loop", "delay margin (s)", "‖S‖∞", "‖T‖∞", "‖KS‖∞", "|C(∞)|", "fastest controller pole (rad/s)",
+                      "gain margin", "phase margin (deg)", "status"], rows,
+                     caption="Every figure exact (Hamiltonian norms, roots, the exact delay margin) on the "
+                             "returned controller; margins at zero delay, the smallest over the crossovers.")
+    fig = new_figure(figsize=(9, 4.2))
+    ax1, ax2 = fig.subplots(1, 2)
+    w = np.logspace(-2, 6, 1200)
+    Pr = as_rational(P)
+    for label, C, _ in loops:
+        Cr = as_rational(C)
+        L = Pr.freqresp(w) * Cr.freqresp(w)
+        ax1.loglog(w, np.abs(L), label=label)
+        ax2.loglog(w, np.abs(Cr.freqresp(w) / (1 + L)), label=label)
+    ax1.axhline(1.0, color="0.6", lw=0.8)
+    ax1.set(xlabel="ω (rad/s)", ylabel="|L(jω)|", title="open loop")
+    ax2.axhline(floor, color="0.6", lw=0.8, ls="--", label=f"Glover floor {floor:.4g}")
+    ax2.set(xlabel="ω (rad/s)", ylabel="|K S(jω)|", title="control sensitivity")
+    ax2.legend(fontsize=7)
+    fig.savefig(ctx.figure_path(FIGURE), dpi=110)
+    src = ("The ‖S‖∞ <= 13 design is read from `benchmarks/results/orders.json` and re-verified; each "
+           f"‖KS‖-bounded design is a short continuation from it ({ROUNDS} trust-region rounds from its "
+           "moved-pole seeds), so these margins are below what a full `synth design` reaches "
+           "(README, Tuning goals).") if C13 is not None else (
+        "(no `benchmarks/results/orders.json`: run `python benchmarks/bench_orders.py` for the designs)")
+    md = f"""
+z = 1.281, order 3. The design that maximizes the delay margin under `‖S‖∞ <= 13` alone holds
+`|L(jω)|` near 1 up to about 1e5 rad/s, so its control sensitivity and high-frequency gain are
+near 6e10; bounding `‖KS‖∞` as well (Glover's floor: {floor:.4g}) costs margin, steeply near the floor.
+
+{table}
+
+{src}
+
+{md_figure(FIGURE, "Open-loop gain |L(jω)| and control sensitivity |KS(jω)| of C3, the ‖S‖∞ <= 13 design "
+           "and the ‖KS‖-bounded designs.", "Bode magnitudes of L and KS")}
+"""
+    return SectionResult("practical", "Practical designs: bounded control effort beside C3", md, [FIGURE], numbers)
