@@ -12,7 +12,7 @@ than ``||S||`` (the lower ones, gain and phase margins, stay) on a share
 ``loose_share`` of the budget, and passes its verified optimum as a seed to
 the design with every goal, whose solver turns every seed into moved-pole
 variants judged on their exact figures.  The first design is memoized per
-process (plant, settings), so a sweep over goal levels runs it once.
+process (plant, settings but the seed), so a sweep over goal levels runs it once.
 """
 
 from __future__ import annotations
@@ -100,7 +100,9 @@ def loose_first_design(plant, settings: DesignSettings, *, extra_seeds: Sequence
     P = as_rational(plant, "plant")
     check_goal_floors(P, settings.other_goals)  # an infeasible goal fails before any work
     ls = loose_settings(settings)
-    key = (tuple(np.asarray(P.num, float)), tuple(np.asarray(P.den, float)), repr(sorted(ls.to_dict().items())))
+    # memoized per plant and settings but the seed (a sweep over goal levels changes the seed per point)
+    key = (tuple(np.asarray(P.num, float)), tuple(np.asarray(P.den, float)),
+           repr(sorted((k, v) for k, v in ls.to_dict().items() if k != "seed")))
     cached = key in _LOOSE
     if not cached:
         say(f"design without the effort goals first ({ls.time_limit:.3g} s)")
