@@ -153,8 +153,9 @@ def run(args: argparse.Namespace) -> int:
         progress(f"{prob.name}: minimize {st.objective} with delay margin >= {st.min_delay_margin:g} s")
         res = minimize_norm(prob.plant, st, extra_seeds=extra, progress=progress)
     elif uses_loose_first(st):
-        from ..design.continuation import loose_first_design
+        from ..design.continuation import check_loose_first, loose_first_design
 
+        check_loose_first(prob.plant, st)  # every check before the first line
         progress(f"{prob.name}: structure {st.structure}, order {st.order}, "
                  f"M = {M if M is not None else 'none'}, {st.starts} starts, seed {st.seed}")
         res = loose_first_design(prob.plant, st, extra_seeds=extra, progress=progress)

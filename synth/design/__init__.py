@@ -115,12 +115,17 @@ above a frequency, a bound on the controller's poles, gain and phase margins
 at a nominal delay, weighted bounds ``||W X|| <= 1``.  Each enters the NLP in
 the smooth form its class documents (closed-loop bounds as grid rows plus
 tracked maxima like the peaks of ``|S|``, the bandwidth on the pole
-parameters, the phase margin at the tracked crossovers) and the exact merit
-of every step as ``ln(value / bound)`` past its bound (the gain margin has no
-NLP rows: the exact merit alone enforces it).  Goals below their floor for
-every stabilizing controller are refused before any work
+parameters, the phase margin at the tracked crossovers, the gain margin at
+tracked phase crossovers) and the exact merit of every step as
+``ln(value / bound)`` past its bound.  Goals below their floor for every
+stabilizing controller are refused before any work
 (:mod:`synth.design.feasibility`).  The homotopy start tightens their upper
-bounds from ``homotopy_goal_ratio`` times theirs together with ``M``.
+bounds from ``homotopy_goal_ratio`` times theirs together with ``M``.  With
+an upper goal other than ``||S||`` (effort, roll-off, ``||T||``...) the
+design first maximizes the margin without it (``loose_share`` of the budget,
+:mod:`synth.design.continuation`) and every seed, that optimum included, is
+turned into seeds meeting the goal by moving its fastest poles down
+(:mod:`synth.design.goal_seeds`).
 
 Verification and infeasibility
 ------------------------------

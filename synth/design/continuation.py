@@ -31,7 +31,7 @@ from .goals import MaxSensitivity
 from .settings import DesignSettings
 from .solver import DesignResult, MultiStartSolver
 
-__all__ = ["loose_settings", "loose_first_design", "uses_loose_first", "MIN_FINAL_SHARE"]
+__all__ = ["loose_settings", "loose_first_design", "uses_loose_first", "check_loose_first", "MIN_FINAL_SHARE"]
 
 #: The design with every goal keeps at least this share of the time limit.
 MIN_FINAL_SHARE = 0.25
@@ -72,6 +72,26 @@ def loose_settings(settings: DesignSettings) -> DesignSettings:
     tl = settings.time_limit * settings.loose_share
     return settings.replace(goals=goals, time_limit=tl, start_time_limit=min(settings.start_time_limit, tl),
                             loose_share=0.0)
+
+
+def check_loose_first(plant, settings: DesignSettings) -> None:
+    """Every check of the design before any work: the goals' floors, then the plant and the bound on ``||S||``.
+
+    Parameters
+    ----------
+    plant : SystemLike
+        One plant.
+    settings : DesignSettings
+        The settings.
+
+    Raises
+    ------
+    InfeasibleError, NotStronglyStabilizableError, InvalidSystemError
+        As :class:`~synth.design.solver.MultiStartSolver` does.
+    """
+    P = as_rational(plant, "plant")
+    check_goal_floors(P, settings.other_goals)
+    MultiStartSolver(P, loose_settings(settings))  # parity interlacing, the Nevanlinna-Pick floor (memoized)
 
 
 def loose_first_design(plant, settings: DesignSettings, *, extra_seeds: Sequence = (),
