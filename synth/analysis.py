@@ -39,6 +39,7 @@ from __future__ import annotations
 import heapq
 import math
 from dataclasses import dataclass
+from typing import Collection
 
 import numpy as np
 
@@ -889,7 +890,7 @@ def _polish_peak(magnitude, peak: float, w: float) -> tuple[float, float]:
     return peak, w
 
 
-def loop_norms(P: SystemLike, C: SystemLike) -> LoopNorms:
+def loop_norms(P: SystemLike, C: SystemLike, only: Collection[str] | None = None) -> LoopNorms:
     """Exact closed-loop and controller norms of the feedback loop of ``P`` and ``C`` at zero delay.
 
     Parameters
@@ -898,6 +899,9 @@ def loop_norms(P: SystemLike, C: SystemLike) -> LoopNorms:
         Plant, proper.
     C : SystemLike
         Controller, proper.
+    only : collection of str, optional
+        Compute only these of ``"sensitivity"``, ``"complementary_sensitivity"``,
+        ``"control_sensitivity"``, ``"controller"`` (the others are NaN); all by default.
 
     Returns
     -------
@@ -922,7 +926,10 @@ def loop_norms(P: SystemLike, C: SystemLike) -> LoopNorms:
     c_inf = abs(Cr.high_frequency_gain)
     freqs: dict = {}
     # ||C||: its own characteristic frequency (a controller without poles is a gain)
-    if c_poles.size == 0:
+    want = (lambda name: True) if only is None else (lambda name: name in only)  # noqa: E731
+    if not want("controller"):
+        c_norm, freqs["controller"] = math.nan, math.nan
+    elif c_poles.size == 0:
         c_norm, freqs["controller"] = abs(Cr.high_frequency_gain), math.inf
     else:
         mags = np.abs(np.concatenate([c_poles, Cr.zeros()]))
@@ -946,8 +953,16 @@ def loop_norms(P: SystemLike, C: SystemLike) -> LoopNorms:
     Tm = lambda w: np.abs(Lw(w) / (1.0 + Lw(w)))  # noqa: E731
     KSm = lambda w: np.abs(Cr.freqresp(w) / (1.0 + Lw(w)))  # noqa: E731
     grid = loop.frequency_grid(100, extra=loop.level_crossings(1.0))
-    s_norm, freqs["sensitivity"] = hinf_norm_stable(As, Bs, Cs, ds, Sm, w0, grid)
-    t_norm, freqs["complementary_sensitivity"] = hinf_norm_stable(As, Bs, -Cs, 1.0 - ds, Tm, w0, grid)
+    s_norm, freqs["sensitivity"] = (hinf_norm_stable(As, Bs, Cs, ds, Sm, w0, grid) if want("sensitivity")
+                                    else (math.nan, math.nan))
+    t_norm, freqs["complementary_sensitivity"] = (
+        hinf_norm_stable(As, Bs, -Cs, 1.0 - ds, Tm, w0, grid) if want("complementary_sensitivity")
+        else (math.nan, math.nan))
+    if not want("control_sensitivity"):
+        return LoopNorms(sensitivity=s_norm, complementary_sensitivity=t_norm, control_sensitivity=math.nan,
+                         controller=c_norm, controller_high_frequency_gain=c_inf,
+                         controller_pole_magnitude=c_pole_mag, stable=True,
+                         frequencies={**freqs, "control_sensitivity": math.nan})
     # K S: u = C e with e the output of S; realized as the cascade S -> C
     Ak, Bk, Ck, dk = _realization(Cr)
     nk, ns = Ak.shape[0], As.shape[0]

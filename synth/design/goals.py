@@ -288,6 +288,20 @@ class LoopFigures:
 
         return self._get("norms", lambda: loop_norms(self.P, self.C))
 
+    def norm(self, name: str) -> float:
+        """One figure of :func:`synth.analysis.loop_norms` (computed alone unless every norm is known).
+
+        Parameters
+        ----------
+        name : {"sensitivity", "complementary_sensitivity", "control_sensitivity", "controller"}
+            The norm.
+        """
+        from ..analysis import loop_norms
+
+        if "norms" in self._cache:
+            return getattr(self._cache["norms"], name)
+        return self._get(("norm", name), lambda: getattr(loop_norms(self.P, self.C, only=(name,)), name))
+
     def margins(self, delay: float = 0.0):
         """:func:`synth.analysis.margins` of ``L e^{-s delay}``.
 
@@ -509,7 +523,7 @@ class MaxControlSensitivity(_NormBound):
     signal = "KS"
 
     def value(self, figures: LoopFigures) -> float:
-        return figures.norms().control_sensitivity
+        return figures.norm("control_sensitivity")
 
 
 @dataclass(frozen=True)
@@ -528,7 +542,7 @@ class MaxComplementarySensitivity(_NormBound):
     signal = "T"
 
     def value(self, figures: LoopFigures) -> float:
-        return figures.norms().complementary_sensitivity
+        return figures.norm("complementary_sensitivity")
 
 
 @dataclass(frozen=True)
@@ -547,7 +561,7 @@ class MaxControllerGain(_NormBound):
     key = "max_controller_gain"
 
     def value(self, figures: LoopFigures) -> float:
-        return figures.norms().controller
+        return figures.norm("controller")
 
 
 @dataclass(frozen=True)
