@@ -268,3 +268,22 @@ def test_moved_pole_controllers_keep_low_frequencies_and_divide_the_high_frequen
         w = np.array([1e-2, 1e-1]) * min(q, 2.0)
         ratio = Cq.freqresp(w) / C.freqresp(w)
         assert np.all(np.abs(ratio - 1) <= 3 * k * w / q)
+
+
+def test_one_norm_alone_equals_the_full_computation():
+    from synth.analysis import loop_norms
+    from synth.plants import paper_plant
+    from synth.problems import load
+
+    P, C = paper_plant(1.281), load("problems/c3.toml").controller
+    full = loop_norms(P, C)
+    for name in ("sensitivity", "complementary_sensitivity", "control_sensitivity", "controller"):
+        alone = loop_norms(P, C, only=(name,))
+        assert getattr(alone, name) == getattr(full, name)
+        assert all(math.isnan(getattr(alone, o)) for o in ("sensitivity", "complementary_sensitivity",
+                                                           "control_sensitivity", "controller") if o != name)
+    # the goals' figure is the same number, whether every norm is known or not
+    f = LoopFigures(as_rational(P), as_rational(C))
+    assert MaxControlSensitivity(1e9).value(f) == full.control_sensitivity
+    f.norms()
+    assert MaxComplementarySensitivity(1e9).value(f) == full.complementary_sensitivity
