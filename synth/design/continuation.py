@@ -26,7 +26,7 @@ import numpy as np
 from ..core.status import DesignStatus
 from ..lti import as_rational
 from .feasibility import check_goal_floors
-from .goal_seeds import has_effort_goals
+from .goal_seeds import CONTINUATION_SEED, has_effort_goals
 from .goals import MaxSensitivity
 from .settings import DesignSettings
 from .solver import DesignResult, MultiStartSolver
@@ -130,7 +130,7 @@ def loose_first_design(plant, settings: DesignSettings, *, extra_seeds: Sequence
     loose = _LOOSE[key]
     seeds = tuple(extra_seeds)
     if loose.controller is not None and loose.status == DesignStatus.VERIFIED:
-        seeds += (("loose optimum", loose.controller),)
+        seeds += ((CONTINUATION_SEED, loose.controller),)
         say(f"without the effort goals: margin {loose.delay_margin:.5g} s; seeding the design with every goal")
     left = max(settings.time_limit - (time.perf_counter() - t0), MIN_FINAL_SHARE * settings.time_limit)
     res = MultiStartSolver(P, settings.replace(time_limit=left), extra_seeds=seeds, progress=progress).solve()

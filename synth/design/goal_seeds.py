@@ -32,7 +32,7 @@ from .goals import Goal, MaxControllerBandwidth
 from .scaling import structural_rational
 
 __all__ = ["moved_pole_controllers", "goal_seeds", "has_effort_goals", "CUTS_PER_DECADE", "REFINE_STEPS",
-           "SOURCE_SEEDS", "seed_sources"]
+           "SOURCE_SEEDS", "seed_sources", "CONTINUATION_SEED", "continuation_first"]
 
 #: Cut frequencies ``q`` per decade tried for each number of moved poles.
 CUTS_PER_DECADE = 3
@@ -40,6 +40,8 @@ CUTS_PER_DECADE = 3
 REFINE_STEPS = 4
 #: Structured seeds (best exact merit first) turned into moved-pole seeds, besides every extra seed.
 SOURCE_SEEDS = 3
+#: Name of the seed of the continuation (the optimum without the effort goals).
+CONTINUATION_SEED = "loose optimum"
 
 
 def has_effort_goals(goals: Sequence[Goal]) -> bool:
@@ -97,6 +99,31 @@ def seed_sources(base: Sequence[tuple], extra_names: Sequence[str], bound: float
     mine = [(n, x) for n, x, _ in ranked if n in extra]
     rest = [(n, x) for n, x, _ in ranked if n not in extra][:limit]
     return mine + rest
+
+
+def continuation_first(base: Sequence[tuple], source: str) -> list[tuple]:
+    """``base`` (best first) with the best moved-pole variant of ``source`` moved to the front.
+
+    The optimum without the effort goals is the continuation's designated start:
+    its variants keep what the margin needs and may sit a little over the
+    bound (a low-frequency part of ``|KS|`` that moving poles does not touch),
+    so the exact penalty ranks them below feasible seeds of much smaller
+    margin, yet the local search from them ends higher (z = 1.281,
+    ``||KS|| <= 1000``: 0.157 s against 0.139 s).
+
+    Parameters
+    ----------
+    base : sequence of (str, numpy.ndarray, Evaluation)
+        The seeds, best exact merit first.
+    source : str
+        The name of the designated source seed.
+
+    Returns
+    -------
+    list of (str, numpy.ndarray, Evaluation)
+    """
+    lead = [e for e in base if e[0].startswith(source + " + ")][:1]
+    return lead + [e for e in base if not any(e is f for f in lead)]
 
 
 def moved_pole_controllers(C: Rational, *, cuts_per_decade: int = CUTS_PER_DECADE,

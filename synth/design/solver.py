@@ -50,7 +50,7 @@ from .seeds import paper_seeds, reduction_seeds
 from .settings import DesignSettings
 from .feasibility import check_goal_floors
 from .goals import goals_to_table
-from .goal_seeds import goal_seeds, has_effort_goals, seed_sources
+from .goal_seeds import CONTINUATION_SEED, continuation_first, goal_seeds, has_effort_goals, seed_sources
 from .verify import LoopFigureSet, Verification, verify_controller
 
 __all__ = ["DesignResult", "StartRecord", "StartSpec", "MultiStartSolver", "START_STATUSES"]
@@ -417,6 +417,8 @@ class MultiStartSolver:
             base += goal_seeds(self.problem, self.par, src, M, settings.penalty)
         # most promising seeds first: exact merit (margin, or the penalized margin over the bound)
         base.sort(key=lambda nxe: nxe[2].merit(M, settings.penalty), reverse=True)
+        if has_effort_goals(self.goals):
+            base = continuation_first(base, CONTINUATION_SEED)
         self.base = [(n, x) for n, x, _ in base]
         nominal_only.sort(key=lambda nxe: nxe[2].merit(M, settings.penalty)[1], reverse=True)
         self.nominal_base = [(n, x) for n, x, _ in nominal_only]

@@ -19,6 +19,7 @@ import control
 import numpy as np
 
 from ..design import design, verify_controller
+from ..design.goal_seeds import CONTINUATION_SEED
 from ..design.goals import MaxControlSensitivity
 from ..limits import control_sensitivity_floor
 from ..lti import as_rational
@@ -87,7 +88,9 @@ def build(ctx: ReportContext) -> SectionResult:
     C13 = _unbounded_design()
     if C13 is not None:
         loops.append(("order 3, ‖S‖∞ <= 13", C13, verify_controller(P, C13, M)))
-        seeds = [("the ||S|| <= 13 design", C13)]
+        # the continuation's seed: the optimum without the effort bound (the design engine starts
+        # from its moved-pole variant first)
+        seeds = [(CONTINUATION_SEED, C13)]
         for K in KS_BOUNDS:
             ctx.progress(f"practical: ||KS|| <= {K:g}")
             goal = MaxControlSensitivity(K)
