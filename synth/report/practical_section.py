@@ -103,7 +103,7 @@ def build(ctx: ReportContext) -> SectionResult:
     floor = control_sensitivity_floor(P).floor
     rows = [_figures_row(label, ver) for label, _, ver in loops]
     numbers = {"ks_floor": floor, "loops": [_numbers(label, ver, C) for label, C, ver in loops]}
-    table = md_table(["loop", "delay margin (s)", "‖S‖∞", "‖T‖∞", "‖KS‖∞", "|C(∞)|", "fastest controller pole (rad/s)",
+    table = md_table(["loop", "delay margin (s)", "‖S‖∞", "‖T‖∞", "‖KS‖∞", "C(∞) (high-frequency gain)", "fastest controller pole (rad/s)",
                       "gain margin", "phase margin (deg)", "status"], rows,
                      caption="Every figure exact (Hamiltonian norms, roots, the exact delay margin) on the "
                              "returned controller; margins at zero delay, the smallest over the crossovers.")
