@@ -38,6 +38,7 @@ SECTIONS = (
     "pareto_section",     # the sensitivity / delay-margin front against kappa C3
     "robust_section",     # one controller for the uncertain acrobot; nonlinear simulations
     "limits_section",     # certified ceilings; margin / ceiling per controller order
+    "practical_section",  # effort-bounded designs (||KS||) beside C3, every figure
 )
 
 #: Rough CPU seconds of each job (sections and shared computations of
