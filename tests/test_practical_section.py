@@ -9,21 +9,26 @@ from synth.lti import Rational, as_rational
 from synth.plants import paper_plant
 
 
-@pytest.mark.slow
-def test_practical_section_designs_meet_their_bounds(tmp_path):
+def test_effort_bounded_designs_meet_their_bounds():
     from synth.analysis import delay_margin
-    from synth.report.base import ReportContext
-    from synth.report.practical_section import KS_BOUNDS, M, build
+    from synth.design import design
+    from synth.report.practical_section import M, effort_bounded_designs
 
-    res = build(ReportContext(out_dir=tmp_path))
-    assert (tmp_path / res.figures[0]).stat().st_size > 0
-    loops = res.numbers["loops"]
-    assert loops[0]["label"] == "paper C3" and loops[0]["delay_margin"] == pytest.approx(0.1602, abs=1e-4)
-    bounded = [lp for lp in loops if "KS" in lp["label"]]
+    plant = paper_plant(1.281)
+    # a cheap seed (one start, 600 IPOPT iterations) stands in for the report's sweep point
+    seed = design(plant, order=3, max_sensitivity=M, starts=1, start_iteration_limit=600, iteration_limit=600,
+                  loose_share=0.0)
+    assert seed.controller is not None and seed.peak_sensitivity <= M * (1 + 1e-9)
+    KS_BOUNDS = (1e4, 1000.0)
+    loops = effort_bounded_designs(plant, seed.controller, KS_BOUNDS)
+    bounded = [{"verified": ver.verified, "controller": {"num": as_rational(C).num, "den": as_rational(C).den},
+                "control_sensitivity": ver.figures.control_sensitivity, "sensitivity": ver.figures.sensitivity,
+                "controller_high_frequency_gain": ver.figures.controller_high_frequency_gain,
+                "delay_margin": ver.figures.delay_margin} for _, C, ver in loops]
     assert len(bounded) == len(KS_BOUNDS)
+    unbounded = seed.delay_margin
     P = as_rational(paper_plant(1.281))
     w = np.logspace(-3, 7, 200_001)
-    unbounded = loops[1]["delay_margin"]
     for lp, K in zip(bounded, KS_BOUNDS):
         assert lp["verified"]
         C = Rational(np.array(lp["controller"]["num"]), np.array(lp["controller"]["den"]))

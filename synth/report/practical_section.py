@@ -3,9 +3,9 @@
 The third-order design at ``||S||_inf <= 13`` reaches its margin with a huge
 high-frequency gain (``|C(inf)|`` about 6e10).  This section bounds
 ``||KS||_inf`` too and puts every figure of each loop side by side.  It stays
-cheap: the unbounded-effort design is read from
-``benchmarks/results/orders.json`` (the limits section's source) and
-re-verified, and each effort-bounded design is a short continuation from it
+cheap: the unbounded-effort design is the report's Pareto sweep point at
+``||S||_inf <= 13`` (:mod:`synth.report.shared`, designed once per report) and
+is re-verified here, and each effort-bounded design is a short continuation from it
 (its fastest poles moved down, :mod:`synth.design.goal_seeds`, then a few
 trust-region rounds), about five seconds of CPU each.  Every number is
 re-verified exactly (:func:`synth.design.verify_controller` with the goals).
@@ -13,9 +13,6 @@ re-verified exactly (:func:`synth.design.verify_controller` with the goals).
 
 from __future__ import annotations
 
-import json
-
-import control
 import numpy as np
 
 from ..design import design, verify_controller
@@ -27,8 +24,8 @@ from ..plants import paper_plant
 from ..plots import new_figure
 from ..problems import load
 from .base import ReportContext, SectionResult, md_figure, md_table
-from .limits_section import orders_json
 from .paths import problem_path
+from .shared import sweep_point
 
 #: Bounds on ||KS||_inf of the effort-bounded designs (z = 1.281, order 3, ||S||_inf <= 13).
 KS_BOUNDS = (1e4, 3000.0, 1000.0)
@@ -37,6 +34,8 @@ M = 13.0
 ROUNDS = 4
 TIME_LIMIT = 120.0  # a cap only (wall time under load); ROUNDS bounds the work
 FIGURE = "practical_bode.png"
+#: Shared computations this section reads (the Pareto sweep: its point at ``||S||_inf <= 13``).
+NEEDS = ("sweep",)
 
 
 def _figures_row(label: str, ver) -> list:
@@ -58,14 +57,44 @@ def _numbers(label: str, ver, C) -> dict:
 
 
 def _unbounded_design():
-    """The order-3 design at ``||S||_inf <= 13`` of ``orders.json`` (``None`` without the file)."""
-    path = orders_json()
-    if path is None:
-        return None
-    row = json.loads(path.read_text()).get("rows", {}).get("z1.281-M13/o3")
-    if not row or row.get("controller") is None:
-        return None
-    return control.tf(row["controller"]["num"], row["controller"]["den"])
+    """The order-3 design at ``||S||_inf <= 13``: the report's Pareto sweep point (``None`` if it failed)."""
+    point = sweep_point(M)
+    return None if point is None else point.controller
+
+
+def effort_bounded_designs(plant, seed, bounds=KS_BOUNDS, *, progress=None) -> list[tuple]:
+    """Short continuations from ``seed`` to designs under ``||S|| <= M`` and each ``||KS|| <= K``.
+
+    Parameters
+    ----------
+    plant : SystemLike
+        The plant.
+    seed : SystemLike
+        The design without the effort bound (the continuation's designated start:
+        the engine tries its moved-pole variants first).
+    bounds : sequence of float
+        The bounds ``K`` on ``||KS||_inf``.
+    progress : callable, optional
+        ``progress(message)`` for one line per bound.
+
+    Returns
+    -------
+    list of (label, controller, verification)
+        One entry per bound whose design returned a controller, re-verified
+        here with the bound as a goal (:func:`synth.design.verify_controller`).
+    """
+    say = progress or (lambda msg: None)
+    out = []
+    for K in bounds:
+        say(f"practical: ||KS|| <= {K:g}")
+        goal = MaxControlSensitivity(K)
+        r = design(plant, order=3, max_sensitivity=M, goals=(goal,), extra_seeds=[(CONTINUATION_SEED, seed)],
+                   loose_share=0.0, starts=1, max_rounds=ROUNDS, time_limit=TIME_LIMIT, start_time_limit=TIME_LIMIT)
+        if r.controller is None:
+            continue
+        ver = verify_controller(plant, r.controller, M, goals=(goal,))  # re-verified here
+        out.append((f"order 3, ‖S‖∞ <= 13, ‖KS‖∞ <= {K:g}", r.controller, ver))
+    return out
 
 
 def build(ctx: ReportContext) -> SectionResult:
@@ -88,18 +117,7 @@ def build(ctx: ReportContext) -> SectionResult:
     C13 = _unbounded_design()
     if C13 is not None:
         loops.append(("order 3, ‖S‖∞ <= 13", C13, verify_controller(P, C13, M)))
-        # the continuation's seed: the optimum without the effort bound (the design engine starts
-        # from its moved-pole variant first)
-        seeds = [(CONTINUATION_SEED, C13)]
-        for K in KS_BOUNDS:
-            ctx.progress(f"practical: ||KS|| <= {K:g}")
-            goal = MaxControlSensitivity(K)
-            r = design(P, order=3, max_sensitivity=M, goals=(goal,), extra_seeds=seeds, loose_share=0.0, starts=1,
-                       max_rounds=ROUNDS, time_limit=TIME_LIMIT, start_time_limit=TIME_LIMIT)
-            if r.controller is None:
-                continue
-            ver = verify_controller(P, r.controller, M, goals=(goal,))  # re-verified here
-            loops.append((f"order 3, ‖S‖∞ <= 13, ‖KS‖∞ <= {K:g}", r.controller, ver))
+        loops += effort_bounded_designs(P, C13, progress=ctx.progress)
     floor = control_sensitivity_floor(P).floor
     rows = [_figures_row(label, ver) for label, _, ver in loops]
     numbers = {"ks_floor": floor, "loops": [_numbers(label, ver, C) for label, C, ver in loops]}
@@ -122,11 +140,13 @@ def build(ctx: ReportContext) -> SectionResult:
     ax2.set(xlabel="ω (rad/s)", ylabel="|K S(jω)|", title="control sensitivity")
     ax2.legend(fontsize=7)
     fig.savefig(ctx.figure_path(FIGURE), dpi=110)
-    src = ("The ‖S‖∞ <= 13 design is read from `benchmarks/results/orders.json` and re-verified; each "
+    src = ("The ‖S‖∞ <= 13 design is the Pareto sweep's point at that bound (this report's own design), "
+           "re-verified here; each "
            f"‖KS‖-bounded design is a short continuation from it ({ROUNDS} trust-region rounds from its "
            "moved-pole seeds), so these margins are below what a full `synth design` reaches "
            "(README, Tuning goals).") if C13 is not None else (
-        "(no `benchmarks/results/orders.json`: run `python benchmarks/bench_orders.py` for the designs)")
+        "(the Pareto sweep found no verified design at ‖S‖∞ <= 13, so there is no seed for the "
+        "effort-bounded designs)")
     md = f"""
 z = 1.281, order 3. The design that maximizes the delay margin under `‖S‖∞ <= 13` alone holds
 `|L(jω)|` near 1 up to about 1e5 rad/s, so its control sensitivity and high-frequency gain are
