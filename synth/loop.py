@@ -218,7 +218,11 @@ class Loop:
         cand = []
         for x in lam:
             mag = abs(x)
-            if abs(x.real) <= 1e-6 * max(mag, wl) and x.imag >= -1e-12 * max(mag, wl):
+            # a loose test: where |L| stays within ~1e-8 of the level over a band (designs that
+            # maximize the margin end there), the eigenvalues of the nearly double crossings are
+            # ill-conditioned and leave the axis by ~1e-6 relative (a scale-dependent miss was seen
+            # at 1.2e-6); a candidate counts only once the refinement below finds g = 0 at it
+            if abs(x.real) <= 1e-3 * max(mag, wl) and x.imag >= -1e-12 * max(mag, wl):
                 cand.append(abs(x.imag))
         cand = w0 * np.unique(np.round(np.sort(cand), 14)) if cand else np.zeros(0)
         logl = math.log(level)

@@ -544,3 +544,45 @@ def test_closed_loop_poles_on_the_axis_are_not_stable_in_either_form(a):
     for L in ((num, den), zpk([], [a, -a], 2 * a * a)):
         r = delay_margin(L)
         assert not r.stable_at_zero and r.margin == 0.0
+
+
+# An order-5 design for z = 1.281 at ||S|| <= 13 whose |L(jw)| stays within 1e-8 of 1 over
+# 9.74..9.77 rad/s: a nearly double pair of crossovers there whose Hamiltonian eigenvalues leave
+# the imaginary axis by ~1e-6 relative (they were missed in some time units: margin 0.2059 s
+# instead of 0.1864 s).
+_FLAT_C_NUM = [234932508827.3106, 5.6694021180134984e+16, 4.014111253590642e+21, 6.398302292302177e+22,
+               3.2582434663661396e+23, 6.203059237740449e+23]
+_FLAT_C_DEN = [1.0, 1119811.7089396238, 436624251309.36426, 7.1042739832091624e+16, 4.06711726632995e+21,
+               5.905329775392758e+21]
+
+
+@pytest.mark.parametrize("alpha", [0.1, 1.0, 3.0, 10.0, 30.0, 100.0])
+def test_nearly_double_crossovers_found_in_every_time_unit(alpha):
+    from synth.design.scaling import loop_of, structural_rational, time_scaled
+    from synth.plants import paper_plant
+
+    P = paper_plant(1.281)
+    num = np.polymul(P.num[0][0], _FLAT_C_NUM)
+    den = np.polymul(P.den[0][0], _FLAT_C_DEN)
+    # independent: sign changes of |L| - 1 on a fine linear grid (the pair is 0.0056 rad/s apart)
+    w = np.linspace(9.70, 9.80, 20001)
+    g = np.abs(np.polyval(num, 1j * w) / np.polyval(den, 1j * w)) - 1.0
+    pair = w[np.flatnonzero(np.sign(g[:-1]) != np.sign(g[1:]))]
+    assert len(pair) == 2 and pair[1] - pair[0] > 5e-3
+    # the loop in the time unit 1/alpha: L(alpha s), margins in that unit
+    Ls = loop_of(time_scaled(structural_rational(P.num[0][0], P.den[0][0]), alpha),
+                 time_scaled(structural_rational(_FLAT_C_NUM, _FLAT_C_DEN), alpha))
+    dm = delay_margin(Ls)
+    freqs = sorted(c.frequency * alpha for c in dm.crossings)
+    assert len(freqs) == 4
+    assert freqs[2] == pytest.approx(pair[0], abs=1e-5) and freqs[3] == pytest.approx(pair[1], abs=1e-5)
+    # the destabilizing one of the pair (|L| decreasing through 1) sets the margin: (phase + pi) / w
+    i_down = np.flatnonzero((g[:-1] > 0) & (g[1:] <= 0))
+    assert len(i_down) == 1
+    w_down = w[i_down[0]]
+    Lw = np.polyval(num, 1j * w_down) / np.polyval(den, 1j * w_down)
+    h_pair = (np.angle(Lw) + math.pi) % (2 * math.pi) / w_down
+    assert dm.margin / alpha == pytest.approx(h_pair, rel=1e-4)
+    assert dm.margin / alpha == pytest.approx(0.186355, abs=2e-6)
+    iv = stability_intervals(Ls, 0.25 * alpha).intervals
+    assert iv[0].upper == pytest.approx(dm.margin, rel=1e-9) and len(iv) == 2
