@@ -290,6 +290,28 @@ class PeakSensitivity(Display):
 # crossings, delay margin, intervals
 # ----------------------------------------------------------------------------
 
+def _crossing_direction(loop: Loop, w: float) -> int:
+    """``+1`` if ``|L(jw)|`` falls through 1 at ``w``, ``-1`` if it rises, ``0`` if it only touches 1.
+
+    The direction is that of the slope ``d log|L| / dw``; the point counts as a
+    crossing only if ``log|L|`` shows that sign change over ``w (1 -+ d)`` for
+    some relative width ``d`` from ``1e-13`` to ``1e-5``: a point where ``|L|``
+    stays above (or below) 1 on both sides within the refinement's tolerance,
+    e.g. a near-double crossover missed by ``1e-9``, is no crossing, while two
+    real crossovers ``1e-5 w`` apart are both kept.
+    """
+    slope = float(loop.log_derivative(w)[0].real)
+    if slope == 0.0:
+        return 0
+    direction = 1 if slope < 0 else -1
+    with np.errstate(divide="ignore"):
+        for d in (1e-13, 1e-12, 1e-11, 1e-10, 1e-9, 1e-8, 1e-7, 1e-6, 1e-5):
+            lo, hi = np.log(np.abs(loop.freqresp(np.array([w * (1 - d), w * (1 + d)]))))
+            if (lo > 0 > hi) if direction > 0 else (lo < 0 < hi):
+                return direction
+    return 0
+
+
 def _crossings(loop: Loop) -> tuple[Crossing, ...]:
     out = []
     for w in loop.level_crossings(1.0):
@@ -297,11 +319,12 @@ def _crossings(loop: Loop) -> tuple[Crossing, ...]:
             continue  # a crossing at w = 0 cannot move with the delay (e^0 = 1)
         Lw = loop.freqresp(w)[()]
         phase = float(np.angle(Lw))
-        # d|L|/dw = |L| Re(d log L / dw); roots move right when |L| decreases
-        slope = float(loop.log_derivative(w)[0].real)
-        if slope == 0.0:
+        # roots move right when |L| decreases through 1: the direction is the sign change of
+        # log|L| across w; a point where |L| only touches 1 (no sign change: a near-double
+        # crossover that |L| stays above or below, e.g. within 1e-9 of 1) is no crossing
+        direction = _crossing_direction(loop, float(w))
+        if direction == 0:
             continue  # tangency: the roots touch the axis without crossing
-        direction = 1 if slope < 0 else -1
         h0 = math.fmod(phase + math.pi, TWO_PI)
         if h0 < 0:
             h0 += TWO_PI

@@ -586,3 +586,73 @@ def test_nearly_double_crossovers_found_in_every_time_unit(alpha):
     assert dm.margin / alpha == pytest.approx(0.186355, abs=2e-6)
     iv = stability_intervals(Ls, 0.25 * alpha).intervals
     assert iv[0].upper == pytest.approx(dm.margin, rel=1e-9) and len(iv) == 2
+
+
+def _exact_gain2_minus_1(num_factors, den_factors, w: float) -> float:
+    """``|L(jw)|^2 - 1`` in rational arithmetic (the coefficients taken as exact)."""
+    from fractions import Fraction
+
+    W = Fraction(w)
+
+    def at(c):
+        re, im = Fraction(0), Fraction(0)
+        for a in c:
+            re, im = -im * W + Fraction(float(a)), re * W
+        return re * re + im * im
+
+    n = d = Fraction(1)
+    for c in num_factors:
+        n *= at(c)
+    for c in den_factors:
+        d *= at(c)
+    return float(n / d - 1)
+
+
+# order-6 design, z = 1.281 unbounded: |L| stays 3e-9 above 1 near 1.315 rad/s (no crossover)
+_TOUCH_C_NUM = [80955364935.36096, 135630658940943.66, 4.5400272787206386e+21, 6.86370936219168e+22,
+                3.3115419947883863e+23, 5.134405891943987e+23, 3.3752899333147696e+22]
+_TOUCH_C_DEN = [1.0, 383081.2873168124, 154519753053.0329, 2.582791873000767e+16, 4.5456656279798263e+21,
+                5.127116616379728e+21, 1.208901511550059e+21]
+# order-5 design, z = 1.7321 unbounded: a real crossover pair 3.5601 / 3.5691 rad/s where |L| dips
+# 1e-11 below 1
+_DIP_C_NUM = [-1570269283.3730536, -3070636264438322.5, 4.696686846627886e+16, 1.2000109323881114e+18,
+              6.292291197957469e+18, 9.42029695417482e+18]
+_DIP_C_DEN = [1.0, 584254.0142047798, 96016245069.75003, 3073441953486404.0, 1.0108630641923514e+17,
+              1.5132561129808736e+17]
+
+
+def test_a_touch_of_the_unit_circle_is_no_crossover():
+    from synth.plants import paper_plant
+
+    P = paper_plant(1.281)
+    pn, pd = P.num[0][0], P.den[0][0]
+    # independent: in exact arithmetic |L| > 1 over the whole band of the near-touch
+    for w in np.linspace(1.3149, 1.3153, 9):
+        assert _exact_gain2_minus_1([pn, _TOUCH_C_NUM], [pd, _TOUCH_C_DEN], w) > 5e-9
+    L = (np.polymul(pn, _TOUCH_C_NUM), np.polymul(pd, _TOUCH_C_DEN))
+    dm = delay_margin(L)
+    assert not any(1.30 < c.frequency < 1.33 for c in dm.crossings)
+    iv = stability_intervals(L, 0.3).intervals
+    assert len(iv) == 1 and iv[0].upper == pytest.approx(dm.margin, rel=1e-12)
+    assert dm.margin == pytest.approx(0.2144922, abs=1e-6)
+
+
+def test_a_dip_below_the_unit_circle_is_a_crossover_pair():
+    from synth.plants import paper_plant
+
+    P = paper_plant(1.7321)
+    pn, pd = P.num[0][0], P.den[0][0]
+    L = (np.polymul(pn, _DIP_C_NUM), np.polymul(pd, _DIP_C_DEN))
+    dm = delay_margin(L)
+    pair = sorted((c for c in dm.crossings if 3.5 < c.frequency < 3.6), key=lambda c: c.frequency)
+    assert len(pair) == 2
+    a, b = pair[0].frequency, pair[1].frequency
+    # independent: exact arithmetic shows |L| < 1 between them and > 1 just outside
+    assert _exact_gain2_minus_1([pn, _DIP_C_NUM], [pd, _DIP_C_DEN], 0.5 * (a + b)) < -1e-12
+    assert _exact_gain2_minus_1([pn, _DIP_C_NUM], [pd, _DIP_C_DEN], a * (1 - 1e-6)) > 1e-12
+    assert _exact_gain2_minus_1([pn, _DIP_C_NUM], [pd, _DIP_C_DEN], b * (1 + 1e-6)) > 1e-12
+    # the pair's destabilizing crossing (|L| falling through 1 at a) sets the margin
+    assert pair[0].direction == 1 and dm.margin == pytest.approx(pair[0].delay, rel=1e-12)
+    assert dm.margin == pytest.approx(0.169388, abs=2e-6)
+    iv = stability_intervals(L, 0.25).intervals
+    assert len(iv) == 2 and iv[0].upper == pytest.approx(dm.margin, rel=1e-12)
