@@ -17,11 +17,18 @@ import control
 import numpy as np
 
 from ..errors import SynthError
+from ..analysis import delay_margin
 from ..lti import Rational, SystemLike, as_rational
 from ..strong import DEFAULT_P1, DEFAULT_P2
-from .scaling import structural_rational, time_scaled
+from .scaling import loop_of, structural_rational, time_scaled
 
-__all__ = ["higher_order_reduction_seeds", "paper_family", "paper_seeds", "reduction_seeds"]
+__all__ = ["CONTINUATION_PLACEMENTS", "continuation_seeds", "higher_order_reduction_seeds", "paper_family",
+           "paper_seeds", "reduction_seeds"]
+
+CONTINUATION_PLACEMENTS = (0.1, 0.3, 1.0, 3.0, 10.0)
+"""Where :func:`continuation_seeds` puts the cancelling pole/zero pair: factors of the frequency of
+the loop's critical crossover (the one whose delay is the margin), from inside the bandwidth to
+above it."""
 
 
 def paper_family(plant: SystemLike) -> tuple[float, float, float, float] | None:
@@ -212,3 +219,62 @@ def higher_order_reduction_seeds(plant: SystemLike, order: int, from_orders=(7, 
             tag = "" if h is None else f", h = {h:g}"
             out.append((f"reduction order {k} -> {order} x {g:g}{tag}", Rational(base.num * g, base.den)))
     return out, notes
+
+
+def continuation_seeds(plant: SystemLike, controller: SystemLike, order: int,
+                       placements=CONTINUATION_PLACEMENTS) -> list[tuple[str, Rational]]:
+    """Seeds of order ``order`` that *are* ``controller``: it times cancelling pole/zero pairs.
+
+    Order continuation: a design of order ``n`` seeded by the verified optimum
+    of order ``n - 1`` augmented by a real pole and a real zero at the same
+    frequency ``w``, ``C (s / w + 1) / (s / w + 1)``, starts exactly where the
+    lower order ended (same exact margin), so the design of order ``n`` is never
+    worse, and the new pair gives the optimizer a lead or a lag to open
+    wherever ``w`` is.  One seed per placement: ``w = f w_c`` for each ``f``
+    in ``placements``, ``w_c`` the frequency of the loop's critical crossover
+    (the one whose delay is the margin; the largest gain crossover when the
+    margin is infinite).  When ``order`` exceeds the controller's order by
+    more than one, the extra pairs sit at ``10 f w_c``, ``100 f w_c`` and so on.
+    ``w_c`` is a property of the loop, so the seeds are time-scale covariant.
+
+    Parameters
+    ----------
+    plant : SystemLike
+        The plant.
+    controller : SystemLike
+        A stable controller of order below ``order`` that stabilizes the loop at zero delay.
+    order : int
+        The order of the seeds.
+    placements : sequence of float
+        Positive factors of ``w_c``.
+
+    Returns
+    -------
+    list of (str, Rational)
+        ``("continuation x f", C)`` per placement; empty when ``controller``
+        has order ``order`` or more, or no gain crossover.
+    """
+    P = as_rational(plant, "plant")
+    C = as_rational(controller, "controller")
+    C = structural_rational(C.num, C.den)
+    extra = int(order) - (len(C.den) - 1)
+    if extra < 1:
+        return []
+    dm = delay_margin(loop_of(P, C))
+    if dm.critical_frequency is not None:
+        wc = float(dm.critical_frequency)
+    elif dm.crossings:
+        wc = max(c.frequency for c in dm.crossings)
+    else:
+        return []
+    out = []
+    for f in placements:
+        if not (f > 0 and math.isfinite(f)):
+            raise SynthError(f"continuation placements must be positive, got {f!r}")
+        num, den = C.num, C.den
+        for j in range(extra):
+            w = f * wc * 10.0 ** j
+            num = np.polymul(num, [1.0 / w, 1.0])
+            den = np.polymul(den, [1.0 / w, 1.0])
+        out.append((f"continuation x {f:g}", structural_rational(num, den)))
+    return out
