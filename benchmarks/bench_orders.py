@@ -5,15 +5,14 @@
                                       [--starts 6] [--out benchmarks/results/orders.json]
 
 For each case (plant ``z``, bound on ``||S||_inf`` or none) the orders are designed in
-ascending order with :func:`synth.design.design` (general stable structure, stop on
-convergence, wall-time cap ``--budget`` per design).  The seeds of order ``n`` are the
-engine's default ones plus
-
-* the verified controllers of the lower orders of the same case (padded with fast poles
-  by the parameterization: a design of order ``n`` can only improve on order ``n - 1``);
-* higher-order reductions of the optimal controller (orders 7 to 13, fitted, stable) balanced-
-  truncated down to ``n`` (:func:`synth.design.seeds.higher_order_reduction_seeds`), for the
-  default design delay and for a third of the unbounded ceiling.
+ascending order by :func:`synth.design.continuation.design_orders` (general stable structure,
+stop on convergence, wall-time cap ``--budget`` per design): order continuation, each order
+seeded by the best verified lower order times a cancelling pole/zero pair at each placement
+(:func:`synth.design.seeds.continuation_seeds`), so order ``n`` is never worse than order
+``n - 1``.  ``--reduction-seeds`` adds higher-order reductions of the optimal controller
+(orders 7 to 13, fitted, stable) balanced-truncated down to ``n``
+(:func:`synth.design.seeds.higher_order_reduction_seeds`), for the default design delay and
+for a third of the unbounded ceiling (slow; they did not seed better when measured).
 
 Every margin is the exact, verified one; the ceiling is
 :func:`synth.limits.delay_margin_ceiling` under the same bound; ratio = margin / ceiling.
@@ -21,9 +20,10 @@ Every margin is the exact, verified one; the ceiling is
 ``z = 1.7321`` has a Nevanlinna-Pick floor ``||S||_inf >= 14.02``: no controller meets
 ``||S|| <= 13``, so its bounded case uses ``||S|| <= 20``.
 
-The JSON (``--out``) is rewritten after every design and merged with what it already holds
-(keyed by case and order), so cases can be run one at a time; the report's limits section
-reads it.  Timings depend on the load of the machine.
+The JSON (``--out``) is rewritten after every case and merged with what it already holds
+(keyed by case and order; a case run again replaces its rows), so cases can be run one at a
+time; the report's limits section reads it.  Wall and CPU times (CPU of this process: the
+engine runs its starts in it, ``workers = 1``) depend on the load of the machine.
 """
 
 from __future__ import annotations
@@ -36,10 +36,10 @@ import platform
 import sys
 import time
 
-import control
 
 from synth.core.serialize import to_jsonable
-from synth.design import design, design_ceiling
+from synth.design import DesignSettings, design_ceiling
+from synth.design.continuation import design_orders
 from synth.design.scaling import coefficient_lists
 from synth.design.seeds import higher_order_reduction_seeds
 from synth.plants import paper_plant
@@ -74,43 +74,45 @@ def run_case(name: str, orders, args, data: dict) -> None:
     z, M = CASES[name]
     P = paper_plant(z)
     h_third = design_ceiling(P).ceiling / 3
-    lower: list[tuple[str, object]] = []
-    for key, row in data["rows"].items():  # verified lower-order designs of earlier runs
-        if row["case"] == name and row["status"] == "verified" and row["controller"] is not None:
-            lower.append((f"order {row['order']} design", control.tf(row["controller"]["num"], row["controller"]["den"])))
-    for n in orders:
-        seeds = list(lower)
-        notes = []
+    notes: dict[int, list] = {}
+
+    def reduction_seeds_for(n):
+        seeds, notes[n] = [], []
         for h in (None, h_third):
             s, nt = higher_order_reduction_seeds(P, n, h=h)
             seeds += s
-            notes += nt
-        t0 = time.perf_counter()
-        c0 = time.process_time()
-        r = design(P, order=n, max_sensitivity=M, starts=args.starts, time_limit=args.budget,
-                   start_time_limit=args.start_budget, seed=args.seed, extra_seeds=seeds,
-                   progress=(lambda m: print(f"  [{name} o{n}] {m}", file=sys.stderr, flush=True)))
-        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+            notes[n] += nt
+        return seeds
+
+    settings = DesignSettings(order=orders[0], max_sensitivity=M, starts=args.starts, time_limit=args.budget,
+                              start_time_limit=args.start_budget, seed=args.seed)
+    t0, c0 = time.perf_counter(), time.process_time()
+    clock = {"wall": t0, "cpu": c0}
+
+    def progress(msg):
+        print(f"  [{name}] {msg}", file=sys.stderr, flush=True)
+
+    res = design_orders(P, orders, settings, progress=progress,
+                        extra_seeds_for=reduction_seeds_for if args.reduction_seeds else None)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    for n, r in zip(res.orders, res.results):
         row = {"case": name, "z": z, "bound": M, "order": n, "status": str(r.status),
                "delay_margin": r.delay_margin, "peak_sensitivity": r.peak_sensitivity,
                "ceiling": r.ceiling.ceiling if r.ceiling is not None else math.nan,
                "ratio": r.ceiling_ratio, "best_seed": r.best_seed, "stop_reason": r.stop_reason,
-               "wall_time": wall, "cpu_time": cpu, "budget": args.budget, "start_budget": args.start_budget,
-               "starts": args.starts, "seed": args.seed, "seed_notes": notes,
+               "wall_time": r.wall_time, "budget": args.budget, "start_budget": args.start_budget,
+               "starts": args.starts, "seed": args.seed, "seed_notes": notes.get(n, []),
                "controller": coefficient_lists(r.controller) if r.controller is not None else None}
-        key = f"{name}/o{n}"
-        old = data["rows"].get(key)
-        if old is None or old["status"] != "verified" or (r.status == "verified" and r.delay_margin > old["delay_margin"]):
-            data["rows"][key] = row
-        else:
-            print(f"  [{name} o{n}] kept the earlier, better row ({old['delay_margin']:.5f} s)", file=sys.stderr)
-        data["machine"] = {"python": platform.python_version(), "load_avg": os.getloadavg()}
-        save(args.out, data)
+        data["rows"][f"{name}/o{n}"] = row
         print(f"{name:12s} order {n}: margin {r.delay_margin:.5f} s, ||S|| {r.peak_sensitivity:.4g}, "
               f"ceiling {row['ceiling']:.5f} s, ratio {row['ratio']:.4f}, {r.status}, {r.stop_reason}, "
-              f"{wall:.0f} s wall / {cpu:.0f} s CPU", flush=True)
-        if r.status == "verified":
-            lower.append((f"order {n} design", r.controller))
+              f"best start {r.best_seed!r}, {r.wall_time:.0f} s wall", flush=True)
+    data.setdefault("cases", {})[name] = {"orders": list(orders), "wall_time": wall, "cpu_time": cpu,
+                                          "load_avg": os.getloadavg()}
+    data["machine"] = {"python": platform.python_version(), "cpus": os.cpu_count()}
+    data["command"] = "python benchmarks/bench_orders.py " + " ".join(sys.argv[1:])
+    save(args.out, data)
+    print(f"{name}: orders {list(orders)} in {wall:.0f} s wall / {cpu:.0f} s CPU", flush=True)
 
 
 def print_table(data: dict) -> None:
@@ -136,6 +138,8 @@ def main(argv=None) -> int:
     ap.add_argument("--starts", type=int, default=6)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", default=DEFAULT_OUT)
+    ap.add_argument("--reduction-seeds", action="store_true",
+                    help="also seed from truncated higher-order reductions of the optimal controller (slow)")
     ap.add_argument("--table-only", action="store_true", help="print the table of --out and exit")
     args = ap.parse_args(argv)
     data = load(args.out)

@@ -1,0 +1,68 @@
+"""Order continuation: seeds that are the lower-order controller, designs never worse than it."""
+
+import control
+import numpy as np
+import pytest
+
+from independent import poly_delay_margin
+from synth.design import DesignSettings
+from synth.design.continuation import design_orders
+from synth.design.seeds import continuation_seeds
+from synth.errors import InvalidSystemError, SynthError
+
+# one unstable pole, one RHP zero beyond it: strongly stabilizable, ceiling 2/p - 2/z = 4/3 s
+PLANT = control.tf([1.0, -3.0], np.polymul([1.0, -1.0], [1.0, 2.0]))
+C1 = control.tf([-0.9, -0.9], [0.1, 1.0])  # stabilizes PLANT (margin 0.128 s)
+
+
+def _margin(cnum, cden):
+    """The loop's delay margin by the independent polynomial method."""
+    return poly_delay_margin(np.polymul(PLANT.num[0][0], cnum), np.polymul(PLANT.den[0][0], cden))
+
+
+def test_continuation_seeds_are_the_controller_at_every_placement():
+    from synth.analysis import delay_margin
+    from synth.lti import series
+
+    m1 = delay_margin(series(PLANT, C1)).margin
+    assert 0 < m1 == pytest.approx(_margin(C1.num[0][0], C1.den[0][0]), rel=1e-9)
+    seeds = continuation_seeds(PLANT, C1, 3, placements=(0.1, 1.0, 10.0))
+    assert [n for n, _ in seeds] == ["continuation x 0.1", "continuation x 1", "continuation x 10"]
+    w = np.logspace(-2, 3, 400)
+    ref = np.polyval(C1.num[0][0], 1j * w) / np.polyval(C1.den[0][0], 1j * w)
+    for _, C in seeds:
+        assert len(C.den) - 1 == 3  # two cancelling pairs: order 1 -> 3
+        got = np.polyval(C.num, 1j * w) / np.polyval(C.den, 1j * w)
+        assert np.max(np.abs(got - ref) / np.abs(ref)) < 1e-12
+        assert _margin(C.num, C.den) == pytest.approx(m1, rel=1e-9)  # independent polynomial margin
+
+
+def test_continuation_seeds_of_an_order_already_reached_are_none():
+    assert continuation_seeds(PLANT, C1, 1) == []
+    with pytest.raises(SynthError):
+        continuation_seeds(PLANT, C1, 2, placements=(-1.0,))
+
+
+def test_design_orders_never_worse_than_the_lower_order_and_merit_is_exact():
+    st = DesignSettings(starts=1, time_limit=60.0, start_time_limit=30.0, max_rounds=8)
+    res = design_orders(PLANT, [1, 2], st)
+    assert res.orders == (1, 2) and len(res.results) == 2
+    m = res.delay_margins
+    assert m[0] > 0 and m[1] >= m[0] * (1 - 1e-12)
+    assert m[1] < 4.0 / 3.0  # below the ceiling 2/p - 2/z
+    for r in res.results:
+        assert r.status == "verified"
+        # the engine's own (normalized) figure of the returned start is the exact margin of
+        # the controller it returned, re-verified in seconds
+        rec = [s for s in r.starts if s.seed == r.best_seed]
+        assert rec and max(s.delay_margin for s in rec) == pytest.approx(r.delay_margin, rel=1e-9)
+        assert _margin(r.controller.num[0][0], r.controller.den[0][0]) == pytest.approx(r.delay_margin, rel=1e-7)
+    d = res.to_dict()
+    assert d["orders"] == [1, 2] and d["delay_margins"] == list(m)
+
+
+def test_design_orders_refuses_bad_orders():
+    with pytest.raises(InvalidSystemError):
+        design_orders(PLANT, [2, 2])
+    with pytest.raises(InvalidSystemError):
+        design_orders(PLANT, [1, 2], DesignSettings(structure="leadlag"))
