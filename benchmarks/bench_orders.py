@@ -20,7 +20,7 @@ Every margin is the exact, verified one; the ceiling is
 ``z = 1.7321`` has a Nevanlinna-Pick floor ``||S||_inf >= 14.02``: no controller meets
 ``||S|| <= 13``, so its bounded case uses ``||S|| <= 20``.
 
-The JSON (``--out``) is rewritten after every case and merged with what it already holds
+The JSON (``--out``) is rewritten after every design and merged with what it already holds
 (keyed by case and order; a case run again replaces its rows), so cases can be run one at a
 time; the report's limits section reads it.  Wall and CPU times (CPU of this process: the
 engine runs its starts in it, ``workers = 1``) depend on the load of the machine.
@@ -70,7 +70,7 @@ def save(path: str, data: dict) -> None:
     os.replace(tmp, path)
 
 
-def run_case(name: str, orders, args, data: dict) -> None:
+def run_case(name: str, orders, args, data: dict, argv_of_run=None) -> None:
     z, M = CASES[name]
     P = paper_plant(z)
     h_third = design_ceiling(P).ceiling / 3
@@ -87,30 +87,35 @@ def run_case(name: str, orders, args, data: dict) -> None:
     settings = DesignSettings(order=orders[0], max_sensitivity=M, starts=args.starts, time_limit=args.budget,
                               start_time_limit=args.start_budget, seed=args.seed)
     t0, c0 = time.perf_counter(), time.process_time()
-    clock = {"wall": t0, "cpu": c0}
+    last_cpu = [c0]
 
     def progress(msg):
         print(f"  [{name}] {msg}", file=sys.stderr, flush=True)
 
-    res = design_orders(P, orders, settings, progress=progress,
-                        extra_seeds_for=reduction_seeds_for if args.reduction_seeds else None)
-    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-    for n, r in zip(res.orders, res.results):
+    def store(r):
+        n = r.order
+        now = time.process_time()
+        cpu, last_cpu[0] = now - last_cpu[0], now
         row = {"case": name, "z": z, "bound": M, "order": n, "status": str(r.status),
                "delay_margin": r.delay_margin, "peak_sensitivity": r.peak_sensitivity,
                "ceiling": r.ceiling.ceiling if r.ceiling is not None else math.nan,
                "ratio": r.ceiling_ratio, "best_seed": r.best_seed, "stop_reason": r.stop_reason,
-               "wall_time": r.wall_time, "budget": args.budget, "start_budget": args.start_budget,
+               "wall_time": r.wall_time, "cpu_time": cpu, "budget": args.budget, "start_budget": args.start_budget,
                "starts": args.starts, "seed": args.seed, "seed_notes": notes.get(n, []),
                "controller": coefficient_lists(r.controller) if r.controller is not None else None}
         data["rows"][f"{name}/o{n}"] = row
+        save(args.out, data)  # a finished design is never lost
         print(f"{name:12s} order {n}: margin {r.delay_margin:.5f} s, ||S|| {r.peak_sensitivity:.4g}, "
               f"ceiling {row['ceiling']:.5f} s, ratio {row['ratio']:.4f}, {r.status}, {r.stop_reason}, "
-              f"best start {r.best_seed!r}, {r.wall_time:.0f} s wall", flush=True)
-    data.setdefault("cases", {})[name] = {"orders": list(orders), "wall_time": wall, "cpu_time": cpu,
-                                          "load_avg": os.getloadavg()}
+              f"best start {r.best_seed!r}, {r.wall_time:.0f} s wall / {cpu:.0f} s CPU", flush=True)
+
+    design_orders(P, orders, settings, progress=progress, on_result=store,
+                  extra_seeds_for=reduction_seeds_for if args.reduction_seeds else None)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    data.setdefault("cases", {})[name] = {
+        "orders": list(orders), "wall_time": wall, "cpu_time": cpu, "load_avg": os.getloadavg(),
+        "command": "python benchmarks/bench_orders.py " + " ".join(sys.argv[1:] if argv_of_run is None else argv_of_run)}
     data["machine"] = {"python": platform.python_version(), "cpus": os.cpu_count()}
-    data["command"] = "python benchmarks/bench_orders.py " + " ".join(sys.argv[1:])
     save(args.out, data)
     print(f"{name}: orders {list(orders)} in {wall:.0f} s wall / {cpu:.0f} s CPU", flush=True)
 
@@ -125,7 +130,8 @@ def print_table(data: dict) -> None:
         cells = []
         for n in orders:
             r = rows.get(f"{c}/o{n}")
-            cells.append("-" if r is None else f"{r['delay_margin']:.4f}/{r['ceiling']:.4f}={r['ratio']:.3f}")
+            cells.append("-" if r is None else r["status"] if r["status"] != "verified"
+                         else f"{r['delay_margin']:.4f}/{r['ceiling']:.4f}={r['ratio']:.3f}")
         print(f"{c:14s}" + "".join(f"{x:>26s}" for x in cells))
 
 
@@ -148,7 +154,7 @@ def main(argv=None) -> int:
         for c in args.cases.split(","):
             if c not in CASES:
                 ap.error(f"unknown case {c!r} (known: {', '.join(CASES)})")
-            run_case(c, orders, args, data)
+            run_case(c, orders, args, data, argv)
     print_table(data)
     return 0
 

@@ -66,7 +66,8 @@ class OrderContinuationResult(Display):
 def design_orders(plant, orders: Sequence[int], settings: DesignSettings | None = None, *,
                   extra_seeds: Sequence = (), placements: Sequence[float] = CONTINUATION_PLACEMENTS,
                   extra_seeds_for: Callable[[int], Sequence] | None = None,
-                  progress: Callable[[str], None] | None = None) -> OrderContinuationResult:
+                  progress: Callable[[str], None] | None = None,
+                  on_result: Callable[[DesignResult], None] | None = None) -> OrderContinuationResult:
     """Design every order of ``orders`` (ascending), each seeded by the best verified lower order.
 
     Order ``orders[0]`` is an ordinary design.  Every later order ``n`` gets,
@@ -94,6 +95,8 @@ def design_orders(plant, orders: Sequence[int], settings: DesignSettings | None 
         :func:`synth.design.seeds.higher_order_reduction_seeds`).
     progress : callable, optional
         ``progress(message)`` for one line per start.
+    on_result : callable, optional
+        ``on_result(result)`` after each order's design (to store it before the next one).
 
     Returns
     -------
@@ -122,6 +125,8 @@ def design_orders(plant, orders: Sequence[int], settings: DesignSettings | None 
         say = None if progress is None else (lambda m, n=n: progress(f"[order {n}] {m}"))
         r = MultiStartSolver(plant, settings.replace(order=n), extra_seeds=seeds, progress=say).solve()
         results.append(r)
+        if on_result is not None:
+            on_result(r)
         if r.status == DesignStatus.VERIFIED and (best is None or r.delay_margin > best.delay_margin):
             best = r
     return OrderContinuationResult(orders=orders, results=tuple(results), status=results[-1].status,
