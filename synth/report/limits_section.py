@@ -56,9 +56,10 @@ def build(ctx: ReportContext) -> SectionResult:
         numbers["ceilings"].append({"case": key, "z": z, "bound": M, "sensitivity_floor": fl,
                                     "ceiling": c.ceiling, "binding": c.binding})
     path = orders_json()
-    rows = {}
+    rows, runs = {}, {}
     if path is not None:
-        rows = json.loads(path.read_text()).get("rows", {})
+        stored = json.loads(path.read_text())
+        rows, runs = stored.get("rows", {}), stored.get("cases", {})
     orders = sorted({r["order"] for r in rows.values()})
     table_rows = []
     for key, z, M in CASES:
@@ -84,8 +85,18 @@ def build(ctx: ReportContext) -> SectionResult:
         ord_table = md_table(["z", "bound on ‖S‖∞"] + [f"order {n}" for n in orders], table_rows,
                              caption="Best verified delay margin (s) of a stable controller per order, "
                                      "with margin / ceiling in parentheses.")
-        src = (f"The designs come from `python benchmarks/bench_orders.py` (JSON `{ORDERS_JSON.as_posix()}`, "
-               "minutes per design, so not rerun here); every controller is re-verified exactly above.")
+        src = (f"The designs come from `python benchmarks/bench_orders.py` (order continuation: each order "
+               f"seeded by the best verified lower order times a cancelling pole/zero pair; JSON "
+               f"`{ORDERS_JSON.as_posix()}`, minutes per design, so not rerun here: the table is quoted "
+               "from that file, and every controller is re-verified exactly above).")
+        run_lines = [f"- `{r.get('command', 'python benchmarks/bench_orders.py')}`: {key}, orders "
+                     f"{', '.join(map(str, r.get('orders', [])))}, {r.get('wall_time', float('nan')):.0f} s wall, "
+                     f"{r.get('cpu_time', float('nan')):.0f} s CPU (load average "
+                     f"{(r.get('load_avg') or [float('nan')])[0]:.1f}; times depend on the load)"
+                     for key, r in runs.items()]
+        if run_lines:
+            src += "\n\nRuns:\n\n" + "\n".join(run_lines)
+        numbers["runs"] = runs
     else:
         ord_table = "(no `benchmarks/results/orders.json`: run `python benchmarks/bench_orders.py`)"
         src = ""
