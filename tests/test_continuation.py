@@ -66,3 +66,20 @@ def test_design_orders_refuses_bad_orders():
         design_orders(PLANT, [2, 2])
     with pytest.raises(InvalidSystemError):
         design_orders(PLANT, [1, 2], DesignSettings(structure="leadlag"))
+
+
+def test_lower_order_seed_padded_exactly():
+    """``from_controller`` pads a lower-order controller with cancelling pairs: the same controller."""
+    from synth.design.parameterize import make_parameterization
+    from synth.design.seeds import paper_seeds
+    from synth.plants import paper_plant
+
+    P = paper_plant(1.281)
+    C3 = paper_seeds(P)[0][1]
+    w = np.logspace(-2, 4, 60)
+    ref = C3(1j * w)
+    for order in (4, 6):
+        par = make_parameterization(P, "general", order)
+        C = par.controller(par.from_controller(C3))
+        assert C.den[0][0].size - 1 == order
+        assert np.max(np.abs(C(1j * w) - ref) / np.abs(ref)) < 1e-12

@@ -242,9 +242,10 @@ class Parameterization:
     def from_controller(self, C: SystemLike) -> np.ndarray | None:
         """Parameters reproducing the stable controller ``C``, or ``None`` if it is not representable.
 
-        A controller of lower order is padded with fast poles (outside the
-        loop's bandwidth); one whose core has higher order, unstable poles, or
-        the wrong structure gives ``None``.
+        A controller of lower order is padded with cancelling pole/zero pairs
+        at a fast frequency (outside the loop's bandwidth), so the result is
+        the same controller; one whose core has higher order, unstable poles,
+        or the wrong structure gives ``None``.
 
         Parameters
         ----------
@@ -318,14 +319,19 @@ def _invert(par: Parameterization, num: np.ndarray, den: np.ndarray, poles: np.n
     k, w0 = par.order, par.w0
     structure = par.structure
     n_poles = len(poles)
-    # pad with fast real poles
+    # pad with cancelling pole/zero pairs at a fast frequency: the padded controller *is* the
+    # given one (a bare fast pole would change it, and give the optimizer no zero to move);
+    # the frequency stays inside the bounds of the log parameters, so clipping keeps it exact
     if n_poles > k:
         return None
     extra = k - n_poles
     if extra:
-        fast = 50.0 * max(np.max(np.abs(poles)) if n_poles else w0, w0)
+        fast = min(50.0 * max(np.max(np.abs(poles)) if n_poles else w0, w0), 0.5 * w0 * math.exp(_LOG_W[1]))
+        m = k - 1 if (par.strictly_proper and structure in ("general", "paper")) else k
         for _ in range(extra):
             den = np.polymul(den, [1.0 / fast, 1.0])
+            if len(num) <= m:  # a strictly proper core has no room for the zero of the last pair
+                num = np.polymul(num, [1.0 / fast, 1.0])
             poles = np.append(poles, -fast)
     den_dc = np.polyval(den, 0.0)
     if den_dc == 0:
