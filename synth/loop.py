@@ -237,8 +237,8 @@ class Loop:
                 continue
             if abs(g(w)) > 1e-6:
                 continue
-            if out and abs(w - out[-1]) <= 1e-9 * max(w, wl * w0):
-                continue
+            if any(abs(w - o) <= 1e-9 * max(w, wl * w0) for o in out):
+                continue  # the refinement of a loose candidate can land on a root found before
             out.append(w)
         # A cheap safety net: sign changes of g on a dense grid that the
         # eigenvalues missed (never seen in tests, but the cost is small).
