@@ -83,3 +83,22 @@ def test_lower_order_seed_padded_exactly():
         C = par.controller(par.from_controller(C3))
         assert C.den[0][0].size - 1 == order
         assert np.max(np.abs(C(1j * w) - ref) / np.abs(ref)) < 1e-12
+
+
+@pytest.mark.parametrize("alpha", [0.01, 100.0])
+def test_continuation_seeds_are_time_scale_covariant(alpha):
+    """For ``P(s / alpha)`` and ``C(s / alpha)`` the seeds are the seeds of ``P``, ``C`` time-scaled."""
+    def scaled(num, den):  # G(s / alpha)
+        num, den = np.asarray(num, float), np.asarray(den, float)
+        n = num * alpha ** -np.arange(len(num) - 1, -1, -1.0)
+        d = den * alpha ** -np.arange(len(den) - 1, -1, -1.0)
+        return control.tf(n / d[0], d / d[0])
+
+    Ps = scaled(PLANT.num[0][0], PLANT.den[0][0])
+    Cs = scaled(C1.num[0][0], C1.den[0][0])
+    w = np.logspace(-2, 3, 200)
+    for (n1, S1), (n2, S2) in zip(continuation_seeds(PLANT, C1, 2), continuation_seeds(Ps, Cs, 2)):
+        assert n1 == n2
+        ref = np.polyval(S1.num, 1j * w) / np.polyval(S1.den, 1j * w)
+        got = np.polyval(S2.num, 1j * w * alpha) / np.polyval(S2.den, 1j * w * alpha)
+        assert np.max(np.abs(got - ref) / np.abs(ref)) < 1e-9
