@@ -102,3 +102,32 @@ def test_continuation_seeds_are_time_scale_covariant(alpha):
         ref = np.polyval(S1.num, 1j * w) / np.polyval(S1.den, 1j * w)
         got = np.polyval(S2.num, 1j * w * alpha) / np.polyval(S2.den, 1j * w * alpha)
         assert np.max(np.abs(got - ref) / np.abs(ref)) < 1e-9
+
+
+def _cli(args, tmp_path):
+    import subprocess
+    import sys
+
+    prob = tmp_path / "p.toml"
+    prob.write_text('name = "one pole one zero"\n[plant]\nfamily = "rational"\nnum = [1.0, -3.0]\n'
+                    'den = [1.0, 1.0, -2.0]\n')
+    return subprocess.run([sys.executable, "-m", "synth.cli", "design", str(prob)] + args,
+                          capture_output=True, text=True, timeout=300)
+
+
+def test_cli_continue_from(tmp_path):
+    import json
+
+    r = _cli(["--order", "2", "--continue-from", "1", "--starts", "1", "--max-rounds", "8", "--json"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    lines = [ln for ln in r.stderr.splitlines() if ln.startswith("synth design: order 1:")]
+    m1 = float(lines[0].split(":")[2].split()[0])
+    assert out["order"] == 2 and out["status"] == "verified"
+    assert m1 * (1 - 1e-5) <= out["delay_margin"] < 4.0 / 3.0
+    assert _margin(out["controller"]["num"], out["controller"]["den"]) == pytest.approx(out["delay_margin"], rel=1e-7)
+
+
+def test_cli_continue_from_refuses_an_order_not_below(tmp_path):
+    r = _cli(["--order", "2", "--continue-from", "2"], tmp_path)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "--continue-from" in r.stderr

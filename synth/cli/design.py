@@ -92,6 +92,9 @@ def register(sub) -> None:
                    help="processes running the starts (same result as 1; default 1)")
     p.add_argument("--no-stop", dest="stop_on_convergence", action="store_false", default=None,
                    help="run every start within the budget instead of stopping when the starts agree")
+    p.add_argument("--continue-from", type=bounded_int(1, 12), default=None, metavar="K",
+                   help="order continuation: design orders K to --order in turn, each seeded by the best "
+                        "verified lower order times a cancelling pole/zero pair (general structure, one plant)")
     p.add_argument("--validation-sample", type=bounded_int(0, 100_000), default=None, metavar="N",
                    help="plant sets only: plants of the fresh validation sample (default 200; 0 for none)")
     p.add_argument("--validation-seed", type=seed_type, default=None, metavar="SEED",
@@ -135,6 +138,11 @@ def run(args: argparse.Namespace) -> int:
         sys.stderr.flush()
 
     M = st.max_sensitivity
+    if args.continue_from is not None and (st.objective != "delay_margin"
+                                           or (prob.plant_set is not None and len(prob.plant_set) > 1)):
+        from ..errors import InvalidSystemError
+
+        raise InvalidSystemError("--continue-from needs a margin design of one plant (no --minimize, no plant set)")
     if prob.plant_set is not None and len(prob.plant_set) > 1:
         return _run_robust(args, prob, st, extra, progress)
     if args.validation_sample is not None or args.validation_seed is not None:
@@ -151,6 +159,19 @@ def run(args: argparse.Namespace) -> int:
                          extra_seeds=extra)  # validation before the work
         progress(f"{prob.name}: minimize {st.objective} with delay margin >= {st.min_delay_margin:g} s")
         res = minimize_norm(prob.plant, st, extra_seeds=extra, progress=progress)
+    elif args.continue_from is not None:
+        from ..design.continuation import design_orders
+        from ..errors import InvalidSystemError
+
+        if not args.continue_from < st.order:
+            raise InvalidSystemError(f"--continue-from {args.continue_from} must be below the order {st.order}")
+        orders = list(range(args.continue_from, st.order + 1))
+        MultiStartSolver(prob.plant, st.replace(order=orders[0]), extra_seeds=extra)  # validation before the work
+        progress(f"{prob.name}: order continuation {orders[0]}..{orders[-1]}, structure {st.structure}, "
+                 f"M = {M if M is not None else 'none'}, {st.starts} starts per order, seed {st.seed}")
+        chain = design_orders(prob.plant, orders, st, extra_seeds=extra, progress=progress,
+                              on_result=lambda r: progress(f"order {r.order}: {r.delay_margin:.6g} s, {r.status}"))
+        res = chain.best
     else:
         solver = MultiStartSolver(prob.plant, st, extra_seeds=extra, progress=progress)
         progress(f"{prob.name}: structure {st.structure}, order {st.order}, "
