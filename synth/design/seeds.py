@@ -6,6 +6,10 @@ alpha)`` (poles and zeros times ``alpha``) they are the seeds of ``P`` with
 ``s`` replaced by ``s / alpha``, so a time-scaled plant starts from the
 time-scaled seeds.  The scale is read off the plant as ``t = sqrt(p1 p2 /
 (2.24 x 6.101))`` (the paper's poles).
+
+:func:`continuation_seeds` works for any plant: a lower-order controller times
+cancelling pole/zero pairs placed relative to the loop's critical crossover
+(order continuation, :mod:`synth.design.continuation`); it is covariant too.
 """
 
 from __future__ import annotations
@@ -16,7 +20,7 @@ import math
 import control
 import numpy as np
 
-from ..errors import SynthError
+from ..errors import InvalidSystemError, SynthError
 from ..analysis import delay_margin
 from ..lti import Rational, SystemLike, as_rational
 from ..strong import DEFAULT_P1, DEFAULT_P2
@@ -253,6 +257,11 @@ def continuation_seeds(plant: SystemLike, controller: SystemLike, order: int,
     list of (str, Rational)
         ``("continuation x f", C)`` per placement; empty when ``controller``
         has order ``order`` or more, or no gain crossover.
+
+    Raises
+    ------
+    InvalidSystemError
+        For a placement that is not a positive finite number.
     """
     P = as_rational(plant, "plant")
     C = as_rational(controller, "controller")
@@ -270,7 +279,7 @@ def continuation_seeds(plant: SystemLike, controller: SystemLike, order: int,
     out = []
     for f in placements:
         if not (f > 0 and math.isfinite(f)):
-            raise SynthError(f"continuation placements must be positive, got {f!r}")
+            raise InvalidSystemError(f"continuation placements must be positive, got {f!r}")
         num, den = C.num, C.den
         for j in range(extra):
             w = f * wc * 10.0 ** j
