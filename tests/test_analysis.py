@@ -544,3 +544,115 @@ def test_closed_loop_poles_on_the_axis_are_not_stable_in_either_form(a):
     for L in ((num, den), zpk([], [a, -a], 2 * a * a)):
         r = delay_margin(L)
         assert not r.stable_at_zero and r.margin == 0.0
+
+
+# An order-5 design for z = 1.281 at ||S|| <= 13 whose |L(jw)| stays within 1e-8 of 1 over
+# 9.74..9.77 rad/s: a nearly double pair of crossovers there whose Hamiltonian eigenvalues leave
+# the imaginary axis by ~1e-6 relative (they were missed in some time units: margin 0.2059 s
+# instead of 0.1864 s).
+_FLAT_C_NUM = [234932508827.3106, 5.6694021180134984e+16, 4.014111253590642e+21, 6.398302292302177e+22,
+               3.2582434663661396e+23, 6.203059237740449e+23]
+_FLAT_C_DEN = [1.0, 1119811.7089396238, 436624251309.36426, 7.1042739832091624e+16, 4.06711726632995e+21,
+               5.905329775392758e+21]
+
+
+@pytest.mark.parametrize("alpha", [0.1, 1.0, 3.0, 10.0, 30.0, 100.0])
+def test_nearly_double_crossovers_found_in_every_time_unit(alpha):
+    from synth.design.scaling import loop_of, structural_rational, time_scaled
+    from synth.plants import paper_plant
+
+    P = paper_plant(1.281)
+    num = np.polymul(P.num[0][0], _FLAT_C_NUM)
+    den = np.polymul(P.den[0][0], _FLAT_C_DEN)
+    # independent: sign changes of |L| - 1 on a fine linear grid (the pair is 0.0056 rad/s apart)
+    w = np.linspace(9.70, 9.80, 20001)
+    g = np.abs(np.polyval(num, 1j * w) / np.polyval(den, 1j * w)) - 1.0
+    pair = w[np.flatnonzero(np.sign(g[:-1]) != np.sign(g[1:]))]
+    assert len(pair) == 2 and pair[1] - pair[0] > 5e-3
+    # the loop in the time unit 1/alpha: L(alpha s), margins in that unit
+    Ls = loop_of(time_scaled(structural_rational(P.num[0][0], P.den[0][0]), alpha),
+                 time_scaled(structural_rational(_FLAT_C_NUM, _FLAT_C_DEN), alpha))
+    dm = delay_margin(Ls)
+    freqs = sorted(c.frequency * alpha for c in dm.crossings)
+    assert len(freqs) == 4
+    assert freqs[2] == pytest.approx(pair[0], abs=1e-5) and freqs[3] == pytest.approx(pair[1], abs=1e-5)
+    # the destabilizing one of the pair (|L| decreasing through 1) sets the margin: (phase + pi) / w
+    i_down = np.flatnonzero((g[:-1] > 0) & (g[1:] <= 0))
+    assert len(i_down) == 1
+    w_down = w[i_down[0]]
+    Lw = np.polyval(num, 1j * w_down) / np.polyval(den, 1j * w_down)
+    h_pair = (np.angle(Lw) + math.pi) % (2 * math.pi) / w_down
+    assert dm.margin / alpha == pytest.approx(h_pair, rel=1e-4)
+    assert dm.margin / alpha == pytest.approx(0.186355, abs=2e-6)
+    iv = stability_intervals(Ls, 0.25 * alpha).intervals
+    assert iv[0].upper == pytest.approx(dm.margin, rel=1e-9) and len(iv) == 2
+
+
+def _exact_gain2_minus_1(num_factors, den_factors, w: float) -> float:
+    """``|L(jw)|^2 - 1`` in rational arithmetic (the coefficients taken as exact)."""
+    from fractions import Fraction
+
+    W = Fraction(w)
+
+    def at(c):
+        re, im = Fraction(0), Fraction(0)
+        for a in c:
+            re, im = -im * W + Fraction(float(a)), re * W
+        return re * re + im * im
+
+    n = d = Fraction(1)
+    for c in num_factors:
+        n *= at(c)
+    for c in den_factors:
+        d *= at(c)
+    return float(n / d - 1)
+
+
+# order-6 design, z = 1.281 unbounded: |L| stays 3e-9 above 1 near 1.315 rad/s (no crossover)
+_TOUCH_C_NUM = [80955364935.36096, 135630658940943.66, 4.5400272787206386e+21, 6.86370936219168e+22,
+                3.3115419947883863e+23, 5.134405891943987e+23, 3.3752899333147696e+22]
+_TOUCH_C_DEN = [1.0, 383081.2873168124, 154519753053.0329, 2.582791873000767e+16, 4.5456656279798263e+21,
+                5.127116616379728e+21, 1.208901511550059e+21]
+# order-5 design, z = 1.7321 unbounded: a real crossover pair 3.5601 / 3.5691 rad/s where |L| dips
+# 1e-11 below 1
+_DIP_C_NUM = [-1570269283.3730536, -3070636264438322.5, 4.696686846627886e+16, 1.2000109323881114e+18,
+              6.292291197957469e+18, 9.42029695417482e+18]
+_DIP_C_DEN = [1.0, 584254.0142047798, 96016245069.75003, 3073441953486404.0, 1.0108630641923514e+17,
+              1.5132561129808736e+17]
+
+
+def test_a_touch_of_the_unit_circle_is_no_crossover():
+    from synth.plants import paper_plant
+
+    P = paper_plant(1.281)
+    pn, pd = P.num[0][0], P.den[0][0]
+    # independent: in exact arithmetic |L| > 1 over the whole band of the near-touch
+    for w in np.linspace(1.3149, 1.3153, 9):
+        assert _exact_gain2_minus_1([pn, _TOUCH_C_NUM], [pd, _TOUCH_C_DEN], w) > 5e-9
+    L = (np.polymul(pn, _TOUCH_C_NUM), np.polymul(pd, _TOUCH_C_DEN))
+    dm = delay_margin(L)
+    assert not any(1.30 < c.frequency < 1.33 for c in dm.crossings)
+    iv = stability_intervals(L, 0.3).intervals
+    assert len(iv) == 1 and iv[0].upper == pytest.approx(dm.margin, rel=1e-12)
+    assert dm.margin == pytest.approx(0.2144922, abs=1e-6)
+
+
+def test_a_dip_below_the_unit_circle_is_a_crossover_pair():
+    from synth.plants import paper_plant
+
+    P = paper_plant(1.7321)
+    pn, pd = P.num[0][0], P.den[0][0]
+    L = (np.polymul(pn, _DIP_C_NUM), np.polymul(pd, _DIP_C_DEN))
+    dm = delay_margin(L)
+    pair = sorted((c for c in dm.crossings if 3.5 < c.frequency < 3.6), key=lambda c: c.frequency)
+    assert len(pair) == 2
+    a, b = pair[0].frequency, pair[1].frequency
+    # independent: exact arithmetic shows |L| < 1 between them and > 1 just outside
+    assert _exact_gain2_minus_1([pn, _DIP_C_NUM], [pd, _DIP_C_DEN], 0.5 * (a + b)) < -1e-12
+    assert _exact_gain2_minus_1([pn, _DIP_C_NUM], [pd, _DIP_C_DEN], a * (1 - 1e-6)) > 1e-12
+    assert _exact_gain2_minus_1([pn, _DIP_C_NUM], [pd, _DIP_C_DEN], b * (1 + 1e-6)) > 1e-12
+    # the pair's destabilizing crossing (|L| falling through 1 at a) sets the margin
+    assert pair[0].direction == 1 and dm.margin == pytest.approx(pair[0].delay, rel=1e-12)
+    assert dm.margin == pytest.approx(0.169388, abs=2e-6)
+    iv = stability_intervals(L, 0.25).intervals
+    assert len(iv) == 2 and iv[0].upper == pytest.approx(dm.margin, rel=1e-12)
