@@ -213,12 +213,6 @@ class DesignSettings:
         IPOPT options of every NLP solve.
     ipopt_options : mapping
         Further IPOPT options passed through as is (``{"linear_solver": "mumps"}``).
-    loose_share : float
-        With upper goals other than ``||S||`` (effort, roll-off, ``||T||``,
-        weighted, bandwidth): the share of ``time_limit`` and of the starts
-        given to a first design without them, whose verified optimum is
-        turned into seeds meeting them (its fastest poles moved down,
-        :mod:`synth.design.goal_seeds`); ``0`` skips it.
     stop_on_convergence : bool
         End the design when its starts agree: ``stop_patience`` locally
         converged starts in a row (KKT point or collapsed trust region) have
@@ -242,6 +236,12 @@ class DesignSettings:
         Processes running the starts of a wave; the merge is in plan order and
         the budgets are CPU seconds fixed before each wave, so the result is
         the serial one (unless a CPU budget binds mid-start or the wall cap binds).
+    loose_share : float
+        With upper goals other than ``||S||`` (effort, roll-off, ``||T||``,
+        weighted, bandwidth): the share of ``time_limit`` and of the starts
+        given to a first design without them, whose verified optimum is
+        turned into seeds meeting them (its fastest poles moved down,
+        :mod:`synth.design.goal_seeds`); ``0`` skips it.
 
     Raises
     ------
