@@ -246,14 +246,28 @@ class Loop:
         with np.errstate(divide="ignore"):  # |L| may underflow to 0 far above the band
             vals = np.log(np.abs(self.freqresp(grid))) - logl
         found = np.array(out)
-        for i in np.flatnonzero(np.sign(vals[:-1]) * np.sign(vals[1:]) < 0):
-            # a sign change means an odd number of crossings in the cell: one with an odd
-            # number of them found already gives no evidence of a missed one
-            if np.count_nonzero((found >= grid[i]) & (found <= grid[i + 1])) % 2 == 1:
+        signs = np.sign(vals)
+        for i in range(len(grid) - 1):
+            # parity: a sign change of g over a cell means an odd number of crossings in it, no
+            # change an even number.  A cell whose found crossings have the other parity misses
+            # one, typically the partner of a nearly double pair (|L| within ~1e-8 of the level
+            # over a band, the eigenvalues ill-conditioned): look for it between the cell's ends
+            # and points just beside each crossing found in it
+            inside = found[(found >= grid[i]) & (found <= grid[i + 1])]
+            if (signs[i] * signs[i + 1] < 0) == (len(inside) % 2 == 1):
                 continue
-            w = _bisect(g, grid[i], grid[i + 1], 1e-15)
-            if not any(abs(w - o) <= 1e-7 * max(w, wl * w0) for o in out):
-                out.append(w)
+            pts = [grid[i], grid[i + 1]]
+            for wf in inside:
+                for d in (1e-8, 1e-6, 1e-4):
+                    pts += [x for x in (wf * (1 - d), wf * (1 + d)) if grid[i] < x < grid[i + 1]]
+            pts = np.array(sorted(pts))
+            gp = np.array([g(x) for x in pts])
+            for a, b, ga, gb in zip(pts[:-1], pts[1:], gp[:-1], gp[1:]):
+                if ga * gb >= 0 or np.any((inside > a) & (inside < b)):
+                    continue
+                w = _bisect(g, a, b, 1e-15 * b)
+                if not any(abs(w - o) <= 1e-12 * max(w, wl * w0) for o in out):
+                    out.append(w)
         return np.array(sorted(out))
 
     def _refine(self, g, w0: float) -> float | None:

@@ -656,3 +656,41 @@ def test_a_dip_below_the_unit_circle_is_a_crossover_pair():
     assert dm.margin == pytest.approx(0.169388, abs=2e-6)
     iv = stability_intervals(L, 0.25).intervals
     assert len(iv) == 2 and iv[0].upper == pytest.approx(dm.margin, rel=1e-12)
+
+
+def test_nearly_double_pair_with_one_partner_missed_by_the_eigenvalues():
+    """A design (z = 1.7321, order 2) whose |L| dips ~4e-9 below 1 between 2.265 and 2.267 rad/s.
+
+    The Hamiltonian eigenvalues gave only the upper crossing of the pair, so the count of
+    unstable roots went negative at its delay (a SolverError) and, before that fix, the margin
+    was read from the other crossovers (0.1641 s).  Exact rational arithmetic shows the dip,
+    the grid's parity check finds the partner, and the margin is the pair's first crossing.
+    """
+    from fractions import Fraction
+
+    from synth.analysis import delay_margin, stability_intervals
+    from synth.lti import Rational, as_rational
+    from synth.loop import as_loop
+    from synth.plants import paper_plant
+
+    P = as_rational(paper_plant(1.7321))
+    num = np.polymul(P.num, [2943716.960097849, 17142652.254485026, 29509491.6214739])
+    den = np.polymul(P.den, [1.0, 275401.16655818594, 474036.94952697546])
+
+    def excess(w: Fraction) -> Fraction:  # |L(jw)|^2 - 1, exactly
+        def absq(c):
+            re = im = Fraction(0)
+            for a in c:
+                re, im = -im * w + Fraction(float(a)), re * w
+            return re * re + im * im
+        return absq(num) / absq(den) - 1
+
+    assert excess(Fraction(2266)/1000) < 0 < excess(Fraction(2263, 1000)) and excess(Fraction(2268, 1000)) > 0
+    ws = as_loop(Rational(num, den)).level_crossings(1.0)
+    pair = ws[(ws > 2.26) & (ws < 2.27)]
+    assert len(pair) == 2 and excess(Fraction(float(pair[0])) * Fraction(999999, 1000000)) > 0
+    L = np.polyval(num, 1j * pair[0]) / np.polyval(den, 1j * pair[0])
+    first = np.mod(np.angle(L) + np.pi, 2 * np.pi) / pair[0]
+    dm = delay_margin(Rational(num, den)).margin
+    assert dm == pytest.approx(first, rel=1e-9) and dm == pytest.approx(0.13003, abs=1e-5)
+    assert stability_intervals(Rational(num, den), horizon=0.5).intervals[0].upper == pytest.approx(dm, rel=1e-12)
