@@ -26,7 +26,7 @@ import scipy.linalg as sla
 
 from .core.realization import companion
 from .errors import InvalidSystemError
-from .lti import Rational, SystemLike, as_rational, ss_relative_degree, zpk_eval, zpk_realization
+from .lti import Rational, SystemLike, as_rational, magnitude_ordered, ss_relative_degree, zpk_eval, zpk_realization
 
 __all__ = ["Loop", "as_loop", "series_loop", "ss_zpk"]
 
@@ -119,7 +119,13 @@ class Loop:
         Zeros and poles are paired by magnitude so that the running products
         neither overflow nor underflow for high orders and far poles.
         """
-        return zpk_eval(self.zeros, self.poles, self.gain, s)
+        z, p = self.ordered_roots
+        return zpk_eval(z, p, self.gain, s, ordered=True)
+
+    @cached_property
+    def ordered_roots(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(zeros, poles)`` sorted by magnitude, once per loop (the pairing of ``L(s)``)."""
+        return magnitude_ordered(self.zeros, self.poles)
 
     def freqresp(self, w) -> np.ndarray:
         """``L(jw)`` for real ``w``.

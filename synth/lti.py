@@ -46,6 +46,7 @@ __all__ = [
     "series",
     "zpk",
     "zpk_eval",
+    "magnitude_ordered",
     "zpk_realization",
     "ss_relative_degree",
 ]
@@ -287,7 +288,7 @@ class Rational:
         return Rational(k * self.num, self.den, ss, zpk_)
 
 
-def zpk_eval(zeros: np.ndarray, poles: np.ndarray, gain: float, s) -> np.ndarray:
+def zpk_eval(zeros: np.ndarray, poles: np.ndarray, gain: float, s, *, ordered: bool = False) -> np.ndarray:
     """``k prod(s - z) / prod(s - p)`` at complex points, factored (no overflow at high order).
 
     Zeros and poles are paired by magnitude so that the running products
@@ -301,13 +302,15 @@ def zpk_eval(zeros: np.ndarray, poles: np.ndarray, gain: float, s) -> np.ndarray
         The gain ``k``.
     s : array_like
         Complex points.
+    ordered : bool
+        Whether ``zeros`` and ``poles`` are already sorted by magnitude (as
+        :func:`magnitude_ordered` returns them): then they are not sorted again.
     """
     s = np.asarray(s, dtype=complex)
     flat = s.ravel()
     if gain == 0.0:
         return np.zeros(s.shape, dtype=complex)
-    z = zeros[np.argsort(np.abs(zeros))]
-    p = poles[np.argsort(np.abs(poles))]
+    z, p = (zeros, poles) if ordered else magnitude_ordered(zeros, poles)
     m = min(z.size, p.size)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         out = np.full(flat.shape, gain, dtype=complex)
@@ -318,6 +321,17 @@ def zpk_eval(zeros: np.ndarray, poles: np.ndarray, gain: float, s) -> np.ndarray
         if z.size > m:
             out *= np.prod(flat[:, None] - z[None, m:], axis=1)
     return out.reshape(s.shape)
+
+
+def magnitude_ordered(zeros: np.ndarray, poles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(zeros, poles)`` each sorted by magnitude: the pairing :func:`zpk_eval` evaluates.
+
+    Parameters
+    ----------
+    zeros, poles : numpy.ndarray
+        Finite zeros and poles.
+    """
+    return zeros[np.argsort(np.abs(zeros))], poles[np.argsort(np.abs(poles))]
 
 
 def _sections(roots: np.ndarray) -> list[np.ndarray]:

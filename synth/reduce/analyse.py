@@ -219,18 +219,24 @@ def tune_gain(Cr: control.TransferFunction, opt: OptimalQ, gains: tuple[float, f
     P = opt.problem
     plant = paper_plant(P.z, P.p1, P.p2, P.ko)
 
-    def score(k):
+    def score(k, above=0.0):
+        # a margin at most ``above`` cannot be the grid's best: its peak is not computed (the
+        # value returned is then at most ``above``, the grid's first maximum is unchanged)
         try:
             L = series(plant, k * Cr)
             m = delay_margin(L).margin
             if m <= 0:
                 return 0.0
+            if m <= above:
+                return m
             return m if peak_sensitivity(L).peak <= s_max else 0.0
         except SynthError:  # a gain that makes the loop inadmissible (|L(inf)| >= 1) scores nothing
             return 0.0
 
     ks = np.linspace(gains[0], gains[1], points)
-    vals = np.array([score(k) for k in ks])
+    vals = np.zeros(len(ks))
+    for j, k in enumerate(ks):
+        vals[j] = score(k, above=float(vals[:j].max(initial=0.0)))
     i = int(np.argmax(vals))
     best_k, best = float(ks[i]), float(vals[i])
     if best > 0:
