@@ -16,7 +16,7 @@ import math
 import multiprocessing as mp
 import time
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import control
 import numpy as np
@@ -259,6 +259,7 @@ def pareto_sweep(
     extra_seeds=(),
     progress: Callable[[str], None] | None = None,
     chains: int = 1,
+    point_settings: Mapping[float, Mapping[str, Any]] | None = None,
     **overrides,
 ) -> ParetoResult:
     """Epsilon-constraint sweep of the delay margin over sensitivity bounds.
@@ -293,6 +294,9 @@ def pareto_sweep(
     chains : int
         Processes, each sweeping a contiguous chain of the bounds (default 1:
         one chain in this process; more than the bounds count as one per bound).
+    point_settings : mapping, optional
+        Bound -> settings overriding those of that bound's point only (by
+        name, as ``overrides``); bounds not listed use the common settings.
     **overrides
         Settings overriding ``settings`` by name (``order=3``, ``starts=2``...).
 
@@ -335,7 +339,10 @@ def pareto_sweep(
     if isinstance(chains, bool) or not isinstance(chains, int) or chains < 1:
         raise InvalidSystemError(f"chains must be a positive integer, got {chains!r}")
     t0 = time.perf_counter()
-    job = (P, members, several, labels, settings, tuple(extra_seeds))
+    at = {float(b): dict(v) for b, v in (point_settings or {}).items()}
+    for b, v in at.items():
+        settings.replace(**v)  # a bad name or value fails here, before any design
+    job = (P, members, several, labels, settings, tuple(extra_seeds), at)
     chains = min(chains, len(bl))
     if chains > 1 and "fork" in mp.get_all_start_methods():
         cut = [round(k * len(bl) / chains) for k in range(chains + 1)]
@@ -353,7 +360,7 @@ def pareto_sweep(
 def _sweep_chain(job, first: int, bl: list[float], total: int, say) -> tuple[list, tuple | None]:
     """One chain of a sweep: ``(points, (floor, ko, order) or None)``; point ``first + i`` has seed
     ``seed + first + i + 1`` and warm starts from the verified points before it in the chain."""
-    P, members, several, labels, settings, extra_seeds = job
+    P, members, several, labels, settings, extra_seeds, at = job
     t0 = time.perf_counter()
     points: list[ParetoPoint] = []
     warm: list[tuple[str, control.TransferFunction]] = []
@@ -362,7 +369,7 @@ def _sweep_chain(job, first: int, bl: list[float], total: int, say) -> tuple[lis
         i = first + j + 1
         t1 = time.perf_counter()
         try:
-            st_i = settings.replace(max_sensitivity=M, seed=settings.seed + i)
+            st_i = settings.replace(max_sensitivity=M, seed=settings.seed + i, **at.get(M, {}))
             if several:
                 res = MultiStartSolver(list(members), st_i, extra_seeds=list(extra_seeds) + warm[-3:],
                                        labels=labels).solve()

@@ -7,6 +7,7 @@ import pytest
 
 from synth.analysis import delay_margin, peak_sensitivity
 from synth.errors import InvalidSystemError, SynthError
+from synth.design import design
 from synth.lti import series
 from synth.pareto import ParetoPoint, dominance_filter, parse_bounds, pareto_sweep
 
@@ -115,3 +116,21 @@ def test_sweep_in_chains_is_each_chain_swept_alone():
     assert [p.bound for p in both.front] == [p.bound for p in dominance_filter(list(both.points))]
     with pytest.raises(InvalidSystemError, match="chains"):
         pareto_sweep(P, [3.0], chains=0, **kw)
+
+
+def test_point_settings_and_a_continuation_seed_meeting_the_bound():
+    # a caller's seed that is the best seed and already meets the bound: with
+    # continuation_homotopy=False its own start is the first and no homotopy runs; the sweep
+    # applies point_settings to its bound only
+    P = ([1.0, -3.0], np.polymul([1.0, -1.0], [1.0, 2.0]))
+    kw = dict(order=1, structure="general", starts=1, max_rounds=4, homotopy_levels=2, homotopy_rounds=1)
+    C = pareto_sweep(P, [3.0], **kw).points[0].controller
+    plain = design(P, max_sensitivity=8.0, extra_seeds=[("warm", C)], continuation_homotopy=False, **kw)
+    homotopy = design(P, max_sensitivity=8.0, extra_seeds=[("warm", C)], **kw)
+    assert [s.seed for s in plain.starts] == ["warm"]
+    assert [s.seed for s in homotopy.starts] == ["warm + homotopy in M"]
+    sweep = pareto_sweep(P, [3.0, 8.0], point_settings={8.0: {"continuation_homotopy": False}}, **kw)
+    assert sweep.points[1].delay_margin == plain.delay_margin
+    assert sweep.points[0].delay_margin == pareto_sweep(P, [3.0], **kw).points[0].delay_margin
+    with pytest.raises(InvalidSystemError, match="no_such"):
+        pareto_sweep(P, [3.0], point_settings={3.0: {"no_such": 1}}, **kw)

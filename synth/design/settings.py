@@ -59,6 +59,8 @@ SETTING_DOCS: dict[str, str] = {
     "homotopy_goal_ratio": "first upper bounds of the other goals in the homotopy start, relative to theirs",
     "homotopy_levels": "bounds on the homotopy's geometric path down to M (M included)",
     "homotopy_rounds": "trust-region rounds at each intermediate homotopy level",
+    "continuation_homotopy": "run the homotopy in M also from a caller's seed that already meets every bound "
+                             "(false: that seed's own start first, no homotopy)",
     "ipopt_max_iter": "IPOPT iterations per NLP solve",
     "ipopt_max_cpu_time": "IPOPT CPU-time cap (s) per NLP solve",
     "ipopt_tol": "IPOPT convergence tolerance",
@@ -205,6 +207,11 @@ class DesignSettings:
         The homotopy start: first bound ``homotopy_ratio * M``, tightened
         geometrically to ``M`` in ``homotopy_levels`` bounds, with
         ``homotopy_rounds`` rounds at each intermediate one.
+    continuation_homotopy : bool
+        Whether the homotopy start runs when the best seed is a caller's seed
+        (``extra_seeds``: a warm start, such as the previous point of a Pareto
+        sweep) that already meets the bound and every goal (default ``True``);
+        ``False``: that seed's own start comes first and the homotopy is not run.
     homotopy_goal_ratio : float
         The homotopy start's first upper bounds of the other goals (``||KS||``,
         ``||T||``, ``||C||``, roll-off, weighted), relative to theirs; they
@@ -278,6 +285,7 @@ class DesignSettings:
     homotopy_levels: int = 5
     homotopy_rounds: int = 12
     homotopy_goal_ratio: float = 10.0
+    continuation_homotopy: bool = True
     ipopt_max_iter: int = 200
     ipopt_max_cpu_time: float = 30.0
     ipopt_tol: float = 1e-9
@@ -345,6 +353,7 @@ class DesignSettings:
         s(self, "ipopt_acceptable_tol", _float("ipopt_acceptable_tol", self.ipopt_acceptable_tol, lo=0.0))
         s(self, "ipopt_acceptable_iter", _int("ipopt_acceptable_iter", self.ipopt_acceptable_iter, 0, 1_000_000))
         s(self, "stop_on_convergence", _bool("stop_on_convergence", self.stop_on_convergence))
+        s(self, "continuation_homotopy", _bool("continuation_homotopy", self.continuation_homotopy))
         s(self, "stop_tol", _float("stop_tol", self.stop_tol, lo=0.0, open_lo=False))
         s(self, "stop_patience", _int("stop_patience", self.stop_patience, 1, MAX_STARTS))
         s(self, "stop_agree", _int("stop_agree", self.stop_agree, 0, MAX_STARTS))

@@ -429,6 +429,11 @@ class MultiStartSolver:
         if has_effort_goals(self.goals):
             base = continuation_first(base, CONTINUATION_SEED)
         self.base = [(n, x) for n, x, _ in base]
+        # the best seed is a caller's seed (a continuation point: the previous point of a sweep)
+        # that already meets the bound and every goal: without continuation_homotopy its own
+        # start comes first and the homotopy in M (a way to feasibility) is not run
+        given = {n for n, _ in extra_seeds}
+        self.continuation_feasible = bool(base) and base[0][0] in given and base[0][2].meets(M)
         nominal_only.sort(key=lambda nxe: nxe[2].merit(M, settings.penalty)[1], reverse=True)
         self.nominal_base = [(n, x) for n, x, _ in nominal_only]
         # the best few seeds that stabilize the nominal plant only: a phase-one solve of the pole
@@ -454,7 +459,8 @@ class MultiStartSolver:
             # nominal plant, from the best nominal seed
             kinds.append(StartSpec(kind="set homotopy", index=0))
         if self.base:
-            if self.bound is not None or self.goals:
+            skip = self.continuation_feasible and not self.settings.continuation_homotopy
+            if (self.bound is not None or self.goals) and not skip:
                 kinds.append(StartSpec(kind="homotopy", index=0))
             kinds.append(StartSpec(kind="seed", index=0))
             kinds += [StartSpec(kind="seed", index=i) for i in range(1, len(self.base))]

@@ -91,8 +91,9 @@ def build_report(
     -------
     dict
         The content of ``report.json``: section key -> numbers; ``_timings_s``
-        (wall seconds) and ``_cpu_s`` (CPU seconds, in the process that ran
-        it) of every section and shared computation.
+        (wall seconds) and ``_cpu_s`` (CPU seconds of the process that ran
+        it and of its child processes, such as the sweep's chains) of every
+        section and shared computation.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -123,9 +124,9 @@ def _build_serial(out: Path, names, modules, say):
     built, timings, cpu = {}, {}, {}
     for i, name in enumerate(names, 1):
         say(f"({i}/{len(names)}) {name} ...")
-        t0, c0 = time.perf_counter(), time.process_time()
+        t0, c0 = time.perf_counter(), _cpu_with_children()
         built[name] = modules[name].build(ctx)
-        timings[name], cpu[name] = time.perf_counter() - t0, time.process_time() - c0
+        timings[name], cpu[name] = time.perf_counter() - t0, _cpu_with_children() - c0
         say(f"({i}/{len(names)}) {name} done in {timings[name]:.1f} s")
     return built, timings, cpu
 
@@ -142,9 +143,15 @@ def _run_shared(name: str):
     from . import shared as shared_jobs
 
     _child_say(f"shared computation {name} ...")
-    t0, c0 = time.perf_counter(), time.process_time()
+    t0, c0 = time.perf_counter(), _cpu_with_children()
     value = shared_jobs.shared(name, _child_say)
-    return value, time.perf_counter() - t0, time.process_time() - c0
+    return value, time.perf_counter() - t0, _cpu_with_children() - c0
+
+
+def _cpu_with_children() -> float:
+    """CPU seconds of this process and of its finished child processes (the sweep's chains)."""
+    t = os.times()
+    return time.process_time() + t.children_user + t.children_system
 
 
 def _run_section(name: str, out: Path, values: dict, label: str):
@@ -153,10 +160,10 @@ def _run_section(name: str, out: Path, values: dict, label: str):
     _child_say(f"{label} {name} ...")
     for key, value in values.items():
         shared_jobs.adopt(key, value)
-    t0, c0 = time.perf_counter(), time.process_time()
+    t0, c0 = time.perf_counter(), _cpu_with_children()
     module = importlib.import_module(f"{__name__}.{name}")
     result = module.build(ReportContext(out_dir=out, progress=_child_say))
-    return result, time.perf_counter() - t0, time.process_time() - c0
+    return result, time.perf_counter() - t0, _cpu_with_children() - c0
 
 
 def _build_parallel(out: Path, names, modules, say, jobs: int):

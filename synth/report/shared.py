@@ -26,7 +26,7 @@ from ..plants import paper_plant
 from ..problems import load
 from .paths import problem_path
 
-__all__ = ["SWEEP_BOUNDS", "SWEEP_ORDER", "SWEEP_SETTINGS", "SWEEP_CHAINS", "TABLE_CASES", "TABLE_SETTINGS", "SHARED_JOBS",
+__all__ = ["SWEEP_BOUNDS", "SWEEP_ORDER", "SWEEP_SETTINGS", "SWEEP_POINT_SETTINGS", "SWEEP_CHAINS", "TABLE_CASES", "TABLE_SETTINGS", "SHARED_JOBS",
            "shared", "adopt", "report_sweep", "sweep_point", "table_designs", "is_sweep_case"]
 
 #: Bounds of the report's sweep (geometric 6..40); 13 and 20 are also rows of the design table.
@@ -36,6 +36,13 @@ SWEEP_ORDER = 3
 #: stop on convergence, the default budgets: IPOPT iterations decide (the same result on a
 #: loaded and an idle machine), the CPU budget and the wall-time cap are caps above them.
 SWEEP_SETTINGS = {"structure": "general", "starts": 2, "seed": 0}
+#: Settings of single points (bound -> settings): at 20 and 40 the best seed is the previous
+#: point's controller, which already meets the bound; its own start reaches the point's margin
+#: (measured: the same margins to 1e-7 s as with the homotopy first) and the homotopy in M from it
+#: was the point's costliest start, so it is not run there (``continuation_homotopy``).  Below 13
+#: the homotopy from the previous point is what reaches the margin at 8.5 (0.1186 s against
+#: 0.0947 s from the plain start), so it stays.
+SWEEP_POINT_SETTINGS = {20.0: {"continuation_homotopy": False}, 40.0: {"continuation_homotopy": False}}
 #: The sweep runs as two warm-started chains (bounds 6..10 and 13..40) in two processes.
 SWEEP_CHAINS = 2
 
@@ -70,7 +77,7 @@ def is_sweep_case(z: float, order: int, M: float | None) -> bool:
 def _compute_sweep(say: Callable[[str], None]) -> ParetoResult:
     P = load(problem_path("c3.toml")).plant
     return pareto_sweep(P, SWEEP_BOUNDS, order=SWEEP_ORDER, progress=lambda m: say(f"pareto: {m}"),
-                        chains=SWEEP_CHAINS, **SWEEP_SETTINGS)
+                        chains=SWEEP_CHAINS, point_settings=SWEEP_POINT_SETTINGS, **SWEEP_SETTINGS)
 
 
 def _compute_table_designs(say: Callable[[str], None]) -> tuple[DesignResult | None, ...]:
