@@ -45,7 +45,7 @@ SECTIONS = (
 #: :mod:`synth.report.shared`): the parallel report starts the longest first.
 #: Unlisted sections count as 5 s.
 SECTION_COST = {
-    "sweep": 200.0, "table_designs": 40.0, "robust_section": 60.0, "reduce_section": 14.0,
+    "sweep": 130.0, "table_designs": 36.0, "practical_section": 22.0, "robust_section": 60.0, "reduce_section": 14.0,
     "hmax_section": 10.0, "limits_section": 2.0, "kappa_section": 1.0, "analysis_section": 0.2,
     "design_section": 0.5, "pareto_section": 3.0,
 }

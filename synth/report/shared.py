@@ -36,13 +36,13 @@ SWEEP_ORDER = 3
 #: stop on convergence, the default budgets: IPOPT iterations decide (the same result on a
 #: loaded and an idle machine), the CPU budget and the wall-time cap are caps above them.
 SWEEP_SETTINGS = {"structure": "general", "starts": 2, "seed": 0}
-#: Settings of single points (bound -> settings): at 20 and 40 the best seed is the previous
-#: point's controller, which already meets the bound; its own start reaches the point's margin
-#: (measured: the same margins to 1e-7 s as with the homotopy first) and the homotopy in M from it
-#: was the point's costliest start, so it is not run there (``continuation_homotopy``).  Below 13
-#: the homotopy from the previous point is what reaches the margin at 8.5 (0.1186 s against
-#: 0.0947 s from the plain start), so it stays.
-SWEEP_POINT_SETTINGS = {20.0: {"continuation_homotopy": False}, 40.0: {"continuation_homotopy": False}}
+#: Settings of single points (bound -> settings).  At 10, 20 and 40 the best seed is the
+#: previous point's controller, which already meets the bound: its own start reaches the point's
+#: margin (measured: within 1.1e-6 s of the run with the homotopy first) and the homotopy in M from
+#: it was the point's costliest start, so it is not run there (``continuation_homotopy``).  At 8.5
+#: the homotopy from the previous point is what reaches the margin (0.1186 s against 0.0947 s from
+#: the plain start), so it stays.
+SWEEP_POINT_SETTINGS = {b: {"continuation_homotopy": False} for b in (10.0, 20.0, 40.0)}
 #: The sweep runs as two warm-started chains (bounds 6..10 and 13..40) in two processes.
 SWEEP_CHAINS = 2
 
