@@ -207,15 +207,15 @@ class DesignSettings:
         The homotopy start: first bound ``homotopy_ratio * M``, tightened
         geometrically to ``M`` in ``homotopy_levels`` bounds, with
         ``homotopy_rounds`` rounds at each intermediate one.
+    homotopy_goal_ratio : float
+        The homotopy start's first upper bounds of the other goals (``||KS||``,
+        ``||T||``, ``||C||``, roll-off, weighted), relative to theirs; they
+        tighten on the same geometric path.
     continuation_homotopy : bool
         Whether the homotopy start runs when the best seed is a caller's seed
         (``extra_seeds``: a warm start, such as the previous point of a Pareto
         sweep) that already meets the bound and every goal (default ``True``);
         ``False``: that seed's own start comes first and the homotopy is not run.
-    homotopy_goal_ratio : float
-        The homotopy start's first upper bounds of the other goals (``||KS||``,
-        ``||T||``, ``||C||``, roll-off, weighted), relative to theirs; they
-        tighten on the same geometric path.
     ipopt_max_iter, ipopt_max_cpu_time, ipopt_tol, ipopt_acceptable_tol, ipopt_acceptable_iter
         IPOPT options of every NLP solve.
     ipopt_options : mapping
