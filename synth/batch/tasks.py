@@ -266,6 +266,8 @@ _DESIGN_GOAL_PARAMS = {
     "min_gain_margin": "goal: gain margin at the nominal delay",
     "min_phase_margin": "goal: phase margin (degrees) at the nominal delay",
     "nominal_delay": "goal: nominal delay (s) of the gain and phase margins",
+    "min_decay_rate": "goal: every closed-loop root has Re s <= -this (rad/s)",
+    "min_damping": "goal: every complex closed-loop root has damping >= this",
     "rolloff_frequency": "goal: |L| <= rolloff_gain above this frequency (rad/s)",
     "rolloff_gain": "goal: the roll-off bound on |L|",
 }

@@ -28,7 +28,8 @@ SETTING_FLAGS = ("order", "structure", "max_sensitivity", "objective", "min_dela
 
 # flags that set a key of the [design.goals] table (flag dest == goal key)
 GOAL_FLAGS = ("max_control_sensitivity", "max_complementary_sensitivity", "rolloff", "max_controller_gain",
-              "max_controller_bandwidth", "min_gain_margin", "min_phase_margin", "nominal_delay")
+              "max_controller_bandwidth", "min_gain_margin", "min_phase_margin", "nominal_delay",
+              "min_decay_rate", "min_damping")
 
 
 def rolloff_type(text: str) -> dict:
@@ -62,6 +63,10 @@ def add_goal_flags(p: argparse.ArgumentParser) -> None:
                    help="phase margin (degrees) at every gain crossover at the nominal delay")
     g.add_argument("--nominal-delay", type=finite_float(0.0), metavar="H",
                    help="delay (s) at which the gain and phase margins are required (default 0)")
+    g.add_argument("--min-decay-rate", type=pos, metavar="A",
+                   help="every closed-loop root (zero delay) has Re s <= -A rad/s")
+    g.add_argument("--min-damping", type=finite_float(0.0, 1.0, lo_open=True), metavar="ZETA",
+                   help="every complex closed-loop root (zero delay) has damping >= ZETA (in (0, 1])")
 
 
 def register(sub) -> None:
@@ -276,6 +281,8 @@ def figure_lines(fig) -> list[str]:
         f"gain crossovers  {wc or 'none'} rad/s",
         f"gain margin      {fig.gain_margin:.6g}  (smallest destabilizing gain factor)",
         f"phase margin     {fig.phase_margin_deg:.6g} deg",
+        f"slowest CL root  decay rate {fig.closed_loop_decay_rate:.6g} rad/s",
+        f"CL damping       {fig.closed_loop_damping:.6g}  (smallest, complex closed-loop roots)",
     ]
     for g in fig.goals:
         out.append(f"goal             {g.goal}: {g.value:.6g} {'met' if g.met else 'NOT MET'}"

@@ -19,6 +19,8 @@ goal                                        requirement (exact verifier)
 ``MinGainMargin(g, delay)``                 ``L e^{-s delay}`` stable for every gain in ``[1/g, g]``
 ``MinPhaseMargin(deg, delay)``              ``|phase margin|`` of ``L e^{-s delay}`` at every gain crossover
 ``WeightedBound(signal, num, den)``         ``||W X||_inf <= 1``, ``X`` in ``S, T, KS, L``
+``MinDecayRate(rate)``                      every closed-loop root at zero delay has ``Re s <= -rate``
+``MinDamping(zeta)``                        every complex closed-loop root has damping ``>= zeta``
 ==========================================  ==================================================
 
 The closed-loop bounds share one smooth form (see :mod:`synth.design.nlp`):
@@ -48,8 +50,9 @@ if TYPE_CHECKING:  # the goals are built by DesignSettings without loading pytho
 __all__ = [
     "Goal", "GoalCheck", "MaxSensitivity", "MaxControlSensitivity", "MaxComplementarySensitivity",
     "RollOff", "MaxControllerGain", "MaxControllerBandwidth", "MinGainMargin", "MinPhaseMargin",
-    "WeightedBound", "LoopFigures", "GOAL_KEYS", "SIGNALS", "goals_from_table", "goals_to_table",
-    "sup_magnitude", "closed_loop_rational", "quadratic_in_disk", "ACTIVE_RTOL",
+    "WeightedBound", "MinDecayRate", "MinDamping", "LoopFigures", "GOAL_KEYS", "SIGNALS", "goals_from_table", "goals_to_table",
+    "sup_magnitude", "closed_loop_rational", "quadratic_in_disk", "closed_loop_roots", "decay_rate", "damping",
+    "ACTIVE_RTOL",
 ]
 
 #: Signals a :class:`WeightedBound` can weigh.
@@ -264,6 +267,76 @@ def quadratic_in_disk(a: float, b: float, radius: float) -> bool:
     return b <= radius * radius and a <= 2 * radius and radius * radius - a * radius + b >= 0
 
 
+def closed_loop_roots(P: Rational, C: Rational) -> np.ndarray:
+    """Roots of the closed-loop characteristic polynomial ``D_P D_C + N_P N_C`` at zero delay (rad/s).
+
+    The polynomial is rewritten in the loop's own frequency unit ``sigma = s /
+    w0`` (``w0`` the characteristic frequency of ``L = P C``: the geometric mean
+    of its smallest and largest nonzero pole/zero magnitude), its
+    coefficients scaled to a largest magnitude of 1, and its roots computed
+    by :func:`numpy.roots` (companion eigenvalues) and scaled back by ``w0``:
+    rescaling time or gain leaves the roots' pattern unchanged.
+
+    Parameters
+    ----------
+    P, C : Rational
+        Plant and controller.
+
+    Returns
+    -------
+    numpy.ndarray
+        The roots (complex, rad/s).
+    """
+    from ..loop import as_loop
+
+    L = closed_loop_rational(P, C, "L")
+    phi = np.polyadd(np.asarray(L.den, float), np.asarray(L.num, float))
+    n = len(phi) - 1
+    if n <= 0:
+        return np.zeros(0, complex)
+    w0 = float(as_loop(L).characteristic_frequency)
+    if not (math.isfinite(w0) and w0 > 0):
+        w0 = 1.0
+    logs = np.arange(n, -1, -1) * math.log(w0)  # phi(w0 sigma): c_k w0^(n-k)
+    mags = np.abs(phi)
+    with np.errstate(divide="ignore"):
+        lg = np.where(mags > 0, np.log(np.where(mags > 0, mags, 1.0)) + logs, -np.inf)
+    top = np.max(lg)
+    scaled = np.where(mags > 0, np.sign(phi) * np.exp(lg - top), 0.0)
+    return np.roots(scaled) * w0
+
+
+def decay_rate(roots: np.ndarray) -> float:
+    """``-max Re(root)``: the decay rate of the slowest closed-loop mode (rad/s; ``inf`` without roots).
+
+    Parameters
+    ----------
+    roots : numpy.ndarray
+        The closed-loop roots.
+    """
+    roots = np.asarray(roots, complex)
+    return float(-np.max(roots.real)) if roots.size else math.inf
+
+
+def damping(roots: np.ndarray) -> float:
+    """The smallest damping ``-Re r / |r|`` over the complex roots (1 without complex roots).
+
+    A root counts as complex when ``|Im r| > 1e-9 |r|`` (a real double root
+    split by rounding has damping 1 to that precision anyway).  Unstable
+    complex roots give a negative damping.
+
+    Parameters
+    ----------
+    roots : numpy.ndarray
+        The closed-loop roots.
+    """
+    roots = np.asarray(roots, complex)
+    cplx = roots[np.abs(roots.imag) > 1e-9 * np.abs(roots)]
+    if cplx.size == 0:
+        return 1.0
+    return float(np.min(-cplx.real / np.abs(cplx)))
+
+
 class LoopFigures:
     """Lazily computed exact figures of the loop of ``P`` and ``C`` (shared by the goals checked on it).
 
@@ -343,6 +416,10 @@ class LoopFigures:
             return sup_magnitude(series(Rational(np.array(num, float) / den[0], np.array(den, float) / den[0]), X))[0]
 
         return self._get(("weighted", signal, num, den), compute)
+
+    def closed_loop_roots(self) -> np.ndarray:
+        """The closed-loop roots at zero delay (:func:`closed_loop_roots`, rad/s)."""
+        return self._get("closed_loop_roots", lambda: closed_loop_roots(self.P, self.C))
 
     def rolloff(self, frequency: float) -> float:
         """``sup_{w >= frequency} |L(jw)|``.
@@ -799,6 +876,91 @@ class WeightedBound(Goal):
         return {"weighted": [{"signal": self.signal, "num": list(self.num), "den": list(self.den)}]}
 
 
+@dataclass(frozen=True)
+class MinDecayRate(Goal):
+    """Every closed-loop root of the delay-free loop has ``Re s <= -rate`` (rad/s).
+
+    Exact check: :func:`decay_rate` of :func:`closed_loop_roots` (the slowest
+    mode's decay rate; negative when the loop is unstable).  NLP form, per
+    plant block, on the closed-loop pole variables ``y`` (``sigma = s / w0``,
+    ``a = rate / w0``): a real factor ``sigma + e^{y_c}`` needs
+    ``y_c >= ln a`` (a bound); a quadratic ``sigma^2 + A sigma + B`` has both
+    roots (complex or real) in ``Re sigma <= -a`` iff the shifted polynomial
+    ``t^2 + (A - 2a) t + (a^2 - a A + B)`` (``t = sigma + a``) has
+    nonnegative coefficients, i.e. ``e^{y_a} >= 2a`` and
+    ``a^2 - a e^{y_a} + e^{y_b} >= 0`` (rows).
+
+    Parameters
+    ----------
+    rate : float
+        The minimum decay rate (rad/s, > 0); the slowest time constant is at most ``1 / rate``.
+    """
+
+    key = "min_decay_rate"
+    upper = False
+    rate: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "rate", _positive("MinDecayRate", "rate", self.rate))
+
+    @property
+    def bound(self) -> float:
+        return self.rate
+
+    def value(self, figures: LoopFigures) -> float:
+        return decay_rate(figures.closed_loop_roots())
+
+    def normalized(self, w0: float) -> "Goal":
+        return MinDecayRate(self.rate / w0)
+
+    def describe(self) -> str:
+        return f"min_decay_rate >= {self.rate:g} rad/s"
+
+    def to_table(self) -> dict:
+        return {"min_decay_rate": self.rate}
+
+
+@dataclass(frozen=True)
+class MinDamping(Goal):
+    """Every complex closed-loop root of the delay-free loop has damping ``-Re s / |s| >= zeta``.
+
+    Exact check: :func:`damping` of :func:`closed_loop_roots` (1 without
+    complex roots, negative when a complex pair is unstable).  NLP form: per
+    quadratic factor ``sigma^2 + e^{y_a} sigma + e^{y_b}`` the row
+    ``y_a >= ln(2 zeta) + y_b / 2`` (``A >= 2 zeta sqrt(B)``; a quadratic
+    with real roots has ``A >= 2 sqrt(B)`` and meets it for any ``zeta <= 1``).
+    Real factors are unconstrained.  Scale-free: no normalization.
+
+    Parameters
+    ----------
+    zeta : float
+        The minimum damping ratio, in ``(0, 1]``.
+    """
+
+    key = "min_damping"
+    upper = False
+    zeta: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "zeta", _positive("MinDamping", "zeta", self.zeta, hi=1.0))
+
+    @property
+    def bound(self) -> float:
+        return self.zeta
+
+    def value(self, figures: LoopFigures) -> float:
+        r = figures.closed_loop_roots()
+        if r.size and np.max(r.real) >= 0 and not np.any(np.abs(r.imag) > 1e-9 * np.abs(r)):
+            return 0.0  # an unstable real root: no damping to speak of, the goal fails
+        return damping(r)
+
+    def describe(self) -> str:
+        return f"min_damping >= {self.zeta:g}"
+
+    def to_table(self) -> dict:
+        return {"min_damping": self.zeta}
+
+
 # ----------------------------------------------------------------------------
 # the [design.goals] table
 # ----------------------------------------------------------------------------
@@ -806,11 +968,12 @@ class WeightedBound(Goal):
 #: Keys of the ``[design.goals]`` table.
 GOAL_KEYS = ("max_sensitivity", "max_control_sensitivity", "max_complementary_sensitivity", "rolloff",
              "max_controller_gain", "max_controller_bandwidth", "min_gain_margin", "min_phase_margin",
-             "nominal_delay", "weighted")
+             "nominal_delay", "weighted", "min_decay_rate", "min_damping")
 
 _SIMPLE = {"max_sensitivity": MaxSensitivity, "max_control_sensitivity": MaxControlSensitivity,
            "max_complementary_sensitivity": MaxComplementarySensitivity,
-           "max_controller_gain": MaxControllerGain, "max_controller_bandwidth": MaxControllerBandwidth}
+           "max_controller_gain": MaxControllerGain, "max_controller_bandwidth": MaxControllerBandwidth,
+           "min_decay_rate": MinDecayRate, "min_damping": MinDamping}
 
 
 def goals_from_table(table: Mapping[str, Any]) -> tuple[Goal, ...]:
@@ -819,10 +982,11 @@ def goals_from_table(table: Mapping[str, Any]) -> tuple[Goal, ...]:
     Parameters
     ----------
     table : mapping
-        Keys of :data:`GOAL_KEYS`: the five bounds as numbers, ``rolloff =
+        Keys of :data:`GOAL_KEYS`: the bounds as numbers, ``rolloff =
         {frequency =, gain =}`` (or a list of such tables), ``min_gain_margin``
         and ``min_phase_margin`` (degrees) at ``nominal_delay`` (s, default 0),
-        ``weighted = [{signal =, num =, den =}, ...]``.
+        ``weighted = [{signal =, num =, den =}, ...]``, ``min_decay_rate``
+        (rad/s) and ``min_damping`` (in ``(0, 1]``) on the closed-loop roots.
 
     Returns
     -------

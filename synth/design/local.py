@@ -23,7 +23,7 @@ from ..analysis import delay_margin, margins, peak_sensitivity
 from ..errors import InvalidSystemError
 from ..lti import Rational
 from .goals import (Goal, LoopFigures, MaxComplementarySensitivity, MaxControllerBandwidth, MaxControllerGain,
-                    MaxControlSensitivity, MinGainMargin, MinPhaseMargin, RollOff, WeightedBound,
+                    MaxControlSensitivity, MinDamping, MinDecayRate, MinGainMargin, MinPhaseMargin, RollOff, WeightedBound,
                     closed_loop_rational)
 from .nlp import BoundRows, LoopModel, PlantBlock, Rows, roots_to_y, solve_gridded
 from .parameterize import Parameterization
@@ -197,10 +197,14 @@ class LocalProblem:
     par : Parameterization
         The controller parameterization for them.
     settings : DesignSettings
-        The engine's knobs.
+        The engine's knobs (goals in physical units).
+    frequency_scale : float, optional
+        The ``w0`` (rad/s) the plants were normalized by; the goals are
+        normalized by it (default: ``par.w0``, for plants given in physical units).
     """
 
-    def __init__(self, plant: Rational | Sequence[Rational], par: Parameterization, settings: DesignSettings):
+    def __init__(self, plant: Rational | Sequence[Rational], par: Parameterization, settings: DesignSettings,
+                 frequency_scale: float | None = None):
         self._dm, self._ps = delay_margin, peak_sensitivity
         self.plants = (plant,) if isinstance(plant, Rational) else tuple(plant)
         if not self.plants:
@@ -213,7 +217,8 @@ class LocalProblem:
         self.kinds = np.array([k == "log" for k in par._kinds])
         self.ipopt = settings.ipopt()
         # the tuning goals other than ||S|| <= M, in normalized frequency
-        self.goals: tuple[Goal, ...] = tuple(g.normalized(par.w0) for g in settings.other_goals)
+        w0 = par.w0 if frequency_scale is None else float(frequency_scale)
+        self.goals: tuple[Goal, ...] = tuple(g.normalized(w0) for g in settings.other_goals)
         self.x_lower, self.x_upper, self.x_rows = self._bandwidth_bounds()
 
     def _bandwidth_bounds(self):
@@ -523,6 +528,17 @@ class LocalProblem:
             out.append((float(w), side, float(level)))
         return tuple(out)
 
+    def pole_goals(self) -> tuple:
+        """The closed-loop pole goals as NLP rows on ``y``: ``("decay", a)``, ``("damping", zeta)`` (normalized)."""
+        out = []
+        rates = [g.rate for g in self.goals if isinstance(g, MinDecayRate)]
+        if rates:
+            out.append(("decay", max(rates)))
+        zetas = [g.zeta for g in self.goals if isinstance(g, MinDamping)]
+        if zetas:
+            out.append(("damping", max(zetas)))
+        return tuple(out)
+
     def pole_variables(self, x) -> list:
         """The closed-loop pole variables ``y`` of every plant at ``x`` (``None`` where unstable).
 
@@ -588,7 +604,7 @@ class LocalProblem:
         block = PlantBlock(model=self.models[i], G=self._G(i), y0=y, rows=rows, crossovers=tuple(cross),
                            guards=guards, peaks=peaks, y_bounds=(y - 2 * rad, y + 2 * rad),
                            bounds=self.goal_bounds(cur, wg, rad, i), phase_margin=pm,
-                           phase_crossovers=pcs, gain_margin_delay=h0)
+                           phase_crossovers=pcs, gain_margin_delay=h0, pole_goals=self.pole_goals())
         return block, extrema
 
     def run(self, x0, bound: float | None, *, max_rounds: int, time_limit: float,

@@ -24,13 +24,19 @@ and ``D = 1`` for the roll-off and the controller gain), the phase-margin rows
 ``PM <= psi(w_k) - w_k h0 <= 2 pi - PM`` at the tracked crossovers, the
 gain-margin rows at tracked phase crossovers ``v_k`` of ``L e^{-s h0}``
 (``arg(-L(jv_k) e^{-j v_k h0}) = 0`` and ``|ln |L(jv_k)|| >= ln GM`` on the
-crossover's side of 1), and rows on ``x`` alone (the controller bandwidth,
-``x_rows``).
+crossover's side of 1), rows on ``x`` alone (the controller bandwidth,
+``x_rows``) and rows on the pole variables ``y`` (closed-loop pole goals,
+``PlantBlock.pole_goals``, below).
 
 ``phi = D_P F_den d + N_P F_num n`` is the closed-loop characteristic
 polynomial at zero delay, written in ``sigma = s / w0``, and ``m(sigma; y)`` a
 monic product of factors ``sigma^2 + e^{y_a} sigma + e^{y_b}`` and
 ``sigma + e^{y_c}``: every feasible point has a Hurwitz closed loop.
+The closed-loop pole goals are smooth rows on ``y`` (``a`` the decay rate in
+units of ``w0``): ``y_c >= ln a`` per real factor; per quadratic
+``e^{y_a} >= 2 a`` and ``1 - e^{y_a} / a + e^{y_b} / a^2 >= 0`` (the factor
+shifted by ``a`` has nonnegative coefficients: both roots, complex or real,
+in ``Re sigma <= -a``); the damping ``zeta`` ``y_a - y_b / 2 >= ln(2 zeta)``.
 
 Several plants (robust design): the NLP carries one :class:`PlantBlock` per
 plant, all sharing ``x`` and ``tau``; each block brings its own pole
@@ -61,7 +67,7 @@ from .parameterize import Parameterization, poly_mul
 PRINT_LEVEL = 0
 EXPAND = False  # expanding the MX graph to SX was measured slower here (nlpsol construction dominates)
 
-__all__ = ["Rows", "NLPSolution", "LoopModel", "BoundRows", "PlantBlock", "block_rows", "solve_gridded", "group_stable_roots", "roots_to_y"]
+__all__ = ["Rows", "NLPSolution", "LoopModel", "BoundRows", "PlantBlock", "block_rows", "pole_goal_rows", "solve_gridded", "group_stable_roots", "roots_to_y"]
 
 
 @dataclass
@@ -371,6 +377,9 @@ class PlantBlock:
         fixed crossing at zero frequency (``L(0)`` real), a row without variable.
     gain_margin_delay : float
         The nominal delay ``h0`` of those rows.
+    pole_goals : tuple of (str, float)
+        Closed-loop pole goals on ``y``: ``("decay", a)`` (every root in
+        ``Re sigma <= -a``, normalized) and ``("damping", zeta)``.
     """
 
     model: LoopModel
@@ -386,6 +395,7 @@ class PlantBlock:
     phase_margin: tuple | None = None
     phase_crossovers: tuple = ()
     gain_margin_delay: float = 0.0
+    pole_goals: tuple = ()
 
     @property
     def tracked_phase_crossovers(self) -> tuple:
@@ -443,6 +453,47 @@ class PlantBlock:
                 np.concatenate([wc0 * crossover_box, wp0 * peak_box, we0 * peak_box, *bu, wx0 * crossover_box]))
 
 
+def pole_goal_rows(ys, nq: int, nr: int, kind: str, level: float) -> tuple[list, list]:
+    """Rows ``expression >= lower`` on the closed-loop pole variables of one block.
+
+    Parameters
+    ----------
+    ys : casadi.MX
+        The block's pole variables (``nq`` quadratic factors first, then ``nr`` real ones).
+    nq, nr : int
+        The factor counts.
+    kind : {"decay", "damping"}
+        ``"decay"``: every root in ``Re sigma <= -level``; ``"damping"``: every
+        quadratic factor with damping ``>= level``.
+    level : float
+        The normalized decay rate or the damping ratio.
+
+    Returns
+    -------
+    tuple of lists
+        Row expressions and their lower bounds (the upper bounds are ``inf``).
+    """
+    g, lo = [], []
+    if kind == "decay":
+        la = math.log(level)
+        for q in range(nq):
+            ya, yb = ys[2 * q], ys[2 * q + 1]
+            g.append(ya)
+            lo.append([math.log(2.0) + la])
+            g.append(1.0 - ca.exp(ya - la) + ca.exp(yb - 2.0 * la))
+            lo.append([0.0])
+        for r in range(nr):
+            g.append(ys[2 * nq + r])
+            lo.append([la])
+    elif kind == "damping":
+        for q in range(nq):
+            g.append(ys[2 * q] - 0.5 * ys[2 * q + 1])
+            lo.append([math.log(2.0 * level)])
+    else:
+        raise ValueError(f"unknown pole goal {kind!r}")
+    return g, lo
+
+
 def block_rows(block: PlantBlock, xs, ys, tau, freqs, *, delta: float, max_sensitivity: float | None,
                feasibility_only: bool = False) -> tuple[list, list, list]:
     """The rows of one plant: ``(expressions, lower bounds, upper bounds)``.
@@ -483,6 +534,12 @@ def block_rows(block: PlantBlock, xs, ys, tau, freqs, *, delta: float, max_sensi
     g.append((model.fphi(xs) - m) / scale)
     lbg.append(np.zeros(model.degree))
     ubg.append(np.zeros(model.degree))
+    if not feasibility_only:
+        for kind, level in block.pole_goals:
+            pg, plo = pole_goal_rows(ys, model.nq, model.nr, kind, level)
+            g += pg
+            lbg += plo
+            ubg += [np.full(len(lo), np.inf) for lo in plo]
     if not feasibility_only:
         wf = np.unique(np.concatenate([rows.delay_w, rows.rolloff_w, rows.sens_w]))
         if wf.size:

@@ -395,7 +395,7 @@ class MultiStartSolver:
         # the roll-off time constant of the paper's structure, in normalized time
         self.par: Parameterization = make_parameterization(
             self.Pn, settings.structure, settings.order, settings.strictly_proper, settings.eps * self.w0)
-        self.problem = LocalProblem(self.Pns if several else self.Pn, self.par, settings)
+        self.problem = LocalProblem(self.Pns if several else self.Pn, self.par, settings, self.w0)
         self.extra_seeds = tuple(extra_seeds)
         self.notes: list[str] = []
         named = [(n, _to_normalized(C, self.w0, "seed controller")) for n, C in paper_seeds(P)]
@@ -406,7 +406,7 @@ class MultiStartSolver:
         self.notes += notes
         named += [(n, _to_normalized(C, self.w0, "reduction seed")) for n, C in red]
         base, nominal_only = [], []
-        self.nominal_problem = LocalProblem(self.Pn, self.par, settings) if several else self.problem
+        self.nominal_problem = LocalProblem(self.Pn, self.par, settings, self.w0) if several else self.problem
         for name, C in named:
             x = self.par.from_controller(C)
             if x is None:
@@ -506,7 +506,7 @@ class MultiStartSolver:
         key = round(factor, 12)
         if key not in cache:
             goals = tuple(g.loosened(factor) for g in self.settings.goals)
-            cache[key] = LocalProblem(self.Pn, self.par, self.settings.replace(goals=goals))
+            cache[key] = LocalProblem(self.Pn, self.par, self.settings.replace(goals=goals), self.w0)
         return cache[key]
 
     def _homotopy(self, x0: np.ndarray, budget: float, deadline: float | None = None,
@@ -570,7 +570,7 @@ class MultiStartSolver:
             n0 = np.concatenate([np.zeros(k - len(P0.num)), P0.num])
             nq = np.concatenate([np.zeros(k - len(Q.num)), Q.num])
             plants.append(structural_rational(n0 + t * (nq - n0), P0.den + t * (Q.den - P0.den)))
-        return LocalProblem(plants, self.par, self.settings)
+        return LocalProblem(plants, self.par, self.settings, self.w0)
 
     def _set_homotopy(self, x0: np.ndarray, budget: float, deadline: float | None = None,
                       iterations: int | None = None) -> _Outcome:

@@ -6,7 +6,8 @@ frequencies, the stability intervals up to a horizon past the margin, and
 ``||S||_inf`` by the Hamiltonian method.  Beside them every result carries
 every figure of the loop whatever goals were set (:class:`LoopFigureSet`:
 ``||S||``, ``||T||``, ``||KS||``, ``|C(inf)|``, ``||C||_inf``, the largest
-controller pole, the gain crossovers, the gain and phase margins) and the exact
+controller pole, the gain crossovers, the gain and phase margins, the slowest
+closed-loop root's decay rate and the smallest closed-loop damping) and the exact
 check of every tuning goal (:class:`synth.design.goals.GoalCheck`).
 """
 
@@ -19,7 +20,7 @@ from dataclasses import dataclass, field
 from ..analysis import delay_margin, peak_sensitivity, stability_intervals
 from ..errors import InvalidSystemError
 from ..lti import SystemLike, as_rational, series
-from .goals import Goal, LoopFigures
+from .goals import Goal, LoopFigures, damping, decay_rate
 from .scaling import loop_of
 
 __all__ = ["Verification", "LoopFigureSet", "loop_figures", "verify_controller"]
@@ -55,6 +56,11 @@ class LoopFigureSet:
         The smallest destabilizing gain factor ``min_i max(g_i, 1 / g_i)`` (``inf`` without phase crossover).
     phase_margin_deg : float
         The smallest ``|phase margin|`` (degrees; 180 without gain crossover).
+    closed_loop_decay_rate : float
+        ``-max Re`` of the closed-loop roots at zero delay (rad/s; the slowest
+        time constant is its inverse; negative when unstable).
+    closed_loop_damping : float
+        The smallest damping ``-Re r / |r|`` of the complex closed-loop roots (1 without any).
     goals : tuple of GoalCheck
         The exact check of every goal (``active``: binding at this point).
     """
@@ -71,6 +77,8 @@ class LoopFigureSet:
     gain_margins: tuple
     gain_margin: float
     phase_margin_deg: float
+    closed_loop_decay_rate: float
+    closed_loop_damping: float
     goals: tuple = field(default=())
 
     @property
@@ -92,6 +100,8 @@ class LoopFigureSet:
             "gain_margins": list(self.gain_margins),
             "gain_margin": self.gain_margin,
             "phase_margin_deg": self.phase_margin_deg,
+            "closed_loop_decay_rate": self.closed_loop_decay_rate,
+            "closed_loop_damping": self.closed_loop_damping,
             "goals": [g.to_dict() for g in self.goals],
             "active_goals": list(self.active_goals),
         }
@@ -122,6 +132,7 @@ def loop_figures(plant: SystemLike, controller: SystemLike, goals: tuple = (), *
     gms = [max(g, 1.0 / g) for g in m.gain_margins if g > 0]
     dm = float(m.delay_margin) if delay_margin is None else float(delay_margin)
     checks = tuple(g.check(figs) for g in goals if isinstance(g, Goal))
+    roots = figs.closed_loop_roots()
     return LoopFigureSet(
         delay_margin=dm, sensitivity=float(n.sensitivity), complementary_sensitivity=float(n.complementary_sensitivity),
         control_sensitivity=float(n.control_sensitivity),
@@ -129,7 +140,8 @@ def loop_figures(plant: SystemLike, controller: SystemLike, goals: tuple = (), *
         controller_norm=float(n.controller), controller_pole_magnitude=float(n.controller_pole_magnitude),
         gain_crossover_frequencies=m.gain_crossover_frequencies, phase_margins_deg=m.phase_margins_deg,
         gain_margins=m.gain_margins, gain_margin=min(gms) if gms else math.inf,
-        phase_margin_deg=min((abs(p) for p in m.phase_margins_deg), default=180.0), goals=checks)
+        phase_margin_deg=min((abs(p) for p in m.phase_margins_deg), default=180.0),
+        closed_loop_decay_rate=decay_rate(roots), closed_loop_damping=damping(roots), goals=checks)
 
 
 @dataclass(frozen=True, kw_only=True)
