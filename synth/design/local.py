@@ -24,7 +24,7 @@ from ..errors import InvalidSystemError
 from ..lti import Rational
 from .goals import (Goal, LoopFigures, MaxComplementarySensitivity, MaxControllerBandwidth, MaxControllerGain,
                     MaxControlSensitivity, MinDamping, MinDecayRate, MinGainMargin, MinPhaseMargin, RollOff, WeightedBound,
-                    closed_loop_rational)
+                    closed_loop_rational, damping, decay_rate)
 from .nlp import BoundRows, LoopModel, PlantBlock, Rows, roots_to_y, solve_gridded
 from .parameterize import Parameterization
 from .refine import dense_grid, level_frequencies, sensitivity_peaks
@@ -178,6 +178,10 @@ class LocalRun:
     nlp_solves: int
     iterations: int
     kkt: bool
+
+
+#: Relative padding of the closed-loop pole goals inside the NLP (the exact check has no slack).
+POLE_GOAL_PAD = 1e-5
 
 
 class LocalProblem:
@@ -528,15 +532,43 @@ class LocalProblem:
             out.append((float(w), side, float(level)))
         return tuple(out)
 
-    def pole_goals(self) -> tuple:
-        """The closed-loop pole goals as NLP rows on ``y``: ``("decay", a)``, ``("damping", zeta)`` (normalized)."""
+    def pole_goals(self, x, rad: float, i: int = 0) -> tuple:
+        """The closed-loop pole goals of plant ``i`` as NLP rows on ``y``: ``("decay", a)``, ``("damping", zeta)``.
+
+        Normalized units.  A goal the current point misses is asked for only
+        as far as one trust-region round can move the pole variables (their box
+        is ``y +- 2 rad``): the level is ``min(goal, current e^{1.5 rad})``, so
+        the NLP stays feasible and successive rounds walk the slowest roots to
+        the goal (the exact merit counts the rest as a violation).  The goal
+        itself is asked for ``1 + POLE_GOAL_PAD`` times over, so IPOPT's
+        feasibility tolerance does not leave the exact check a hair short.
+
+        Parameters
+        ----------
+        x : numpy.ndarray
+            The current parameters.
+        rad : float
+            The trust-region radius.
+        i : int
+            The plant.
+        """
         out = []
         rates = [g.rate for g in self.goals if isinstance(g, MinDecayRate)]
-        if rates:
-            out.append(("decay", max(rates)))
         zetas = [g.zeta for g in self.goals if isinstance(g, MinDamping)]
+        if not rates and not zetas:
+            return ()
+        roots = self.models[i].closed_loop_roots(x) / self.par.w0
+        step = math.exp(1.5 * min(rad, 1.0))
+        pad = 1.0 + POLE_GOAL_PAD
+        if rates:
+            cur = decay_rate(roots)
+            a = max(rates) / self.par.w0  # y is in units of par.w0 (of the normalized plant)
+            out.append(("decay", a * pad if cur >= a else min(a * pad, max(cur, 1e-4) * step)))
         if zetas:
-            out.append(("damping", max(zetas)))
+            cur = damping(roots)
+            z = max(zetas)
+            zp = min(z * pad, 1.0)
+            out.append(("damping", zp if cur >= z else min(zp, max(cur, 1e-3) * step)))
         return tuple(out)
 
     def pole_variables(self, x) -> list:
@@ -604,7 +636,7 @@ class LocalProblem:
         block = PlantBlock(model=self.models[i], G=self._G(i), y0=y, rows=rows, crossovers=tuple(cross),
                            guards=guards, peaks=peaks, y_bounds=(y - 2 * rad, y + 2 * rad),
                            bounds=self.goal_bounds(cur, wg, rad, i), phase_margin=pm,
-                           phase_crossovers=pcs, gain_margin_delay=h0, pole_goals=self.pole_goals())
+                           phase_crossovers=pcs, gain_margin_delay=h0, pole_goals=self.pole_goals(x, rad, i))
         return block, extrema
 
     def run(self, x0, bound: float | None, *, max_rounds: int, time_limit: float,
