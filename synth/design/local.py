@@ -182,6 +182,8 @@ class LocalRun:
 
 #: Relative padding of the closed-loop pole goals inside the NLP (the exact check has no slack).
 POLE_GOAL_PAD = 1e-5
+#: A missed pole goal is asked for at most this relative gain per unit trust-region radius per round.
+POLE_GOAL_STEP = 0.2
 
 
 class LocalProblem:
@@ -558,7 +560,7 @@ class LocalProblem:
         if not rates and not zetas:
             return ()
         roots = self.models[i].closed_loop_roots(x) / self.par.w0
-        step = math.exp(1.5 * min(rad, 1.0))
+        step = 1.0 + POLE_GOAL_STEP * min(rad, 1.0)
         pad = 1.0 + POLE_GOAL_PAD
         if rates:
             cur = decay_rate(roots)

@@ -506,7 +506,9 @@ class MultiStartSolver:
         key = round(factor, 12)
         if key not in cache:
             goals = tuple(g.loosened(factor) for g in self.settings.goals)
-            cache[key] = LocalProblem(self.Pn, self.par, self.settings.replace(goals=goals), self.w0)
+            # every plant of a set (the nominal plant alone would walk the start off the set's stability)
+            cache[key] = LocalProblem(self.Pns if len(self.Pns) > 1 else self.Pn, self.par,
+                                      self.settings.replace(goals=goals), self.w0)
         return cache[key]
 
     def _homotopy(self, x0: np.ndarray, budget: float, deadline: float | None = None,
