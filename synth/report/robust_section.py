@@ -35,7 +35,7 @@ DELAY_FACTORS = (0.5, 1.5)  # simulated delays, relative to each controller's ma
 # controller poles near 1e5-1e6 rad/s and lightly damped slow modes, so the runs are costly and
 # settle slowly); balanced = |theta| within SETTLE rad over the last SETTLE_WINDOW s.
 X0 = 1e-3
-DURATION = 1.5
+DURATION = 3.0       # s: long enough for the 0.5x runs to stay within SETTLE over the last window
 SETTLE = 0.05
 SETTLE_WINDOW = 0.3
 
