@@ -10,8 +10,16 @@ import numpy as np
 import pytest
 
 from synth.design import design
-from synth.design.goals import (LoopFigures, MinDamping, MinDecayRate, closed_loop_roots, damping, decay_rate,
-                                goals_from_table, goals_to_table)
+from synth.design.goals import (
+    LoopFigures,
+    MinDamping,
+    MinDecayRate,
+    closed_loop_roots,
+    damping,
+    decay_rate,
+    goals_from_table,
+    goals_to_table,
+)
 from synth.design.nlp import pole_goal_rows
 from synth.design.scaling import time_scaled
 from synth.design.verify import loop_figures

@@ -50,7 +50,8 @@ if TYPE_CHECKING:  # the goals are built by DesignSettings without loading pytho
 __all__ = [
     "Goal", "GoalCheck", "MaxSensitivity", "MaxControlSensitivity", "MaxComplementarySensitivity",
     "RollOff", "MaxControllerGain", "MaxControllerBandwidth", "MinGainMargin", "MinPhaseMargin",
-    "WeightedBound", "MinDecayRate", "MinDamping", "LoopFigures", "GOAL_KEYS", "SIGNALS", "goals_from_table", "goals_to_table",
+    "WeightedBound", "MinDecayRate", "MinDamping", "LoopFigures", "GOAL_KEYS", "SIGNALS", "goals_from_table",
+    "goals_to_table",
     "sup_magnitude", "closed_loop_rational", "quadratic_in_disk", "closed_loop_roots", "decay_rate", "damping",
     "ACTIVE_RTOL",
 ]
