@@ -23,8 +23,8 @@ from ..analysis import delay_margin, margins, peak_sensitivity
 from ..errors import InvalidSystemError
 from ..lti import Rational
 from .goals import (Goal, LoopFigures, MaxComplementarySensitivity, MaxControllerBandwidth, MaxControllerGain,
-                    MaxControlSensitivity, MinGainMargin, MinPhaseMargin, RollOff, WeightedBound,
-                    closed_loop_rational)
+                    MaxControlSensitivity, MinDamping, MinDecayRate, MinGainMargin, MinPhaseMargin, RollOff, WeightedBound,
+                    closed_loop_rational, damping, decay_rate)
 from .nlp import BoundRows, LoopModel, PlantBlock, Rows, roots_to_y, solve_gridded
 from .parameterize import Parameterization
 from .refine import dense_grid, level_frequencies, sensitivity_peaks
@@ -180,6 +180,12 @@ class LocalRun:
     kkt: bool
 
 
+#: Relative padding of the closed-loop pole goals inside the NLP (the exact check has no slack).
+POLE_GOAL_PAD = 1e-5
+#: A missed pole goal is asked for at most this relative gain per unit trust-region radius per round.
+POLE_GOAL_STEP = 0.2
+
+
 class LocalProblem:
     """Exact evaluation and trust-region runs for one or several plants and one parameterization.
 
@@ -197,10 +203,14 @@ class LocalProblem:
     par : Parameterization
         The controller parameterization for them.
     settings : DesignSettings
-        The engine's knobs.
+        The engine's knobs (goals in physical units).
+    frequency_scale : float, optional
+        The ``w0`` (rad/s) the plants were normalized by; the goals are
+        normalized by it (default: ``par.w0``, for plants given in physical units).
     """
 
-    def __init__(self, plant: Rational | Sequence[Rational], par: Parameterization, settings: DesignSettings):
+    def __init__(self, plant: Rational | Sequence[Rational], par: Parameterization, settings: DesignSettings,
+                 frequency_scale: float | None = None):
         self._dm, self._ps = delay_margin, peak_sensitivity
         self.plants = (plant,) if isinstance(plant, Rational) else tuple(plant)
         if not self.plants:
@@ -213,7 +223,8 @@ class LocalProblem:
         self.kinds = np.array([k == "log" for k in par._kinds])
         self.ipopt = settings.ipopt()
         # the tuning goals other than ||S|| <= M, in normalized frequency
-        self.goals: tuple[Goal, ...] = tuple(g.normalized(par.w0) for g in settings.other_goals)
+        w0 = par.w0 if frequency_scale is None else float(frequency_scale)
+        self.goals: tuple[Goal, ...] = tuple(g.normalized(w0) for g in settings.other_goals)
         self.x_lower, self.x_upper, self.x_rows = self._bandwidth_bounds()
 
     def _bandwidth_bounds(self):
@@ -523,6 +534,45 @@ class LocalProblem:
             out.append((float(w), side, float(level)))
         return tuple(out)
 
+    def pole_goals(self, x, rad: float, i: int = 0) -> tuple:
+        """The closed-loop pole goals of plant ``i`` as NLP rows on ``y``: ``("decay", a)``, ``("damping", zeta)``.
+
+        Normalized units.  A goal the current point misses is asked for only
+        as far as one trust-region round can move the pole variables (their box
+        is ``y +- 2 rad``): the level is ``min(goal, current e^{1.5 rad})``, so
+        the NLP stays feasible and successive rounds walk the slowest roots to
+        the goal (the exact merit counts the rest as a violation).  The goal
+        itself is asked for ``1 + POLE_GOAL_PAD`` times over, so IPOPT's
+        feasibility tolerance does not leave the exact check a hair short.
+
+        Parameters
+        ----------
+        x : numpy.ndarray
+            The current parameters.
+        rad : float
+            The trust-region radius.
+        i : int
+            The plant.
+        """
+        out = []
+        rates = [g.rate for g in self.goals if isinstance(g, MinDecayRate)]
+        zetas = [g.zeta for g in self.goals if isinstance(g, MinDamping)]
+        if not rates and not zetas:
+            return ()
+        roots = self.models[i].closed_loop_roots(x) / self.par.w0
+        step = 1.0 + POLE_GOAL_STEP * min(rad, 1.0)
+        pad = 1.0 + POLE_GOAL_PAD
+        if rates:
+            cur = decay_rate(roots)
+            a = max(rates) / self.par.w0  # y is in units of par.w0 (of the normalized plant)
+            out.append(("decay", a * pad if cur >= a else min(a * pad, max(cur, 1e-4) * step)))
+        if zetas:
+            cur = damping(roots)
+            z = max(zetas)
+            zp = min(z * pad, 1.0)
+            out.append(("damping", zp if cur >= z else min(zp, max(cur, 1e-3) * step)))
+        return tuple(out)
+
     def pole_variables(self, x) -> list:
         """The closed-loop pole variables ``y`` of every plant at ``x`` (``None`` where unstable).
 
@@ -588,7 +638,7 @@ class LocalProblem:
         block = PlantBlock(model=self.models[i], G=self._G(i), y0=y, rows=rows, crossovers=tuple(cross),
                            guards=guards, peaks=peaks, y_bounds=(y - 2 * rad, y + 2 * rad),
                            bounds=self.goal_bounds(cur, wg, rad, i), phase_margin=pm,
-                           phase_crossovers=pcs, gain_margin_delay=h0)
+                           phase_crossovers=pcs, gain_margin_delay=h0, pole_goals=self.pole_goals(x, rad, i))
         return block, extrema
 
     def run(self, x0, bound: float | None, *, max_rounds: int, time_limit: float,
