@@ -105,7 +105,7 @@ def test_reduce_validates(capsys):
 
 
 def test_design_and_pareto_validate(capsys, tmp_path):
-    code = main(["design", str(P / "design_z1281_M20.toml"), "--time-limit", "40", "--starts", "1", "--quiet",
+    code = main(["design", str(P / "design_z1281_M20.toml"), "--time-limit", "10", "--starts", "1", "--quiet",
                  "--json"])
     d = json.loads(capsys.readouterr().out)
     validate("design", d)
