@@ -252,16 +252,16 @@ class Loop:
         with np.errstate(divide="ignore"):  # |L| may underflow to 0 far above the band
             vals = np.log(np.abs(self.freqresp(grid))) - logl
         found = np.array(out)
-        signs = np.sign(vals)
-        for i in range(len(grid) - 1):
-            # parity: a sign change of g over a cell means an odd number of crossings in it, no
-            # change an even number.  A cell whose found crossings have the other parity misses
-            # one, typically the partner of a nearly double pair (|L| within ~1e-8 of the level
-            # over a band, the eigenvalues ill-conditioned): look for it between the cell's ends
-            # and points just beside each crossing found in it
+        # parity: a sign change of g over a cell means an odd number of crossings in it, no
+        # change an even number.  A cell whose found crossings have the other parity misses one,
+        # typically the partner of a nearly double pair (|L| within ~1e-8 of the level over a
+        # band, the eigenvalues ill-conditioned): look for it between the cell's ends and points
+        # just beside each crossing found in it.  Counts per cell by one sorted search.
+        found = np.sort(found)
+        per_cell = np.searchsorted(found, grid[1:], side="right") - np.searchsorted(found, grid[:-1], side="left")
+        changes = np.sign(vals[:-1]) * np.sign(vals[1:]) < 0
+        for i in np.flatnonzero(changes != (per_cell % 2 == 1)):
             inside = found[(found >= grid[i]) & (found <= grid[i + 1])]
-            if (signs[i] * signs[i + 1] < 0) == (len(inside) % 2 == 1):
-                continue
             pts = [grid[i], grid[i + 1]]
             for wf in inside:
                 for d in (1e-8, 1e-6, 1e-4):
