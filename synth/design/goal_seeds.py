@@ -150,7 +150,6 @@ def moved_pole_controllers(C: Rational, *, cuts_per_decade: int = CUTS_PER_DECAD
     list of (int, float, Rational)
     """
     den = np.asarray(C.den, float)
-    num = np.asarray(C.num, float)
     if len(den) < 2:
         return []
     groups = _groups(np.roots(den))
@@ -164,7 +163,7 @@ def moved_pole_controllers(C: Rational, *, cuts_per_decade: int = CUTS_PER_DECAD
             continue
         n = max(2, int(math.ceil(cuts_per_decade * math.log10(hi / lo))) + 1)
         for q in np.geomspace(hi, lo, n)[1:-1]:
-            out.append((k, float(q), _moved(C, k, float(q))))
+            out.append((k, float(q), _moved(C, groups, k, float(q))))
     return out
 
 
@@ -210,6 +209,7 @@ def goal_seeds(problem, par, sources: Sequence[tuple[str, np.ndarray]], bound: f
     out = []
     for name, x in sources:
         C = par.controller_rational(x)
+        groups = _groups(np.roots(np.asarray(C.den, float)))  # once per source, not per cut
         base = problem.evaluate(x).merit(bound, penalty)
         by_k: dict[int, list] = {}
         for k, q, Cq in moved_pole_controllers(C):
@@ -226,7 +226,7 @@ def goal_seeds(problem, par, sources: Sequence[tuple[str, np.ndarray]], bound: f
                 lo = q
                 for _ in range(REFINE_STEPS):
                     mid = math.sqrt(hi * lo)
-                    Cm = _moved(C, k, mid)
+                    Cm = _moved(C, groups, k, mid)
                     jm = judge(Cm) if Cm is not None else None
                     if jm is not None and jm[0] > best[0]:
                         best, q, lo = jm, mid, mid
@@ -237,10 +237,9 @@ def goal_seeds(problem, par, sources: Sequence[tuple[str, np.ndarray]], bound: f
     return out
 
 
-def _moved(C: Rational, k: int, q: float) -> Rational | None:
-    """``C`` with its ``k`` fastest conjugate groups of poles moved to ``-q`` (see :func:`moved_pole_controllers`)."""
+def _moved(C: Rational, groups: list, k: int, q: float) -> Rational | None:
+    """``C`` with its ``k`` fastest conjugate ``groups`` of poles moved to ``-q`` (see :func:`moved_pole_controllers`)."""
     den = np.asarray(C.den, float)
-    groups = _groups(np.roots(den))
     if k >= len(groups):
         return None
     moved = [p for g in groups[:k] for p in g]
