@@ -291,39 +291,33 @@ class PeakSensitivity(Display):
 # crossings, delay margin, intervals
 # ----------------------------------------------------------------------------
 
-def _crossing_direction(loop: Loop, w: float) -> int:
-    """``+1`` if ``|L(jw)|`` falls through 1 at ``w``, ``-1`` if it rises, ``0`` if it only touches 1.
+def _crossing_directions(loop: Loop, ws: np.ndarray) -> np.ndarray:
+    """Per crossover in ``ws`` (positive, sorted, every one): ``+1`` where ``|L|`` falls through 1, ``-1`` where it rises, ``0`` for a touch.
 
-    The direction is that of the slope ``d log|L| / dw``; the point counts as a
-    crossing only if ``log|L|`` shows that sign change over ``w (1 -+ d)`` for
-    some relative width ``d`` from ``1e-13`` to ``1e-5``: a point where ``|L|``
-    stays above (or below) 1 on both sides within the refinement's tolerance,
-    e.g. a near-double crossover missed by ``1e-9``, is no crossing, while two
-    real crossovers ``1e-5 w`` apart are both kept.
+    Between consecutive crossovers ``log|L(jw)|`` has one sign, so it is read at
+    one interior point of each root-free interval (the geometric midpoints, and
+    ``ws[0]/2``, ``2 ws[-1]`` outside): no step width to choose, and the reading
+    is far from the roots, where the evaluation's round-off cannot flip it.  A
+    crossover with the same sign on both sides (``|L|`` touching 1, e.g. within
+    1e-9 of it) is no crossing.
     """
-    slope = float(loop.log_derivative(w)[0].real)
-    if slope == 0.0:
-        return 0
-    direction = 1 if slope < 0 else -1
+    pts = np.concatenate([[ws[0] / 2], np.sqrt(ws[:-1] * ws[1:]), [2 * ws[-1]]])
     with np.errstate(divide="ignore"):
-        for d in (1e-13, 1e-12, 1e-11, 1e-10, 1e-9, 1e-8, 1e-7, 1e-6, 1e-5):
-            lo, hi = np.log(np.abs(loop.freqresp(np.array([w * (1 - d), w * (1 + d)]))))
-            if (lo > 0 > hi) if direction > 0 else (lo < 0 < hi):
-                return direction
-    return 0
+        sg = np.sign(np.log(np.abs(loop.freqresp(pts))))
+    return np.where((sg[:-1] > 0) & (sg[1:] < 0), 1, np.where((sg[:-1] < 0) & (sg[1:] > 0), -1, 0))
 
 
 def _crossings(loop: Loop) -> tuple[Crossing, ...]:
     out = []
-    for w in loop.level_crossings(1.0):
-        if w <= 1e-12 * loop.frequency_scale[0]:
-            continue  # a crossing at w = 0 cannot move with the delay (e^0 = 1)
+    ws = loop.level_crossings(1.0)
+    ws = ws[ws > 1e-12 * loop.frequency_scale[0]]  # a crossing at w = 0 cannot move with the delay
+    # roots move right when |L| decreases through 1: the direction is the sign change of
+    # log|L| across w, read between the crossovers
+    directions = _crossing_directions(loop, ws) if len(ws) else []
+    for w, direction in zip(ws, directions):
         Lw = loop.freqresp(w)[()]
         phase = float(np.angle(Lw))
-        # roots move right when |L| decreases through 1: the direction is the sign change of
-        # log|L| across w; a point where |L| only touches 1 (no sign change: a near-double
-        # crossover that |L| stays above or below, e.g. within 1e-9 of 1) is no crossing
-        direction = _crossing_direction(loop, float(w))
+        direction = int(direction)
         if direction == 0:
             continue  # tangency: the roots touch the axis without crossing
         h0 = math.fmod(phase + math.pi, TWO_PI)

@@ -694,3 +694,20 @@ def test_nearly_double_pair_with_one_partner_missed_by_the_eigenvalues():
     dm = delay_margin(Rational(num, den)).margin
     assert dm == pytest.approx(first, rel=1e-9) and dm == pytest.approx(0.13003, abs=1e-5)
     assert stability_intervals(Rational(num, den), horizon=0.5).intervals[0].upper == pytest.approx(dm, rel=1e-12)
+
+
+@pytest.mark.parametrize("alpha, gain", [(100.0, 1.0), (0.01, 1.0), (1.0, 1e6), (0.01, 1e6)])
+def test_nearly_double_pair_margin_is_the_same_in_other_time_units_and_gains(alpha, gain):
+    """The loop above with time scaled by ``alpha`` and num, den both times ``gain``: same margin."""
+    from synth.analysis import delay_margin
+    from synth.lti import as_rational
+    from synth.plants import paper_plant
+
+    P = as_rational(paper_plant(1.7321))
+    num = np.polymul(P.num, [2943716.960097849, 17142652.254485026, 29509491.6214739])
+    den = np.polymul(P.den, [1.0, 275401.16655818594, 474036.94952697546])
+    n, m = len(den) - 1, len(num) - 1
+    nd = [c * alpha ** (n - k) * gain for k, c in enumerate(den)]
+    nn = [c * alpha ** (m - k) * gain for k, c in enumerate(num)]
+    # L_alpha(s) = L(alpha s): crossovers divided by alpha, delays multiplied by it
+    assert delay_margin((nn, nd)).margin / alpha == pytest.approx(0.1300281, rel=2e-4)
