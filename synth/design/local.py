@@ -14,7 +14,7 @@ import dataclasses
 import math
 import time
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 import scipy.optimize as sopt
@@ -31,7 +31,7 @@ from .refine import dense_grid, level_frequencies, sensitivity_peaks
 from .scaling import loop_of
 from .settings import DesignSettings
 
-__all__ = ["PlantEvaluation", "Evaluation", "LocalRun", "LocalProblem", "TAU_CAP", "MARGIN_FLOOR"]
+__all__ = ["PlantEvaluation", "Evaluation", "LocalRun", "TrajectoryPoint", "LocalProblem", "TAU_CAP", "MARGIN_FLOOR"]
 
 # In normalized time (units of 1 / w0).  The values are 10 s and 1 ms for the paper's plant
 # (w0 = 2.596 rad/s), where they were tuned.
@@ -171,6 +171,13 @@ class LocalRun:
         The run ended at a KKT point of the NLP (no predicted gain), or with
         its trust region collapsed (no step improves the exact figures):
         locally converged, not stopped by a budget.
+    trajectory : tuple of TrajectoryPoint
+        Every accepted point in order (the start point excluded), with the
+        counts at the moment it was accepted: a merge can cut the run where it
+        joined an earlier start's optimum exactly as the run itself would have.
+    joined : str
+        Label of the earlier optimum the run joined (``""``: it did not; see
+        the ``join`` argument of :meth:`LocalProblem.run`).
     """
 
     best: Evaluation
@@ -178,6 +185,29 @@ class LocalRun:
     nlp_solves: int
     iterations: int
     kkt: bool
+    trajectory: tuple = ()
+    joined: str = ""
+
+
+@dataclass(frozen=True)
+class TrajectoryPoint:
+    """One accepted point of a trust-region run and the run's counts when it was accepted.
+
+    Attributes
+    ----------
+    best : Evaluation
+        The accepted point.
+    rounds, nlp_solves, iterations : int
+        Rounds, NLP solves and IPOPT iterations of the run up to it.
+    cpu : float
+        CPU seconds of the run up to it.
+    """
+
+    best: Evaluation
+    rounds: int
+    nlp_solves: int
+    iterations: int
+    cpu: float
 
 
 #: Relative padding of the closed-loop pole goals inside the NLP (the exact check has no slack).
@@ -643,7 +673,7 @@ class LocalProblem:
 
     def run(self, x0, bound: float | None, *, max_rounds: int, time_limit: float,
             tau_cap: float | None = None, deadline: float | None = None,
-            max_iterations: int | None = None) -> LocalRun:
+            max_iterations: int | None = None, join: Callable[[Evaluation], str] | None = None) -> LocalRun:
         """Trust-region rounds from ``x0`` under ``||S||_inf <= bound`` (``None``: no bound).
 
         Each round solves the local NLP (:func:`synth.design.nlp.solve_gridded`,
@@ -672,6 +702,11 @@ class LocalProblem:
             checked between rounds; ``None``: none).  Unlike a time budget
             it is exactly reproducible: the same run on a loaded or an idle
             machine stops after the same round.
+        join : callable, optional
+            ``join(evaluation) -> label``, asked at every accepted point: a
+            non-empty label (an earlier start's optimum this point has reached)
+            ends the run there, locally converged (``kkt``), with
+            ``LocalRun.joined`` set.
 
         Returns
         -------
@@ -697,6 +732,8 @@ class LocalProblem:
         kkt = False
         tau_ub = TAU_CAP if tau_cap is None else tau_cap
         merit = lambda e: e.merit(M, st.penalty)
+        trajectory: list[TrajectoryPoint] = []
+        joined = ""
         while rounds < max_rounds and rad > 1e-4 and (rounds == 0 or (
                 (max_iterations is None or iters < max_iterations) and time.process_time() - c0 < time_limit
                 and (deadline is None or time.perf_counter() < deadline))):
@@ -749,10 +786,17 @@ class LocalProblem:
                 rad = min(rad * 1.5, 2.0)
                 if 0 <= gain < 1e-9 and merit(new)[0] == 0:
                     rad *= 0.5
+                trajectory.append(TrajectoryPoint(best=cur, rounds=rounds, nlp_solves=solves, iterations=iters,
+                                                  cpu=time.process_time() - c0))
+                joined = join(cur) if join is not None else ""
+                if joined:
+                    kkt = True
+                    break
             else:
                 rad *= 0.5
         kkt = kkt or rad <= 1e-4
-        return LocalRun(best=cur, rounds=rounds, nlp_solves=solves, iterations=iters, kkt=kkt)
+        return LocalRun(best=cur, rounds=rounds, nlp_solves=solves, iterations=iters, kkt=kkt,
+                        trajectory=tuple(trajectory), joined=joined)
 
     def phase_one(self, rng: np.random.Generator, x0: np.ndarray | None = None,
                   tries: int = 10) -> tuple[np.ndarray | None, int, int]:

@@ -71,6 +71,7 @@ SETTING_DOCS: dict[str, str] = {
     "stop_tol": "relative margin improvement below which a start does not count as an improvement",
     "stop_patience": "converged starts in a row without improvement that end the design",
     "stop_agree": "converged starts reaching the best margin (within stop_tol) that end the design (0: off)",
+    "stop_join": "relative parameter distance at which a start has joined an earlier start's optimum (0: off)",
     "hop_batch": "basin hops drawn per wave from the best point of the previous waves",
     "workers": "processes running the starts of a wave (results identical to workers = 1)",
     "loose_share": "with effort goals (||KS||, ||C||, roll-off, ||T||...): share of the budget for a first design "
@@ -236,6 +237,15 @@ class DesignSettings:
         best start itself included: its optimum found twice, e.g. by the
         homotopy and by the plain seed); ``0`` turns it off.
         ``stop_reason`` names the rule that ended the design.
+    stop_join : float
+        A start whose accepted point meets the bound, is within ``stop_tol``
+        of the margin of an earlier start's locally converged optimum and
+        within this relative distance of its parameters (every parameter,
+        ``|x - x*| <= stop_join (1 + |x*|)``) has joined that optimum: it ends
+        there as converged (it would polish the same point) and counts for
+        ``stop_agree`` (default ``1e-2``; ``0`` turns it off; only with
+        ``stop_on_convergence``).  Merged in plan order, so the result is the
+        same with any number of workers.
     hop_batch : int
         Basin hops per wave: each wave perturbs the best point of the waves
         before it (the structured starts form the first wave).
@@ -296,6 +306,7 @@ class DesignSettings:
     stop_tol: float = 1e-4
     stop_patience: int = 2
     stop_agree: int = 2
+    stop_join: float = 1e-2
     hop_batch: int = 2
     workers: int = 1
     loose_share: float = 0.4
@@ -357,6 +368,7 @@ class DesignSettings:
         s(self, "stop_tol", _float("stop_tol", self.stop_tol, lo=0.0, open_lo=False))
         s(self, "stop_patience", _int("stop_patience", self.stop_patience, 1, MAX_STARTS))
         s(self, "stop_agree", _int("stop_agree", self.stop_agree, 0, MAX_STARTS))
+        s(self, "stop_join", _float("stop_join", self.stop_join, lo=0.0, open_lo=False))
         s(self, "hop_batch", _int("hop_batch", self.hop_batch, 1, MAX_STARTS))
         s(self, "workers", _int("workers", self.workers, 1, 256))
         s(self, "loose_share", _float("loose_share", self.loose_share, lo=0.0, hi=0.9, open_lo=False))

@@ -24,6 +24,7 @@ Start statuses (``StartRecord.status``)
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 import time
@@ -43,7 +44,7 @@ from ..plantset import PlantSet
 from ..sensitivity_bound import min_sensitivity
 from ..limits import CeilingResult
 from .ceiling import ceiling_ratio, design_ceiling
-from .local import Evaluation, LocalProblem
+from .local import Evaluation, LocalProblem, TrajectoryPoint
 from .parameterize import Parameterization, characteristic_frequency, make_parameterization
 from .scaling import coefficient_lists, structural_rational, time_scaled
 from .seeds import paper_seeds, reduction_seeds
@@ -89,6 +90,9 @@ class StartRecord:
         The start ended at a KKT point of its NLP.
     error : str
         The exception of a start with status ``"error"`` ("" otherwise).
+    joined : str
+        The earlier start whose optimum this start reached and ended at
+        (``"start 1"``...; ``""``: none; see ``DesignSettings.stop_join``).
     """
 
     seed: str
@@ -101,6 +105,7 @@ class StartRecord:
     cpu_time: float = 0.0
     kkt: bool = False
     error: str = ""
+    joined: str = ""
 
     def to_dict(self) -> dict:
         return dict(self.__dict__)
@@ -273,6 +278,14 @@ class _Outcome:
     iterations: int = 0
     kkt: bool = False
     error: str = ""
+    trajectory: tuple = ()  # TrajectoryPoint, counts from the start of the start
+    joined: str = ""
+
+
+def _offset(traj, rounds: int, solves: int, iters: int) -> tuple:
+    """A run's trajectory with the counts of the levels before it added."""
+    return tuple(TrajectoryPoint(best=t.best, rounds=t.rounds + rounds, nlp_solves=t.nlp_solves + solves,
+                                 iterations=t.iterations + iters, cpu=t.cpu) for t in traj)
 
 
 @functools.lru_cache(maxsize=32)
@@ -518,7 +531,7 @@ class MultiStartSolver:
         return cache[key]
 
     def _homotopy(self, x0: np.ndarray, budget: float, deadline: float | None = None,
-                  iterations: int | None = None) -> _Outcome:
+                  iterations: int | None = None, join: Callable[[Evaluation], str] | None = None) -> _Outcome:
         """Maximize under ``homotopy_ratio * M`` first, then tighten geometrically to ``M``,
         each level starting from the previous solution (intermediate levels: a few rounds).
         The upper bounds of the other goals follow the same path from ``homotopy_goal_ratio``
@@ -544,6 +557,7 @@ class MultiStartSolver:
         c0 = time.process_time()
         rounds = solves = iters = 0
         kkt = False
+        traj, joined = (), ""
         for j, Mj in enumerate(levels):
             left = budget - (time.process_time() - c0)
             if left <= 0 or not res.stable or _past(deadline) or (iterations is not None and iters >= iterations):
@@ -551,11 +565,15 @@ class MultiStartSolver:
             last = j == len(levels) - 1
             run = self._level_problem(factors[j]).run(res.x, Mj, max_rounds=st.max_rounds if last else min(st.max_rounds, st.homotopy_rounds),
                                    time_limit=left if last else left / (len(levels) - j), deadline=deadline,
-                                   max_iterations=_share(iterations, iters, 1 if last else len(levels) - j))
+                                   max_iterations=_share(iterations, iters, 1 if last else len(levels) - j),
+                                   join=join if last else None)
+            if last:
+                # only the last level has the design's bound: there a start can join an optimum
+                traj, joined = _offset(run.trajectory, rounds, solves, iters), run.joined
             rounds, solves, iters = rounds + run.rounds, solves + run.nlp_solves, iters + run.iterations
             res, kkt = run.best, run.kkt and last
         return _Outcome(name="", start=None, best=self.problem.evaluate(res.x), rounds=rounds,
-                        nlp_solves=solves, iterations=iters, kkt=kkt)
+                        nlp_solves=solves, iterations=iters, kkt=kkt, trajectory=traj, joined=joined)
 
     def interpolated_problem(self, t: float) -> LocalProblem:
         """The local problem over the set shrunk towards the nominal plant by ``t`` in [0, 1].
@@ -628,7 +646,7 @@ class MultiStartSolver:
                         nlp_solves=solves, iterations=iters, kkt=kkt)
 
     def run_start(self, spec: StartSpec, x0: np.ndarray, budget: float, deadline: float | None = None,
-                  iterations: int | None = None) -> _Outcome:
+                  iterations: int | None = None, join: Callable[[Evaluation], str] | None = None) -> _Outcome:
         """Run one start from ``x0`` for at most ``budget`` CPU seconds (exceptions are the caller's).
 
         Parameters
@@ -644,6 +662,10 @@ class MultiStartSolver:
             Wall-time cap (a ``time.perf_counter()`` value; ``None``: none).
         iterations : int, optional
             Budget in IPOPT iterations (exactly reproducible; ``None``: none).
+        join : callable, optional
+            The test of :meth:`LocalProblem.run` ending the start where it
+            reaches an earlier start's optimum (at the design's bound: the plain
+            run, the homotopy's last level; not the homotopy over a set).
 
         Returns
         -------
@@ -656,18 +678,18 @@ class MultiStartSolver:
             out = self._set_homotopy(x0, budget, deadline, iterations)
             best = out.best
         elif spec.kind == "homotopy":
-            out = self._homotopy(x0, budget, deadline, iterations)
+            out = self._homotopy(x0, budget, deadline, iterations, join=join)
             best = out.best
         else:
             run = self.problem.run(x0, self.bound, max_rounds=st.max_rounds, time_limit=budget, deadline=deadline,
-                                   max_iterations=iterations)
+                                   max_iterations=iterations, join=join)
             best = self.problem.evaluate(run.best.x)
             out = _Outcome(name="", start=None, best=best, rounds=run.rounds, nlp_solves=run.nlp_solves,
-                           iterations=run.iterations, kkt=run.kkt)
+                           iterations=run.iterations, kkt=run.kkt, trajectory=run.trajectory, joined=run.joined)
         if first.merit(self.bound, st.penalty) > best.merit(self.bound, st.penalty):
             best = first
         return _Outcome(name="", start=first, best=best, rounds=out.rounds, nlp_solves=out.nlp_solves,
-                        iterations=out.iterations, kkt=out.kkt)
+                        iterations=out.iterations, kkt=out.kkt, trajectory=out.trajectory, joined=out.joined)
 
     # -- the whole multistart ------------------------------------------------
     def _physical(self, ev: Evaluation) -> control.TransferFunction:
@@ -730,7 +752,8 @@ class MultiStartSolver:
                     for job, budget in zip(jobs, budgets):
                         if state.stop_reason or self._out_of_budget(state, deadline):
                             break
-                        self._merge(state, job, *self._run_guarded(job, *budget, deadline))
+                        self._merge(state, job, *self._run_guarded(job, *budget, deadline,
+                                                                   join=self._join_test(state)))
                 else:
                     futs = [pool.submit(_worker_run, job[0], job[2], *budget, deadline)
                             if job[2] is not None else None for job, budget in zip(jobs, budgets)]
@@ -781,18 +804,59 @@ class MultiStartSolver:
                            None if st.iteration_limit is None else st.iteration_limit - state.iters) if v is not None]
         return min(st.start_time_limit * k, st.time_limit - state.cpu), (max(1, min(its)) if its else None)
 
-    def _run_guarded(self, job, budget: float, iterations: int | None, deadline: float | None) -> tuple:
+    def _run_guarded(self, job, budget: float, iterations: int | None, deadline: float | None,
+                     join: Callable[[Evaluation], str] | None = None) -> tuple:
         """Run one start: ``(outcome, wall seconds, CPU seconds)``; its exception (one of
         :data:`START_ERRORS`) comes back as text, a start without a starting point as ``None``."""
         spec, x0 = job[0], job[2]
         if x0 is None:
             return None, 0.0, 0.0
-        return _timed_start(self, spec, x0, budget, deadline, iterations)
+        return _timed_start(self, spec, x0, budget, deadline, iterations, join)
+
+    def _join_test(self, state: "_MergeState") -> Callable[[Evaluation], str] | None:
+        """``evaluation -> label`` of the earlier optimum it has joined (``""``: none), over the
+        locally converged optima merged so far (``None`` when the rule is off or there are none)."""
+        st, M = self.settings, self.bound
+        if not (st.stop_on_convergence and st.stop_join > 0 and state.optima):
+            return None
+        optima = tuple(state.optima)
+
+        def join(ev: Evaluation) -> str:
+            if not (ev.stable and ev.meets(M)):
+                return ""
+            x = np.asarray(ev.x, float)
+            for label, xs, margin in optima:
+                if (ev.margin >= margin * (1 - st.stop_tol) and x.shape == xs.shape
+                        and bool(np.all(np.abs(x - xs) <= st.stop_join * (1 + np.abs(xs))))):
+                    return label
+            return ""
+
+        return join
+
+    def _joined(self, state: "_MergeState", out: _Outcome, run_cpu: float) -> tuple[_Outcome, float]:
+        """The outcome cut at its first accepted point that joined an earlier optimum, exactly
+        where the run would have ended with the test (starts run in workers do not have it)."""
+        test = self._join_test(state)
+        if test is None or out.joined or not out.trajectory:
+            return out, run_cpu
+        pen = self.settings.penalty
+        for tp in out.trajectory:
+            label = test(tp.best)
+            if label:
+                best = tp.best
+                if out.start is not None and out.start.merit(self.bound, pen) > best.merit(self.bound, pen):
+                    best = out.start
+                return (dataclasses.replace(out, best=best, rounds=tp.rounds, nlp_solves=tp.nlp_solves,
+                                            iterations=tp.iterations, kkt=True, trajectory=(), joined=label),
+                        min(run_cpu, tp.cpu))
+        return out, run_cpu
 
     def _merge(self, state: "_MergeState", job, out, run_time: float, run_cpu: float) -> None:
         """Record one start (in plan order), add its CPU time and apply the stopping rule."""
         spec, name, x0, s0, i0, prep_cpu, err = job
         st, M = self.settings, self.bound
+        if isinstance(out, _Outcome) and not err:
+            out, run_cpu = self._joined(state, out, run_cpu)
         state.names.append(name)
         state.solves += s0
         state.iters += i0
@@ -817,10 +881,13 @@ class MultiStartSolver:
         ok = res.meets(M)
         rec = StartRecord(seed=name, status="ok" if ok else ("bound not met" if res.stable else "unstable"),
                           delay_margin=res.margin / self.w0, peak_sensitivity=res.peak, rounds=out.rounds,
-                          iterations=out.iterations + i0, time=dt, cpu_time=cpu, kkt=out.kkt)
+                          iterations=out.iterations + i0, time=dt, cpu_time=cpu, kkt=out.kkt, joined=out.joined)
         state.records.append(rec)
         self.say(f"start {len(state.records)}/{st.starts} [{name}]: margin {rec.delay_margin:.5g} s, "
-                 f"||S|| {res.peak:.4g}, {rec.status}, {rec.cpu_time:.1f} s CPU")
+                 f"||S|| {res.peak:.4g}, {rec.status}, {rec.cpu_time:.1f} s CPU"
+                 + (f", joined the optimum of {out.joined}" if out.joined else ""))
+        if ok and out.kkt and not out.joined:
+            state.optima.append((f"start {len(state.records)}", np.asarray(res.x, float), res.margin))
         if res.stable:
             state.found.append((res, name, (time.perf_counter() - self.t_start, state.cpu)))
         if state.best is None or res.merit(M, st.penalty) > state.best.merit(M, st.penalty):
@@ -896,6 +963,7 @@ class _MergeState:
         self.top: float | None = None   # best margin meeting the bound (normalized)
         self.quiet = 0                  # converged starts in a row without improving it
         self.agree = 0                  # converged starts that reached it (within stop_tol)
+        self.optima: list[tuple[str, np.ndarray, float]] = []  # converged optima meeting the bound
         self.stop_reason = ""
         self.cpu = 0.0                  # CPU seconds of the starts merged so far
 
@@ -909,11 +977,11 @@ def _share(budget: int | None, used: int, parts: int) -> int | None:
     return None if budget is None else max(1, (budget - used) // parts)
 
 
-def _timed_start(solver: "MultiStartSolver", spec, x0, budget, deadline, iterations=None) -> tuple:
+def _timed_start(solver: "MultiStartSolver", spec, x0, budget, deadline, iterations=None, join=None) -> tuple:
     """``(outcome or error text, wall seconds, CPU seconds)`` of one start in this process."""
     t0, c0 = time.perf_counter(), time.process_time()
     try:
-        out = solver.run_start(spec, x0, budget, deadline, iterations)
+        out = solver.run_start(spec, x0, budget, deadline, iterations, join=join)
     except START_ERRORS as exc:
         out = f"{type(exc).__name__}: {exc}"
     return out, time.perf_counter() - t0, time.process_time() - c0
