@@ -138,3 +138,86 @@ def poly_delay_margin(num, den) -> float:
             h = (math.fmod(np.angle(L) + math.pi, 2 * math.pi) + 2 * math.pi) % (2 * math.pi) / w
             best = min(best, h)
     return best
+
+
+def exact_crossover_count(num, den) -> int:
+    """Number of distinct positive ``w`` with ``|L(jw)| = 1``, exactly (Sturm sequence in rationals).
+
+    The float coefficients are exact rationals; ``F(x) = |den(jw)|^2 - |num(jw)|^2`` with
+    ``x = w^2`` is built and its Sturm sequence evaluated in :class:`fractions.Fraction`, so
+    no rounding can merge, split or drop a crossover (a double root counts once).
+    """
+    from fractions import Fraction as Fr
+
+    def mul(a, b):
+        r = [Fr(0)] * (len(a) + len(b) - 1)
+        for i, x in enumerate(a):
+            for j, y in enumerate(b):
+                r[i + j] += x * y
+        return r
+
+    def strip(a):
+        while len(a) > 1 and a[0] == 0:
+            a = a[1:]
+        return a
+
+    def minus_s(p):
+        k = len(p) - 1
+        return [c * (-1) ** (k - i) for i, c in enumerate(p)]
+
+    N = [Fr(float(c)) for c in np.atleast_1d(num)]
+    D = [Fr(float(c)) for c in np.atleast_1d(den)]
+    a, b = mul(D, minus_s(D)), mul(N, minus_s(N))
+    n = max(len(a), len(b))
+    a, b = [Fr(0)] * (n - len(a)) + a, [Fr(0)] * (n - len(b)) + b
+    F = strip([x - y for x, y in zip(a, b)])
+    deg = len(F) - 1
+    P = strip([c * (-1) ** ((deg - i) // 2) for i, c in enumerate(F) if (deg - i) % 2 == 0])
+
+    def rem(u, v):
+        u = u[:]
+        while len(u) >= len(v):
+            q = u[0] / v[0]
+            for i in range(len(v)):
+                u[i] -= q * v[i]
+            u = u[1:]
+            if not u:
+                return [Fr(0)]
+        return strip(u)
+
+    # square-free part first (gcd with the derivative), so double roots count once
+    dP = [c * (len(P) - 1 - i) for i, c in enumerate(P[:-1])]
+    g, h = P, dP
+    while any(h):
+        g, h = h, rem(g, h)
+    if len(g) > 1:
+        q, u = [], P[:]
+        while len(u) >= len(g):
+            c = u[0] / g[0]
+            q.append(c)
+            for i in range(len(g)):
+                u[i] -= c * g[i]
+            u = u[1:]
+        P = strip(q)
+    seq = [P, strip([c * (len(P) - 1 - i) for i, c in enumerate(P[:-1])]) or [Fr(0)]]
+    while len(seq[-1]) > 1:
+        r = rem(seq[-2], seq[-1])
+        if not any(r):
+            break
+        seq.append([-c for c in r])
+
+    def sign_changes_at(x):
+        vals = []
+        for q in seq:
+            acc = Fr(0)
+            for c in q:
+                acc = acc * x + c
+            if acc != 0:
+                vals.append(acc > 0)
+        return sum(1 for u, v in zip(vals, vals[1:]) if u != v)
+
+    def sign_changes_at_inf():
+        vals = [q[0] > 0 for q in seq if q[0] != 0]
+        return sum(1 for u, v in zip(vals, vals[1:]) if u != v)
+
+    return sign_changes_at(Fr(0)) - sign_changes_at_inf()

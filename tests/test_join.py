@@ -55,3 +55,15 @@ def test_stop_join_is_validated():
 
     with pytest.raises(SynthError, match="stop_join"):
         DesignSettings(stop_join=-1.0)
+
+
+def test_the_design_margin_against_exact_crossovers(serial):
+    """The design's margin (0.16411 s, above the > 0.141 s target) from a second method, with every
+    crossover accounted for by an exact Sturm count in rationals."""
+    from independent import exact_crossover_count, poly_crossovers, poly_delay_margin
+
+    L = paper_plant(1.7321) * serial.controller
+    num, den = np.asarray(L.num[0][0], float), np.asarray(L.den[0][0], float)
+    assert exact_crossover_count(num, den) == len(poly_crossovers(num, den))
+    assert serial.delay_margin == pytest.approx(poly_delay_margin(num, den), rel=1e-8)
+    assert serial.delay_margin > 0.141
