@@ -85,6 +85,7 @@ from .pick import (
     positive_real_interval,
     positive_real_pick,
 )
+from .joint import PositiveRealBlock, joint_sensitivity_test
 from .points import InterpolationData, interpolation_data
 
 __all__ = ["WEIGHT_GRID", "CeilingResult", "delay_margin_ceiling"]
@@ -98,6 +99,11 @@ _WEIGHT_ORDER = tuple(sorted(WEIGHT_GRID, key=lambda fk: (-fk[1], fk[0])))
 _SIGMA = np.geomspace(1e-3, 1e3, 121)
 _RTOL = 1e-11
 _GAP_RTOL = 1e-9
+# real points sigma / max |s_k| shared by the joint test (Lemma 6) and its bisection tolerance
+_JOINT_SIGMA = np.geomspace(0.05, 3.3, 6)
+_JOINT_RTOL = 1e-4
+# the positive-real functions of the joint test: plain G and G (1 + s^2/w0^2)^(-1/2), w0 h / (2 pi) = 1, 2, 4
+_JOINT_WEIGHTS = ((1.0, 0.0), (1.0, 0.5), (2.0, 0.5), (4.0, 0.5))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -117,10 +123,14 @@ class CeilingResult(Display):
         ``CAPPED`` (no test failed up to the cap: ``ceiling`` is ``inf``).
     binding : str
         The test that gave ``ceiling``: ``"no unstable poles"``, ``"pick"``,
-        ``"reweighted"``, ``"sensitivity bound"``, ``"control-sensitivity bound"``
-        or ``"infeasible bound"``.
+        ``"reweighted"``, ``"sensitivity bound"`` (pointwise),
+        ``"joint sensitivity bound"``, ``"control-sensitivity bound"`` or
+        ``"infeasible bound"``.
     pick_ceiling : float
         The ceiling of the plain Pick test (with the real-pole cut) alone.
+    pointwise_ceiling : float or None
+        Under bounds: the ceiling of the tests without the joint test
+        (Lemma 5 and the unbounded tests); ``None`` without bounds.
     reweighted_ceiling : float
         The ceiling with the reweighted tests as well (before norm bounds).
     weight : dict or None
@@ -146,6 +156,7 @@ class CeilingResult(Display):
     pick_ceiling: float
     reweighted_ceiling: float
     weight: dict | None = None
+    pointwise_ceiling: float | None = None
     sigma: float | None = None
     max_sensitivity: float | None = None
     max_control_sensitivity: float | None = None
@@ -172,7 +183,8 @@ class CeilingResult(Display):
 
     def to_dict(self) -> dict:
         out = {k: getattr(self, k) for k in ("ceiling", "lower", "status", "binding", "pick_ceiling",
-                                                "reweighted_ceiling", "weight", "sigma", "max_sensitivity",
+                                                "reweighted_ceiling", "weight", "pointwise_ceiling", "sigma",
+                                                "max_sensitivity",
                                                 "max_control_sensitivity", "reason")}
         out["status"] = self.status.value
         if self.data is not None:
@@ -285,6 +297,37 @@ def _pointwise_failure(pb: _Problem, bd: _Bounds, hn: float, sig: np.ndarray, s_
         if gap[k] > _GAP_RTOL and (worst is None or gap[k] > worst[0]):
             worst = (gap[k], float(sig[k]), name)
     return None if worst is None else (worst[1], worst[2])
+
+
+def _joint_fails(pb: _Problem, hn: float, M: float, sig: np.ndarray) -> bool:
+    """The joint test of :mod:`synth.limits.joint` at normalized ``hn`` (certified when ``True``)."""
+    if hn >= pb.cut:
+        return True
+    g, err = pb.values(hn)
+    s = pb.points
+    blocks = []
+    for f, kappa in _JOINT_WEIGHTS:
+        if kappa == 0.0:
+            W, Ws = np.ones(s.shape, complex), np.ones(sig.shape)
+        else:
+            w0 = 2.0 * math.pi * f / hn
+            W, Ws = _weight(s, w0, kappa), np.real(_weight(sig.astype(complex), w0, kappa))
+        blocks.append(PositiveRealBlock(values=g * W, errors=err * np.abs(W) + 8 * _EPS * np.abs(g * W),
+                                        sigma_weights=Ws))
+    S0 = np.concatenate([np.zeros(len(pb.poles)), np.ones(len(pb.zeros))])
+    return joint_sensitivity_test(s, blocks, S0, sig, 2.0 / hn, M).fails
+
+
+def _bisect_coarse(fails, hi: float, rtol: float) -> tuple[float, float]:
+    """Bracket ``[lo, hi]`` to ``rtol`` from ``[0, hi]`` (``hi`` a known failure point)."""
+    lo = 0.0
+    while hi - lo > rtol * hi:
+        mid = 0.5 * (lo + hi)
+        if fails(mid):
+            hi = mid
+        else:
+            lo = mid
+    return lo, hi
 
 
 def _bisect(fails, hi: float, lo_start: float) -> tuple[float, float]:
@@ -439,6 +482,7 @@ def delay_margin_ceiling(plant: SystemLike, *, max_sensitivity: float | None = N
         f, kappa = _weighted_failure(pb, r_hi)
         weight = {"w0_h": 2 * math.pi * f, "kappa": kappa}
     sigma = None
+    pointwise = None
     status = SolveStatus.OK if math.isfinite(hi) else SolveStatus.CAPPED
 
     if M is not None or K is not None:
@@ -471,12 +515,31 @@ def delay_margin_ceiling(plant: SystemLike, *, max_sensitivity: float | None = N
                     binding = "pole cut" if b_hi >= pb.cut else "pick"
                 lo, hi = b_lo, b_hi
                 status = SolveStatus.OK
+        pointwise = hi / sc
+        if M is not None and math.isfinite(hi):
+            jsig = _JOINT_SIGMA * float(np.max(np.abs(pts)))
+            jsig = np.array([x for x in jsig if np.min(np.abs(pts - x)) > 1e-3 * x])
+
+            def joint_fails(h):
+                return bounded_fails(h) or _joint_fails(pb, h, M, jsig)
+
+            j_lo, j_hi = _bisect_coarse(joint_fails, hi, _JOINT_RTOL)
+            if j_hi < hi * (1 - 1e-9):
+                # every failure point is certified; the label says which test failed there
+                lo, hi = j_lo, j_hi
+                binding, weight, sigma = "joint sensitivity bound", None, None
+                if bounded_fails(j_hi):  # (the tests are not known to be monotone in h)
+                    pf = _pointwise_failure(pb, bd, j_hi, sig, s_iv, v_iv)
+                    binding, sigma = ("pick", None) if pf is None else (pf[1], pf[0] * sc)
     ceiling = hi / sc
     reason = {"pole cut": "h < 2/p at the largest real unstable pole p (the Pick matrix stays semidefinite below)",
               "pick": "first failure of the Pick test of the positive-real function sqrt(2/h - s(2T - 1))",
               "reweighted": "a reweighted Pick test (|L| < 1 beyond 2 pi / h) fails",
               "sensitivity bound": "the Pick interval of T(sigma) misses the Nevanlinna-Pick interval of S(sigma)",
+              "joint sensitivity bound": "no values G(sigma_k) at six real points satisfy the positive-real and "
+                                         "Nevanlinna-Pick tests together (certified semidefinite relaxation)",
               "control-sensitivity bound": "the Pick interval of T(sigma) misses the Nevanlinna-Pick interval of KS"}
     return CeilingResult(ceiling=float(ceiling), lower=float(lo / sc), status=status, binding=binding,
                          pick_ceiling=float(p_hi / sc), reweighted_ceiling=float(min(p_hi, r_hi) / sc), weight=weight,
+                         pointwise_ceiling=None if pointwise is None else float(pointwise),
                          sigma=sigma, reason=reason.get(binding, "no test fails up to the cap"), **common)

@@ -36,6 +36,7 @@ from ..core.display import Display
 __all__ = [
     "PickTest",
     "bounded_real_floor",
+    "bounded_real_pick",
     "bounded_real_interval",
     "positive_real_interval",
     "positive_real_pick",
@@ -108,6 +109,36 @@ def positive_real_pick(points: np.ndarray, values: np.ndarray, value_errors: np.
     P = num / den
     ad = np.abs(den)
     E = _SAFETY * ((dg[:, None] + dg[None, :] + _EPS * (np.abs(g)[:, None] + np.abs(g)[None, :])) / ad
+                   + np.abs(P) * _EPS * (np.abs(s)[:, None] + np.abs(s)[None, :]) / ad)
+    return _certified(P, E)
+
+
+def bounded_real_pick(points: np.ndarray, values: np.ndarray, value_errors: np.ndarray) -> PickTest:
+    """Certified Nevanlinna-Pick test for an interpolant with ``|S| <= 1``.
+
+    Parameters
+    ----------
+    points : numpy.ndarray
+        Distinct points in the open right half plane.
+    values : numpy.ndarray
+        Prescribed values ``w_k``.
+    value_errors : numpy.ndarray
+        Absolute error bounds of the computed ``w_k``.
+
+    Returns
+    -------
+    PickTest
+        ``fails`` proves that no analytic ``|S| <= 1`` takes these values.
+    """
+    s = np.asarray(points, complex)
+    w = np.asarray(values, complex)
+    dw = np.asarray(value_errors, float)
+    den = s[:, None] + s.conj()[None, :]
+    P = (1.0 - w[:, None] * w.conj()[None, :]) / den
+    ad = np.abs(den)
+    aw = np.abs(w)
+    E = _SAFETY * ((dw[:, None] * (aw[None, :] + dw[None, :]) + aw[:, None] * dw[None, :]
+                    + _EPS * (1.0 + aw[:, None] * aw[None, :])) / ad
                    + np.abs(P) * _EPS * (np.abs(s)[:, None] + np.abs(s)[None, :]) / ad)
     return _certified(P, E)
 

@@ -1,0 +1,508 @@
+r"""A joint Pick test: the delay-margin function ``G`` and the sensitivity ``S`` at shared points.
+
+Setting (see :mod:`synth.limits.ceiling`): a controller keeping ``P e^{-tau s}``
+stable for every ``tau < h`` makes ``G = sqrt(2/h - s (2T - 1))`` positive real
+(and ``G W`` for the reweightings ``W`` of Lemma 4), with ``G(p_i) = sqrt(2/h -
+p_i)``, ``G(z_j) = sqrt(2/h + z_j)``.  With ``||S||_inf <= M`` the sensitivity
+``S = 1 - T`` is analytic in the right half plane, ``|S| <= M``, ``S(p_i) = 0``,
+``S(z_j) = 1``.  Both come from the same ``T``: ``G(s)^2 = 2/h - s + 2 s S(s)``
+everywhere.  The pointwise test of :mod:`synth.limits.ceiling` uses this
+identity at one real point at a time; this module uses it at ``m`` real points
+``sigma_1 .. sigma_m > 0`` *at once*.
+
+**The exact condition.**  At real ``sigma > 0``, ``F(sigma)`` is real and below
+``2/h`` (it avoids ``[2/h, inf)``), so ``g_k = G(sigma_k)`` is real and positive
+and ``S(sigma_k) = 1/2 - (2/h - g_k^2) / (2 sigma_k)``.  Necessary for the
+controller to exist: there are ``g_k > 0`` such that
+
+* for every weight ``W`` used, the positive-real Pick matrix of the data
+  ``(p_i, G(p_i) W(p_i))``, ``(z_j, G(z_j) W(z_j))``, ``(sigma_k, g_k W(sigma_k))``
+  is positive semidefinite: it is *affine* in ``g``;
+* the Nevanlinna-Pick matrix ``M^2 C - D C D^*`` (``C`` the Cauchy matrix
+  ``[1 / (s_i + conj s_l)]`` of all points, ``D = diag(S(s_i))``) is positive
+  semidefinite; since ``C`` is positive definite this holds iff
+  ``[[M C, D C], [C D^*, M C]] >= 0`` (Schur complement), *affine* in ``D``,
+  hence affine in ``t_k = g_k^2``.
+
+Both are principal parts of the classical Pick criteria applied to the true
+``G W`` and ``S``, so they hold for every admissible controller.
+
+**The relaxation.**  The only non-convex link is ``t_k = g_k^2``.  Each ``g_k``
+lies in a box ``[l_k, u_k]``: the intersection of the one-point extension
+intervals of every positive-real block and of the one ``S(sigma_k)`` gives
+(each end is *certified*: the one-point Pick test fails, beyond rounding, just
+outside the end and passes, beyond rounding, at the midpoint; the set of
+admissible values is convex, so it lies inside).  On the box ``t_k = g_k^2``
+implies ``g_k^2 <= t_k`` (the 2x2 matrix ``[[t_k, g_k], [g_k, 1]] >= 0``),
+``t_k <= (l_k + u_k) g_k - l_k u_k`` (the chord) and ``t_k >= l_k^2``.
+Replacing ``t = g^2`` by these enlarges the feasible set, so if the relaxed
+problem (one semidefinite program in ``2 m`` real variables) is infeasible, so
+is the exact one, and no controller reaches ``h`` under ``||S|| <= M``.
+
+**The certificate.**  Clarabel reports primal infeasibility with a dual vector
+``Z``; with every block written as ``F_j(x) = F_j0 + sum_i x_i F_ji >= 0``
+(``x = (g, t)``), any ``W_j >= 0`` gives, for a feasible ``x``,
+``0 <= sum_j tr(W_j F_j(x)) = c + sum_i x_i r_i``.  We take ``W_j = sum lambda q
+q^T`` from the eigenvectors of ``Z_j`` with the negative eigenvalues dropped (so
+``W_j`` is positive semidefinite by construction, whatever the solver's
+accuracy), evaluate ``c`` and ``r_i`` in floating point and bound, for every
+``x`` of the box (``t`` in ``[l^2, u^2]``), the error of the computed entries of
+``F`` (entrywise bounds propagated from the data) and of the quadratic forms.
+The test *fails* only when ``c + sum_i max_box(x_i r_i) + error < 0``: then no
+``x`` of the box is feasible, whatever the rounding.  A solver that stops
+short, or a certificate that does not close, counts as a pass (no claim).
+
+**Scale.**  Points are given divided by a power of two (as in
+:mod:`synth.limits.ceiling`); each block is congruence-scaled by a positive
+diagonal (which changes no semidefiniteness) to a unit-order diagonal.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import clarabel
+import numpy as np
+import scipy.sparse as sp
+
+from .pick import (
+    bounded_real_interval,
+    bounded_real_pick,
+    positive_real_interval,
+    positive_real_pick,
+)
+
+__all__ = ["JointTest", "PositiveRealBlock", "joint_pick_matrices", "joint_sensitivity_test"]
+
+_EPS = np.finfo(float).eps
+_SAFETY = 16.0
+# relative distance outside an extension interval's end at which its failure is certified
+_WIDEN = 1e-7
+
+
+@dataclass(frozen=True, kw_only=True)
+class PositiveRealBlock:
+    """One positive-real function ``G W`` of the joint test.
+
+    Attributes
+    ----------
+    values : numpy.ndarray
+        ``G W`` at the interpolation points (poles, then zeros).
+    errors : numpy.ndarray
+        Absolute error bounds of ``values``.
+    sigma_weights : numpy.ndarray
+        ``W(sigma_k) > 0`` at the extra real points (1 for the plain test).
+    """
+
+    values: np.ndarray
+    errors: np.ndarray
+    sigma_weights: np.ndarray
+
+
+@dataclass(frozen=True, kw_only=True)
+class JointTest:
+    """Outcome of one joint test.
+
+    Attributes
+    ----------
+    fails : bool
+        Certified: no ``g`` meets every Pick condition, so no controller.
+    bound : float
+        The certificate's value ``c + sum max(x_i r_i) + error`` divided by
+        ``|c|`` (negative proves infeasibility); NaN without a certificate.
+    reason : str
+        ``"relaxation infeasible"``, ``"empty box"`` (the certified one-point
+        intervals already miss each other), ``"feasible"`` or why no claim
+        is made.
+    box : tuple of numpy.ndarray
+        The certified box ``(l, u)`` of ``G(sigma_k)`` (not compared).
+    """
+
+    fails: bool
+    bound: float
+    reason: str
+    box: tuple = field(default=(), compare=False, repr=False)
+
+
+# ----------------------------------------------------------------- the conic problem
+@dataclass
+class _Block:
+    """``F0 + sum_i x_i F[i] >= 0`` with entrywise error bounds ``E0``, ``E[i]`` (real symmetric)."""
+
+    F0: np.ndarray
+    F: list
+    E0: np.ndarray
+    E: list
+
+
+def _embed(H: np.ndarray) -> np.ndarray:
+    """Real symmetric embedding of a Hermitian matrix (same semidefiniteness)."""
+    if not np.iscomplexobj(H):
+        return H
+    X, Y = H.real, H.imag
+    return np.block([[X, -Y], [Y, X]])
+
+
+def _embed_err(E: np.ndarray, complex_: bool) -> np.ndarray:
+    return np.block([[E, E], [E, E]]) if complex_ else E
+
+
+def _svec_index(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Rows and columns of Clarabel's PSD-triangle vectorization (upper triangle by columns)."""
+    rows, cols = [], []
+    for j in range(n):
+        for i in range(j + 1):
+            rows.append(i)
+            cols.append(j)
+    return np.array(rows), np.array(cols)
+
+
+def _svec(F: np.ndarray, idx) -> np.ndarray:
+    r, c = idx
+    return np.where(r == c, 1.0, math.sqrt(2.0)) * F[r, c]
+
+
+def _smat(v: np.ndarray, n: int, idx) -> np.ndarray:
+    r, c = idx
+    Z = np.zeros((n, n))
+    vals = np.where(r == c, v, v / math.sqrt(2.0))
+    Z[r, c] = vals
+    Z[c, r] = vals
+    return Z
+
+
+def _solve_and_certify(lin: list, psd: list[_Block], xlo: np.ndarray, xhi: np.ndarray) -> tuple[bool, float, str]:
+    """Maximize the common slack ``tau`` of every block; certify ``tau < 0`` from the dual.
+
+    ``(fails, bound, reason)`` with ``fails`` certified.  The slack problem
+    ``max tau : F_j(x) - tau I >= 0`` is always feasible and bounded (the box
+    rows bound ``x``), which interior-point solvers handle far better than a
+    bare infeasibility detection; at its optimum the dual ``Z`` (``sum tr Z_j =
+    1``, ``tr(F_ji Z) = 0``) has ``sum tr(F_j0 Z_j) = tau*``: when ``tau* < 0``
+    it is the Farkas certificate checked below.
+    """
+    nv = xlo.size
+    b_parts, a_parts, cones = [], [], []
+    if lin:
+        f0 = np.array([r[0] for r in lin])
+        f = np.array([r[1] for r in lin])
+        b_parts.append(f0)
+        a_parts.append(np.column_stack([-f, np.ones(len(lin))]))
+        cones.append(clarabel.NonnegativeConeT(len(lin)))
+    idxs = []
+    for blk in psd:
+        n = blk.F0.shape[0]
+        idx = _svec_index(n)
+        idxs.append(idx)
+        b_parts.append(_svec(blk.F0, idx))
+        a_parts.append(np.column_stack([-_svec(Fi, idx) for Fi in blk.F] + [_svec(np.eye(n), idx)]))
+        cones.append(clarabel.PSDTriangleConeT(n))
+    b = np.concatenate(b_parts)
+    A = sp.csc_matrix(np.vstack(a_parts))
+    settings = clarabel.DefaultSettings()
+    settings.verbose = False
+    settings.max_iter = 200
+    settings.max_threads = 1
+    q = np.zeros(nv + 1)
+    q[-1] = -1.0
+    sol = clarabel.DefaultSolver(sp.csc_matrix((nv + 1, nv + 1)), q, A, b, cones, settings).solve()
+    status = str(sol.status)
+    if sol.status not in (clarabel.SolverStatus.Solved, clarabel.SolverStatus.AlmostSolved):
+        return False, math.nan, f"solver: {status}"
+    if sol.x[-1] >= 0:
+        return False, math.nan, "feasible"
+    z = np.asarray(sol.z, float)
+    xabs = np.maximum(np.abs(xlo), np.abs(xhi))
+    c = 0.0
+    r = np.zeros(nv)
+    err = 0.0
+    pos = 0
+    for row in lin:
+        w = max(float(z[pos]), 0.0)
+        pos += 1
+        f0, f, e0, e = row
+        c += w * f0
+        r += w * f
+        err += w * (e0 + float(e @ xabs)) + _SAFETY * _EPS * w * (abs(f0) + float(np.abs(f) @ xabs))
+    for blk, idx in zip(psd, idxs):
+        n = blk.F0.shape[0]
+        k = n * (n + 1) // 2
+        Z = _smat(z[pos:pos + k], n, idx)
+        pos += k
+        lam, Q = np.linalg.eigh(Z)
+        keep = lam > 0
+        lam, Q = lam[keep], Q[:, keep]
+        if lam.size == 0:
+            continue
+        aQ = np.abs(Q)
+
+        def form(F, Q=Q, lam=lam):
+            return float(np.sum(lam * np.einsum("ik,ij,jk->k", Q, F, Q)))
+
+        c += form(blk.F0)
+        for i, Fi in enumerate(blk.F):
+            r[i] += form(Fi)
+        Eall = blk.E0 + sum(xabs[i] * Ei for i, Ei in enumerate(blk.E))
+        Fabs = np.abs(blk.F0) + sum(xabs[i] * np.abs(Fi) for i, Fi in enumerate(blk.F))
+        gamma = _SAFETY * (n + 2) * _EPS
+        err += float(np.sum(lam * np.einsum("ik,ij,jk->k", aQ, Eall + gamma * Fabs, aQ)))
+    bound = c + float(np.sum(np.maximum(xlo * r, xhi * r))) + err
+    scale = abs(c) if c != 0 else 1.0
+    if bound < 0:
+        return True, bound / scale, "relaxation infeasible"
+    return False, bound / scale, f"{status} but the certificate does not close"
+
+
+# ----------------------------------------------------------------- certified boxes
+def _box_from_positive_real(s0, v0, e0, sig, w) -> tuple[float, float] | None:
+    """Certified interval of ``G(sig)`` from one positive-real block (``None`` if not certified)."""
+    iv = positive_real_interval(s0, v0, np.array([sig]))
+    if iv is None or not np.isfinite(iv[0][0]) or not np.isfinite(iv[1][0]):
+        return None
+    lo, hi = float(iv[0][0]), float(iv[1][0])
+    span = max(hi - lo, 0.0)
+    pad = _WIDEN * (abs(lo) + abs(hi)) + _WIDEN * span
+    s = np.concatenate([s0, [sig]])
+
+    def test(x):
+        return positive_real_pick(s, np.concatenate([v0, [x]]), np.concatenate([e0, [4 * _EPS * abs(x)]]))
+
+    mid = test(0.5 * (lo + hi))
+    if mid.fails or mid.min_eigenvalue <= mid.tolerance:
+        return None
+    hi_c = hi + pad
+    if not test(hi_c).fails:
+        return None
+    lo_c = lo - pad
+    if lo_c > 0.0:
+        if not test(lo_c).fails:
+            return None
+    else:
+        lo_c = 0.0
+    return lo_c / w * (1 - 16 * _EPS), hi_c / w * (1 + 16 * _EPS)
+
+
+def _box_from_sensitivity(s0, S0, M, sig, c2h) -> tuple[float, float] | None:
+    """Certified interval of ``G(sig)`` from the Nevanlinna-Pick interval of ``S(sig)`` (bound ``M``)."""
+    iv = bounded_real_interval(s0, S0 / M, np.array([sig]))
+    if iv is None or not np.isfinite(iv[0][0]) or not np.isfinite(iv[1][0]):
+        return None
+    lo, hi = float(iv[0][0]), float(iv[1][0])
+    pad = _WIDEN * (abs(lo) + abs(hi)) + _WIDEN * 1e-3
+    s = np.concatenate([s0, [sig]])
+    e0 = 4 * _EPS * np.abs(S0 / M)
+
+    def test(y):
+        return bounded_real_pick(s, np.concatenate([S0 / M, [y]]), np.concatenate([e0, [4 * _EPS * abs(y)]]))
+
+    mid = test(0.5 * (lo + hi))
+    if mid.fails or mid.min_eigenvalue <= mid.tolerance:
+        return None
+    if not test(hi + pad).fails or not test(lo - pad).fails:
+        return None
+    # S = y M and t = G^2 = 2 sig S - sig + 2/h: the admissible t lie in [tlo, thi]
+    slack = 8 * _EPS * (2 * sig * M * (abs(lo) + abs(hi) + 2 * pad) + sig + c2h)
+    tlo = 2 * sig * M * (lo - pad) - sig + c2h - slack
+    thi = 2 * sig * M * (hi + pad) - sig + c2h + slack
+    if thi < 0:
+        return (1.0, 0.0)  # empty: no positive G(sig)
+    return math.sqrt(max(tlo, 0.0)) * (1 - 4 * _EPS), math.sqrt(thi) * (1 + 4 * _EPS)
+
+
+# ----------------------------------------------------------------- the blocks
+def _pr_block(s0, v0, e0, sig, w, mid, nv) -> _Block:
+    """Positive-real Pick matrix over ``s0`` and ``sig`` with values ``v0`` and ``w g``; ``x = (g, t)``."""
+    n0, m = s0.size, sig.size
+    s = np.concatenate([s0, sig.astype(complex)])
+    den = s[:, None] + s.conj()[None, :]
+    aden = np.abs(den)
+    n = s.size
+    vk = np.concatenate([v0, np.zeros(m)])
+    F0 = np.zeros((n, n), complex)
+    F0[:n0, :n0] = (v0[:, None] + v0.conj()[None, :]) / den[:n0, :n0]
+    F0[:n0, n0:] = v0[:, None] / den[:n0, n0:]
+    F0[n0:, :n0] = v0.conj()[None, :] / den[n0:, :n0]
+    # positive diagonal scaling to a unit-order diagonal
+    rv = np.concatenate([np.maximum(v0.real, 1e-300), w * mid])
+    d = np.sqrt(s.real / rv)
+    D2 = d[:, None] * d[None, :]
+    eall = np.concatenate([e0, np.zeros(m)])
+    rel = (np.abs(s)[:, None] + np.abs(s)[None, :]) / aden
+    E0 = _SAFETY * ((eall[:, None] + eall[None, :]) / aden + _EPS * (np.abs(vk)[:, None] + np.abs(vk)[None, :]) / aden
+                    + _EPS * np.abs(F0) * (2.0 + rel)) * D2
+    F0 = F0 * D2
+    Fs, Es = [], []
+    for k in range(m):
+        Fk = np.zeros((n, n), complex)
+        Fk[n0 + k, :] += w[k] / den[n0 + k, :]
+        Fk[:, n0 + k] += w[k] / den[:, n0 + k]
+        Fk = Fk * D2
+        Fs.append(Fk)
+        Es.append(_SAFETY * _EPS * np.abs(Fk) * (12.0 + rel))
+    cplx = bool(np.any(s.imag != 0))
+    if not cplx:
+        F0, Fs = F0.real, [F.real for F in Fs]
+    zero = np.zeros_like(_embed(F0))
+    F = [_embed(Fk) for Fk in Fs] + [zero] * (nv - m)
+    E = [_embed_err(Ek, cplx) for Ek in Es] + [np.zeros_like(zero)] * (nv - m)
+    return _Block(_embed(F0), F, _embed_err(E0, cplx), E)
+
+
+def _br_block(s0, S0, sig, M, c2h, nv) -> _Block:
+    """``[[M C, D C], [C D^*, M C]]`` (scaled Cauchy ``C``), ``D = diag(S0, a + b t)``; ``x = (g, t)``."""
+    n0, m = s0.size, sig.size
+    s = np.concatenate([s0, sig.astype(complex)])
+    den = s[:, None] + s.conj()[None, :]
+    aden = np.abs(den)
+    dd = np.sqrt(2.0 * s.real)
+    C = dd[:, None] * dd[None, :] / den
+    rel = (np.abs(s)[:, None] + np.abs(s)[None, :]) / aden
+    eC = _SAFETY * _EPS * np.abs(C) * (4.0 + rel)  # entrywise error of C
+    n = s.size
+    a = 0.5 - c2h / (2.0 * sig)
+    ea = 4 * _EPS * (0.5 + c2h / (2.0 * sig))
+    bcoef = 1.0 / (2.0 * sig)
+    Sc = np.concatenate([S0, a]).astype(complex)
+    eS = np.concatenate([4 * _EPS * np.abs(S0), ea])
+    DC = Sc[:, None] * C
+    eDC = (np.abs(Sc)[:, None] * eC + eS[:, None] * np.abs(C)) * _SAFETY / 4
+    # divided by M: [[C, D C / M], [C D^* / M, C]]
+    F0 = np.block([[C, DC / M], [DC.conj().T / M, C]])
+    Z = np.zeros((n, n))
+    E0 = np.block([[eC, eDC / M], [eDC.T / M, eC]]) + _SAFETY * _EPS * np.abs(F0)
+    Fs, Es = [], []
+    for k in range(m):
+        R = np.zeros((n, n), complex)
+        R[n0 + k, :] = bcoef[k] / M * C[n0 + k, :]
+        Fk = np.block([[Z, R], [R.conj().T, Z]])
+        Fs.append(Fk)
+        Es.append(_SAFETY * _EPS * np.abs(Fk) * (8.0 + np.block([[rel, rel], [rel, rel]])))
+    cplx = bool(np.any(s.imag != 0))
+    if not cplx:
+        F0, Fs = F0.real, [F.real for F in Fs]
+    zero = np.zeros_like(_embed(F0))
+    F = [zero] * m + [_embed(Fk) for Fk in Fs]
+    E = [np.zeros_like(zero)] * m + [_embed_err(Ek, cplx) for Ek in Es]
+    return _Block(_embed(F0), F, _embed_err(E0, cplx), E)
+
+
+def _square_blocks(m: int, nv: int) -> list[_Block]:
+    """``[[t_k, g_k], [g_k, 1]] >= 0``, i.e. ``t_k >= g_k^2`` (exact entries)."""
+    out = []
+    for k in range(m):
+        F = [np.zeros((2, 2)) for _ in range(nv)]
+        F[k] = np.array([[0.0, 1.0], [1.0, 0.0]])
+        F[m + k] = np.array([[1.0, 0.0], [0.0, 0.0]])
+        out.append(_Block(np.array([[0.0, 0.0], [0.0, 1.0]]), F, np.zeros((2, 2)), [np.zeros((2, 2))] * nv))
+    return out
+
+
+def _box_rows(lo: np.ndarray, hi: np.ndarray) -> list:
+    """Linear rows ``(f0, f, e0, e)`` meaning ``f0 + f . x >= 0``: box, chord and ``t >= l^2``."""
+    m = lo.size
+    nv = 2 * m
+    rows = []
+    for k in range(m):
+        def unit(i, v):
+            f = np.zeros(nv)
+            f[i] = v
+            return f
+
+        zero = np.zeros(nv)
+        rows.append((-lo[k], unit(k, 1.0), 0.0, zero))
+        rows.append((hi[k], unit(k, -1.0), 0.0, zero))
+        f = unit(k, lo[k] + hi[k])
+        f[m + k] = -1.0
+        rows.append((-lo[k] * hi[k], f, 2 * _EPS * lo[k] * hi[k], unit(k, 2 * _EPS * (lo[k] + hi[k]))))
+        rows.append((-lo[k] ** 2, unit(m + k, 1.0), 2 * _EPS * lo[k] ** 2, zero))
+    return rows
+
+
+def joint_sensitivity_test(points: np.ndarray, blocks: list[PositiveRealBlock], sensitivity_values: np.ndarray,
+                           sigma: np.ndarray, two_over_h: float, max_sensitivity: float) -> JointTest:
+    """Certified joint Pick test of ``G`` (positive real) and ``S`` (``|S| <= M``) at extra real points.
+
+    Parameters
+    ----------
+    points : numpy.ndarray
+        The open right-half-plane poles, then zeros (complex, normalized).
+    blocks : list of PositiveRealBlock
+        The positive-real functions ``G W`` (the plain ``G`` and reweightings)
+        with their values at ``points`` and ``W`` at ``sigma``.
+    sensitivity_values : numpy.ndarray
+        ``S`` at ``points``: 0 at the poles, 1 at the zeros.
+    sigma : numpy.ndarray
+        Distinct extra real points ``> 0``, none equal to a data point.
+    two_over_h : float
+        ``2 / h`` in the same normalization.
+    max_sensitivity : float
+        The bound ``M`` on ``||S||_inf``.
+
+    Returns
+    -------
+    JointTest
+        ``fails`` is a proof (see the module docstring) that no ``G`` and ``S``
+        from one stabilizing controller with delay margin ``>= h`` meet the data.
+    """
+    s0 = np.asarray(points, complex)
+    S0 = np.asarray(sensitivity_values, complex)
+    sig = np.asarray(sigma, float)
+    M = float(max_sensitivity)
+    m = sig.size
+    lo = np.zeros(m)
+    hi = np.full(m, np.inf)
+    for k in range(m):
+        for blk in blocks:
+            bx = _box_from_positive_real(s0, np.asarray(blk.values, complex), np.asarray(blk.errors, float),
+                                         sig[k], float(blk.sigma_weights[k]))
+            if bx is not None:
+                lo[k], hi[k] = max(lo[k], bx[0]), min(hi[k], bx[1])
+        bx = _box_from_sensitivity(s0, S0, M, sig[k], two_over_h)
+        if bx is not None:
+            lo[k], hi[k] = max(lo[k], bx[0]), min(hi[k], bx[1])
+    if not np.all(np.isfinite(hi)):
+        return JointTest(fails=False, bound=math.nan, reason="no certified box", box=(lo, hi))
+    if np.any(lo > hi):
+        return JointTest(fails=True, bound=-math.inf, reason="empty box", box=(lo, hi))
+    nv = 2 * m
+    mid = 0.5 * (lo + hi)
+    psd = [_pr_block(s0, np.asarray(b.values, complex), np.asarray(b.errors, float), sig,
+                     np.asarray(b.sigma_weights, float), mid, nv) for b in blocks]
+    psd.append(_br_block(s0, S0, sig, M, two_over_h, nv))
+    psd += _square_blocks(m, nv)
+    fails, bound, reason = _solve_and_certify(_box_rows(lo, hi), psd, np.concatenate([lo, lo ** 2]),
+                                              np.concatenate([hi, hi ** 2]))
+    return JointTest(fails=fails, bound=bound, reason=reason, box=(lo, hi))
+
+
+def joint_pick_matrices(points: np.ndarray, blocks: list[PositiveRealBlock], sensitivity_values: np.ndarray,
+                        sigma: np.ndarray, two_over_h: float, max_sensitivity: float,
+                        g: np.ndarray) -> list[np.ndarray]:
+    """The matrices of the joint test at given values ``g_k = G(sigma_k)`` (real symmetric, scaled).
+
+    For the ``G`` and ``S`` of an actual controller (delay margin above ``h``,
+    ``||S|| <= M``) every matrix is positive semidefinite: a check of the
+    construction against real loops.
+
+    Parameters
+    ----------
+    points, blocks, sensitivity_values, sigma, two_over_h, max_sensitivity
+        As :func:`joint_sensitivity_test`.
+    g : numpy.ndarray
+        Positive values at ``sigma``; ``t = g^2`` and ``S(sigma_k) = 1/2 - (2/h - g_k^2) / (2 sigma_k)``.
+
+    Returns
+    -------
+    list of numpy.ndarray
+        One matrix per positive-real block, then the Nevanlinna-Pick block.
+    """
+    s0 = np.asarray(points, complex)
+    sig = np.asarray(sigma, float)
+    g = np.asarray(g, float)
+    nv = 2 * sig.size
+    x = np.concatenate([g, g ** 2])
+    psd = [_pr_block(s0, np.asarray(b.values, complex), np.asarray(b.errors, float), sig,
+                     np.asarray(b.sigma_weights, float), g, nv) for b in blocks]
+    psd.append(_br_block(s0, np.asarray(sensitivity_values, complex), sig, float(max_sensitivity), two_over_h, nv))
+    return [blk.F0 + sum(xi * Fi for xi, Fi in zip(x, blk.F)) for blk in psd]

@@ -1,0 +1,178 @@
+"""The joint Pick test of synth.limits.joint: never below a real loop, never above the pointwise ceiling."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import control
+import numpy as np
+import pytest
+
+from synth.analysis import delay_margin, peak_sensitivity
+from synth.errors import SynthError
+from synth.limits import delay_margin_ceiling
+from synth.limits.joint import PositiveRealBlock, joint_pick_matrices, joint_sensitivity_test
+from synth.lti import as_rational, series
+from synth.plants import paper_plant
+from synth.problems import load
+
+ROOT = Path(__file__).resolve().parents[1]
+POLES = np.array([2.24, 6.101])
+
+
+@pytest.fixture(scope="module")
+def ceilings():
+    """Ceilings (unbounded and bounded) computed once per (z, M)."""
+    memo = {}
+
+    def get(z, M=None):
+        if (z, M) not in memo:
+            memo[z, M] = delay_margin_ceiling(paper_plant(z), max_sensitivity=M)
+        return memo[z, M]
+
+    return get
+
+
+# ----------------------------------------------------------------- against the other ceilings
+@pytest.mark.parametrize("z,M", [(1.281, 6.0), (1.281, 8.5), (1.281, 13.0), (1.281, 40.0), (1.7321, 20.0)])
+def test_never_above_the_pointwise_nor_the_unbounded_ceiling(ceilings, z, M):
+    free = ceilings(z).ceiling
+    res = ceilings(z, M)
+    assert res.pointwise_ceiling is not None
+    assert res.lower <= res.ceiling <= res.pointwise_ceiling <= free * (1 + 1e-12)
+    assert res.to_dict()["pointwise_ceiling"] == res.pointwise_ceiling
+
+
+def test_strictly_tighter_than_the_pointwise_test(ceilings):
+    res = ceilings(1.281, 8.5)
+    assert res.binding == "joint sensitivity bound"
+    assert res.ceiling < 0.8 * res.pointwise_ceiling
+    assert ceilings(1.7321, 20.0).ceiling < 0.9 * ceilings(1.7321, 20.0).pointwise_ceiling
+
+
+def test_large_bound_recovers_the_unbounded_ceiling(ceilings):
+    free = ceilings(1.281).ceiling
+    assert ceilings(1.281, 1e7).ceiling == pytest.approx(free, rel=1e-6)
+    # and the bound tightens the ceiling monotonically on the way (checked on a coarse ladder)
+    ladder = [ceilings(1.281, m).ceiling for m in (6.0, 8.5, 13.0, 1e7)]
+    assert all(a <= b * (1 + 1e-4) for a, b in zip(ladder, ladder[1:]))
+
+
+# ----------------------------------------------------------------- against real loops
+def _loop_data(P, C):
+    """Exact margin and ||S|| of a loop, or None when it is not stable at zero delay."""
+    L = series(P, C)
+    try:
+        dm = delay_margin(L)
+    except SynthError:
+        return None
+    if not dm.stable_at_zero or not math.isfinite(dm.margin) or dm.margin <= 0:
+        return None
+    return L, dm.margin, peak_sensitivity(L).peak
+
+
+def _blocks(z, h, sig):
+    """The test's positive-real data, written out here: G = sqrt(2/h - F) at the poles and the zero."""
+    s = np.concatenate([POLES, [z]]).astype(complex)
+    g = np.sqrt(2 / h + np.array([-POLES[0], -POLES[1], z]) + 0j)
+    out = [PositiveRealBlock(values=g, errors=1e-15 * np.abs(g), sigma_weights=np.ones(sig.size))]
+    for f in (1.0, 2.0, 4.0):
+        w0 = 2 * math.pi * f / h
+        W = (1 + (s / w0) ** 2) ** -0.5
+        out.append(PositiveRealBlock(values=g * W, errors=1e-15 * np.abs(g), sigma_weights=(1 + (sig / w0) ** 2) ** -0.5))
+    return s, out
+
+
+def _check_loop(z, L, margin, peak):
+    """At h just below the margin and M just above ||S||: the joint test passes and the loop's own values fit."""
+    h = margin * (1 - 1e-7)
+    M = peak * (1 + 1e-7)
+    sig = np.geomspace(0.05, 3.3, 6) * POLES[1]
+    s, blocks = _blocks(z, h, sig)
+    S0 = np.array([0.0, 0.0, 1.0])
+    res = joint_sensitivity_test(s, blocks, S0, sig, 2 / h, M)
+    assert not res.fails, (margin, peak, res)
+    T = np.real(L(sig) / (1 + L(sig)))
+    g = np.sqrt(2 / h - sig * (2 * T - 1))
+    lo, hi = res.box
+    assert np.all(lo <= g * (1 + 1e-9)) and np.all(g <= hi * (1 + 1e-9)), (g, lo, hi)
+    for A in joint_pick_matrices(s, blocks, S0, sig, 2 / h, M, g):
+        lam = np.linalg.eigvalsh(A)
+        assert lam[0] >= -1e-8 * max(1.0, lam[-1]), lam[:3]
+
+
+def _stored_designs():
+    rows = json.loads((ROOT / "benchmarks" / "results" / "orders.json").read_text())["rows"]
+    return [(r["z"], r["bound"], r["controller"]) for r in rows.values() if r.get("bound")]
+
+
+@pytest.mark.parametrize("z,bound,ctrl", _stored_designs(), ids=lambda v: str(v)[:12])
+def test_stored_designs_stay_below_the_joint_ceiling(ceilings, z, bound, ctrl):
+    P = paper_plant(z)
+    C = control.tf(ctrl["num"], ctrl["den"]) * ctrl.get("ko", 1.0)
+    data = _loop_data(P, C)
+    assert data is not None
+    L, margin, peak = data
+    assert peak <= bound  # re-verified here, not read from the file
+    assert margin <= ceilings(z, bound).ceiling
+    _check_loop(z, L, margin, peak)
+
+
+def test_paper_controllers_fit_the_joint_test():
+    for f in ("c3.toml", "co1.toml", "kappa_c3.toml"):
+        prob = load(ROOT / "problems" / f)
+        data = _loop_data(prob.plant, prob.controller)
+        assert data is not None
+        z = float(np.max(np.real(as_rational(prob.plant).zeros())))
+        _check_loop(z, *data)
+
+
+def _base_controllers(z):
+    """Verified stable controllers of the plant: the stored designs (and C3 at z = 1.281)."""
+    rows = json.loads((ROOT / "benchmarks" / "results" / "orders.json").read_text())["rows"]
+    out = [control.tf(r["controller"]["num"], r["controller"]["den"]) for r in rows.values() if r["z"] == z]
+    if z == 1.281:
+        out.append(load(ROOT / "problems" / "c3.toml").controller)
+    return out
+
+
+def _perturbed(rng, C):
+    """C with every pole, zero and the gain moved by a random factor, sometimes with a stable pole-zero pair more."""
+    r = as_rational(C)
+    def move(roots):
+        out = []
+        for q in np.roots(roots):
+            if q.imag < 0:
+                continue
+            f = math.exp(rng.normal(0.0, 0.03))
+            out += [q * f, np.conj(q * f)] if q.imag > 0 else [q.real * f]
+        return np.real(np.poly(out)) if out else np.ones(1)
+    num, den = move(r.num), move(r.den)
+    if rng.random() < 0.5:
+        a = math.exp(rng.uniform(math.log(0.1), math.log(100.0)))
+        b = a * math.exp(rng.normal(0.0, 0.3))
+        num, den = np.polymul(num, [1 / a, 1.0]), np.polymul(den, [1 / b, 1.0])
+    k = r.num[np.nonzero(r.num)[0][0]] / r.den[0] * math.exp(rng.normal(0.0, 0.03))
+    return control.tf(k * num / num[0], den / den[0])
+
+
+@pytest.mark.parametrize("z", [1.281, 1.7321])
+def test_random_stable_controllers_never_beat_the_joint_test(z):
+    """Random stable stabilizing controllers of orders 3 to 7 (perturbed verified designs, each loop re-verified):
+    each passes the joint test at its own exact margin and ||S||."""
+    rng = np.random.default_rng(int(z * 1000))
+    P = paper_plant(z)
+    bases = _base_controllers(z)
+    checked = 0
+    for i in range(80):
+        C = _perturbed(rng, bases[i % len(bases)])
+        if np.any(np.real(control.poles(C)) >= 0):
+            continue
+        data = _loop_data(P, C)
+        if data is None:
+            continue
+        checked += 1
+        _check_loop(z, *data)
+    assert checked >= 15
