@@ -63,6 +63,23 @@ of the unstable poles, ``||V|| = ||KS||`` and ``V(p_i) = 1 / (P B)(p_i)``
 above the rounding of the Cholesky solves for the well-conditioned Pick
 matrices met here, but, unlike the eigenvalue tests, not a proven bound.)
 
+**Lemma 6 (with ``||S|| <= M``, joint).**  The identity behind Lemma 5,
+``G(s)^2 = 2/h - s + 2 s S(s)``, holds at all points at once, so the values
+``g_k = G(sigma_k) > 0`` at six real points must satisfy the positive-real
+Pick tests (plain, and reweighted with ``w0 = 2 pi / h``, ``kappa = 1/2``)
+*and*, through ``S(sigma_k) = 1/2 - (2/h - g_k^2) / (2 sigma_k)``, the
+Nevanlinna-Pick test with bound ``M``, over the poles, zeros and all six
+points together.  :mod:`synth.limits.joint` proves the absence of such ``g``
+with a convex relaxation (``t = g^2`` replaced by ``g^2 <= t <=`` the chord on
+a certified box: a larger feasible set, so its infeasibility is a proof) whose
+Clarabel dual certificate is re-checked with rounding bounds.  The joint test
+contains Lemma 5 at those points and couples them; it runs after the pointwise
+bisection, on ``[0, h_pointwise]`` to a relative bracket of ``1e-4`` (the
+relaxation's optimal slack, continuous in ``h``, guides the steps: Illinois
+regula falsi; only certified failures move the upper end).  Every
+``h`` at which a test fails is a ceiling on its own (a controller with a larger
+margin would pass at ``h``), so no monotonicity in ``h`` is needed for validity.
+
 Points on the imaginary axis are dropped (fewer conditions: still necessary).
 All computations run in ``s / scale`` with ``scale`` a power of two, so results
 scale exactly: ``ceiling(P(s / alpha)) = ceiling(P) / alpha``.
@@ -102,8 +119,9 @@ _GAP_RTOL = 1e-9
 # real points sigma / max |s_k| shared by the joint test (Lemma 6) and its bisection tolerance
 _JOINT_SIGMA = np.geomspace(0.05, 3.3, 6)
 _JOINT_RTOL = 1e-4
-# the positive-real functions of the joint test: plain G and G (1 + s^2/w0^2)^(-1/2), w0 h / (2 pi) = 1, 2, 4
-_JOINT_WEIGHTS = ((1.0, 0.0), (1.0, 0.5), (2.0, 0.5), (4.0, 0.5))
+# the positive-real functions of the joint test: plain G and G (1 + s^2/w0^2)^(-1/2) at w0 = 2 pi / h
+# (w0 h / 2 pi = 2 and 4 as well changed no ceiling of the paper's plant in the fifth digit, at 40 % more CPU)
+_JOINT_WEIGHTS = ((1.0, 0.0), (1.0, 0.5))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -299,10 +317,10 @@ def _pointwise_failure(pb: _Problem, bd: _Bounds, hn: float, sig: np.ndarray, s_
     return None if worst is None else (worst[1], worst[2])
 
 
-def _joint_fails(pb: _Problem, hn: float, M: float, sig: np.ndarray) -> bool:
-    """The joint test of :mod:`synth.limits.joint` at normalized ``hn`` (certified when ``True``)."""
+def _joint_fails(pb: _Problem, hn: float, M: float, sig: np.ndarray) -> tuple[bool, float]:
+    """The joint test of :mod:`synth.limits.joint` at normalized ``hn``: (certified failure, solver slack)."""
     if hn >= pb.cut:
-        return True
+        return True, math.nan
     g, err = pb.values(hn)
     s = pb.points
     blocks = []
@@ -313,20 +331,47 @@ def _joint_fails(pb: _Problem, hn: float, M: float, sig: np.ndarray) -> bool:
             w0 = 2.0 * math.pi * f / hn
             W, Ws = _weight(s, w0, kappa), np.real(_weight(sig.astype(complex), w0, kappa))
         blocks.append(PositiveRealBlock(values=g * W, errors=err * np.abs(W) + 8 * _EPS * np.abs(g * W),
-                                        sigma_weights=Ws))
+                                        sigma_weights=Ws, point_weights=W))
     S0 = np.concatenate([np.zeros(len(pb.poles)), np.ones(len(pb.zeros))])
-    return joint_sensitivity_test(s, blocks, S0, sig, 2.0 / hn, M).fails
+    res = joint_sensitivity_test(s, blocks, S0, sig, 2.0 / hn, M)
+    return res.fails, res.slack
 
 
-def _bisect_coarse(fails, hi: float, rtol: float) -> tuple[float, float]:
-    """Bracket ``[lo, hi]`` to ``rtol`` from ``[0, hi]`` (``hi`` a known failure point)."""
-    lo = 0.0
-    while hi - lo > rtol * hi:
+def _bracket_by_slack(test, hi: float, rtol: float, max_steps: int = 60) -> tuple[float, float]:
+    """Bracket ``[lo, hi]`` to ``rtol`` from ``[0, hi]`` (``hi`` a known failure point).
+
+    ``test(h) -> (fails, slack)``; ``fails`` decides every move (certified),
+    the slack (continuous in ``h``, positive where the relaxation is feasible)
+    only chooses the next point: Illinois regula falsi when both ends have a
+    slack of the right sign, bisection otherwise.  A first probe just below ``hi`` ends the search
+    at once when the test passes there.
+    """
+    probe = hi * (1.0 - 0.5 * rtol)
+    fails, tau = test(probe)
+    if not fails:
+        return probe, hi
+    lo, t_lo = 0.0, math.nan
+    hi, t_hi = probe, (tau if tau < 0 else math.nan)
+    side = -1
+    for _ in range(max_steps):
+        if hi - lo <= rtol * hi:
+            break
         mid = 0.5 * (lo + hi)
-        if fails(mid):
-            hi = mid
+        if t_lo > 0 and t_hi < 0:
+            c = hi - t_hi * (hi - lo) / (t_hi - t_lo)
+            if lo < c < hi:
+                mid = c
+        fails, tau = test(mid)
+        if fails:
+            hi, t_hi = mid, (tau if tau < 0 else math.nan)
+            if side == -1:
+                t_lo *= 0.5  # Illinois: the end that stays twice has its slack halved
+            side = -1
         else:
-            lo = mid
+            lo, t_lo = mid, (tau if tau > 0 else math.nan)
+            if side == 1:
+                t_hi *= 0.5
+            side = 1
     return lo, hi
 
 
@@ -520,10 +565,12 @@ def delay_margin_ceiling(plant: SystemLike, *, max_sensitivity: float | None = N
             jsig = _JOINT_SIGMA * float(np.max(np.abs(pts)))
             jsig = np.array([x for x in jsig if np.min(np.abs(pts - x)) > 1e-3 * x])
 
-            def joint_fails(h):
-                return bounded_fails(h) or _joint_fails(pb, h, M, jsig)
+            def joint_test(h):
+                if bounded_fails(h):
+                    return True, math.nan
+                return _joint_fails(pb, h, M, jsig)
 
-            j_lo, j_hi = _bisect_coarse(joint_fails, hi, _JOINT_RTOL)
+            j_lo, j_hi = _bracket_by_slack(joint_test, hi, _JOINT_RTOL)
             if j_hi < hi * (1 - 1e-9):
                 # every failure point is certified; the label says which test failed there
                 lo, hi = j_lo, j_hi

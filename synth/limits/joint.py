@@ -64,6 +64,7 @@ from dataclasses import dataclass, field
 
 import clarabel
 import numpy as np
+import scipy.linalg as sla
 import scipy.sparse as sp
 
 from .pick import (
@@ -93,11 +94,16 @@ class PositiveRealBlock:
         Absolute error bounds of ``values``.
     sigma_weights : numpy.ndarray
         ``W(sigma_k) > 0`` at the extra real points (1 for the plain test).
+    point_weights : numpy.ndarray or None
+        ``W`` at the interpolation points (``None``: 1).  Only the scale of
+        the solver's slack uses it (the Pick matrix of ``W``, itself positive
+        real, decays at infinity as ``G W`` does); the proof does not.
     """
 
     values: np.ndarray
     errors: np.ndarray
     sigma_weights: np.ndarray
+    point_weights: np.ndarray | None = None
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -111,6 +117,10 @@ class JointTest:
     bound : float
         The certificate's value ``c + sum max(x_i r_i) + error`` divided by
         ``|c|`` (negative proves infeasibility); NaN without a certificate.
+    slack : float
+        The relaxation's optimal common slack ``tau*`` (negative: infeasible;
+        NaN when no semidefinite program was solved); it varies continuously
+        with ``h`` and guides the search for the ceiling.
     reason : str
         ``"relaxation infeasible"``, ``"empty box"`` (the certified one-point
         intervals already miss each other), ``"feasible"`` or why no claim
@@ -121,6 +131,7 @@ class JointTest:
 
     fails: bool
     bound: float
+    slack: float
     reason: str
     box: tuple = field(default=(), compare=False, repr=False)
 
@@ -134,6 +145,7 @@ class _Block:
     F: list
     E0: np.ndarray
     E: list
+    ref: np.ndarray | None = None  # positive definite scale of the slack (identity if None)
 
 
 def _embed(H: np.ndarray) -> np.ndarray:
@@ -172,14 +184,19 @@ def _smat(v: np.ndarray, n: int, idx) -> np.ndarray:
     return Z
 
 
-def _solve_and_certify(lin: list, psd: list[_Block], xlo: np.ndarray, xhi: np.ndarray) -> tuple[bool, float, str]:
+def _solve_and_certify(lin: list, psd: list[_Block], xlo: np.ndarray, xhi: np.ndarray
+                       ) -> tuple[bool, float, str, float]:
     """Maximize the common slack ``tau`` of every block; certify ``tau < 0`` from the dual.
 
-    ``(fails, bound, reason)`` with ``fails`` certified.  The slack problem
-    ``max tau : F_j(x) - tau I >= 0`` is always feasible and bounded (the box
+    The slack of a Pick block is measured against its (scaled) Cauchy matrix,
+    ``F_j(x) - tau C_j >= 0``, so ``tau`` is a generalized eigenvalue of order
+    one rather than the tiny smallest eigenvalue of an ill-conditioned matrix.
+
+    ``(fails, bound, reason, tau*)`` with ``fails`` certified.  The slack problem
+    ``max tau : F_j(x) - tau R_j >= 0`` (``R_j`` positive definite) is always feasible and bounded (the box
     rows bound ``x``), which interior-point solvers handle far better than a
     bare infeasibility detection; at its optimum the dual ``Z`` (``sum tr Z_j =
-    1``, ``tr(F_ji Z) = 0``) has ``sum tr(F_j0 Z_j) = tau*``: when ``tau* < 0``
+    1``, ``tr(F_ji Z) = 0``; ``sum tr(R_j Z_j) = 1``) has ``sum tr(F_j0 Z_j) = tau*``: when ``tau* < 0``
     it is the Farkas certificate checked below.
     """
     nv = xlo.size
@@ -190,13 +207,25 @@ def _solve_and_certify(lin: list, psd: list[_Block], xlo: np.ndarray, xhi: np.nd
         b_parts.append(f0)
         a_parts.append(np.column_stack([-f, np.ones(len(lin))]))
         cones.append(clarabel.NonnegativeConeT(len(lin)))
-    idxs = []
+    idxs, congruences = [], []
     for blk in psd:
         n = blk.F0.shape[0]
         idx = _svec_index(n)
         idxs.append(idx)
-        b_parts.append(_svec(blk.F0, idx))
-        a_parts.append(np.column_stack([-_svec(Fi, idx) for Fi in blk.F] + [_svec(np.eye(n), idx)]))
+        # the solver sees X F X^T with X = L^{-1}, R = L L^T: slack against R, well-conditioned data
+        X = None
+        if blk.ref is not None:
+            try:
+                X = sla.solve_triangular(np.linalg.cholesky(0.5 * (blk.ref + blk.ref.T)), np.eye(n), lower=True)
+            except np.linalg.LinAlgError:
+                X = None
+        congruences.append(X)
+
+        def cong(F, X=X):
+            return F if X is None else X @ F @ X.T
+
+        b_parts.append(_svec(cong(blk.F0), idx))
+        a_parts.append(np.column_stack([-_svec(cong(Fi), idx) for Fi in blk.F] + [_svec(np.eye(n), idx)]))
         cones.append(clarabel.PSDTriangleConeT(n))
     b = np.concatenate(b_parts)
     A = sp.csc_matrix(np.vstack(a_parts))
@@ -209,9 +238,10 @@ def _solve_and_certify(lin: list, psd: list[_Block], xlo: np.ndarray, xhi: np.nd
     sol = clarabel.DefaultSolver(sp.csc_matrix((nv + 1, nv + 1)), q, A, b, cones, settings).solve()
     status = str(sol.status)
     if sol.status not in (clarabel.SolverStatus.Solved, clarabel.SolverStatus.AlmostSolved):
-        return False, math.nan, f"solver: {status}"
-    if sol.x[-1] >= 0:
-        return False, math.nan, "feasible"
+        return False, math.nan, f"solver: {status}", math.nan
+    tau = float(sol.x[-1])
+    if tau >= 0:
+        return False, math.nan, "feasible", tau
     z = np.asarray(sol.z, float)
     xabs = np.maximum(np.abs(xlo), np.abs(xhi))
     c = 0.0
@@ -221,11 +251,11 @@ def _solve_and_certify(lin: list, psd: list[_Block], xlo: np.ndarray, xhi: np.nd
     for row in lin:
         w = max(float(z[pos]), 0.0)
         pos += 1
-        f0, f, e0, e = row
+        f0, f, e0, e = row[:4]
         c += w * f0
         r += w * f
         err += w * (e0 + float(e @ xabs)) + _SAFETY * _EPS * w * (abs(f0) + float(np.abs(f) @ xabs))
-    for blk, idx in zip(psd, idxs):
+    for blk, idx, X in zip(psd, idxs, congruences):
         n = blk.F0.shape[0]
         k = n * (n + 1) // 2
         Z = _smat(z[pos:pos + k], n, idx)
@@ -233,6 +263,8 @@ def _solve_and_certify(lin: list, psd: list[_Block], xlo: np.ndarray, xhi: np.nd
         lam, Q = np.linalg.eigh(Z)
         keep = lam > 0
         lam, Q = lam[keep], Q[:, keep]
+        if X is not None:  # back to the original block: q^T F q = q'^T X F X^T q' for q = X^T q'
+            Q = X.T @ Q
         if lam.size == 0:
             continue
         aQ = np.abs(Q)
@@ -250,8 +282,8 @@ def _solve_and_certify(lin: list, psd: list[_Block], xlo: np.ndarray, xhi: np.nd
     bound = c + float(np.sum(np.maximum(xlo * r, xhi * r))) + err
     scale = abs(c) if c != 0 else 1.0
     if bound < 0:
-        return True, bound / scale, "relaxation infeasible"
-    return False, bound / scale, f"{status} but the certificate does not close"
+        return True, bound / scale, "relaxation infeasible", tau
+    return False, bound / scale, f"{status} but the certificate does not close", tau
 
 
 # ----------------------------------------------------------------- certified boxes
@@ -311,7 +343,7 @@ def _box_from_sensitivity(s0, S0, M, sig, c2h) -> tuple[float, float] | None:
 
 
 # ----------------------------------------------------------------- the blocks
-def _pr_block(s0, v0, e0, sig, w, mid, nv) -> _Block:
+def _pr_block(s0, v0, e0, sig, w, mid, nv, w0=None) -> _Block:
     """Positive-real Pick matrix over ``s0`` and ``sig`` with values ``v0`` and ``w g``; ``x = (g, t)``."""
     n0, m = s0.size, sig.size
     s = np.concatenate([s0, sig.astype(complex)])
@@ -343,10 +375,13 @@ def _pr_block(s0, v0, e0, sig, w, mid, nv) -> _Block:
     cplx = bool(np.any(s.imag != 0))
     if not cplx:
         F0, Fs = F0.real, [F.real for F in Fs]
+    wall = np.concatenate([np.ones(n0) if w0 is None else np.asarray(w0, complex), w])
+    ref = (wall[:, None] + wall.conj()[None, :]) * D2 / den
+    ref = ref if cplx else ref.real
     zero = np.zeros_like(_embed(F0))
     F = [_embed(Fk) for Fk in Fs] + [zero] * (nv - m)
     E = [_embed_err(Ek, cplx) for Ek in Es] + [np.zeros_like(zero)] * (nv - m)
-    return _Block(_embed(F0), F, _embed_err(E0, cplx), E)
+    return _Block(_embed(F0), F, _embed_err(E0, cplx), E, _embed(ref))
 
 
 def _br_block(s0, S0, sig, M, c2h, nv) -> _Block:
@@ -381,14 +416,17 @@ def _br_block(s0, S0, sig, M, c2h, nv) -> _Block:
     cplx = bool(np.any(s.imag != 0))
     if not cplx:
         F0, Fs = F0.real, [F.real for F in Fs]
+    ref = np.block([[C, 0 * C], [0 * C, C]])
+    ref = ref if cplx else ref.real
     zero = np.zeros_like(_embed(F0))
     F = [zero] * m + [_embed(Fk) for Fk in Fs]
     E = [np.zeros_like(zero)] * m + [_embed_err(Ek, cplx) for Ek in Es]
-    return _Block(_embed(F0), F, _embed_err(E0, cplx), E)
+    return _Block(_embed(F0), F, _embed_err(E0, cplx), E, _embed(ref))
 
 
-def _square_blocks(m: int, nv: int) -> list[_Block]:
-    """``[[t_k, g_k], [g_k, 1]] >= 0``, i.e. ``t_k >= g_k^2`` (exact entries)."""
+def _square_blocks(m: int) -> list[_Block]:
+    """``[[v_k, u_k], [u_k, 1]] >= 0``, i.e. ``v_k >= u_k^2`` (exact entries); ``y = (u, v)``."""
+    nv = 2 * m
     out = []
     for k in range(m):
         F = [np.zeros((2, 2)) for _ in range(nv)]
@@ -398,25 +436,46 @@ def _square_blocks(m: int, nv: int) -> list[_Block]:
     return out
 
 
-def _box_rows(lo: np.ndarray, hi: np.ndarray) -> list:
-    """Linear rows ``(f0, f, e0, e)`` meaning ``f0 + f . x >= 0``: box, chord and ``t >= l^2``."""
-    m = lo.size
+def _box_rows(m: int) -> list:
+    """Linear rows ``(f0, f, e0, e)`` meaning ``f0 + f . y >= 0``: ``-1 <= u_k <= 1`` and ``v_k <= 1`` (exact)."""
     nv = 2 * m
     rows = []
+    zero = np.zeros(nv)
     for k in range(m):
-        def unit(i, v):
+        for i, sign in ((k, 1.0), (k, -1.0), (m + k, -1.0)):
             f = np.zeros(nv)
-            f[i] = v
-            return f
-
-        zero = np.zeros(nv)
-        rows.append((-lo[k], unit(k, 1.0), 0.0, zero))
-        rows.append((hi[k], unit(k, -1.0), 0.0, zero))
-        f = unit(k, lo[k] + hi[k])
-        f[m + k] = -1.0
-        rows.append((-lo[k] * hi[k], f, 2 * _EPS * lo[k] * hi[k], unit(k, 2 * _EPS * (lo[k] + hi[k]))))
-        rows.append((-lo[k] ** 2, unit(m + k, 1.0), 2 * _EPS * lo[k] ** 2, zero))
+            f[i] = sign
+            rows.append((1.0, f, 0.0, zero))
     return rows
+
+
+def _to_unit_box(blk: _Block, mid: np.ndarray, half: np.ndarray) -> _Block:
+    """The block in ``y = (u, v)``: ``g = mid + half u``, ``t = g^2 = mid^2 + 2 mid half u + half^2 v``.
+
+    With ``v = u^2`` this is an identity; the relaxation keeps ``u^2 <= v <= 1``
+    and ``|u| <= 1``, which is exactly the box ``[mid - half, mid + half]`` with
+    ``g^2 <= t <=`` its chord.  Error bounds: those of the entries, carried
+    through the combination, plus its own rounding.
+    """
+    m = mid.size
+    Fg, Ft, Eg, Et = blk.F[:m], blk.F[m:], blk.E[:m], blk.E[m:]
+    g3 = 4 * _EPS
+    F0 = blk.F0.copy()
+    E0 = blk.E0.copy()
+    A0 = np.abs(blk.F0)
+    for k in range(m):
+        F0 = F0 + mid[k] * Fg[k] + mid[k] ** 2 * Ft[k]
+        E0 = E0 + abs(mid[k]) * Eg[k] + mid[k] ** 2 * Et[k]
+        A0 = A0 + abs(mid[k]) * np.abs(Fg[k]) + mid[k] ** 2 * np.abs(Ft[k])
+    E0 = E0 + (m + 2) * g3 * A0
+    Fu, Fv, Eu, Ev = [], [], [], []
+    for k in range(m):
+        a, c = half[k], 2 * mid[k] * half[k]
+        Fu.append(a * Fg[k] + c * Ft[k])
+        Eu.append(abs(a) * Eg[k] + abs(c) * Et[k] + 2 * g3 * (abs(a) * np.abs(Fg[k]) + abs(c) * np.abs(Ft[k])))
+        Fv.append(half[k] ** 2 * Ft[k])
+        Ev.append(half[k] ** 2 * Et[k] + 2 * g3 * half[k] ** 2 * np.abs(Ft[k]))
+    return _Block(F0, Fu + Fv, E0, Eu + Ev, blk.ref)
 
 
 def joint_sensitivity_test(points: np.ndarray, blocks: list[PositiveRealBlock], sensitivity_values: np.ndarray,
@@ -462,18 +521,20 @@ def joint_sensitivity_test(points: np.ndarray, blocks: list[PositiveRealBlock], 
         if bx is not None:
             lo[k], hi[k] = max(lo[k], bx[0]), min(hi[k], bx[1])
     if not np.all(np.isfinite(hi)):
-        return JointTest(fails=False, bound=math.nan, reason="no certified box", box=(lo, hi))
+        return JointTest(fails=False, bound=math.nan, reason="no certified box", slack=math.nan, box=(lo, hi))
     if np.any(lo > hi):
-        return JointTest(fails=True, bound=-math.inf, reason="empty box", box=(lo, hi))
+        return JointTest(fails=True, bound=-math.inf, reason="empty box", slack=math.nan, box=(lo, hi))
     nv = 2 * m
     mid = 0.5 * (lo + hi)
+    # [mid - half, mid + half] contains [lo, hi] despite the rounding of mid and half
+    half = 0.5 * (hi - lo) * (1 + 4 * _EPS) + 4 * _EPS * mid
     psd = [_pr_block(s0, np.asarray(b.values, complex), np.asarray(b.errors, float), sig,
-                     np.asarray(b.sigma_weights, float), mid, nv) for b in blocks]
+                     np.asarray(b.sigma_weights, float), mid, nv, b.point_weights) for b in blocks]
     psd.append(_br_block(s0, S0, sig, M, two_over_h, nv))
-    psd += _square_blocks(m, nv)
-    fails, bound, reason = _solve_and_certify(_box_rows(lo, hi), psd, np.concatenate([lo, lo ** 2]),
-                                              np.concatenate([hi, hi ** 2]))
-    return JointTest(fails=fails, bound=bound, reason=reason, box=(lo, hi))
+    psd = [_to_unit_box(blk, mid, half) for blk in psd] + _square_blocks(m)
+    fails, bound, reason, tau = _solve_and_certify(_box_rows(m), psd, np.concatenate([-np.ones(m), np.zeros(m)]),
+                                                   np.ones(nv))
+    return JointTest(fails=fails, bound=bound, reason=reason, slack=tau, box=(lo, hi))
 
 
 def joint_pick_matrices(points: np.ndarray, blocks: list[PositiveRealBlock], sensitivity_values: np.ndarray,
@@ -503,6 +564,6 @@ def joint_pick_matrices(points: np.ndarray, blocks: list[PositiveRealBlock], sen
     nv = 2 * sig.size
     x = np.concatenate([g, g ** 2])
     psd = [_pr_block(s0, np.asarray(b.values, complex), np.asarray(b.errors, float), sig,
-                     np.asarray(b.sigma_weights, float), g, nv) for b in blocks]
+                     np.asarray(b.sigma_weights, float), g, nv, b.point_weights) for b in blocks]
     psd.append(_br_block(s0, np.asarray(sensitivity_values, complex), sig, float(max_sensitivity), two_over_h, nv))
     return [blk.F0 + sum(xi * Fi for xi, Fi in zip(x, blk.F)) for blk in psd]
