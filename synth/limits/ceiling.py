@@ -74,9 +74,10 @@ with a convex relaxation (``t = g^2`` replaced by ``g^2 <= t <=`` the chord on
 a certified box: a larger feasible set, so its infeasibility is a proof) whose
 Clarabel dual certificate is re-checked with rounding bounds.  The joint test
 contains Lemma 5 at those points and couples them; it runs after the pointwise
-bisection, on ``[0, h_pointwise]`` to a relative bracket of ``1e-4`` (the
-relaxation's optimal slack, continuous in ``h``, guides the steps: Illinois
-regula falsi; only certified failures move the upper end).  Every
+bisection, on the grid ``h_pointwise k / 2^14`` (the relaxation's optimal
+slack, continuous in ``h``, guides the steps: Illinois regula falsi; only
+certified failures move the upper end; a grid fixed relative to
+``h_pointwise`` keeps the result scale-exact).  Every
 ``h`` at which a test fails is a ceiling on its own (a controller with a larger
 margin would pass at ``h``), so no monotonicity in ``h`` is needed for validity.
 
@@ -118,7 +119,7 @@ _RTOL = 1e-11
 _GAP_RTOL = 1e-9
 # real points sigma / max |s_k| shared by the joint test (Lemma 6) and its bisection tolerance
 _JOINT_SIGMA = np.geomspace(0.05, 3.3, 6)
-_JOINT_RTOL = 1e-4
+_JOINT_STEPS = 2 ** 14  # the joint ceiling is a multiple of h_pointwise / _JOINT_STEPS
 # the positive-real functions of the joint test: plain G and G (1 + s^2/w0^2)^(-1/2) at w0 = 2 pi / h
 # (w0 h / 2 pi = 2 and 4 as well changed no ceiling of the paper's plant in the fifth digit, at 40 % more CPU)
 _JOINT_WEIGHTS = ((1.0, 0.0), (1.0, 0.5))
@@ -337,42 +338,43 @@ def _joint_fails(pb: _Problem, hn: float, M: float, sig: np.ndarray) -> tuple[bo
     return res.fails, res.slack
 
 
-def _bracket_by_slack(test, hi: float, rtol: float, max_steps: int = 60) -> tuple[float, float]:
-    """Bracket ``[lo, hi]`` to ``rtol`` from ``[0, hi]`` (``hi`` a known failure point).
+def _bracket_by_slack(test, hi: float, steps: int) -> tuple[float, float]:
+    """Bracket ``[lo, hi]`` on the grid ``hi k / steps`` (``hi`` a known failure point).
 
     ``test(h) -> (fails, slack)``; ``fails`` decides every move (certified),
     the slack (continuous in ``h``, positive where the relaxation is feasible)
-    only chooses the next point: Illinois regula falsi when both ends have a
-    slack of the right sign, bisection otherwise.  A first probe just below ``hi`` ends the search
-    at once when the test passes there.
+    only chooses the next grid point: Illinois regula falsi when both ends
+    have a slack of the right sign, bisection otherwise.  A first probe one
+    grid step below ``hi`` ends the search at once when the test passes there.
+    The grid is fixed relative to ``hi`` (which scales with the plant), so a
+    rescaled plant meets the same grid points and the same decisions.
     """
-    probe = hi * (1.0 - 0.5 * rtol)
-    fails, tau = test(probe)
+    def at(k):
+        return hi * k / steps
+
+    fails, tau = test(at(steps - 1))
     if not fails:
-        return probe, hi
-    lo, t_lo = 0.0, math.nan
-    hi, t_hi = probe, (tau if tau < 0 else math.nan)
+        return at(steps - 1), hi
+    lo_k, t_lo = 0, math.nan
+    hi_k, t_hi = steps - 1, (tau if tau < 0 else math.nan)
     side = -1
-    for _ in range(max_steps):
-        if hi - lo <= rtol * hi:
-            break
-        mid = 0.5 * (lo + hi)
+    while hi_k - lo_k > 1:
+        k = (lo_k + hi_k) // 2
         if t_lo > 0 and t_hi < 0:
-            c = hi - t_hi * (hi - lo) / (t_hi - t_lo)
-            if lo < c < hi:
-                mid = c
-        fails, tau = test(mid)
+            c = hi_k - t_hi * (hi_k - lo_k) / (t_hi - t_lo)
+            k = min(max(int(round(c)), lo_k + 1), hi_k - 1)
+        fails, tau = test(at(k))
         if fails:
-            hi, t_hi = mid, (tau if tau < 0 else math.nan)
+            hi_k, t_hi = k, (tau if tau < 0 else math.nan)
             if side == -1:
                 t_lo *= 0.5  # Illinois: the end that stays twice has its slack halved
             side = -1
         else:
-            lo, t_lo = mid, (tau if tau > 0 else math.nan)
+            lo_k, t_lo = k, (tau if tau > 0 else math.nan)
             if side == 1:
                 t_hi *= 0.5
             side = 1
-    return lo, hi
+    return at(lo_k), at(hi_k)
 
 
 def _bisect(fails, hi: float, lo_start: float) -> tuple[float, float]:
@@ -570,7 +572,7 @@ def delay_margin_ceiling(plant: SystemLike, *, max_sensitivity: float | None = N
                     return True, math.nan
                 return _joint_fails(pb, h, M, jsig)
 
-            j_lo, j_hi = _bracket_by_slack(joint_test, hi, _JOINT_RTOL)
+            j_lo, j_hi = _bracket_by_slack(joint_test, hi, _JOINT_STEPS)
             if j_hi < hi * (1 - 1e-9):
                 # every failure point is certified; the label says which test failed there
                 lo, hi = j_lo, j_hi
