@@ -9,7 +9,9 @@
 * :func:`limits`: all of them in one :class:`LimitsResult`.
 
 Modules: ``points`` (interpolation data), ``pick`` (certified Pick tests and
-extension intervals), ``ceiling``, ``floors``, ``summary``.
+extension intervals), ``joint`` (the joint Pick test of ``G`` and ``S`` under
+``||S|| <= M``: a certified semidefinite relaxation), ``ceiling``, ``floors``,
+``summary``.
 """
 
 from .ceiling import CeilingResult, delay_margin_ceiling
