@@ -19,7 +19,6 @@ from synth.plants import paper_plant
 from synth.problems import load
 
 ROOT = Path(__file__).resolve().parents[1]
-POLES = np.array([2.24, 6.101])
 
 
 @pytest.fixture(scope="module")
@@ -73,10 +72,12 @@ def _loop_data(P, C):
     return L, dm.margin, peak_sensitivity(L).peak
 
 
-def _blocks(z, h, sig):
-    """The test's positive-real data, written out here: G = sqrt(2/h - F) at the poles and the zero."""
-    s = np.concatenate([POLES, [z]]).astype(complex)
-    g = np.sqrt(2 / h + np.array([-POLES[0], -POLES[1], z]) + 0j)
+def _blocks(points, h, sig):
+    """The test's positive-real data, written out here: G = sqrt(2/h - F) at the poles and zeros, plain and
+    reweighted by (1 + s^2/w0^2)^(-1/2) for w0 h / 2 pi = 1, 2, 4."""
+    poles, zeros = points
+    s = np.concatenate([poles, zeros]).astype(complex)
+    g = np.sqrt(np.concatenate([2 / h - poles, 2 / h + zeros]).astype(complex))
     out = [PositiveRealBlock(values=g, errors=1e-15 * np.abs(g), sigma_weights=np.ones(sig.size))]
     for f in (1.0, 2.0, 4.0):
         w0 = 2 * math.pi * f / h
@@ -85,13 +86,22 @@ def _blocks(z, h, sig):
     return s, out
 
 
-def _check_loop(z, L, margin, peak):
+def _rhp(P):
+    r = as_rational(P)
+    poles = np.array([q for q in np.roots(r.den) if q.real > 1e-9])
+    zeros = np.array([q for q in np.roots(r.num) if q.real > 1e-9])
+    return poles, zeros
+
+
+def _check_loop(P, L, margin, peak):
     """At h just below the margin and M just above ||S||: the joint test passes and the loop's own values fit."""
     h = margin * (1 - 1e-7)
     M = peak * (1 + 1e-7)
-    sig = np.geomspace(0.05, 3.3, 6) * POLES[1]
-    s, blocks = _blocks(z, h, sig)
-    S0 = np.array([0.0, 0.0, 1.0])
+    poles, zeros = _rhp(P)
+    big = float(np.max(np.abs(np.concatenate([poles, zeros]))))
+    sig = np.geomspace(0.05, 3.3, 6) * big
+    s, blocks = _blocks((poles, zeros), h, sig)
+    S0 = np.concatenate([np.zeros(poles.size), np.ones(zeros.size)])
     res = joint_sensitivity_test(s, blocks, S0, sig, 2 / h, M)
     assert not res.fails, (margin, peak, res)
     T = np.real(L(sig) / (1 + L(sig)))
@@ -117,7 +127,7 @@ def test_stored_designs_stay_below_the_joint_ceiling(ceilings, z, bound, ctrl):
     L, margin, peak = data
     assert peak <= bound  # re-verified here, not read from the file
     assert margin <= ceilings(z, bound).ceiling
-    _check_loop(z, L, margin, peak)
+    _check_loop(P, L, margin, peak)
 
 
 def test_paper_controllers_fit_the_joint_test():
@@ -125,8 +135,7 @@ def test_paper_controllers_fit_the_joint_test():
         prob = load(ROOT / "problems" / f)
         data = _loop_data(prob.plant, prob.controller)
         assert data is not None
-        z = float(np.max(np.real(as_rational(prob.plant).zeros())))
-        _check_loop(z, *data)
+        _check_loop(prob.plant, *data)
 
 
 def _base_controllers(z):
@@ -174,5 +183,58 @@ def test_random_stable_controllers_never_beat_the_joint_test(z, size):
         if data is None:
             continue
         checked += 1
-        _check_loop(z, *data)
+        _check_loop(P, *data)
     assert checked >= 15
+
+
+COMPLEX_PLANT = control.tf([1.0, -4.0], np.real(np.poly([0.5 + 2j, 0.5 - 2j, -1.0])))  # poles 0.5 +- 2j, zero 4
+
+
+def _placed_controller(rng, P, order):
+    """A stabilizing controller of the given order by pole placement at random stable closed-loop poles."""
+    r = as_rational(P)
+    N, D = np.asarray(r.num, float), np.asarray(r.den, float)
+    n = D.size - 1
+    N = np.concatenate([np.zeros(D.size - N.size), N])
+    cl = []
+    while len(cl) < n + order:
+        mag = math.exp(rng.uniform(math.log(0.3), math.log(30.0)))
+        if n + order - len(cl) >= 2 and rng.random() < 0.5:
+            a = rng.uniform(0.1, 1.3)
+            cl += [-mag * complex(math.cos(a), math.sin(a)), -mag * complex(math.cos(a), -math.sin(a))]
+        else:
+            cl.append(-mag)
+    target = np.real(np.poly(cl))
+    # unknowns: monic Y (order coefficients after the leading 1) and X (order + 1 coefficients)
+    cols = []
+    for i in range(1, order + 1):
+        e = np.zeros(order + 1)
+        e[i] = 1.0
+        cols.append(np.convolve(D, e))
+    for i in range(order + 1):
+        e = np.zeros(order + 1)
+        e[i] = 1.0
+        cols.append(np.convolve(N, e))
+    A = np.array(cols).T
+    rhs = target - np.convolve(D, np.eye(order + 1)[0])
+    x = np.linalg.lstsq(A, rhs, rcond=None)[0]
+    Y = np.concatenate([[1.0], x[:order]])
+    X = x[order:]
+    return control.tf(X, Y)
+
+
+def test_complex_pole_plant_loops_fit_the_joint_test():
+    """Poles 0.5 +- 2j, zero 4 (the complex branch of the test): controllers of orders 2 to 4 by pole placement."""
+    rng = np.random.default_rng(5)
+    checked = 0
+    for _ in range(60):
+        C = _placed_controller(rng, COMPLEX_PLANT, int(rng.integers(2, 5)))
+        data = _loop_data(COMPLEX_PLANT, C)
+        if data is None:
+            continue
+        checked += 1
+        _check_loop(COMPLEX_PLANT, *data)
+    assert checked >= 10
+    free = delay_margin_ceiling(COMPLEX_PLANT).ceiling
+    res = delay_margin_ceiling(COMPLEX_PLANT, max_sensitivity=4.0)
+    assert res.ceiling <= res.pointwise_ceiling <= free

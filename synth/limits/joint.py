@@ -52,9 +52,17 @@ The test *fails* only when ``c + sum_i max_box(x_i r_i) + error < 0``: then no
 ``x`` of the box is feasible, whatever the rounding.  A solver that stops
 short, or a certificate that does not close, counts as a pass (no claim).
 
-**Scale.**  Points are given divided by a power of two (as in
+**Numerics.**  Points are given divided by a power of two (as in
 :mod:`synth.limits.ceiling`); each block is congruence-scaled by a positive
-diagonal (which changes no semidefiniteness) to a unit-order diagonal.
+diagonal to a unit-order diagonal, and complex conjugate pairs of points are
+combined by the congruence ``(e_i + e_j)/sqrt 2``, ``i (e_i - e_j)/sqrt 2`` into
+a real symmetric block of the same size (a congruence keeps semidefiniteness;
+the imaginary rounding residue goes into the error bounds).  The variables are
+those of the unit box, ``g_k = mid_k + half_k u_k`` and ``t_k = g_k^2 = mid_k^2
++ 2 mid_k half_k u_k + half_k^2 v_k``, so the relaxation reads ``|u_k| <= 1``,
+``u_k^2 <= v_k <= 1``.  The solver maximizes a slack measured against each
+Pick block's own Cauchy-type matrix (through its Cholesky factor); that slack
+is of order one and continuous in ``h``, and only guides the search in ``h``.
 """
 
 from __future__ import annotations
@@ -148,16 +156,59 @@ class _Block:
     ref: np.ndarray | None = None  # positive definite scale of the slack (identity if None)
 
 
-def _embed(H: np.ndarray) -> np.ndarray:
-    """Real symmetric embedding of a Hermitian matrix (same semidefiniteness)."""
-    if not np.iscomplexobj(H):
-        return H
-    X, Y = H.real, H.imag
-    return np.block([[X, -Y], [Y, X]])
+def _pairing_congruence(s: np.ndarray) -> np.ndarray:
+    """``U`` with ``U^H F U`` real for every ``F`` with ``conj(F) = J F J`` (``J`` swaps conjugate points).
+
+    Real points keep ``e_i``; a conjugate pair ``(i, j)`` gets ``(e_i + e_j) r`` and
+    ``i (e_i - e_j) r``, ``r = 1/sqrt(2)`` as a float: the product is exactly real for
+    the float ``r``, and a congruence keeps semidefiniteness, so no exact unitarity is needed.
+    """
+    n = s.size
+    U = np.zeros((n, n), complex)
+    used = np.zeros(n, bool)
+    col = 0
+    r = 1.0 / math.sqrt(2.0)
+    for i in range(n):
+        if used[i]:
+            continue
+        used[i] = True
+        if s[i].imag == 0:
+            U[i, col] = 1.0
+            col += 1
+            continue
+        j = next(k for k in range(n) if not used[k] and s[k] == np.conj(s[i]))
+        used[j] = True
+        U[i, col], U[j, col] = r, r
+        U[i, col + 1], U[j, col + 1] = 1j * r, -1j * r
+        col += 2
+    return U
 
 
-def _embed_err(E: np.ndarray, complex_: bool) -> np.ndarray:
-    return np.block([[E, E], [E, E]]) if complex_ else E
+def _realified(U: np.ndarray, F: np.ndarray, E: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``Re(U^H F U)`` and an entrywise bound on its error (data errors ``E``, the product, the dropped imaginary part)."""
+    G = U.conj().T @ F @ U
+    aU = np.abs(U)
+    n = F.shape[0]
+    err = aU.T @ E @ aU + 4 * (n + 2) * _EPS * (aU.T @ np.abs(F) @ aU) + np.abs(G.imag)
+    return G.real, err
+
+
+def _finish(s_index: np.ndarray, F0, Fs, E0, Es, ref, nv: int, first: bool) -> _Block:
+    """A real block from complex Hermitian data (``first``: the variables ``g`` come first, else ``t``)."""
+    m = len(Fs)
+    if np.any(s_index.imag != 0):
+        U = _pairing_congruence(s_index)
+        F0, E0 = _realified(U, F0, E0)
+        pairs = [_realified(U, F, E) for F, E in zip(Fs, Es)]
+        Fs, Es = [p[0] for p in pairs], [p[1] for p in pairs]
+        ref = _realified(U, ref, np.zeros(ref.shape))[0]
+    else:
+        F0, Fs, ref = F0.real, [F.real for F in Fs], ref.real
+    zero = np.zeros(F0.shape)
+    pad = [zero] * (nv - m)
+    if first:
+        return _Block(F0, Fs + pad, E0, Es + pad, ref)
+    return _Block(F0, pad + Fs, E0, pad + Es, ref)
 
 
 def _svec_index(n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -279,6 +330,8 @@ def _solve_and_certify(lin: list, psd: list[_Block], xlo: np.ndarray, xhi: np.nd
         Fabs = np.abs(blk.F0) + sum(xabs[i] * np.abs(Fi) for i, Fi in enumerate(blk.F))
         gamma = _SAFETY * (n + 2) * _EPS
         err += float(np.sum(lam * np.einsum("ik,ij,jk->k", aQ, Eall + gamma * Fabs, aQ)))
+    # rounding of the sums above (terms of size |c| and |r_i| |x_i|)
+    err += _SAFETY * (len(psd) + len(lin) + nv) * _EPS * (abs(c) + float(np.abs(r) @ xabs) + err)
     bound = c + float(np.sum(np.maximum(xlo * r, xhi * r))) + err
     scale = abs(c) if c != 0 else 1.0
     if bound < 0:
@@ -372,16 +425,9 @@ def _pr_block(s0, v0, e0, sig, w, mid, nv, w0=None) -> _Block:
         Fk = Fk * D2
         Fs.append(Fk)
         Es.append(_SAFETY * _EPS * np.abs(Fk) * (12.0 + rel))
-    cplx = bool(np.any(s.imag != 0))
-    if not cplx:
-        F0, Fs = F0.real, [F.real for F in Fs]
     wall = np.concatenate([np.ones(n0) if w0 is None else np.asarray(w0, complex), w])
     ref = (wall[:, None] + wall.conj()[None, :]) * D2 / den
-    ref = ref if cplx else ref.real
-    zero = np.zeros_like(_embed(F0))
-    F = [_embed(Fk) for Fk in Fs] + [zero] * (nv - m)
-    E = [_embed_err(Ek, cplx) for Ek in Es] + [np.zeros_like(zero)] * (nv - m)
-    return _Block(_embed(F0), F, _embed_err(E0, cplx), E, _embed(ref))
+    return _finish(s, F0, Fs, E0, Es, ref, nv, first=True)
 
 
 def _br_block(s0, S0, sig, M, c2h, nv) -> _Block:
@@ -413,15 +459,8 @@ def _br_block(s0, S0, sig, M, c2h, nv) -> _Block:
         Fk = np.block([[Z, R], [R.conj().T, Z]])
         Fs.append(Fk)
         Es.append(_SAFETY * _EPS * np.abs(Fk) * (8.0 + np.block([[rel, rel], [rel, rel]])))
-    cplx = bool(np.any(s.imag != 0))
-    if not cplx:
-        F0, Fs = F0.real, [F.real for F in Fs]
     ref = np.block([[C, 0 * C], [0 * C, C]])
-    ref = ref if cplx else ref.real
-    zero = np.zeros_like(_embed(F0))
-    F = [zero] * m + [_embed(Fk) for Fk in Fs]
-    E = [np.zeros_like(zero)] * m + [_embed_err(Ek, cplx) for Ek in Es]
-    return _Block(_embed(F0), F, _embed_err(E0, cplx), E, _embed(ref))
+    return _finish(np.concatenate([s, s]), F0, Fs, E0, Es, ref, nv, first=False)
 
 
 def _square_blocks(m: int) -> list[_Block]:
