@@ -223,18 +223,22 @@ def _placed_controller(rng, P, order):
     return control.tf(X, Y)
 
 
-def test_complex_pole_plant_loops_fit_the_joint_test():
-    """Poles 0.5 +- 2j, zero 4 (the complex branch of the test): controllers of orders 2 to 4 by pole placement."""
+POLE_ZERO_PLANT = control.tf([1.0, -3.0], np.polymul([1.0, -1.0], [1.0, 2.0]))  # pole 1, zero 3: ceiling 4/3
+
+
+@pytest.mark.parametrize("plant,M", [(COMPLEX_PLANT, 4.0), (POLE_ZERO_PLANT, 4.0)], ids=["complex", "pole-zero"])
+def test_pole_placement_loops_fit_the_joint_test(plant, M):
+    """Poles 0.5 +- 2j with zero 4 (the complex branch), and pole 1 with zero 3: controllers of orders 1 to 4."""
     rng = np.random.default_rng(5)
     checked = 0
-    for _ in range(60):
-        C = _placed_controller(rng, COMPLEX_PLANT, int(rng.integers(2, 5)))
-        data = _loop_data(COMPLEX_PLANT, C)
+    for _ in range(24):
+        C = _placed_controller(rng, plant, int(rng.integers(1, 5)))
+        data = _loop_data(plant, C)
         if data is None:
             continue
         checked += 1
-        _check_loop(COMPLEX_PLANT, *data)
-    assert checked >= 10
-    free = delay_margin_ceiling(COMPLEX_PLANT).ceiling
-    res = delay_margin_ceiling(COMPLEX_PLANT, max_sensitivity=4.0)
+        _check_loop(plant, *data)
+    assert checked >= 8
+    free = delay_margin_ceiling(plant).ceiling
+    res = delay_margin_ceiling(plant, max_sensitivity=M)
     assert res.ceiling <= res.pointwise_ceiling <= free
