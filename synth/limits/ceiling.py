@@ -65,7 +65,8 @@ matrices met here, but, unlike the eigenvalue tests, not a proven bound.)
 
 **Lemma 6 (with ``||S|| <= M``, joint).**  The identity behind Lemma 5,
 ``G(s)^2 = 2/h - s + 2 s S(s)``, holds at all points at once, so the values
-``g_k = G(sigma_k) > 0`` at six real points must satisfy the positive-real
+``g_k = G(sigma_k) > 0`` at 6 to 10 real points (geometric from half the
+smallest ``|p_i|, |z_j|`` to twice the largest) must satisfy the positive-real
 Pick tests (plain, and reweighted with ``w0 = 2 pi / h``, ``kappa = 1/2``)
 *and*, through ``S(sigma_k) = 1/2 - (2/h - g_k^2) / (2 sigma_k)``, the
 Nevanlinna-Pick test with bound ``M``, over the poles, zeros and all six
@@ -117,8 +118,10 @@ _WEIGHT_ORDER = tuple(sorted(WEIGHT_GRID, key=lambda fk: (-fk[1], fk[0])))
 _SIGMA = np.geomspace(1e-3, 1e3, 121)
 _RTOL = 1e-11
 _GAP_RTOL = 1e-9
-# real points sigma / max |s_k| shared by the joint test (Lemma 6) and its bisection tolerance
-_JOINT_SIGMA = np.geomspace(0.05, 3.3, 6)
+# the joint test's real points: geometric from half the smallest |s_k| to twice the largest,
+# at most a ratio _JOINT_RATIO apart, between _JOINT_MIN and _JOINT_MAX of them
+_JOINT_RATIO = 1.8
+_JOINT_MIN, _JOINT_MAX = 6, 10
 _JOINT_STEPS = 2 ** 14  # the joint ceiling is a multiple of h_pointwise / _JOINT_STEPS
 # the positive-real functions of the joint test: plain G and G (1 + s^2/w0^2)^(-1/2) at w0 = 2 pi / h
 # (w0 h / 2 pi = 2 and 4 as well changed no ceiling of the paper's plant in the fifth digit, at 40 % more CPU)
@@ -316,6 +319,13 @@ def _pointwise_failure(pb: _Problem, bd: _Bounds, hn: float, sig: np.ndarray, s_
         if gap[k] > _GAP_RTOL and (worst is None or gap[k] > worst[0]):
             worst = (gap[k], float(sig[k]), name)
     return None if worst is None else (worst[1], worst[2])
+
+
+def _joint_points(pts: np.ndarray) -> np.ndarray:
+    """Real points of the joint test (scale with the plant: they follow the points themselves)."""
+    a, b = 0.5 * float(np.min(np.abs(pts))), 2.0 * float(np.max(np.abs(pts)))
+    k = int(np.clip(math.ceil(math.log(b / a) / math.log(_JOINT_RATIO)) + 1, _JOINT_MIN, _JOINT_MAX))
+    return np.geomspace(a, b, k)
 
 
 def _joint_fails(pb: _Problem, hn: float, M: float, sig: np.ndarray) -> tuple[bool, float]:
@@ -564,7 +574,7 @@ def delay_margin_ceiling(plant: SystemLike, *, max_sensitivity: float | None = N
                 status = SolveStatus.OK
         pointwise = hi / sc
         if M is not None and math.isfinite(hi):
-            jsig = _JOINT_SIGMA * float(np.max(np.abs(pts)))
+            jsig = _joint_points(pts)
             jsig = np.array([x for x in jsig if np.min(np.abs(pts - x)) > 1e-3 * x])
 
             def joint_test(h):
@@ -585,7 +595,7 @@ def delay_margin_ceiling(plant: SystemLike, *, max_sensitivity: float | None = N
               "pick": "first failure of the Pick test of the positive-real function sqrt(2/h - s(2T - 1))",
               "reweighted": "a reweighted Pick test (|L| < 1 beyond 2 pi / h) fails",
               "sensitivity bound": "the Pick interval of T(sigma) misses the Nevanlinna-Pick interval of S(sigma)",
-              "joint sensitivity bound": "no values G(sigma_k) at six real points satisfy the positive-real and "
+              "joint sensitivity bound": "no values G(sigma_k) at 6 to 10 real points satisfy the positive-real and "
                                          "Nevanlinna-Pick tests together (certified semidefinite relaxation)",
               "control-sensitivity bound": "the Pick interval of T(sigma) misses the Nevanlinna-Pick interval of KS"}
     return CeilingResult(ceiling=float(ceiling), lower=float(lo / sc), status=status, binding=binding,
