@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 from pathlib import Path
@@ -13,7 +14,11 @@ import pytest
 from synth.analysis import delay_margin, peak_sensitivity
 from synth.errors import SynthError
 from synth.limits import delay_margin_ceiling
-from synth.limits.joint import PositiveRealBlock, joint_pick_matrices, joint_sensitivity_test
+from synth.limits.joint import (
+    PositiveRealBlock,
+    joint_pick_matrices,
+    joint_sensitivity_test,
+)
 from synth.lti import as_rational, series
 from synth.plants import paper_plant
 from synth.problems import load
@@ -56,7 +61,7 @@ def test_large_bound_recovers_the_unbounded_ceiling(ceilings):
     assert ceilings(1.281, 1e7).ceiling == pytest.approx(free, rel=1e-6)
     # and the bound tightens the ceiling monotonically on the way (checked on a coarse ladder)
     ladder = [ceilings(1.281, m).ceiling for m in (6.0, 8.5, 13.0, 1e7)]
-    assert all(a <= b * (1 + 1e-4) for a, b in zip(ladder, ladder[1:]))
+    assert all(a <= b * (1 + 1e-4) for a, b in itertools.pairwise(ladder))
 
 
 # ----------------------------------------------------------------- against real loops
@@ -242,3 +247,74 @@ def test_pole_placement_loops_fit_the_joint_test(plant, M):
     free = delay_margin_ceiling(plant).ceiling
     res = delay_margin_ceiling(plant, max_sensitivity=M)
     assert res.ceiling <= res.pointwise_ceiling <= free
+
+
+def _cvxpy_relaxation_slack(z, h, M):
+    """The relaxed joint problem written independently in cvxpy: the largest common slack of its constraints.
+
+    Variables: ``u`` with ``G(sigma_k) = mid_k + half_k u_k`` on the box and ``t_k >= G(sigma_k)^2``
+    below the chord; the Pick matrices minus slack times their Cauchy matrices must be semidefinite.
+    Negative: the relaxation is infeasible.
+    """
+    import cvxpy as cp
+
+    from synth.limits.pick import bounded_real_interval, positive_real_interval
+
+    poles, zeros = np.array([2.24, 6.101]), np.array([z])
+    pts = np.concatenate([poles, zeros])
+    # the points of synth.limits.ceiling: half the smallest to twice the largest, ratio <= 1.8, 6 to 10 of them
+    a, b = 0.5 * np.min(pts), 2 * np.max(pts)
+    sig = np.geomspace(a, b, int(np.clip(math.ceil(math.log(b / a) / math.log(1.8)) + 1, 6, 10)))
+    gk = np.sqrt(np.concatenate([2 / h - poles, 2 / h + zeros]))
+    w0 = 2 * math.pi / h
+    Wp, Ws = (1 + (pts / w0) ** 2) ** -0.5, (1 + (sig / w0) ** 2) ** -0.5
+    S0 = np.concatenate([np.zeros(poles.size), np.ones(zeros.size)])
+    # the box: one-point extension intervals of G, G W and S
+    lo, hi = np.zeros(sig.size), np.full(sig.size, np.inf)
+    for v, w in ((gk, np.ones(sig.size)), (gk * Wp, Ws)):
+        a, b = positive_real_interval(pts, v, sig)
+        lo, hi = np.maximum(lo, a / w), np.minimum(hi, b / w)
+    a, b = bounded_real_interval(pts, S0 / M, sig)
+    tl, th = 2 * sig * M * a - sig + 2 / h, 2 * sig * M * b - sig + 2 / h
+    lo, hi = np.maximum(lo, np.sqrt(np.maximum(tl, 0))), np.minimum(hi, np.sqrt(np.maximum(th, 0)))
+    if np.any(lo > hi):
+        return -np.inf
+    mid, half = (lo + hi) / 2, (hi - lo) / 2
+    s = np.concatenate([pts, sig])
+    N = s.size
+    dd = np.sqrt(2 * s)
+    C = np.outer(dd, dd) / (s[:, None] + s[None, :])  # Cauchy matrix, congruence-scaled to a unit diagonal
+    u, v, tau = cp.Variable(sig.size), cp.Variable(sig.size), cp.Variable()
+    g = mid + cp.multiply(half, u)
+    t = mid ** 2 + cp.multiply(2 * mid * half, u) + cp.multiply(half ** 2, v)  # t = g^2 when v = u^2
+    cons = [u >= -1 + tau, u <= 1 - tau, v <= 1 - tau, v >= cp.square(u) + tau]
+    ones = np.ones((1, N))
+    for val0, w in ((gk, np.ones(sig.size)), (gk * Wp, Ws)):
+        val = cp.hstack([val0, cp.multiply(w, g)])
+        wall = np.concatenate([val0 / gk, w])  # the weight at every point
+        P = cp.multiply(C / 2, cp.reshape(val, (N, 1), order="C") @ ones + ones.T @ cp.reshape(val, (1, N), order="C"))
+        Li = np.linalg.inv(np.linalg.cholesky(C / 2 * (wall[:, None] + wall[None, :])))
+        Q = Li @ P @ Li.T  # slack against the Pick matrix of the weight itself
+        cons.append(0.5 * (Q + Q.T) - tau * np.eye(N) >> 0)
+    S = cp.hstack([S0, 0.5 - (2 / h - t) / (2 * sig)])
+    D = cp.diag(S)
+    X = cp.bmat([[C, D @ C / M], [C @ D / M, C]])
+    Z = np.zeros((N, N))
+    Li = np.linalg.inv(np.linalg.cholesky(C))
+    Li2 = np.block([[Li, Z], [Z, Li]])
+    Y = Li2 @ X @ Li2.T
+    cons.append(0.5 * (Y + Y.T) - tau * np.eye(2 * N) >> 0)
+    prob = cp.Problem(cp.Maximize(tau), cons + [tau <= 1])
+    prob.solve(solver=cp.CLARABEL)
+    assert prob.status in ("optimal", "optimal_inaccurate"), prob.status
+    return float(tau.value)
+
+
+@pytest.mark.filterwarnings("ignore:Solution may be inaccurate")  # the slack's sign is far from 0 here
+@pytest.mark.parametrize("z,M", [(1.281, 8.5), (1.7321, 20.0)])
+def test_the_relaxation_written_in_cvxpy_agrees(ceilings, z, M):
+    """An independent cvxpy model of the same relaxation: infeasible 3 % above the ceiling, feasible 3 % below."""
+    res = ceilings(z, M)
+    assert res.binding == "joint sensitivity bound"
+    assert _cvxpy_relaxation_slack(z, res.ceiling * 1.03, M) < -1e-3
+    assert _cvxpy_relaxation_slack(z, res.lower * 0.97, M) > 1e-3

@@ -98,13 +98,13 @@ from ..core.display import Display
 from ..core.status import SolveStatus
 from ..errors import InvalidSystemError
 from ..lti import SystemLike
+from .joint import PositiveRealBlock, joint_sensitivity_test
 from .pick import (
     bounded_real_floor,
     bounded_real_interval,
     positive_real_interval,
     positive_real_pick,
 )
-from .joint import PositiveRealBlock, joint_sensitivity_test
 from .points import InterpolationData, interpolation_data
 
 __all__ = ["WEIGHT_GRID", "CeilingResult", "delay_margin_ceiling"]
@@ -372,7 +372,7 @@ def _bracket_by_slack(test, hi: float, steps: int) -> tuple[float, float]:
         k = (lo_k + hi_k) // 2
         if t_lo > 0 and t_hi < 0:
             c = hi_k - t_hi * (hi_k - lo_k) / (t_hi - t_lo)
-            k = min(max(int(round(c)), lo_k + 1), hi_k - 1)
+            k = min(max(round(c), lo_k + 1), hi_k - 1)
         fails, tau = test(at(k))
         if fails:
             hi_k, t_hi = k, (tau if tau < 0 else math.nan)

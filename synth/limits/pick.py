@@ -36,8 +36,8 @@ from ..core.display import Display
 __all__ = [
     "PickTest",
     "bounded_real_floor",
-    "bounded_real_pick",
     "bounded_real_interval",
+    "bounded_real_pick",
     "positive_real_interval",
     "positive_real_pick",
 ]
