@@ -1,6 +1,7 @@
 """The certified delay-margin ceiling a design is measured against, memoized per (plant, bound).
 
-:func:`synth.limits.delay_margin_ceiling` takes 0.05 to 0.3 s; a Pareto sweep and
+:func:`synth.limits.delay_margin_ceiling` takes 0.05 s without a bound and 0.4 to 0.8 s of CPU
+under ``||S|| <= M`` (the joint test; measured under load); a Pareto sweep and
 the report ask for the same (plant, bound) many times, so the values are cached
 per process, keyed by the plant's coefficients and the bound.
 """
