@@ -63,6 +63,25 @@ of the unstable poles, ``||V|| = ||KS||`` and ``V(p_i) = 1 / (P B)(p_i)``
 above the rounding of the Cholesky solves for the well-conditioned Pick
 matrices met here, but, unlike the eigenvalue tests, not a proven bound.)
 
+**Lemma 6 (with ``||S|| <= M``, joint).**  The identity behind Lemma 5,
+``G(s)^2 = 2/h - s + 2 s S(s)``, holds at all points at once, so the values
+``g_k = G(sigma_k) > 0`` at 6 to 10 real points (geometric from half the
+smallest ``|p_i|, |z_j|`` to twice the largest) must satisfy the positive-real
+Pick tests (plain, and reweighted with ``w0 = 2 pi / h``, ``kappa = 1/2``)
+*and*, through ``S(sigma_k) = 1/2 - (2/h - g_k^2) / (2 sigma_k)``, the
+Nevanlinna-Pick test with bound ``M``, over the poles, zeros and all six
+points together.  :mod:`synth.limits.joint` proves the absence of such ``g``
+with a convex relaxation (``t = g^2`` replaced by ``g^2 <= t <=`` the chord on
+a certified box: a larger feasible set, so its infeasibility is a proof) whose
+Clarabel dual certificate is re-checked with rounding bounds.  The joint test
+contains Lemma 5 at those points and couples them; it runs after the pointwise
+bisection, on the grid ``h_pointwise k / 2^14`` (the relaxation's optimal
+slack, continuous in ``h``, guides the steps: Illinois regula falsi; only
+certified failures move the upper end; a grid fixed relative to
+``h_pointwise`` keeps the result scale-exact).  Every
+``h`` at which a test fails is a ceiling on its own (a controller with a larger
+margin would pass at ``h``), so no monotonicity in ``h`` is needed for validity.
+
 Points on the imaginary axis are dropped (fewer conditions: still necessary).
 All computations run in ``s / scale`` with ``scale`` a power of two, so results
 scale exactly: ``ceiling(P(s / alpha)) = ceiling(P) / alpha``.
@@ -79,6 +98,7 @@ from ..core.display import Display
 from ..core.status import SolveStatus
 from ..errors import InvalidSystemError
 from ..lti import SystemLike
+from .joint import PositiveRealBlock, joint_sensitivity_test
 from .pick import (
     bounded_real_floor,
     bounded_real_interval,
@@ -98,6 +118,14 @@ _WEIGHT_ORDER = tuple(sorted(WEIGHT_GRID, key=lambda fk: (-fk[1], fk[0])))
 _SIGMA = np.geomspace(1e-3, 1e3, 121)
 _RTOL = 1e-11
 _GAP_RTOL = 1e-9
+# the joint test's real points: geometric from half the smallest |s_k| to twice the largest,
+# at most a ratio _JOINT_RATIO apart, between _JOINT_MIN and _JOINT_MAX of them
+_JOINT_RATIO = 1.8
+_JOINT_MIN, _JOINT_MAX = 6, 10
+_JOINT_STEPS = 2 ** 14  # the joint ceiling is a multiple of h_pointwise / _JOINT_STEPS
+# the positive-real functions of the joint test: plain G and G (1 + s^2/w0^2)^(-1/2) at w0 = 2 pi / h
+# (w0 h / 2 pi = 2 and 4 as well changed no ceiling of the paper's plant in the fifth digit, at 40 % more CPU)
+_JOINT_WEIGHTS = ((1.0, 0.0), (1.0, 0.5))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -117,10 +145,14 @@ class CeilingResult(Display):
         ``CAPPED`` (no test failed up to the cap: ``ceiling`` is ``inf``).
     binding : str
         The test that gave ``ceiling``: ``"no unstable poles"``, ``"pick"``,
-        ``"reweighted"``, ``"sensitivity bound"``, ``"control-sensitivity bound"``
-        or ``"infeasible bound"``.
+        ``"reweighted"``, ``"sensitivity bound"`` (pointwise),
+        ``"joint sensitivity bound"``, ``"control-sensitivity bound"`` or
+        ``"infeasible bound"``.
     pick_ceiling : float
         The ceiling of the plain Pick test (with the real-pole cut) alone.
+    pointwise_ceiling : float or None
+        Under bounds: the ceiling of the tests without the joint test
+        (Lemma 5 and the unbounded tests); ``None`` without bounds.
     reweighted_ceiling : float
         The ceiling with the reweighted tests as well (before norm bounds).
     weight : dict or None
@@ -146,6 +178,7 @@ class CeilingResult(Display):
     pick_ceiling: float
     reweighted_ceiling: float
     weight: dict | None = None
+    pointwise_ceiling: float | None = None
     sigma: float | None = None
     max_sensitivity: float | None = None
     max_control_sensitivity: float | None = None
@@ -172,7 +205,8 @@ class CeilingResult(Display):
 
     def to_dict(self) -> dict:
         out = {k: getattr(self, k) for k in ("ceiling", "lower", "status", "binding", "pick_ceiling",
-                                                "reweighted_ceiling", "weight", "sigma", "max_sensitivity",
+                                                "reweighted_ceiling", "weight", "pointwise_ceiling", "sigma",
+                                                "max_sensitivity",
                                                 "max_control_sensitivity", "reason")}
         out["status"] = self.status.value
         if self.data is not None:
@@ -285,6 +319,72 @@ def _pointwise_failure(pb: _Problem, bd: _Bounds, hn: float, sig: np.ndarray, s_
         if gap[k] > _GAP_RTOL and (worst is None or gap[k] > worst[0]):
             worst = (gap[k], float(sig[k]), name)
     return None if worst is None else (worst[1], worst[2])
+
+
+def _joint_points(pts: np.ndarray) -> np.ndarray:
+    """Real points of the joint test (scale with the plant: they follow the points themselves)."""
+    a, b = 0.5 * float(np.min(np.abs(pts))), 2.0 * float(np.max(np.abs(pts)))
+    k = int(np.clip(math.ceil(math.log(b / a) / math.log(_JOINT_RATIO)) + 1, _JOINT_MIN, _JOINT_MAX))
+    return np.geomspace(a, b, k)
+
+
+def _joint_fails(pb: _Problem, hn: float, M: float, sig: np.ndarray) -> tuple[bool, float]:
+    """The joint test of :mod:`synth.limits.joint` at normalized ``hn``: (certified failure, solver slack)."""
+    if hn >= pb.cut:
+        return True, math.nan
+    g, err = pb.values(hn)
+    s = pb.points
+    blocks = []
+    for f, kappa in _JOINT_WEIGHTS:
+        if kappa == 0.0:
+            W, Ws = np.ones(s.shape, complex), np.ones(sig.shape)
+        else:
+            w0 = 2.0 * math.pi * f / hn
+            W, Ws = _weight(s, w0, kappa), np.real(_weight(sig.astype(complex), w0, kappa))
+        blocks.append(PositiveRealBlock(values=g * W, errors=err * np.abs(W) + 8 * _EPS * np.abs(g * W),
+                                        sigma_weights=Ws, point_weights=W))
+    S0 = np.concatenate([np.zeros(len(pb.poles)), np.ones(len(pb.zeros))])
+    res = joint_sensitivity_test(s, blocks, S0, sig, 2.0 / hn, M)
+    return res.fails, res.slack
+
+
+def _bracket_by_slack(test, hi: float, steps: int) -> tuple[float, float]:
+    """Bracket ``[lo, hi]`` on the grid ``hi k / steps`` (``hi`` a known failure point).
+
+    ``test(h) -> (fails, slack)``; ``fails`` decides every move (certified),
+    the slack (continuous in ``h``, positive where the relaxation is feasible)
+    only chooses the next grid point: Illinois regula falsi when both ends
+    have a slack of the right sign, bisection otherwise.  A first probe one
+    grid step below ``hi`` ends the search at once when the test passes there.
+    The grid is fixed relative to ``hi`` (which scales with the plant), so a
+    rescaled plant meets the same grid points and the same decisions.
+    """
+    def at(k):
+        return hi * k / steps
+
+    fails, tau = test(at(steps - 1))
+    if not fails:
+        return at(steps - 1), hi
+    lo_k, t_lo = 0, math.nan
+    hi_k, t_hi = steps - 1, (tau if tau < 0 else math.nan)
+    side = -1
+    while hi_k - lo_k > 1:
+        k = (lo_k + hi_k) // 2
+        if t_lo > 0 and t_hi < 0:
+            c = hi_k - t_hi * (hi_k - lo_k) / (t_hi - t_lo)
+            k = min(max(round(c), lo_k + 1), hi_k - 1)
+        fails, tau = test(at(k))
+        if fails:
+            hi_k, t_hi = k, (tau if tau < 0 else math.nan)
+            if side == -1:
+                t_lo *= 0.5  # Illinois: the end that stays twice has its slack halved
+            side = -1
+        else:
+            lo_k, t_lo = k, (tau if tau > 0 else math.nan)
+            if side == 1:
+                t_hi *= 0.5
+            side = 1
+    return at(lo_k), at(hi_k)
 
 
 def _bisect(fails, hi: float, lo_start: float) -> tuple[float, float]:
@@ -439,6 +539,7 @@ def delay_margin_ceiling(plant: SystemLike, *, max_sensitivity: float | None = N
         f, kappa = _weighted_failure(pb, r_hi)
         weight = {"w0_h": 2 * math.pi * f, "kappa": kappa}
     sigma = None
+    pointwise = None
     status = SolveStatus.OK if math.isfinite(hi) else SolveStatus.CAPPED
 
     if M is not None or K is not None:
@@ -471,12 +572,33 @@ def delay_margin_ceiling(plant: SystemLike, *, max_sensitivity: float | None = N
                     binding = "pole cut" if b_hi >= pb.cut else "pick"
                 lo, hi = b_lo, b_hi
                 status = SolveStatus.OK
+        pointwise = hi / sc
+        if M is not None and math.isfinite(hi):
+            jsig = _joint_points(pts)
+            jsig = np.array([x for x in jsig if np.min(np.abs(pts - x)) > 1e-3 * x])
+
+            def joint_test(h):
+                if bounded_fails(h):
+                    return True, math.nan
+                return _joint_fails(pb, h, M, jsig)
+
+            j_lo, j_hi = _bracket_by_slack(joint_test, hi, _JOINT_STEPS)
+            if j_hi < hi * (1 - 1e-9):
+                # every failure point is certified; the label says which test failed there
+                lo, hi = j_lo, j_hi
+                binding, weight, sigma = "joint sensitivity bound", None, None
+                if bounded_fails(j_hi):  # (the tests are not known to be monotone in h)
+                    pf = _pointwise_failure(pb, bd, j_hi, sig, s_iv, v_iv)
+                    binding, sigma = ("pick", None) if pf is None else (pf[1], pf[0] * sc)
     ceiling = hi / sc
     reason = {"pole cut": "h < 2/p at the largest real unstable pole p (the Pick matrix stays semidefinite below)",
               "pick": "first failure of the Pick test of the positive-real function sqrt(2/h - s(2T - 1))",
               "reweighted": "a reweighted Pick test (|L| < 1 beyond 2 pi / h) fails",
               "sensitivity bound": "the Pick interval of T(sigma) misses the Nevanlinna-Pick interval of S(sigma)",
+              "joint sensitivity bound": "no values G(sigma_k) at 6 to 10 real points satisfy the positive-real and "
+                                         "Nevanlinna-Pick tests together (certified semidefinite relaxation)",
               "control-sensitivity bound": "the Pick interval of T(sigma) misses the Nevanlinna-Pick interval of KS"}
     return CeilingResult(ceiling=float(ceiling), lower=float(lo / sc), status=status, binding=binding,
                          pick_ceiling=float(p_hi / sc), reweighted_ceiling=float(min(p_hi, r_hi) / sc), weight=weight,
+                         pointwise_ceiling=None if pointwise is None else float(pointwise),
                          sigma=sigma, reason=reason.get(binding, "no test fails up to the cap"), **common)
