@@ -22,7 +22,7 @@ from .base import ReportContext, SectionResult, md_table
 from .provenance import provenance, provenance_rows
 from .render import TOC_MARKER, render_html
 
-__all__ = ["SECTIONS", "SECTION_COST", "build_report", "default_jobs", "default_progress", "report_markdown",
+__all__ = ["SECTIONS", "SECTION_COST", "build_report", "report_jobs", "default_jobs", "default_progress", "report_markdown",
            "report_html"]
 
 #: The progress callback of ``synth reproduce``: ``[reproduce] ...`` lines on stderr.
@@ -42,12 +42,14 @@ SECTIONS = (
 )
 
 #: Rough CPU seconds of each job (sections and shared computations of
-#: :mod:`synth.report.shared`): the parallel report starts the longest first.
-#: Unlisted sections count as 5 s.
+#: :mod:`synth.report.shared`), measured: the parallel report starts first the ready job with the
+#: longest critical path (its cost plus the longest chain of jobs waiting for it,
+#: :mod:`synth.report.schedule`).  Unlisted jobs count as 5 s.
 SECTION_COST = {
-    "sweep": 130.0, "table_designs": 36.0, "practical_section": 22.0, "robust_section": 60.0, "reduce_section": 14.0,
-    "hmax_section": 10.0, "limits_section": 2.0, "kappa_section": 1.0, "analysis_section": 0.2,
-    "design_section": 0.5, "pareto_section": 3.0,
+    "sweep_low": 73.0, "sweep_13": 33.0, "sweep_high": 20.0, "sweep": 0.2, "table_designs": 34.0,
+    "practical_section": 36.0, "robust_section": 52.0, "reduce_section": 12.0, "hmax_section": 7.0,
+    "limits_section": 2.0, "kappa_section": 1.0, "analysis_section": 0.2, "design_section": 0.5,
+    "pareto_section": 3.0,
 }
 
 
@@ -69,9 +71,12 @@ def build_report(
     """Recompute every section and write ``report.md``, ``report.html``, ``report.json``.
 
     With ``jobs > 1`` the shared computations of :mod:`synth.report.shared`
-    and the sections run in that many processes (forked; the longest first,
-    see :data:`SECTION_COST`); a section that ``NEEDS`` a shared computation
-    starts when it is done and receives its value.  The numbers are the same
+    and the sections run in at most that many processes at once (forked; each
+    job is one process); a section that ``NEEDS`` a shared computation (or a
+    shared computation that needs another) starts when it is done and
+    receives its value, and among the jobs that can start, the one with the
+    longest critical path starts first (:data:`SECTION_COST`,
+    :mod:`synth.report.schedule`).  The numbers are the same
     as with ``jobs = 1``: the computations are independent and every budget
     that decides a result is counted in IPOPT iterations, not in time.
 
@@ -139,10 +144,11 @@ def _child_say(msg: str) -> None:
     _QUEUE.put(msg)
 
 
-def _run_shared(name: str):
+def _run_shared(name: str, values: dict):
     from . import shared as shared_jobs
 
     _child_say(f"shared computation {name} ...")
+    shared_jobs.begin_job(values, computes=name)
     t0, c0 = time.perf_counter(), _cpu_with_children()
     value = shared_jobs.shared(name, _child_say)
     return value, time.perf_counter() - t0, _cpu_with_children() - c0
@@ -158,23 +164,61 @@ def _run_section(name: str, out: Path, values: dict, label: str):
     from . import shared as shared_jobs
 
     _child_say(f"{label} {name} ...")
-    for key, value in values.items():
-        shared_jobs.adopt(key, value)
+    shared_jobs.begin_job(values)
     t0, c0 = time.perf_counter(), _cpu_with_children()
     module = importlib.import_module(f"{__name__}.{name}")
     result = module.build(ReportContext(out_dir=out, progress=_child_say))
     return result, time.perf_counter() - t0, _cpu_with_children() - c0
 
 
+def report_jobs(names: Sequence[str], modules: dict | None = None) -> dict[str, tuple[str, ...]]:
+    """The jobs of a report of the sections ``names`` and what each needs: job -> needed jobs.
+
+    The jobs are the sections and the shared computations
+    (:mod:`synth.report.shared`) they need, directly or through another shared
+    computation (``SHARED_NEEDS``).
+
+    Parameters
+    ----------
+    names : sequence of str
+        Section module names.
+    modules : dict, optional
+        Name -> the imported section module (imported here when not given).
+
+    Returns
+    -------
+    dict
+        Shared computations first (in :data:`~synth.report.shared.SHARED_JOBS` order), then the
+        sections in ``names`` order.
+    """
+    from . import shared as shared_jobs
+
+    modules = modules or {name: importlib.import_module(f"{__name__}.{name}") for name in names}
+    section_needs = {name: tuple(getattr(modules[name], "NEEDS", ())) for name in names}
+    wanted: set[str] = set()
+    todo = [k for v in section_needs.values() for k in v]
+    while todo:
+        k = todo.pop()
+        if k not in shared_jobs.SHARED_JOBS:
+            raise KeyError(f"unknown shared computation {k!r}")
+        if k not in wanted:
+            wanted.add(k)
+            todo += shared_jobs.SHARED_NEEDS.get(k, ())
+    deps = {k: tuple(shared_jobs.SHARED_NEEDS.get(k, ())) for k in shared_jobs.SHARED_JOBS if k in wanted}
+    deps.update(section_needs)
+    return deps
+
+
 def _build_parallel(out: Path, names, modules, say, jobs: int):
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
     from . import shared as shared_jobs
+    from .schedule import Scheduler
 
     global _QUEUE
-    needs = {name: tuple(getattr(modules[name], "NEEDS", ())) for name in names}
-    wanted = [k for k in shared_jobs.SHARED_JOBS if any(k in v for v in needs.values())]
-    cost = lambda job: SECTION_COST.get(job, 5.0)  # noqa: E731
+    deps = report_jobs(names, modules)
+    # every job is one CPU-bound process: at most `jobs` run at once, the longest critical path first
+    sched = Scheduler(deps, lambda job: SECTION_COST.get(job, 5.0), jobs)
     ctx = mp.get_context("fork")
     _QUEUE = ctx.SimpleQueue()
     built, timings, cpu, values = {}, {}, {}, {}
@@ -184,18 +228,15 @@ def _build_parallel(out: Path, names, modules, say, jobs: int):
         with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
             pending = {}
 
-            def start_section(name):
-                args = (name, out, {k: values[k] for k in needs[name]}, f"({index[name]}/{n})")
-                pending[pool.submit(_run_section, *args)] = ("section", name)
+            def start_ready():
+                for job in sched.start():
+                    given = {k: values[k] for k in deps[job]}
+                    if job in shared_jobs.SHARED_JOBS and job not in index:
+                        pending[pool.submit(_run_shared, job, given)] = ("shared", job)
+                    else:
+                        pending[pool.submit(_run_section, job, out, given, f"({index[job]}/{n})")] = ("section", job)
 
-            # the shared computations and the sections that need none of them, longest first
-            first = [("shared", k) for k in wanted] + [("section", s) for s in names if not needs[s]]
-            for kind, job in sorted(first, key=lambda kj: -cost(kj[1])):
-                if kind == "shared":
-                    pending[pool.submit(_run_shared, job)] = ("shared", job)
-                else:
-                    start_section(job)
-            waiting = [s for s in names if needs[s]]
+            start_ready()
             while pending:
                 done, _ = wait(list(pending), timeout=0.2, return_when=FIRST_COMPLETED)
                 while not _QUEUE.empty():
@@ -207,13 +248,11 @@ def _build_parallel(out: Path, names, modules, say, jobs: int):
                     if kind == "shared":
                         values[job] = value
                         say(f"shared computation {job} done in {wall:.1f} s ({used:.1f} s CPU)")
-                        ready = [s for s in waiting if all(k in values for k in needs[s])]
-                        for s in ready:
-                            waiting.remove(s)
-                            start_section(s)
                     else:
                         built[job] = value
                         say(f"({index[job]}/{n}) {job} done in {wall:.1f} s ({used:.1f} s CPU)")
+                    sched.finish(job)
+                start_ready()
             while not _QUEUE.empty():
                 say(_QUEUE.get())
     finally:

@@ -7,10 +7,12 @@ from ..plants import paper_plant
 from ..sensitivity_bound import min_sensitivity
 from .base import ReportContext, SectionResult, md_table
 from .shared import TABLE_CASES as CASES
-from .shared import is_sweep_case, report_sweep, sweep_point, table_designs
+from .shared import is_sweep_case, sweep_part, sweep_part_of, sweep_point, table_designs
 
-#: The shared computations (synth.report.shared) this section reads.
-NEEDS = ("sweep", "table_designs")
+#: The shared computations (synth.report.shared) this section reads: the parts of the sweep that
+#: design its rows, and the table's own designs.
+NEEDS = tuple(dict.fromkeys(sweep_part_of(M) for _, z, order, M in CASES if is_sweep_case(z, order, M))) + (
+    "table_designs",)
 
 # docs/theory/paper_numbers.md
 LITERATURE = (
@@ -58,7 +60,7 @@ def build(ctx: ReportContext) -> SectionResult:
             # the same (plant, order, bound) is a point of the Pareto sweep: designed once
             p = sweep_point(M, ctx.progress)
             d = p.to_dict()
-            d["ko"] = report_sweep().ko
+            d["ko"] = sweep_part(M).ko
             status = p.status
         else:
             d, status = r.to_dict(), r.status

@@ -25,7 +25,7 @@ from ..plots import new_figure
 from ..problems import load
 from .base import ReportContext, SectionResult, md_figure, md_table
 from .paths import problem_path
-from .shared import sweep_point
+from .shared import sweep_part_of, sweep_point
 
 #: Bounds on ||KS||_inf of the effort-bounded designs (z = 1.281, order 3, ||S||_inf <= 13).
 KS_BOUNDS = (1e4, 3000.0, 1000.0)
@@ -34,8 +34,9 @@ M = 13.0
 ROUNDS = 4
 TIME_LIMIT = 120.0  # a cap only (wall time under load); ROUNDS bounds the work
 FIGURE = "practical_bode.png"
-#: Shared computations this section reads (the Pareto sweep: its point at ``||S||_inf <= 13``).
-NEEDS = ("sweep",)
+#: Shared computations this section reads: the part of the Pareto sweep that designs its point at
+#: ``||S||_inf <= 13`` (the section starts when that point is done, beside the rest of the sweep).
+NEEDS = (sweep_part_of(M),)
 
 
 def _figures_row(label: str, ver) -> list:
