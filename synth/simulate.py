@@ -97,8 +97,12 @@ def acrobot_acceleration(q: Sequence[float], qd: Sequence[float], tau: float,
     numpy.ndarray
         ``(theta1'', theta2'')``.
     """
-    p = params
-    q1, q2 = q
+    return np.array(_acceleration(float(q[0]), float(q[1]), float(qd[0]), float(qd[1]), float(tau), params))
+
+
+def _acceleration(q1: float, q2: float, qd1: float, qd2: float, tau: float, p: AcrobotParams) -> tuple[float, float]:
+    # on Python floats: the same IEEE operations as on numpy scalars, several times faster (this runs
+    # at every right-hand-side evaluation of a simulation)
     c2, s2 = math.cos(q2), math.sin(q2)
     d11 = p.m1 * p.lc1**2 + p.m2 * (p.l1**2 + p.lc2**2 + 2 * p.l1 * p.lc2 * c2) + p.I1 + p.I2
     d12 = p.m2 * (p.lc2**2 + p.l1 * p.lc2 * c2) + p.I2
@@ -106,10 +110,10 @@ def acrobot_acceleration(q: Sequence[float], qd: Sequence[float], tau: float,
     eta = -p.m2 * p.l1 * p.lc2 * s2
     s12 = math.sin(q1 + q2)
     r1 = (p.m1 * p.lc1 + p.m2 * p.l1) * p.g * math.sin(q1) + p.m2 * p.lc2 * p.g * s12 \
-        - (eta * qd[1] ** 2 + 2 * eta * qd[0] * qd[1])
-    r2 = p.m2 * p.lc2 * p.g * s12 + tau + eta * qd[0] ** 2
+        - (eta * qd2 ** 2 + 2 * eta * qd1 * qd2)
+    r2 = p.m2 * p.lc2 * p.g * s12 + tau + eta * qd1 ** 2
     det = d11 * d22 - d12 * d12
-    return np.array([(d22 * r1 - d12 * r2) / det, (d11 * r2 - d12 * r1) / det])
+    return (d22 * r1 - d12 * r2) / det, (d11 * r2 - d12 * r1) / det
 
 
 def balanced_controller(controller: SystemLike) -> control.StateSpace:
@@ -369,9 +373,12 @@ def simulate(
     def rhs(t, x, v):
         xc = x[4:]
         tau = torque(xc, v)
-        acc = acrobot_acceleration(x[:2], x[2:4], tau, params)
-        dxc = Ac @ xc + Bc * v if nc else np.zeros(0)
-        return np.concatenate([x[2:4], acc, dxc])
+        out = np.empty(4 + nc)
+        out[0:2] = x[2:4]
+        out[2:4] = _acceleration(float(x[0]), float(x[1]), float(x[2]), float(x[3]), float(tau), params)
+        if nc:
+            out[4:] = Ac @ xc + Bc * v
+        return out
 
     def stop(t, x):
         return fall_angle - max(abs(x[0]), abs(x[1]))

@@ -33,6 +33,7 @@ Equations*, Oxford University Press, 2003.
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass, field
 from typing import Callable, Sequence
@@ -47,6 +48,7 @@ from .lti import SystemLike, as_rational
 __all__ = [
     "DelayedTrajectory",
     "method_of_steps",
+    "dense_evaluator",
     "LoopResponse",
     "loop_response",
     "step_response",
@@ -128,6 +130,54 @@ class DelayedTrajectory(Display):
             Times (s) up to ``t_end``; ``t - h`` before 0 reads the history.
         """
         return self.measured(np.asarray(t, dtype=float) - self.delay)
+
+
+def dense_evaluator(sol) -> Callable[[float], np.ndarray]:
+    """A fast scalar evaluator of a :func:`scipy.integrate.solve_ivp` dense output, equal to ``sol(t)`` bit for bit.
+
+    The method of steps evaluates the previous interval's dense output once per
+    right-hand-side call (hundreds of thousands of times for a stiff loop), and
+    ``OdeSolution.__call__`` spends most of its time in argument handling.  For
+    the collocation polynomial of ``"Radau"`` this evaluates the same
+    polynomial with the same floating-point operations (the segment found as
+    :func:`numpy.searchsorted` finds it, the powers of the normalized time as
+    the running product, the same :func:`numpy.dot`); any other dense output is
+    evaluated by ``sol`` itself.
+
+    Parameters
+    ----------
+    sol : scipy.integrate.OdeSolution
+        The dense output of one ``solve_ivp`` run (ascending time).
+
+    Returns
+    -------
+    callable
+        ``evaluate(t)`` for a float ``t``: the state at ``t``, as ``sol(t)``.
+    """
+    pieces = list(getattr(sol, "interpolants", ()))
+    ts = [float(t) for t in np.asarray(getattr(sol, "ts", ()))]
+    radau = (bool(pieces) and getattr(sol, "ascending", False) and len(ts) == len(pieces) + 1
+             and all(type(q).__name__ == "RadauDenseOutput" and all(hasattr(q, a) for a in ("Q", "t_old", "h", "y_old", "order"))
+                     for q in pieces))
+    if not radau:
+        return sol
+    n = len(pieces)
+    coef = [(q.t_old, q.h, q.order + 1, q.Q, q.y_old) for q in pieces]
+
+    def evaluate(t: float) -> np.ndarray:
+        # OdeSolution._call_single: searchsorted(ts, t, side="left"), clipped to a segment
+        t_old, h, k, Q, y_old = coef[min(max(bisect.bisect_left(ts, t) - 1, 0), n - 1)]
+        # RadauDenseOutput._call_impl for a scalar: the powers x, x^2, ... formed as np.cumprod
+        # forms them (each the previous times x), then the same np.dot
+        x = (t - t_old) / h
+        p = [x]
+        for _ in range(k - 1):
+            p.append(p[-1] * x)
+        y = np.dot(Q, np.array(p))
+        y += y_old
+        return y
+
+    return evaluate
 
 
 def method_of_steps(
@@ -219,7 +269,7 @@ def method_of_steps(
             def f(t, y):
                 return rhs(t, y, past(t - h))
         else:
-            def f(t, y, sol=previous):
+            def f(t, y, sol=dense_evaluator(previous)):
                 s = t - h
                 return rhs(t, y, signal(s, sol(s)))
         res = sint.solve_ivp(f, (t0, t1), x, method=method, rtol=rtol, atol=atol, dense_output=True,

@@ -110,3 +110,23 @@ def test_plot_and_dict():
     assert fig.axes and fig.axes[0].lines
     d = r.to_dict()
     assert d["kind"] == "step" and len(d["t"]) == 51
+
+
+def test_dense_evaluator_is_the_dense_output_bit_for_bit():
+    # the method of steps reads the previous interval through dense_evaluator: the same numbers as
+    # the solver's own dense output, at step ends, between them and outside the interval
+    import scipy.integrate as sint
+
+    from synth.timedomain import dense_evaluator
+
+    A = np.array([[0.0, 1.0, 0.0], [-4.0, -0.3, 1.0], [0.0, 0.0, -50.0]])
+    res = sint.solve_ivp(lambda t, x: A @ x + np.array([0.0, np.sin(3 * t), 1.0]), (0.2, 1.7), [1.0, 0.0, 2.0],
+                         method="Radau", rtol=1e-6, atol=1e-10, dense_output=True)
+    fast = dense_evaluator(res.sol)
+    assert fast is not res.sol and len(res.sol.interpolants) > 5  # the fast path is taken
+    ts = np.concatenate([res.t, np.linspace(0.1, 1.8, 997), (res.t[1:] + res.t[:-1]) / 2])
+    for t in ts:
+        assert np.array_equal(fast(float(t)), res.sol(t))
+    # another method's dense output is evaluated by itself
+    other = sint.solve_ivp(lambda t, x: -x, (0.0, 1.0), [1.0], method="RK45", dense_output=True)
+    assert dense_evaluator(other.sol) is other.sol
