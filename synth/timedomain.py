@@ -269,7 +269,9 @@ def method_of_steps(
             def f(t, y):
                 return rhs(t, y, past(t - h))
         else:
-            def f(t, y, sol=dense_evaluator(previous)):
+            history_state = dense_evaluator(previous)
+
+            def f(t, y, sol=history_state):
                 s = t - h
                 return rhs(t, y, signal(s, sol(s)))
         res = sint.solve_ivp(f, (t0, t1), x, method=method, rtol=rtol, atol=atol, dense_output=True,

@@ -50,7 +50,7 @@ def test_the_report_jobs_split_the_sweep_so_the_practical_section_needs_one_poin
     n, k = len(bounds), len(shared.SWEEP_CHAINS)
     cut = [round(j * n / k) for j in range(k + 1)]  # how pareto_sweep(..., chains=2) cuts them
     assert shared.SWEEP_CHAINS == tuple(tuple(bounds[cut[j]:cut[j + 1]]) for j in range(k))
-    for part, (bs, before) in shared.SWEEP_PARTS.items():
+    for bs, before in shared.SWEEP_PARTS.values():
         chain = next(c for c in shared.SWEEP_CHAINS if bs[0] in c)
         assert set(bs) <= set(chain)
         # a part continues the part before it in its chain, or starts the chain
@@ -144,6 +144,10 @@ def test_a_section_starts_when_its_own_needs_are_done_not_every_shared_job(tmp_p
     assert {"quick", "derived", "slow", "early_section", "late_section"} == set(out["_cpu_s"])
     assert report_jobs(["late_section", "early_section"]) == {
         "quick": (), "derived": ("quick",), "slow": (), "late_section": ("slow",), "early_section": ("derived",)}
+    # serially each shared computation is computed on first use, those it needs first
+    MARKER["path"].unlink()
+    serial = build_report(tmp_path / "s", sections=["early_section", "late_section"], progress=None, jobs=1)
+    assert serial["early"] == out["early"] and serial["late"] == out["late"]
 
 
 def test_a_job_reading_an_undeclared_shared_computation_fails(tmp_path, fake_report):

@@ -46,8 +46,8 @@ SECTIONS = (
 #: longest critical path (its cost plus the longest chain of jobs waiting for it,
 #: :mod:`synth.report.schedule`).  Unlisted jobs count as 5 s.
 SECTION_COST = {
-    "sweep_low": 73.0, "sweep_13": 33.0, "sweep_high": 20.0, "sweep": 0.2, "table_designs": 34.0,
-    "practical_section": 36.0, "robust_section": 52.0, "reduce_section": 12.0, "hmax_section": 7.0,
+    "sweep_low": 78.0, "sweep_13": 34.0, "sweep_high": 20.0, "sweep": 0.0, "table_designs": 36.0,
+    "practical_section": 37.0, "robust_section": 50.0, "reduce_section": 13.0, "hmax_section": 8.0,
     "limits_section": 2.0, "kappa_section": 1.0, "analysis_section": 0.2, "design_section": 0.5,
     "pareto_section": 3.0,
 }
@@ -97,8 +97,9 @@ def build_report(
     dict
         The content of ``report.json``: section key -> numbers; ``_timings_s``
         (wall seconds) and ``_cpu_s`` (CPU seconds of the process that ran
-        it and of its child processes, such as the sweep's chains) of every
-        section and shared computation.
+        it and of its finished child processes) of every section, and in a
+        parallel run of every shared computation (the jobs of
+        :func:`report_jobs`).
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -155,7 +156,7 @@ def _run_shared(name: str, values: dict):
 
 
 def _cpu_with_children() -> float:
-    """CPU seconds of this process and of its finished child processes (the sweep's chains)."""
+    """CPU seconds of this process and of its finished child processes (a design with workers > 1)."""
     t = os.times()
     return time.process_time() + t.children_user + t.children_system
 
