@@ -35,11 +35,14 @@ from __future__ import annotations
 
 import bisect
 import math
+import warnings
 from dataclasses import dataclass, field
 from typing import Callable, Sequence
 
 import numpy as np
 import scipy.integrate as sint
+from scipy.linalg import LinAlgWarning, get_lapack_funcs
+from scipy.sparse import issparse
 
 from .core.display import Display
 from .errors import InvalidSystemError, SolverError
@@ -49,6 +52,7 @@ __all__ = [
     "DelayedTrajectory",
     "method_of_steps",
     "dense_evaluator",
+    "LapackRadau",
     "LoopResponse",
     "loop_response",
     "step_response",
@@ -130,6 +134,58 @@ class DelayedTrajectory(Display):
             Times (s) up to ``t_end``; ``t - h`` before 0 reads the history.
         """
         return self.measured(np.asarray(t, dtype=float) - self.delay)
+
+
+class LapackRadau(sint.Radau):
+    """:class:`scipy.integrate.Radau` with its dense LU factorizations and solves run on LAPACK directly.
+
+    Radau factors and solves small dense systems at every Newton iteration;
+    :func:`scipy.linalg.lu_factor` and :func:`scipy.linalg.lu_solve` spend
+    most of that time on argument handling.  This calls the LAPACK routines
+    they call (``getrf``, ``getrs``, chosen for the arrays' types as they
+    choose them) with the same arguments and the same checks (finite input,
+    a singular factor warned about), so the solution is the same bit for bit.
+    A sparse Jacobian keeps scipy's own sparse factorization.  Parameters as
+    :class:`scipy.integrate.Radau`.
+    """
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        if issparse(self.J):
+            return
+        routines: dict = {}
+
+        def lapack(name: str, *arrays):
+            key = (name,) + tuple(a.dtype.char for a in arrays)
+            if key not in routines:
+                routines[key] = get_lapack_funcs((name,), arrays)[0]
+            return routines[key]
+
+        def finite(a: np.ndarray) -> np.ndarray:
+            if not np.isfinite(a).all():
+                raise ValueError("array must not contain infs or NaNs")
+            return a
+
+        def lu(A):
+            self.nlu += 1
+            A = finite(np.asarray(A))
+            lu_, piv, info = lapack("getrf", A)(A, overwrite_a=True)
+            if info < 0:
+                raise ValueError(f"illegal value in {-info}th argument of internal getrf (lu_factor)")
+            if info > 0:
+                warnings.warn(f"Diagonal number {info} is exactly zero. Singular matrix.", LinAlgWarning,
+                              stacklevel=2)
+            return lu_, piv
+
+        def solve_lu(LU, b):
+            lu_, piv = LU
+            b = finite(np.asarray(b))
+            x, info = lapack("getrs", lu_, b)(lu_, piv, b, trans=0, overwrite_b=True)
+            if info != 0:
+                raise ValueError(f"illegal value in {-info}th argument of internal gesv|posv")
+            return x
+
+        self.lu, self.solve_lu = lu, solve_lu
 
 
 def dense_evaluator(sol) -> Callable[[float], np.ndarray]:
@@ -216,7 +272,8 @@ def method_of_steps(
         ``stop(t, x)``: the integration ends where it crosses zero (a terminal event).
     method : str
         A :func:`scipy.integrate.solve_ivp` method with dense output
-        (``"LSODA"`` by default: it switches to a stiff method where needed).
+        (``"LSODA"`` by default: it switches to a stiff method where needed);
+        ``"Radau"`` runs as :class:`LapackRadau` (the same numbers, less overhead).
     rtol, atol : float
         Solver tolerances.
     max_step : float
@@ -274,7 +331,7 @@ def method_of_steps(
             def f(t, y, sol=history_state):
                 s = t - h
                 return rhs(t, y, signal(s, sol(s)))
-        res = sint.solve_ivp(f, (t0, t1), x, method=method, rtol=rtol, atol=atol, dense_output=True,
+        res = sint.solve_ivp(f, (t0, t1), x, method=LapackRadau if method == "Radau" else method, rtol=rtol, atol=atol, dense_output=True,
                              events=events, max_step=max_step, **({} if jac is None else {"jac": jac}),
                              first_step=None if first_step is None else min(first_step, t1 - t0))
         if res.status < 0:

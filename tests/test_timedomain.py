@@ -130,3 +130,33 @@ def test_dense_evaluator_is_the_dense_output_bit_for_bit():
     # another method's dense output is evaluated by itself
     other = sint.solve_ivp(lambda t, x: -x, (0.0, 1.0), [1.0], method="RK45", dense_output=True)
     assert dense_evaluator(other.sol) is other.sol
+
+
+def test_lapack_radau_is_scipys_radau_bit_for_bit():
+    # a stiff nonlinear system (a fast linear part beside a pendulum): the same steps, the same
+    # numbers, the same factorization count; a right-hand side turning NaN ends as in scipy
+    import scipy.integrate as sint
+
+    from synth.timedomain import LapackRadau
+
+    def f(t, x):
+        return np.array([x[1], -9.81 * np.sin(x[0]) + 1e3 * x[2], -2e5 * x[2] + np.cos(40 * t) + x[0]])
+
+    runs = [sint.solve_ivp(f, (0.0, 2.0), [0.3, 0.0, 0.0], method=m, rtol=1e-7, atol=1e-10, dense_output=True)
+            for m in ("Radau", LapackRadau)]
+    a, b = runs
+    assert a.success and b.success and a.nlu == b.nlu > 10 and a.nfev == b.nfev
+    assert np.array_equal(a.t, b.t) and np.array_equal(a.y, b.y)
+    assert np.array_equal(a.sol(np.linspace(0, 2, 301)), b.sol(np.linspace(0, 2, 301)))
+
+    def bad(t, x):
+        return np.array([np.nan if t > 0.1 else -x[0]])
+
+    outcomes = []
+    for m in ("Radau", LapackRadau):
+        try:
+            r = sint.solve_ivp(bad, (0.0, 1.0), [1.0], method=m)
+            outcomes.append((r.status, r.message, r.t.tolist(), np.isnan(r.y).tolist()))
+        except ValueError as exc:
+            outcomes.append(("raised", str(exc)))
+    assert outcomes[0] == outcomes[1]
