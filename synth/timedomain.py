@@ -33,12 +33,16 @@ Equations*, Oxford University Press, 2003.
 
 from __future__ import annotations
 
+import bisect
 import math
+import warnings
 from dataclasses import dataclass, field
 from typing import Callable, Sequence
 
 import numpy as np
 import scipy.integrate as sint
+from scipy.linalg import LinAlgWarning, get_lapack_funcs
+from scipy.sparse import issparse
 
 from .core.display import Display
 from .errors import InvalidSystemError, SolverError
@@ -47,6 +51,8 @@ from .lti import SystemLike, as_rational
 __all__ = [
     "DelayedTrajectory",
     "method_of_steps",
+    "dense_evaluator",
+    "LapackRadau",
     "LoopResponse",
     "loop_response",
     "step_response",
@@ -130,6 +136,106 @@ class DelayedTrajectory(Display):
         return self.measured(np.asarray(t, dtype=float) - self.delay)
 
 
+class LapackRadau(sint.Radau):
+    """:class:`scipy.integrate.Radau` with its dense LU factorizations and solves run on LAPACK directly.
+
+    Radau factors and solves small dense systems at every Newton iteration;
+    :func:`scipy.linalg.lu_factor` and :func:`scipy.linalg.lu_solve` spend
+    most of that time on argument handling.  This calls the LAPACK routines
+    they call (``getrf``, ``getrs``, chosen for the arrays' types as they
+    choose them) with the same arguments and the same checks (finite input,
+    a singular factor warned about), so the solution is the same bit for bit.
+    A sparse Jacobian keeps scipy's own sparse factorization.  Parameters as
+    :class:`scipy.integrate.Radau`.
+    """
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        if issparse(self.J):
+            return
+        routines: dict = {}
+
+        def lapack(name: str, *arrays):
+            key = (name,) + tuple(a.dtype.char for a in arrays)
+            if key not in routines:
+                routines[key] = get_lapack_funcs((name,), arrays)[0]
+            return routines[key]
+
+        def finite(a: np.ndarray) -> np.ndarray:
+            if not np.isfinite(a).all():
+                raise ValueError("array must not contain infs or NaNs")
+            return a
+
+        def lu(A):
+            self.nlu += 1
+            A = finite(np.asarray(A))
+            lu_, piv, info = lapack("getrf", A)(A, overwrite_a=True)
+            if info < 0:
+                raise ValueError(f"illegal value in {-info}th argument of internal getrf (lu_factor)")
+            if info > 0:
+                warnings.warn(f"Diagonal number {info} is exactly zero. Singular matrix.", LinAlgWarning,
+                              stacklevel=2)
+            return lu_, piv
+
+        def solve_lu(LU, b):
+            lu_, piv = LU
+            b = finite(np.asarray(b))
+            x, info = lapack("getrs", lu_, b)(lu_, piv, b, trans=0, overwrite_b=True)
+            if info != 0:
+                raise ValueError(f"illegal value in {-info}th argument of internal gesv|posv")
+            return x
+
+        self.lu, self.solve_lu = lu, solve_lu
+
+
+def dense_evaluator(sol) -> Callable[[float], np.ndarray]:
+    """A fast scalar evaluator of a :func:`scipy.integrate.solve_ivp` dense output, equal to ``sol(t)`` bit for bit.
+
+    The method of steps evaluates the previous interval's dense output once per
+    right-hand-side call (hundreds of thousands of times for a stiff loop), and
+    ``OdeSolution.__call__`` spends most of its time in argument handling.  For
+    the collocation polynomial of ``"Radau"`` this evaluates the same
+    polynomial with the same floating-point operations (the segment found as
+    :func:`numpy.searchsorted` finds it, the powers of the normalized time as
+    the running product, the same :func:`numpy.dot`); any other dense output is
+    evaluated by ``sol`` itself.
+
+    Parameters
+    ----------
+    sol : scipy.integrate.OdeSolution
+        The dense output of one ``solve_ivp`` run (ascending time).
+
+    Returns
+    -------
+    callable
+        ``evaluate(t)`` for a float ``t``: the state at ``t``, as ``sol(t)``.
+    """
+    pieces = list(getattr(sol, "interpolants", ()))
+    ts = [float(t) for t in np.asarray(getattr(sol, "ts", ()))]
+    radau = (bool(pieces) and getattr(sol, "ascending", False) and len(ts) == len(pieces) + 1
+             and all(type(q).__name__ == "RadauDenseOutput" and all(hasattr(q, a) for a in ("Q", "t_old", "h", "y_old", "order"))
+                     for q in pieces))
+    if not radau:
+        return sol
+    n = len(pieces)
+    coef = [(q.t_old, q.h, q.order + 1, q.Q, q.y_old) for q in pieces]
+
+    def evaluate(t: float) -> np.ndarray:
+        # OdeSolution._call_single: searchsorted(ts, t, side="left"), clipped to a segment
+        t_old, h, k, Q, y_old = coef[min(max(bisect.bisect_left(ts, t) - 1, 0), n - 1)]
+        # RadauDenseOutput._call_impl for a scalar: the powers x, x^2, ... formed as np.cumprod
+        # forms them (each the previous times x), then the same np.dot
+        x = (t - t_old) / h
+        p = [x]
+        for _ in range(k - 1):
+            p.append(p[-1] * x)
+        y = np.dot(Q, np.array(p))
+        y += y_old
+        return y
+
+    return evaluate
+
+
 def method_of_steps(
     rhs: Callable[[float, np.ndarray, float], np.ndarray],
     signal: Callable[[float, np.ndarray], float],
@@ -166,7 +272,8 @@ def method_of_steps(
         ``stop(t, x)``: the integration ends where it crosses zero (a terminal event).
     method : str
         A :func:`scipy.integrate.solve_ivp` method with dense output
-        (``"LSODA"`` by default: it switches to a stiff method where needed).
+        (``"LSODA"`` by default: it switches to a stiff method where needed);
+        ``"Radau"`` runs as :class:`LapackRadau` (the same numbers, less overhead).
     rtol, atol : float
         Solver tolerances.
     max_step : float
@@ -219,10 +326,12 @@ def method_of_steps(
             def f(t, y):
                 return rhs(t, y, past(t - h))
         else:
-            def f(t, y, sol=previous):
+            history_state = dense_evaluator(previous)
+
+            def f(t, y, sol=history_state):
                 s = t - h
                 return rhs(t, y, signal(s, sol(s)))
-        res = sint.solve_ivp(f, (t0, t1), x, method=method, rtol=rtol, atol=atol, dense_output=True,
+        res = sint.solve_ivp(f, (t0, t1), x, method=LapackRadau if method == "Radau" else method, rtol=rtol, atol=atol, dense_output=True,
                              events=events, max_step=max_step, **({} if jac is None else {"jac": jac}),
                              first_step=None if first_step is None else min(first_step, t1 - t0))
         if res.status < 0:
