@@ -31,7 +31,7 @@ from .shared import sweep_part_of, sweep_point
 KS_BOUNDS = (1e4, 3000.0, 1000.0)
 M = 13.0
 #: Budget of each short continuation (rounds of its one start; a time cap).
-ROUNDS = 4
+ROUNDS = 2
 TIME_LIMIT = 120.0  # a cap only (wall time under load); ROUNDS bounds the work
 FIGURE = "practical_bode.png"
 #: Shared computations this section reads: the part of the Pareto sweep that designs its point at
@@ -144,7 +144,7 @@ def build(ctx: ReportContext) -> SectionResult:
     src = ("The ‖S‖∞ <= 13 design is the Pareto sweep's point at that bound (this report's own design), "
            "re-verified here; each "
            f"‖KS‖-bounded design is a short continuation from it ({ROUNDS} trust-region rounds from its "
-           "moved-pole seeds), so these margins are below what a full `synth design` reaches "
+           "moved-pole seeds), so these margins are at most what a full `synth design` reaches "
            "(README, Tuning goals).") if C13 is not None else (
         "(the Pareto sweep found no verified design at ‖S‖∞ <= 13, so there is no seed for the "
         "effort-bounded designs)")
