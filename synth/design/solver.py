@@ -411,15 +411,22 @@ class MultiStartSolver:
         self.problem = LocalProblem(self.Pns if several else self.Pn, self.par, settings, self.w0)
         self.extra_seeds = tuple(extra_seeds)
         self.notes: list[str] = []
+        self.nominal_problem = LocalProblem(self.Pn, self.par, settings, self.w0) if several else self.problem
+        extra_named = [(n, _to_normalized(C, self.w0, f"seed controller {n!r}")) for n, C in extra_seeds]
+        lean = self._continuation_only(extra_named)
+        if lean is not None:
+            # one start from the designated continuation seed's best moved-pole variant: the
+            # structured seeds could not change it (the plan's one start uses base[0] only)
+            self.base, self.nominal_base, self.continuation_feasible = lean, [], False
+            return
         named = [(n, _to_normalized(C, self.w0, "seed controller")) for n, C in paper_seeds(P)]
         if self.nps.controller is not None and self.nps.controller_stable:
             named.append(("Nevanlinna-Pick", self.nps.controller))
-        named += [(n, _to_normalized(C, self.w0, f"seed controller {n!r}")) for n, C in extra_seeds]
+        named += extra_named
         red, notes = reduction_seeds(P, settings.order)
         self.notes += notes
         named += [(n, _to_normalized(C, self.w0, "reduction seed")) for n, C in red]
         base, nominal_only = [], []
-        self.nominal_problem = LocalProblem(self.Pn, self.par, settings, self.w0) if several else self.problem
         for name, C in named:
             x = self.par.from_controller(C)
             if x is None:
@@ -457,6 +464,36 @@ class MultiStartSolver:
                 self.base.append((f"{name} (stabilized on the set)", xs))
             else:
                 self.notes.append(f"seed {name!r}: stabilizes the nominal plant only; phase one on the set failed")
+
+    def _continuation_only(self, extra_named) -> list | None:
+        """The seed list of a one-start continuation, or ``None`` when the full seed pool is needed.
+
+        With one start, effort goals and the designated continuation seed
+        (:data:`~synth.design.goal_seeds.CONTINUATION_SEED`) among the caller's
+        seeds, the start is the best moved-pole variant of that seed whenever
+        one exists (:func:`~synth.design.goal_seeds.continuation_first`), so the
+        structured seeds (paper, Nevanlinna-Pick, reductions) and their variants
+        are not built; without such a variant the full pool decides the start.
+        """
+        st, M = self.settings, self.bound
+        if not (st.starts == 1 and len(self.plants) == 1 and has_effort_goals(self.goals)
+                and any(n == CONTINUATION_SEED for n, _ in extra_named)):
+            return None
+        base = []
+        for name, C in extra_named:
+            x = self.par.from_controller(C)
+            if x is None:
+                continue
+            ev = self.problem.evaluate(x)
+            if ev.stable:
+                base.append((name, x, ev))
+        src = seed_sources(base, [n for n, _ in extra_named], M, st.penalty)
+        base += goal_seeds(self.problem, self.par, src, M, st.penalty)
+        base.sort(key=lambda nxe: nxe[2].merit(M, st.penalty), reverse=True)
+        base = continuation_first(base, CONTINUATION_SEED)
+        if not base or not base[0][0].startswith(CONTINUATION_SEED + " + "):
+            return None
+        return [(n, x) for n, x, _ in base]
 
     # -- plan ---------------------------------------------------------------
     def plan(self) -> list[StartSpec]:
