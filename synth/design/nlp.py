@@ -62,10 +62,12 @@ from typing import Callable, Sequence
 import casadi as ca
 import numpy as np
 
+from .grid_derivatives import CoefficientDerivatives, GridHessian, GridJacobian, GridRows
 from .parameterize import Parameterization, poly_mul
 
 PRINT_LEVEL = 0
 EXPAND = False  # expanding the MX graph to SX was measured slower here (nlpsol construction dominates)
+CLOSED_FORM_GRID = True  # grid rows' Jacobian and Lagrangian Hessian in closed form (grid_derivatives)
 
 __all__ = ["Rows", "NLPSolution", "LoopModel", "BoundRows", "PlantBlock", "block_rows", "pole_goal_rows", "solve_gridded", "group_stable_roots", "roots_to_y"]
 
@@ -257,6 +259,8 @@ class LoopModel:
         self.nq, self.nr = n // 2, n % 2
         self.fphi = ca.Function("phi", [x], [ca.vertcat(*[p / lead for p in phis[1:]])])
         self.plant_num, self.plant_den = plant_num, plant_den
+        # the core's coefficients with their derivatives: closed-form derivatives of the grid rows
+        self.coefficients = CoefficientDerivatives(num, den, x)
 
     def bound_function(self, kind: str, num: tuple, den: tuple) -> ca.Function:
         """``(x, w) -> (ln r, d ln r / d ln w)`` with ``r = |W N_X|^2 / |D_X|^2`` (memoized).
@@ -495,7 +499,7 @@ def pole_goal_rows(ys, nq: int, nr: int, kind: str, level: float) -> tuple[list,
 
 
 def block_rows(block: PlantBlock, xs, ys, tau, freqs, *, delta: float, max_sensitivity: float | None,
-               feasibility_only: bool = False) -> tuple[list, list, list]:
+               feasibility_only: bool = False, grid: list | None = None) -> tuple[list, list, list]:
     """The rows of one plant: ``(expressions, lower bounds, upper bounds)``.
 
     Parameters
@@ -511,6 +515,11 @@ def block_rows(block: PlantBlock, xs, ys, tau, freqs, *, delta: float, max_sensi
         Bound inside the NLP.
     feasibility_only : bool
         Only the closed-loop pole equalities (phase one).
+    grid : list, optional
+        When given, receives ``(k, GridRows)`` for every returned expression
+        ``k`` made of rows ``|alpha + G C e^{-j rho tau}|^2`` (delay,
+        roll-off, sensitivity rows and guards), whose derivatives
+        :mod:`synth.design.grid_derivatives` computes in closed form.
 
     Returns
     -------
@@ -518,6 +527,12 @@ def block_rows(block: PlantBlock, xs, ys, tau, freqs, *, delta: float, max_sensi
         Row expressions and their bounds, in the order stability, grid rows,
         guards, crossovers, peaks, extrema.
     """
+    def tag(w, rate, G, alpha):
+        if grid is not None:
+            n = len(w)
+            grid.append((len(g) - 1, GridRows(w=np.asarray(w, float), rate=np.broadcast_to(np.asarray(rate, float), (n,)).copy(),
+                                              G=np.asarray(G, complex), alpha=np.full(n, float(alpha)))))
+
     model, rows = block.model, block.rows
     g, lbg, ubg = [], [], []
     nc, npk, nex = len(block.crossovers), len(block.peaks), len(block.extrema)
@@ -555,16 +570,19 @@ def block_rows(block: PlantBlock, xs, ys, tau, freqs, *, delta: float, max_sensi
             er = 1 + lr * c + li * s
             ei = li * c - lr * s
             g.append(er * er + ei * ei)
+            tag(rows.delay_w, rows.delay_w * rows.delay_theta, Gf[idx], 1.0)
             lbg.append(np.full(len(rows.delay_w), delta * delta))
             ubg.append(np.full(len(rows.delay_w), np.inf))
         if len(rows.rolloff_w):
             idx = np.searchsorted(wf, rows.rolloff_w).tolist()
             g.append(LR[idx] ** 2 + LI[idx] ** 2)
+            tag(rows.rolloff_w, 0.0, Gf[idx], 0.0)
             lbg.append(np.full(len(rows.rolloff_w), -np.inf))
             ubg.append(np.full(len(rows.rolloff_w), (1 - delta) ** 2))
         if max_sensitivity is not None and len(rows.sens_w):
             idx = np.searchsorted(wf, rows.sens_w).tolist()
             g.append((1 + LR[idx]) ** 2 + LI[idx] ** 2)
+            tag(rows.sens_w, 0.0, Gf[idx], 1.0)
             lbg.append(np.full(len(rows.sens_w), 1.0 / max_sensitivity ** 2))
             ubg.append(np.full(len(rows.sens_w), np.inf))
     if block.guards and not feasibility_only:
@@ -573,6 +591,7 @@ def block_rows(block: PlantBlock, xs, ys, tau, freqs, *, delta: float, max_sensi
         GL = model.fL.map(len(gw))(xs, gw[None, :])
         mag2 = (GL[0] ** 2 + GL[1] ** 2).T
         g.append(mag2)
+        tag(gw, 0.0, block.G(gw), 0.0)
         lbg.append(np.array([gd[1] for gd in block.guards]))
         ubg.append(np.array([gd[2] for gd in block.guards]))
     for k, (wc, psi0) in enumerate(block.crossovers):
@@ -639,6 +658,48 @@ def block_rows(block: PlantBlock, xs, ys, tau, freqs, *, delta: float, max_sensi
         g.append(0.5 * ca.log(lr * lr + li * li))
         lbg.append([level if side > 0 else -np.inf]); ubg.append([np.inf if side > 0 else -level])
     return g, lbg, ubg
+
+
+def _grid_derivatives(z, f, g: list, grid: list, coef: CoefficientDerivatives, n: int, itau: int):
+    """The nlpsol options ``jac_g`` and ``hess_lag`` with the grid rows' parts in closed form.
+
+    The grid rows (``grid``: ``(k, GridRows)`` for the pieces ``g[k]``) depend
+    on ``x = z[:n]`` and ``tau = z[itau]`` only; their Jacobian and their
+    multiplier-weighted Hessian come from :class:`GridJacobian` and
+    :class:`GridHessian` (one call each per evaluation), the other rows keep
+    CasADi's automatic differentiation.  Same rows, same order, same bounds:
+    only the way IPOPT's derivatives are evaluated changes.
+
+    Returns
+    -------
+    (dict, tuple)
+        The options and the callbacks (to be kept alive while the solver lives).
+    """
+    sizes = [ca.vertcat(p).shape[0] for p in g]
+    offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
+    grid_pieces = [k for k, _ in grid]
+    rest_pieces = [k for k in range(len(g)) if k not in set(grid_pieces)]
+    span = lambda ks: [i for k in ks for i in range(offsets[k], offsets[k + 1])]  # noqa: E731
+    rest_idx, grid_idx = span(rest_pieces), span(grid_pieces)
+    rows = GridRows.concatenate([r for _, r in grid])
+    hess_cb, jac_cb = GridHessian(coef, rows), GridJacobian(coef, rows)
+    nz, ng = z.shape[0], int(offsets[-1])
+    # (x, tau) -> z: the grid rows' derivatives scattered into the variables
+    sel = ca.DM(ca.Sparsity.triplet(nz, n + 1, list(range(n)) + [itau], list(range(n + 1))), 1.0)
+    xs, tau = z[:n], z[itau]
+    g_rest = ca.vertcat(*[g[k] for k in rest_pieces])
+    p = ca.MX.sym("p", 0)
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", ng)
+    lagrangian = lam_f * f + (ca.dot(lam_g[rest_idx], g_rest) if rest_idx else 0)
+    h_rest = ca.hessian(lagrangian, z)[0]
+    h_grid = ca.mtimes(ca.mtimes(sel, hess_cb.at(xs, tau, lam_g[grid_idx])), sel.T)
+    hess = ca.Function("nlp_hess_l", [z, p, lam_f, lam_g], [ca.triu(h_rest + h_grid)])
+    j_grid = ca.mtimes(jac_cb.at(xs, tau), sel.T)
+    j_all = ca.vertcat(ca.jacobian(g_rest, z), j_grid) if rest_idx else j_grid
+    position = np.empty(ng, int)
+    position[np.array(rest_idx + grid_idx, int)] = np.arange(ng)
+    jac = ca.Function("nlp_jac_g", [z, p], [ca.vertcat(*g), j_all[position.tolist(), :]])
+    return {"hess_lag": hess, "jac_g": jac}, (hess_cb, jac_cb)
 
 
 def solve_gridded(
@@ -712,11 +773,13 @@ def solve_gridded(
     ny = sum(nys)
     z = ca.MX.sym("z", n + ny + 1 + sum(nfs))
     xs, tau = z[:n], z[n + ny]
-    g, lbg, ubg = [], [], []
+    g, lbg, ubg, grid = [], [], [], []
     yo, fo = n, n + ny + 1
     for b, nyb, nfb in zip(blocks, nys, nfs):
+        gridb = [] if CLOSED_FORM_GRID else None
         gb, lb, ub = block_rows(b, xs, z[yo:yo + nyb], tau, z[fo:fo + nfb], delta=delta,
-                                max_sensitivity=max_sensitivity, feasibility_only=feasibility_only)
+                                max_sensitivity=max_sensitivity, feasibility_only=feasibility_only, grid=gridb)
+        grid += [(len(g) + k, rows) for k, rows in gridb or ()]
         g += gb; lbg += lb; ubg += ub
         yo, fo = yo + nyb, fo + nfb
     if not feasibility_only:
@@ -753,6 +816,10 @@ def solve_gridded(
     if ipopt_options:
         opts.update(ipopt_options)
     opts["ipopt.max_iter"] = max_iter
+    if grid and not opts.get("expand", False):
+        # ``callbacks`` stays referenced until the solve returns (CasADi does not own Python callbacks)
+        derivative_functions, callbacks = _grid_derivatives(z, f, g, grid, blocks[0].model.coefficients, n, n + ny)
+        opts.update(derivative_functions)
     solver = ca.nlpsol("design", "ipopt", {"x": z, "f": f, "g": gg}, opts)
     zz0 = np.concatenate([np.clip(x0, xlb, xub),
                           *[np.clip(b.y0, lo, hi) for b, lo, hi in zip(blocks, ylbs, yubs)],

@@ -1,0 +1,317 @@
+"""Closed-form first and second derivatives of the NLP's grid rows.
+
+Every grid row of :mod:`synth.design.nlp` (delay, sensitivity, roll-off and
+guard rows) is one value of
+
+    r_i(x, tau) = |alpha_i + G_i C(j w_i; x) e^{-j rho_i tau}|^2
+
+with ``C = N/D`` the core controller (``N, D`` polynomials in ``s`` whose
+coefficients ``a(x), b(x)`` come from the parameterization), ``G_i`` the
+numeric plant-times-fixed-factor response at ``w_i``, ``alpha_i`` 1 (``|1 + ...|``)
+or 0 (``|L|``) and ``rho_i = w_i theta_i`` the phase rate of a delay row (0
+for the others).  Writing ``E = alpha + e C``, ``e = G e^{-j rho tau}``::
+
+    grad r        = 2 Re(conj(E) grad E)
+    hess r        = 2 Re(conj(grad E) grad E^T) + 2 Re(conj(E) hess E)
+    grad_x C      = (grad N - C grad D) / D
+    hess_xx C     = (hess N - C hess D) / D - (grad D grad C^T + grad C grad D^T) / D
+
+with ``grad N = P Ja`` (``P`` the powers of ``s`` at the row, ``Ja`` the
+coefficient Jacobian, the same at every frequency) and ``hess N = sum_k P_k
+hess a_k``.  The multiplier-weighted sum over the rows then needs one small
+matrix product per term instead of one automatic-differentiation sweep per
+row and Hessian colour, which is where IPOPT spent most of its time
+(:class:`GridHessian`, :class:`GridJacobian` are CasADi callbacks that the
+NLP's Lagrangian Hessian and constraint Jacobian call).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+__all__ = ["GridRows", "CoefficientDerivatives", "grid_values", "grid_jacobian", "grid_hessian",
+           "GridHessian", "GridJacobian"]
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class GridRows:
+    """Rows ``|alpha + G C(jw) e^{-j rho tau}|^2`` (possibly of several plants).
+
+    Attributes
+    ----------
+    w : numpy.ndarray
+        Row frequencies (normalized rad/s).
+    rate : numpy.ndarray
+        Phase rates ``rho = w theta`` of the delay rows (0 elsewhere).
+    G : numpy.ndarray
+        ``P(jw) F(jw)`` at the rows (complex).
+    alpha : numpy.ndarray
+        1 for ``|1 + L ...|`` rows, 0 for ``|L|`` rows.
+    """
+
+    w: np.ndarray
+    rate: np.ndarray
+    G: np.ndarray
+    alpha: np.ndarray
+
+    @property
+    def size(self) -> int:
+        return len(self.w)
+
+    @staticmethod
+    def concatenate(parts: "list[GridRows]") -> "GridRows":
+        """The rows of ``parts`` one after the other.
+
+        Parameters
+        ----------
+        parts : list of GridRows
+            The pieces.
+        """
+        return GridRows(w=np.concatenate([p.w for p in parts]), rate=np.concatenate([p.rate for p in parts]),
+                        G=np.concatenate([p.G for p in parts]), alpha=np.concatenate([p.alpha for p in parts]))
+
+
+class CoefficientDerivatives:
+    """The core's coefficients ``a(x), b(x)`` with their Jacobians and Hessians (one CasADi SX function).
+
+    Parameters
+    ----------
+    num, den : list
+        The core's numerator and denominator coefficients (CasADi SX in ``x``, highest power first).
+    x : casadi.SX
+        The parameter symbol.
+    """
+
+    def __init__(self, num, den, x):
+        a = ca.vertcat(*[ca.SX(c) for c in num])
+        b = ca.vertcat(*[ca.SX(c) for c in den])
+        n = x.shape[0]
+        self.n, self.ma, self.mb = n, a.shape[0], b.shape[0]
+        ha = [ca.densify(ca.hessian(a[k], x)[0]) for k in range(self.ma)]
+        hb = [ca.densify(ca.hessian(b[k], x)[0]) for k in range(self.mb)]
+        self.fun = ca.Function("coefficient_derivatives", [x],
+                               [ca.densify(a), ca.densify(b), ca.densify(ca.jacobian(a, x)), ca.densify(ca.jacobian(b, x)),
+                                ca.vertcat(*[ca.vec(h) for h in ha]), ca.vertcat(*[ca.vec(h) for h in hb])])
+
+    def __call__(self, xv: np.ndarray):
+        """``(a, b, Ja, Jb, Ha, Hb)`` at ``xv`` (``Ha[k]`` the Hessian of ``a_k``).
+
+        Parameters
+        ----------
+        xv : numpy.ndarray
+            The parameters.
+        """
+        return self.unpack([np.asarray(v, float).ravel(order="F") for v in self.fun(np.asarray(xv, float))])
+
+    def unpack(self, flat):
+        """``(a, b, Ja, Jb, Ha, Hb)`` from the flat (column-major) outputs of :attr:`fun`.
+
+        Parameters
+        ----------
+        flat : sequence of numpy.ndarray
+            The six outputs, each flattened in column-major order.
+        """
+        n, ma, mb = self.n, self.ma, self.mb
+        a, b, ja, jb, ha, hb = flat
+        # each Hessian is symmetric: row or column order alike
+        return (a, b, ja.reshape(ma, n, order="F"), jb.reshape(mb, n, order="F"), ha.reshape(ma, n, n),
+                hb.reshape(mb, n, n))
+
+
+class _Precomputed:
+    """Row constants: powers of ``s = j w`` for the numerator and the denominator."""
+
+    def __init__(self, rows: GridRows, ma: int, mb: int):
+        s = 1j * np.asarray(rows.w, float)
+        self.P = s[:, None] ** np.arange(ma - 1, -1, -1)[None, :]
+        self.Q = s[:, None] ** np.arange(mb - 1, -1, -1)[None, :]
+        self.rate = np.asarray(rows.rate, float)
+        self.G = np.asarray(rows.G, complex)
+        self.alpha = np.asarray(rows.alpha, float)
+
+
+def _first_order(derivs, pre: _Precomputed, tau):
+    a, b, ja, jb, ha, hb = derivs
+    N, D = pre.P @ a, pre.Q @ b
+    C = N / D
+    dD = pre.Q @ jb
+    dC = (pre.P @ ja - C[:, None] * dD) / D[:, None]
+    e = pre.G * np.exp(-1j * pre.rate * tau)
+    Lp = e * C
+    E = pre.alpha + Lp
+    dEx = e[:, None] * dC
+    dEt = -1j * pre.rate * Lp
+    return (a, b, ja, jb, ha, hb), N, D, C, dD, dC, e, Lp, E, dEx, dEt
+
+
+def grid_values(coef: CoefficientDerivatives, rows: GridRows, xv, tau: float) -> np.ndarray:
+    """The row values ``r_i`` (for checks; the NLP evaluates its rows with CasADi).
+
+    Parameters
+    ----------
+    coef : CoefficientDerivatives
+        The core's coefficients.
+    rows : GridRows
+        The rows.
+    xv : numpy.ndarray
+        The parameters.
+    tau : float
+        The delay variable.
+    """
+    pre = _Precomputed(rows, coef.ma, coef.mb)
+    E = _first_order(coef(xv), pre, float(tau))[8]
+    return np.abs(E) ** 2
+
+
+def _jacobian(derivs, pre, tau) -> np.ndarray:
+    *_, E, dEx, dEt = _first_order(derivs, pre, tau)
+    cE = np.conj(E)
+    return 2.0 * np.column_stack([(cE[:, None] * dEx).real, (cE * dEt).real])
+
+
+def _hessian(derivs, pre, tau, lam) -> np.ndarray:
+    (a, b, ja, jb, ha, hb), N, D, C, dD, dC, e, Lp, E, dEx, dEt = _first_order(derivs, pre, tau)
+    n = ja.shape[1]
+    lam = np.asarray(lam, float)
+    # Gauss-Newton part 2 Re(A^H diag(lam) A), A = [grad_x E, d E / d tau]
+    A = np.column_stack([dEx, dEt])
+    H = 2.0 * ((A.real.T * lam) @ A.real + (A.imag.T * lam) @ A.imag)
+    cE = np.conj(E)
+    # second-order part 2 Re(conj(E) hess E); hess_xx E = e hess C
+    mu = 2.0 * lam * cE * e
+    wa = (mu / D) @ pre.P
+    wb = -(mu * C / D) @ pre.Q
+    cross = (dD.T * (mu / D)) @ dC
+    Hxx = np.tensordot(wa, ha, axes=1) + np.tensordot(wb, hb, axes=1) - cross - cross.T
+    H[:n, :n] += Hxx.real
+    # d2 E / dx dtau = -j rho grad_x E, d2 E / dtau2 = -rho^2 e C
+    nu = 2.0 * lam * cE
+    hxt = ((nu * (-1j * pre.rate)) @ dEx).real
+    H[:n, n] += hxt
+    H[n, :n] += hxt
+    H[n, n] += (nu * (-(pre.rate ** 2)) * Lp).real.sum()
+    return H
+
+
+def grid_jacobian(coef: CoefficientDerivatives, rows: GridRows, xv, tau: float) -> np.ndarray:
+    """The rows' Jacobian with respect to ``(x, tau)`` (rows x ``n + 1``).
+
+    Parameters
+    ----------
+    coef : CoefficientDerivatives
+        The core's coefficients.
+    rows : GridRows
+        The rows.
+    xv : numpy.ndarray
+        The parameters.
+    tau : float
+        The delay variable.
+    """
+    return _jacobian(coef(xv), _Precomputed(rows, coef.ma, coef.mb), float(tau))
+
+
+def grid_hessian(coef: CoefficientDerivatives, rows: GridRows, xv, tau: float, lam) -> np.ndarray:
+    """``sum_i lam_i hess r_i`` with respect to ``(x, tau)`` (dense, symmetric, ``n + 1`` square).
+
+    Parameters
+    ----------
+    coef : CoefficientDerivatives
+        The core's coefficients.
+    rows : GridRows
+        The rows.
+    xv : numpy.ndarray
+        The parameters.
+    tau : float
+        The delay variable.
+    lam : numpy.ndarray
+        One weight per row (IPOPT's multipliers).
+    """
+    return _hessian(coef(xv), _Precomputed(rows, coef.ma, coef.mb), float(tau), np.asarray(lam, float))
+
+
+class _GridCallback(ca.Callback):
+    """Shared plumbing: inputs ``(tau, [lam,] a, b, Ja, Jb, Ha, Hb)`` read from CasADi's buffers."""
+
+    def __init__(self, name: str, coef: CoefficientDerivatives, rows: GridRows, weighted: bool):
+        ca.Callback.__init__(self)
+        self._coef, self._pre, self._m, self._weighted = coef, _Precomputed(rows, coef.ma, coef.mb), rows.size, weighted
+        self.construct(name, {})
+
+    def get_n_in(self):
+        return 8 if self._weighted else 7
+
+    def get_n_out(self):
+        return 1
+
+    def get_sparsity_in(self, i):
+        head = [1, self._m] if self._weighted else [1]
+        return ca.Sparsity.dense([*head, *[self._coef.fun.numel_out(k) for k in range(6)]][i], 1)
+
+    def has_eval_buffer(self):
+        return True
+
+    def _inputs(self, arg):
+        flat = [np.frombuffer(v, dtype=np.float64) for v in arg]
+        k = 2 if self._weighted else 1
+        return float(flat[0][0]), flat[1] if self._weighted else None, self._coef.unpack(flat[k:])
+
+    def at(self, xs, tau, *lam):
+        """Evaluate at ``x, tau`` (and the row weights ``lam`` for the Hessian).
+
+        Parameters
+        ----------
+        xs, tau : casadi.MX or numpy.ndarray
+            The parameters and the delay variable.
+        *lam : casadi.MX or numpy.ndarray
+            The row weights (Hessian only).
+        """
+        return self(tau, *lam, *[ca.vec(v) for v in self._coef.fun(xs)])
+
+
+class GridHessian(_GridCallback):
+    """CasADi callback ``(x, tau, lam) -> sum_i lam_i hess r_i`` (``n + 1`` square, dense).
+
+    Parameters
+    ----------
+    coef : CoefficientDerivatives
+        The core's coefficients.
+    rows : GridRows
+        The rows (fixed for the callback's life).
+    """
+
+    def __init__(self, coef: CoefficientDerivatives, rows: GridRows):
+        super().__init__("grid_hessian", coef, rows, True)
+
+    def get_sparsity_out(self, i):
+        return ca.Sparsity.dense(self._coef.n + 1, self._coef.n + 1)
+
+    def eval_buffer(self, arg, res):
+        tau, lam, derivs = self._inputs(arg)
+        np.frombuffer(res[0], dtype=np.float64)[:] = _hessian(derivs, self._pre, tau, lam).ravel(order="F")
+        return 0
+
+
+class GridJacobian(_GridCallback):
+    """CasADi callback ``(x, tau) -> d r / d(x, tau)`` (rows x ``n + 1``, dense).
+
+    Parameters
+    ----------
+    coef : CoefficientDerivatives
+        The core's coefficients.
+    rows : GridRows
+        The rows (fixed for the callback's life).
+    """
+
+    def __init__(self, coef: CoefficientDerivatives, rows: GridRows):
+        super().__init__("grid_jacobian", coef, rows, False)
+
+    def get_sparsity_out(self, i):
+        return ca.Sparsity.dense(self._m, self._coef.n + 1)
+
+    def eval_buffer(self, arg, res):
+        tau, _, derivs = self._inputs(arg)
+        np.frombuffer(res[0], dtype=np.float64)[:] = _jacobian(derivs, self._pre, tau).ravel(order="F")
+        return 0
