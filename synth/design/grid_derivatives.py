@@ -33,7 +33,7 @@ import casadi as ca
 import numpy as np
 
 __all__ = ["GridRows", "CoefficientDerivatives", "grid_values", "grid_jacobian", "grid_hessian",
-           "GridHessian", "GridJacobian"]
+           "GridHessian", "GridJacobian", "grid_callbacks"]
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -122,7 +122,11 @@ class CoefficientDerivatives:
 
 
 class _Precomputed:
-    """Row constants: powers of ``s = j w`` for the numerator and the denominator."""
+    """Row constants (powers of ``s = j w`` for the numerator and the denominator) and the last first-order terms.
+
+    IPOPT asks for the Jacobian and the Hessian at the same point: the
+    first-order terms of the last point are kept and reused.
+    """
 
     def __init__(self, rows: GridRows, ma: int, mb: int):
         s = 1j * np.asarray(rows.w, float)
@@ -131,6 +135,14 @@ class _Precomputed:
         self.rate = np.asarray(rows.rate, float)
         self.G = np.asarray(rows.G, complex)
         self.alpha = np.asarray(rows.alpha, float)
+        self._key, self._terms = None, None
+
+    def first_order(self, key: bytes, derivs, tau: float):
+        """:func:`_first_order` at the point ``key`` identifies (recomputed only when it changes)."""
+        if key != self._key:
+            # copies: ``derivs`` may view CasADi's work buffers, which later calls overwrite
+            self._key, self._terms = key, _first_order(tuple(np.array(d) for d in derivs), self, tau)
+        return self._terms
 
 
 def _first_order(derivs, pre: _Precomputed, tau):
@@ -166,14 +178,14 @@ def grid_values(coef: CoefficientDerivatives, rows: GridRows, xv, tau: float) ->
     return np.abs(E) ** 2
 
 
-def _jacobian(derivs, pre, tau) -> np.ndarray:
-    *_, E, dEx, dEt = _first_order(derivs, pre, tau)
+def _jacobian(terms) -> np.ndarray:
+    *_, E, dEx, dEt = terms
     cE = np.conj(E)
     return 2.0 * np.column_stack([(cE[:, None] * dEx).real, (cE * dEt).real])
 
 
-def _hessian(derivs, pre, tau, lam) -> np.ndarray:
-    (a, b, ja, jb, ha, hb), N, D, C, dD, dC, e, Lp, E, dEx, dEt = _first_order(derivs, pre, tau)
+def _hessian(terms, pre, lam) -> np.ndarray:
+    (a, b, ja, jb, ha, hb), N, D, C, dD, dC, e, Lp, E, dEx, dEt = terms
     n = ja.shape[1]
     lam = np.asarray(lam, float)
     # Gauss-Newton part 2 Re(A^H diag(lam) A), A = [grad_x E, d E / d tau]
@@ -210,7 +222,7 @@ def grid_jacobian(coef: CoefficientDerivatives, rows: GridRows, xv, tau: float) 
     tau : float
         The delay variable.
     """
-    return _jacobian(coef(xv), _Precomputed(rows, coef.ma, coef.mb), float(tau))
+    return _jacobian(_first_order(coef(xv), _Precomputed(rows, coef.ma, coef.mb), float(tau)))
 
 
 def grid_hessian(coef: CoefficientDerivatives, rows: GridRows, xv, tau: float, lam) -> np.ndarray:
@@ -229,15 +241,18 @@ def grid_hessian(coef: CoefficientDerivatives, rows: GridRows, xv, tau: float, l
     lam : numpy.ndarray
         One weight per row (IPOPT's multipliers).
     """
-    return _hessian(coef(xv), _Precomputed(rows, coef.ma, coef.mb), float(tau), np.asarray(lam, float))
+    pre = _Precomputed(rows, coef.ma, coef.mb)
+    return _hessian(_first_order(coef(xv), pre, float(tau)), pre, np.asarray(lam, float))
 
 
 class _GridCallback(ca.Callback):
     """Shared plumbing: inputs ``(tau, [lam,] a, b, Ja, Jb, Ha, Hb)`` read from CasADi's buffers."""
 
-    def __init__(self, name: str, coef: CoefficientDerivatives, rows: GridRows, weighted: bool):
+    def __init__(self, name: str, coef: CoefficientDerivatives, rows: GridRows, weighted: bool,
+                 pre: _Precomputed | None):
         ca.Callback.__init__(self)
-        self._coef, self._pre, self._m, self._weighted = coef, _Precomputed(rows, coef.ma, coef.mb), rows.size, weighted
+        self._coef, self._m, self._weighted = coef, rows.size, weighted
+        self._pre = _Precomputed(rows, coef.ma, coef.mb) if pre is None else pre
         self.construct(name, {})
 
     def get_n_in(self):
@@ -253,10 +268,13 @@ class _GridCallback(ca.Callback):
     def has_eval_buffer(self):
         return True
 
-    def _inputs(self, arg):
+    def _terms(self, arg):
+        """The first-order terms at the point of CasADi's buffers, and the row weights."""
         flat = [np.frombuffer(v, dtype=np.float64) for v in arg]
-        k = 2 if self._weighted else 1
-        return float(flat[0][0]), flat[1] if self._weighted else None, self._coef.unpack(flat[k:])
+        point = [flat[0], *flat[(2 if self._weighted else 1):]]
+        terms = self._pre.first_order(b"".join(v.tobytes() for v in point), self._coef.unpack(point[1:]),
+                                      float(point[0][0]))
+        return terms, flat[1] if self._weighted else None
 
     def at(self, xs, tau, *lam):
         """Evaluate at ``x, tau`` (and the row weights ``lam`` for the Hessian).
@@ -282,15 +300,15 @@ class GridHessian(_GridCallback):
         The rows (fixed for the callback's life).
     """
 
-    def __init__(self, coef: CoefficientDerivatives, rows: GridRows):
-        super().__init__("grid_hessian", coef, rows, True)
+    def __init__(self, coef: CoefficientDerivatives, rows: GridRows, pre: _Precomputed | None = None):
+        super().__init__("grid_hessian", coef, rows, True, pre)
 
     def get_sparsity_out(self, i):
         return ca.Sparsity.dense(self._coef.n + 1, self._coef.n + 1)
 
     def eval_buffer(self, arg, res):
-        tau, lam, derivs = self._inputs(arg)
-        np.frombuffer(res[0], dtype=np.float64)[:] = _hessian(derivs, self._pre, tau, lam).ravel(order="F")
+        terms, lam = self._terms(arg)
+        np.frombuffer(res[0], dtype=np.float64)[:] = _hessian(terms, self._pre, lam).ravel(order="F")
         return 0
 
 
@@ -305,13 +323,27 @@ class GridJacobian(_GridCallback):
         The rows (fixed for the callback's life).
     """
 
-    def __init__(self, coef: CoefficientDerivatives, rows: GridRows):
-        super().__init__("grid_jacobian", coef, rows, False)
+    def __init__(self, coef: CoefficientDerivatives, rows: GridRows, pre: _Precomputed | None = None):
+        super().__init__("grid_jacobian", coef, rows, False, pre)
 
     def get_sparsity_out(self, i):
         return ca.Sparsity.dense(self._m, self._coef.n + 1)
 
     def eval_buffer(self, arg, res):
-        tau, _, derivs = self._inputs(arg)
-        np.frombuffer(res[0], dtype=np.float64)[:] = _jacobian(derivs, self._pre, tau).ravel(order="F")
+        terms, _ = self._terms(arg)
+        np.frombuffer(res[0], dtype=np.float64)[:] = _jacobian(terms).ravel(order="F")
         return 0
+
+
+def grid_callbacks(coef: CoefficientDerivatives, rows: GridRows) -> tuple[GridJacobian, GridHessian]:
+    """The Jacobian and Hessian callbacks of ``rows``, sharing their first-order terms.
+
+    Parameters
+    ----------
+    coef : CoefficientDerivatives
+        The core's coefficients.
+    rows : GridRows
+        The rows.
+    """
+    pre = _Precomputed(rows, coef.ma, coef.mb)
+    return GridJacobian(coef, rows, pre), GridHessian(coef, rows, pre)

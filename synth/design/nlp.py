@@ -62,7 +62,7 @@ from typing import Callable, Sequence
 import casadi as ca
 import numpy as np
 
-from .grid_derivatives import CoefficientDerivatives, GridHessian, GridJacobian, GridRows
+from .grid_derivatives import CoefficientDerivatives, GridRows, grid_callbacks
 from .parameterize import Parameterization, poly_mul
 
 PRINT_LEVEL = 0
@@ -665,8 +665,8 @@ def _grid_derivatives(z, f, g: list, grid: list, coef: CoefficientDerivatives, n
 
     The grid rows (``grid``: ``(k, GridRows)`` for the pieces ``g[k]``) depend
     on ``x = z[:n]`` and ``tau = z[itau]`` only; their Jacobian and their
-    multiplier-weighted Hessian come from :class:`GridJacobian` and
-    :class:`GridHessian` (one call each per evaluation), the other rows keep
+    multiplier-weighted Hessian come from :class:`~synth.design.grid_derivatives.GridJacobian` and
+    :class:`~synth.design.grid_derivatives.GridHessian` (one call each per evaluation), the other rows keep
     CasADi's automatic differentiation.  Same rows, same order, same bounds:
     only the way IPOPT's derivatives are evaluated changes.
 
@@ -682,7 +682,7 @@ def _grid_derivatives(z, f, g: list, grid: list, coef: CoefficientDerivatives, n
     span = lambda ks: [i for k in ks for i in range(offsets[k], offsets[k + 1])]  # noqa: E731
     rest_idx, grid_idx = span(rest_pieces), span(grid_pieces)
     rows = GridRows.concatenate([r for _, r in grid])
-    hess_cb, jac_cb = GridHessian(coef, rows), GridJacobian(coef, rows)
+    jac_cb, hess_cb = grid_callbacks(coef, rows)
     nz, ng = z.shape[0], int(offsets[-1])
     # (x, tau) -> z: the grid rows' derivatives scattered into the variables
     sel = ca.DM(ca.Sparsity.triplet(nz, n + 1, list(range(n)) + [itau], list(range(n + 1))), 1.0)
