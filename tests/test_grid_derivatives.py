@@ -3,9 +3,10 @@
 The grid rows' Jacobian and Lagrangian Hessian (synth.design.grid_derivatives)
 replace CasADi's AD inside IPOPT; here they are compared with AD of the same
 rows written independently (Horner in SX, the loop's plant symbolic), row by
-row and then as the whole NLP's ``jac_g`` / ``hess_lag`` against the ones
-CasADi generates itself, for every row kind, several plants, structures and
-orders, and two plant blocks at once.
+row (the magnitude rows and the goals' logarithm rows) and then as the whole
+NLP's ``jac_g`` / ``hess_lag`` against the ones CasADi generates itself, for
+every row kind and goal kind, several plants, structures and orders, and two
+plant blocks at once.
 """
 
 import casadi as ca
@@ -13,8 +14,9 @@ import numpy as np
 import pytest
 
 import synth.design.nlp as nlp
-from synth.design.grid_derivatives import CoefficientDerivatives, GridRows, grid_hessian, grid_jacobian, grid_values
-from synth.design.nlp import LoopModel, PlantBlock, Rows
+from synth.design.grid_derivatives import (CoefficientDerivatives, GridRows, LogRows, grid_hessian, grid_jacobian,
+                                           grid_values)
+from synth.design.nlp import BoundRows, LoopModel, PlantBlock, Rows
 from synth.design.parameterize import make_parameterization
 from synth.lti import as_rational
 from synth.plants import paper_plant
@@ -58,14 +60,36 @@ def test_row_derivatives_equal_automatic_differentiation(plant, structure, order
         c, s = ca.cos(rate * tau), ca.sin(rate * tau)
         er, ei = alpha + lr * c + li * s, li * c - lr * s
         exprs.append(er * er + ei * ei)
-    g, v, lam = ca.vertcat(*exprs), ca.vertcat(x, tau), ca.SX.sym("lam", m)
+    # goal rows: ln|L|^2 - ln|1 + L|^2 (T), ln|F C|^2 - ln|1 + L|^2 (KS), -ln|1 + L|^2 (S), ln|L|^2 (L)
+    k = 5
+    wl, Gl, Fl = rows.w[:k], rows.G[:k], rng.standard_normal(k) + 1j * rng.standard_normal(k)
+    zero, one = np.zeros(k), np.ones(k)
+    mag = {"L": GridRows(w=wl, rate=zero, G=Gl, alpha=zero), "K": GridRows(w=wl, rate=zero, G=Fl, alpha=zero),
+           "1+L": GridRows(w=wl, rate=zero, G=Gl, alpha=one)}
+    kinds = {"T": (("L", 1.0), ("1+L", -1.0)), "KS": (("K", 1.0), ("1+L", -1.0)), "S": (("1+L", -1.0),),
+             "L": (("L", 1.0),)}
+    logs = [LogRows(terms=tuple((mag[t], sg) for t, sg in terms)) for terms in kinds.values()]
+    for terms in kinds.values():
+        for i in range(k):
+            w = wl[i]
+            nr, ni = _horner(num, w)
+            dr, di = _horner(den, w)
+            cr, ci = (nr * dr + ni * di) / (dr * dr + di * di), (ni * dr - nr * di) / (dr * dr + di * di)
+            q = {}
+            for name, beta in (("L", Gl[i]), ("K", Fl[i])):
+                q[name] = (beta.real * cr - beta.imag * ci) ** 2 + (beta.real * ci + beta.imag * cr) ** 2
+            q["1+L"] = (1 + Gl[i].real * cr - Gl[i].imag * ci) ** 2 + (Gl[i].real * ci + Gl[i].imag * cr) ** 2
+            exprs.append(sum(sg * ca.log(q[t]) for t, sg in terms))
+    pieces = [rows, *logs]
+    size = m + k * len(logs)
+    g, v, lam = ca.vertcat(*exprs), ca.vertcat(x, tau), ca.SX.sym("lam", size)
     ref = ca.Function("ref", [x, tau, lam], [g, ca.jacobian(g, v), ca.hessian(ca.dot(lam, g), v)[0]])
     for _ in range(3):
-        xv, tv, lv = _random_point(par, rng), rng.uniform(0, 3), rng.standard_normal(m)
+        xv, tv, lv = _random_point(par, rng), rng.uniform(0, 3), rng.standard_normal(size)
         g0, j0, h0 = (np.asarray(a) for a in ref(xv, tv, lv))
-        np.testing.assert_allclose(grid_values(coef, rows, xv, tv), g0.ravel(), rtol=1e-10)
-        np.testing.assert_allclose(grid_jacobian(coef, rows, xv, tv), j0, rtol=1e-9, atol=1e-11 * np.abs(j0).max())
-        h1 = grid_hessian(coef, rows, xv, tv, lv)
+        np.testing.assert_allclose(grid_values(coef, pieces, xv, tv), g0.ravel(), rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(grid_jacobian(coef, pieces, xv, tv), j0, rtol=1e-9, atol=1e-11 * np.abs(j0).max())
+        h1 = grid_hessian(coef, pieces, xv, tv, lv)
         np.testing.assert_allclose(h1, h0, rtol=1e-9, atol=1e-11 * np.abs(h0).max())
 
 
@@ -80,9 +104,14 @@ def _block(plant, par, rng, *, shift=0.0):
     grid = np.exp(rng.uniform(-2, 2, 9) + shift)
     rows = Rows(delay_w=np.concatenate([grid[:4], grid[:2]]), delay_theta=rng.uniform(0.3, 1.0, 6),
                 rolloff_w=grid[4:6] * 10, sens_w=grid[6:])
+    # every goal kind, plain and weighted bounds, grid rows and a tracked maximum
+    bounds = tuple(BoundRows(kind=kind, num=num, den=den, grid=np.exp(rng.uniform(-2, 2, 4)), peaks=peaks)
+                   for kind, num, den, peaks in (("S", (0.5,), (1.0,), ()), ("T", (0.8,), (1.0,), (1.3,)),
+                                                 ("KS", (0.01, 0.0), (0.1, 1.0), ()), ("L", (1.0,), (1.0,), ()),
+                                                 ("C", (0.02,), (1.0,), ())))
     return PlantBlock(model=model, G=G, y0=rng.uniform(-0.5, 0.5, model.degree), rows=rows,
                       crossovers=((1.1, -2.0), (2.3, -2.5)), guards=((0.4, 0.0, 0.5), (5.0, 2.0, np.inf)),
-                      peaks=(1.7,), extrema=((0.2, 1.5, np.inf),))
+                      peaks=(1.7,), extrema=((0.2, 1.5, np.inf),), bounds=bounds)
 
 
 @pytest.mark.parametrize("plant, structure, order", [CASES[0], CASES[3], CASES[5]])
@@ -110,8 +139,11 @@ def test_nlp_derivatives_equal_casadi_generated(plant, structure, order, monkeyp
     h_auto, j_auto = auto.get_function("nlp_hess_l"), auto.get_function("nlp_jac_g")
     h_mine, j_mine = made["functions"]["hess_lag"], made["functions"]["jac_g"]
     nz, ng = problem["x"].shape[0], problem["g"].shape[0]
-    grid_rows = sum(len(b.rows.delay_w) + len(b.rows.rolloff_w) + len(b.rows.sens_w) + len(b.guards) for b in blocks)
+    grid_rows = sum(len(b.rows.delay_w) + len(b.rows.rolloff_w) + len(b.rows.sens_w) + len(b.guards)
+                    + sum(len(br.grid) for br in b.bounds) for b in blocks)
     assert h_mine.size1_in(3) == ng and ng > grid_rows
+    jacobian_callback = {cb.name(): cb for cb in made["callbacks"]}["grid_jacobian"]
+    assert jacobian_callback.size1_out(0) == grid_rows  # every grid row in closed form
     for _ in range(3):
         z = np.concatenate([_random_point(par, rng), rng.uniform(-0.5, 0.5, nz - par.size)])
         z[par.size + sum(len(b.y0) for b in blocks)] = rng.uniform(0.1, 2.0)  # tau

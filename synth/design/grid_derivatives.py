@@ -18,7 +18,8 @@ for the others).  Writing ``E = alpha + e C``, ``e = G e^{-j rho tau}``::
 
 with ``grad N = P Ja`` (``P`` the powers of ``s`` at the row, ``Ja`` the
 coefficient Jacobian, the same at every frequency) and ``hess N = sum_k P_k
-hess a_k``.  The multiplier-weighted sum over the rows then needs one small
+hess a_k``.  The tuning goals' grid rows are sums of logarithms of such
+magnitudes (:class:`LogRows`).  The multiplier-weighted sum over the rows then needs one small
 matrix product per term instead of one automatic-differentiation sweep per
 row and Hessian colour, which is where IPOPT spent most of its time
 (:class:`GridHessian`, :class:`GridJacobian` are CasADi callbacks that the
@@ -32,7 +33,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-__all__ = ["GridRows", "CoefficientDerivatives", "grid_values", "grid_jacobian", "grid_hessian",
+__all__ = ["GridRows", "LogRows", "CoefficientDerivatives", "grid_values", "grid_jacobian", "grid_hessian",
            "GridHessian", "GridJacobian", "grid_callbacks"]
 
 
@@ -121,14 +122,55 @@ class CoefficientDerivatives:
                 hb.reshape(mb, n, n))
 
 
-class _Precomputed:
-    """Row constants (powers of ``s = j w`` for the numerator and the denominator) and the last first-order terms.
+@dataclass(frozen=True, kw_only=True, eq=False)
+class LogRows:
+    """Rows ``sum_t sign_t ln |alpha_t + G_t C(jw)|^2`` (+ a constant): the bounds of the tuning goals.
 
-    IPOPT asks for the Jacobian and the Hessian at the same point: the
-    first-order terms of the last point are kept and reused.
+    ``ln |W N_X|^2 - ln |D_X|^2`` with ``N_X`` one of ``1, L = G C, K = F C``
+    and ``D_X`` one of ``1 + L, 1``: one or two terms, each a :class:`GridRows`
+    of the same length.  With ``q_t`` the terms, ``grad r = sum_t sign_t grad q_t / q_t``
+    and ``hess r = sum_t sign_t (hess q_t / q_t - grad q_t grad q_t^T / q_t^2)``.
+
+    Attributes
+    ----------
+    terms : tuple of (GridRows, float)
+        The terms and their signs.
     """
 
-    def __init__(self, rows: GridRows, ma: int, mb: int):
+    terms: tuple
+
+    @property
+    def size(self) -> int:
+        return self.terms[0][0].size
+
+
+class _Precomputed:
+    """Row constants of a list of pieces (:class:`GridRows`, :class:`LogRows`) and the last first-order terms.
+
+    The pieces' magnitude terms ``q_c`` ("components") are stacked; each
+    belongs to one output row ``out[c]`` with sign ``sign[c]``, in logarithm
+    (``log[c]``) or not.  IPOPT asks for the Jacobian and the Hessian at the
+    same point: the first-order terms of the last point are kept and reused.
+    """
+
+    def __init__(self, pieces, ma: int, mb: int):
+        comps, out, sign, log = [], [], [], []
+        m = 0
+        for piece in pieces:
+            terms = [(piece, 1.0)] if isinstance(piece, GridRows) else list(piece.terms)
+            for rows, sg in terms:
+                comps.append(rows)
+                out.append(np.arange(m, m + rows.size))
+                sign.append(np.full(rows.size, float(sg)))
+                log.append(np.full(rows.size, isinstance(piece, LogRows)))
+            m += piece.size
+        rows = GridRows.concatenate(comps) if comps else GridRows(w=np.zeros(0), rate=np.zeros(0), G=np.zeros(0, complex),
+                                                                    alpha=np.zeros(0))
+        self.size = m
+        self.out = np.concatenate(out) if out else np.zeros(0, int)
+        self.sign = np.concatenate(sign) if sign else np.zeros(0)
+        self.log = np.concatenate(log) if log else np.zeros(0, bool)
+        self.plain = not self.log.any() and np.array_equal(self.out, np.arange(m))
         s = 1j * np.asarray(rows.w, float)
         self.P = s[:, None] ** np.arange(ma - 1, -1, -1)[None, :]
         self.Q = s[:, None] ** np.arange(mb - 1, -1, -1)[None, :]
@@ -143,6 +185,20 @@ class _Precomputed:
             # copies: ``derivs`` may view CasADi's work buffers, which later calls overwrite
             self._key, self._terms = key, _first_order(tuple(np.array(d) for d in derivs), self, tau)
         return self._terms
+
+    def factors(self, E) -> np.ndarray:
+        """``d r_out / d q_c``: the sign, divided by ``q_c`` for a logarithm row."""
+        if self.plain:
+            return self.sign
+        return np.where(self.log, self.sign / (E.real ** 2 + E.imag ** 2), self.sign)
+
+    def gather(self, values: np.ndarray) -> np.ndarray:
+        """Sum the components' ``values`` (first axis) into the output rows."""
+        if self.plain:
+            return values
+        total = np.zeros((self.size,) + values.shape[1:])
+        np.add.at(total, self.out, values)
+        return total
 
 
 def _first_order(derivs, pre: _Precomputed, tau):
@@ -159,80 +215,101 @@ def _first_order(derivs, pre: _Precomputed, tau):
     return (a, b, ja, jb, ha, hb), N, D, C, dD, dC, e, Lp, E, dEx, dEt
 
 
-def grid_values(coef: CoefficientDerivatives, rows: GridRows, xv, tau: float) -> np.ndarray:
-    """The row values ``r_i`` (for checks; the NLP evaluates its rows with CasADi).
+def _as_pieces(rows) -> list:
+    return [rows] if isinstance(rows, (GridRows, LogRows)) else list(rows)
+
+
+def grid_values(coef: CoefficientDerivatives, rows, xv, tau: float) -> np.ndarray:
+    """The row values (for checks; the NLP evaluates its rows with CasADi; log rows without their constant).
 
     Parameters
     ----------
     coef : CoefficientDerivatives
         The core's coefficients.
-    rows : GridRows
+    rows : GridRows, LogRows or sequence of them
         The rows.
     xv : numpy.ndarray
         The parameters.
     tau : float
         The delay variable.
     """
-    pre = _Precomputed(rows, coef.ma, coef.mb)
+    pre = _Precomputed(_as_pieces(rows), coef.ma, coef.mb)
     E = _first_order(coef(xv), pre, float(tau))[8]
-    return np.abs(E) ** 2
+    q = E.real ** 2 + E.imag ** 2
+    return pre.gather(pre.sign * np.where(pre.log, np.log(q), q))
 
 
-def _jacobian(terms) -> np.ndarray:
-    *_, E, dEx, dEt = terms
+def _component_jacobian(E, dEx, dEt) -> np.ndarray:
+    """``grad q_c = 2 Re(conj(E) grad E)`` with respect to ``(x, tau)``."""
     cE = np.conj(E)
     return 2.0 * np.column_stack([(cE[:, None] * dEx).real, (cE * dEt).real])
+
+
+def _jacobian(terms, pre) -> np.ndarray:
+    *_, E, dEx, dEt = terms
+    jq = _component_jacobian(E, dEx, dEt)
+    return jq if pre.plain else pre.gather(pre.factors(E)[:, None] * jq)
 
 
 def _hessian(terms, pre, lam) -> np.ndarray:
     (a, b, ja, jb, ha, hb), N, D, C, dD, dC, e, Lp, E, dEx, dEt = terms
     n = ja.shape[1]
-    lam = np.asarray(lam, float)
-    # Gauss-Newton part 2 Re(A^H diag(lam) A), A = [grad_x E, d E / d tau]
+    lam_out = np.asarray(lam, float)
+    lam_c = lam_out if pre.plain else lam_out[pre.out]
+    # sum_c w_c hess q_c with w_c = lam_out(c) d r / d q_c
+    w = lam_c * pre.factors(E)
+    # Gauss-Newton part 2 Re(A^H diag(w) A), A = [grad_x E, d E / d tau]
     A = np.column_stack([dEx, dEt])
-    H = 2.0 * ((A.real.T * lam) @ A.real + (A.imag.T * lam) @ A.imag)
+    H = 2.0 * ((A.real.T * w) @ A.real + (A.imag.T * w) @ A.imag)
     cE = np.conj(E)
     # second-order part 2 Re(conj(E) hess E); hess_xx E = e hess C
-    mu = 2.0 * lam * cE * e
+    mu = 2.0 * w * cE * e
     wa = (mu / D) @ pre.P
     wb = -(mu * C / D) @ pre.Q
     cross = (dD.T * (mu / D)) @ dC
     Hxx = np.tensordot(wa, ha, axes=1) + np.tensordot(wb, hb, axes=1) - cross - cross.T
     H[:n, :n] += Hxx.real
     # d2 E / dx dtau = -j rho grad_x E, d2 E / dtau2 = -rho^2 e C
-    nu = 2.0 * lam * cE
+    nu = 2.0 * w * cE
     hxt = ((nu * (-1j * pre.rate)) @ dEx).real
     H[:n, n] += hxt
     H[n, :n] += hxt
     H[n, n] += (nu * (-(pre.rate ** 2)) * Lp).real.sum()
+    if not pre.plain and pre.log.any():
+        # logarithm rows: - sign grad q grad q^T / q^2
+        q = E.real ** 2 + E.imag ** 2
+        k = np.where(pre.log, lam_c * pre.sign / q ** 2, 0.0)
+        jq = _component_jacobian(E, dEx, dEt)
+        H -= (jq.T * k) @ jq
     return H
 
 
-def grid_jacobian(coef: CoefficientDerivatives, rows: GridRows, xv, tau: float) -> np.ndarray:
+def grid_jacobian(coef: CoefficientDerivatives, rows, xv, tau: float) -> np.ndarray:
     """The rows' Jacobian with respect to ``(x, tau)`` (rows x ``n + 1``).
 
     Parameters
     ----------
     coef : CoefficientDerivatives
         The core's coefficients.
-    rows : GridRows
+    rows : GridRows, LogRows or sequence of them
         The rows.
     xv : numpy.ndarray
         The parameters.
     tau : float
         The delay variable.
     """
-    return _jacobian(_first_order(coef(xv), _Precomputed(rows, coef.ma, coef.mb), float(tau)))
+    pre = _Precomputed(_as_pieces(rows), coef.ma, coef.mb)
+    return _jacobian(_first_order(coef(xv), pre, float(tau)), pre)
 
 
-def grid_hessian(coef: CoefficientDerivatives, rows: GridRows, xv, tau: float, lam) -> np.ndarray:
+def grid_hessian(coef: CoefficientDerivatives, rows, xv, tau: float, lam) -> np.ndarray:
     """``sum_i lam_i hess r_i`` with respect to ``(x, tau)`` (dense, symmetric, ``n + 1`` square).
 
     Parameters
     ----------
     coef : CoefficientDerivatives
         The core's coefficients.
-    rows : GridRows
+    rows : GridRows, LogRows or sequence of them
         The rows.
     xv : numpy.ndarray
         The parameters.
@@ -241,18 +318,17 @@ def grid_hessian(coef: CoefficientDerivatives, rows: GridRows, xv, tau: float, l
     lam : numpy.ndarray
         One weight per row (IPOPT's multipliers).
     """
-    pre = _Precomputed(rows, coef.ma, coef.mb)
+    pre = _Precomputed(_as_pieces(rows), coef.ma, coef.mb)
     return _hessian(_first_order(coef(xv), pre, float(tau)), pre, np.asarray(lam, float))
 
 
 class _GridCallback(ca.Callback):
     """Shared plumbing: inputs ``(tau, [lam,] a, b, Ja, Jb, Ha, Hb)`` read from CasADi's buffers."""
 
-    def __init__(self, name: str, coef: CoefficientDerivatives, rows: GridRows, weighted: bool,
-                 pre: _Precomputed | None):
+    def __init__(self, name: str, coef: CoefficientDerivatives, rows, weighted: bool, pre: _Precomputed | None):
         ca.Callback.__init__(self)
-        self._coef, self._m, self._weighted = coef, rows.size, weighted
-        self._pre = _Precomputed(rows, coef.ma, coef.mb) if pre is None else pre
+        self._pre = _Precomputed(_as_pieces(rows), coef.ma, coef.mb) if pre is None else pre
+        self._coef, self._m, self._weighted = coef, self._pre.size, weighted
         self.construct(name, {})
 
     def get_n_in(self):
@@ -296,11 +372,11 @@ class GridHessian(_GridCallback):
     ----------
     coef : CoefficientDerivatives
         The core's coefficients.
-    rows : GridRows
+    rows : GridRows, LogRows or sequence of them
         The rows (fixed for the callback's life).
     """
 
-    def __init__(self, coef: CoefficientDerivatives, rows: GridRows, pre: _Precomputed | None = None):
+    def __init__(self, coef: CoefficientDerivatives, rows, pre: _Precomputed | None = None):
         super().__init__("grid_hessian", coef, rows, True, pre)
 
     def get_sparsity_out(self, i):
@@ -319,11 +395,11 @@ class GridJacobian(_GridCallback):
     ----------
     coef : CoefficientDerivatives
         The core's coefficients.
-    rows : GridRows
+    rows : GridRows, LogRows or sequence of them
         The rows (fixed for the callback's life).
     """
 
-    def __init__(self, coef: CoefficientDerivatives, rows: GridRows, pre: _Precomputed | None = None):
+    def __init__(self, coef: CoefficientDerivatives, rows, pre: _Precomputed | None = None):
         super().__init__("grid_jacobian", coef, rows, False, pre)
 
     def get_sparsity_out(self, i):
@@ -331,19 +407,19 @@ class GridJacobian(_GridCallback):
 
     def eval_buffer(self, arg, res):
         terms, _ = self._terms(arg)
-        np.frombuffer(res[0], dtype=np.float64)[:] = _jacobian(terms).ravel(order="F")
+        np.frombuffer(res[0], dtype=np.float64)[:] = _jacobian(terms, self._pre).ravel(order="F")
         return 0
 
 
-def grid_callbacks(coef: CoefficientDerivatives, rows: GridRows) -> tuple[GridJacobian, GridHessian]:
+def grid_callbacks(coef: CoefficientDerivatives, rows) -> tuple[GridJacobian, GridHessian]:
     """The Jacobian and Hessian callbacks of ``rows``, sharing their first-order terms.
 
     Parameters
     ----------
     coef : CoefficientDerivatives
         The core's coefficients.
-    rows : GridRows
+    rows : GridRows, LogRows or sequence of them
         The rows.
     """
-    pre = _Precomputed(rows, coef.ma, coef.mb)
+    pre = _Precomputed(_as_pieces(rows), coef.ma, coef.mb)
     return GridJacobian(coef, rows, pre), GridHessian(coef, rows, pre)

@@ -48,7 +48,11 @@ One block is the single-plant NLP, variable for variable and row for row.
 ``L(jw)`` is one CasADi SX function of a single frequency mapped over the
 distinct grid frequencies (``Function.map``); the rows are MX vector
 expressions on top, so the graph stays small however many rows the adaptive
-refinement adds.  Derivatives (exact Hessian) come from CasADi.
+refinement adds.  IPOPT uses the exact Hessian.  The rows of the form
+``|alpha + G C(jw) e^{-j rho tau}|^2`` (delay, roll-off, sensitivity rows and
+guards: nearly all rows) and the goals' grid rows (logarithms of such
+magnitudes) get their Jacobian and their multiplier-weighted Hessian in closed form (:mod:`synth.design.grid_derivatives`, passed to
+``nlpsol`` as ``jac_g`` and ``hess_lag``); CasADi differentiates the other rows.
 """
 
 from __future__ import annotations
@@ -62,7 +66,7 @@ from typing import Callable, Sequence
 import casadi as ca
 import numpy as np
 
-from .grid_derivatives import CoefficientDerivatives, GridRows, grid_callbacks
+from .grid_derivatives import CoefficientDerivatives, GridRows, LogRows, grid_callbacks
 from .parameterize import Parameterization, poly_mul
 
 PRINT_LEVEL = 0
@@ -498,6 +502,24 @@ def pole_goal_rows(ys, nq: int, nr: int, kind: str, level: float) -> tuple[list,
     return g, lo
 
 
+def _bound_log_rows(kind: str, w: np.ndarray, G: np.ndarray, F: np.ndarray) -> LogRows:
+    """The terms of the rows ``ln |W N_X|^2 - ln |D_X|^2`` (see :meth:`LoopModel.bound_function`).
+
+    ``N_T = N_L = L = G C``, ``N_KS = N_C = F C`` (``F`` the fixed factor),
+    ``N_S = 1``; ``D = 1 + L`` for ``S, T, KS``, ``1`` for ``L, C``.
+    """
+    zero, one = np.zeros(len(w)), np.ones(len(w))
+
+    def term(alpha, factor):
+        return GridRows(w=w, rate=zero, G=np.asarray(factor, complex), alpha=alpha)
+
+    numerator = {"S": None, "T": G, "L": G, "KS": F, "C": F}[kind]
+    terms = [] if numerator is None else [(term(zero, numerator), 1.0)]
+    if kind in ("S", "T", "KS"):
+        terms.append((term(one, G), -1.0))
+    return LogRows(terms=tuple(terms))
+
+
 def block_rows(block: PlantBlock, xs, ys, tau, freqs, *, delta: float, max_sensitivity: float | None,
                feasibility_only: bool = False, grid: list | None = None) -> tuple[list, list, list]:
     """The rows of one plant: ``(expressions, lower bounds, upper bounds)``.
@@ -516,10 +538,11 @@ def block_rows(block: PlantBlock, xs, ys, tau, freqs, *, delta: float, max_sensi
     feasibility_only : bool
         Only the closed-loop pole equalities (phase one).
     grid : list, optional
-        When given, receives ``(k, GridRows)`` for every returned expression
-        ``k`` made of rows ``|alpha + G C e^{-j rho tau}|^2`` (delay,
-        roll-off, sensitivity rows and guards), whose derivatives
-        :mod:`synth.design.grid_derivatives` computes in closed form.
+        When given, receives ``(k, rows)`` for every returned expression
+        ``k`` whose derivatives :mod:`synth.design.grid_derivatives` computes
+        in closed form: :class:`GridRows` ``|alpha + G C e^{-j rho tau}|^2``
+        (delay, roll-off, sensitivity rows and guards) and :class:`LogRows`
+        (the goals' grid rows ``ln |W N_X|^2 - ln |D_X|^2``).
 
     Returns
     -------
@@ -630,8 +653,11 @@ def block_rows(block: PlantBlock, xs, ys, tau, freqs, *, delta: float, max_sensi
         # closed-loop bound of a tuning goal: grid rows and tracked maxima of ln |W X|^2
         fb = model.bound_function(br.kind, br.num, br.den)
         if len(br.grid):
-            vals = fb.map(len(br.grid))(xs, np.asarray(br.grid, float)[None, :])[0]
+            bw = np.asarray(br.grid, float)
+            vals = fb.map(len(br.grid))(xs, bw[None, :])[0]
             g.append(vals.T)
+            if grid is not None:
+                grid.append((len(g) - 1, _bound_log_rows(br.kind, bw, block.G(bw), model.par.fixed_response(bw))))
             lbg.append(np.full(len(br.grid), -np.inf)); ubg.append(np.zeros(len(br.grid)))
         for _ in br.peaks:
             v, slope = fb(xs, wbs[j])
@@ -663,7 +689,7 @@ def block_rows(block: PlantBlock, xs, ys, tau, freqs, *, delta: float, max_sensi
 def _grid_derivatives(z, f, g: list, grid: list, coef: CoefficientDerivatives, n: int, itau: int):
     """The nlpsol options ``jac_g`` and ``hess_lag`` with the grid rows' parts in closed form.
 
-    The grid rows (``grid``: ``(k, GridRows)`` for the pieces ``g[k]``) depend
+    The grid rows (``grid``: ``(k, rows)`` for the pieces ``g[k]``) depend
     on ``x = z[:n]`` and ``tau = z[itau]`` only; their Jacobian and their
     multiplier-weighted Hessian come from :class:`~synth.design.grid_derivatives.GridJacobian` and
     :class:`~synth.design.grid_derivatives.GridHessian` (one call each per evaluation), the other rows keep
@@ -681,8 +707,7 @@ def _grid_derivatives(z, f, g: list, grid: list, coef: CoefficientDerivatives, n
     rest_pieces = [k for k in range(len(g)) if k not in set(grid_pieces)]
     span = lambda ks: [i for k in ks for i in range(offsets[k], offsets[k + 1])]  # noqa: E731
     rest_idx, grid_idx = span(rest_pieces), span(grid_pieces)
-    rows = GridRows.concatenate([r for _, r in grid])
-    jac_cb, hess_cb = grid_callbacks(coef, rows)
+    jac_cb, hess_cb = grid_callbacks(coef, [r for _, r in grid])
     nz, ng = z.shape[0], int(offsets[-1])
     # (x, tau) -> z: the grid rows' derivatives scattered into the variables
     sel = ca.DM(ca.Sparsity.triplet(nz, n + 1, list(range(n)) + [itau], list(range(n + 1))), 1.0)
