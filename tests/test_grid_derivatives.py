@@ -154,5 +154,5 @@ def test_nlp_derivatives_equal_casadi_generated(plant, structure, order, monkeyp
         np.testing.assert_array_equal(np.tril(hm, -1), 0.0)
         ga, ja = (np.asarray(v.full()) for v in j_auto(z, []))
         gm, jm = (np.asarray(v.full()) for v in j_mine(z, []))
-        np.testing.assert_allclose(gm, ga, rtol=1e-12)
+        np.testing.assert_allclose(gm, ga, rtol=1e-10, atol=1e-12 * np.abs(ga).max())
         np.testing.assert_allclose(jm, ja, rtol=1e-9, atol=1e-11 * np.abs(ja).max())

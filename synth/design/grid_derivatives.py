@@ -135,9 +135,12 @@ class LogRows:
     ----------
     terms : tuple of (GridRows, float)
         The terms and their signs.
+    offset : numpy.ndarray or None
+        The constant of every row (``ln |W(jw)|^2``; ``None``: 0).
     """
 
     terms: tuple
+    offset: np.ndarray | None = None
 
     @property
     def size(self) -> int:
@@ -154,9 +157,11 @@ class _Precomputed:
     """
 
     def __init__(self, pieces, ma: int, mb: int):
-        comps, out, sign, log = [], [], [], []
+        comps, out, sign, log, offset = [], [], [], [], []
         m = 0
         for piece in pieces:
+            constant = getattr(piece, "offset", None)
+            offset.append(np.zeros(piece.size) if constant is None else np.asarray(constant, float))
             terms = [(piece, 1.0)] if isinstance(piece, GridRows) else list(piece.terms)
             for rows, sg in terms:
                 comps.append(rows)
@@ -167,6 +172,7 @@ class _Precomputed:
         rows = GridRows.concatenate(comps) if comps else GridRows(w=np.zeros(0), rate=np.zeros(0), G=np.zeros(0, complex),
                                                                     alpha=np.zeros(0))
         self.size = m
+        self.offset = np.concatenate(offset) if offset else np.zeros(0)
         self.out = np.concatenate(out) if out else np.zeros(0, int)
         self.sign = np.concatenate(sign) if sign else np.zeros(0)
         self.log = np.concatenate(log) if log else np.zeros(0, bool)
@@ -219,8 +225,14 @@ def _as_pieces(rows) -> list:
     return [rows] if isinstance(rows, (GridRows, LogRows)) else list(rows)
 
 
+def _values(terms, pre: _Precomputed) -> np.ndarray:
+    E = terms[8]
+    q = E.real ** 2 + E.imag ** 2
+    return (q if pre.plain else pre.gather(pre.sign * np.where(pre.log, np.log(q), q))) + pre.offset
+
+
 def grid_values(coef: CoefficientDerivatives, rows, xv, tau: float) -> np.ndarray:
-    """The row values (for checks; the NLP evaluates its rows with CasADi; log rows without their constant).
+    """The row values.
 
     Parameters
     ----------
@@ -234,9 +246,7 @@ def grid_values(coef: CoefficientDerivatives, rows, xv, tau: float) -> np.ndarra
         The delay variable.
     """
     pre = _Precomputed(_as_pieces(rows), coef.ma, coef.mb)
-    E = _first_order(coef(xv), pre, float(tau))[8]
-    q = E.real ** 2 + E.imag ** 2
-    return pre.gather(pre.sign * np.where(pre.log, np.log(q), q))
+    return _values(_first_order(coef(xv), pre, float(tau)), pre)
 
 
 def _component_jacobian(E, dEx, dEt) -> np.ndarray:
@@ -389,7 +399,7 @@ class GridHessian(_GridCallback):
 
 
 class GridJacobian(_GridCallback):
-    """CasADi callback ``(x, tau) -> d r / d(x, tau)`` (rows x ``n + 1``, dense).
+    """CasADi callback ``(x, tau) -> (r, d r / d(x, tau))`` (the row values, rows x ``n + 1`` dense).
 
     Parameters
     ----------
@@ -402,12 +412,18 @@ class GridJacobian(_GridCallback):
     def __init__(self, coef: CoefficientDerivatives, rows, pre: _Precomputed | None = None):
         super().__init__("grid_jacobian", coef, rows, False, pre)
 
+    def get_n_out(self):
+        return 2
+
     def get_sparsity_out(self, i):
-        return ca.Sparsity.dense(self._m, self._coef.n + 1)
+        return ca.Sparsity.dense(self._m, (1, self._coef.n + 1)[i])
 
     def eval_buffer(self, arg, res):
         terms, _ = self._terms(arg)
-        np.frombuffer(res[0], dtype=np.float64)[:] = _jacobian(terms, self._pre).ravel(order="F")
+        if res[0] is not None:
+            np.frombuffer(res[0], dtype=np.float64)[:] = _values(terms, self._pre)
+        if res[1] is not None:
+            np.frombuffer(res[1], dtype=np.float64)[:] = _jacobian(terms, self._pre).ravel(order="F")
         return 0
 
 

@@ -502,8 +502,8 @@ def pole_goal_rows(ys, nq: int, nr: int, kind: str, level: float) -> tuple[list,
     return g, lo
 
 
-def _bound_log_rows(kind: str, w: np.ndarray, G: np.ndarray, F: np.ndarray) -> LogRows:
-    """The terms of the rows ``ln |W N_X|^2 - ln |D_X|^2`` (see :meth:`LoopModel.bound_function`).
+def _bound_log_rows(kind: str, w: np.ndarray, G: np.ndarray, F: np.ndarray, log_weight: np.ndarray) -> LogRows:
+    """The rows ``ln |W N_X|^2 - ln |D_X|^2`` (see :meth:`LoopModel.bound_function`) as :class:`LogRows`.
 
     ``N_T = N_L = L = G C``, ``N_KS = N_C = F C`` (``F`` the fixed factor),
     ``N_S = 1``; ``D = 1 + L`` for ``S, T, KS``, ``1`` for ``L, C``.
@@ -517,7 +517,7 @@ def _bound_log_rows(kind: str, w: np.ndarray, G: np.ndarray, F: np.ndarray) -> L
     terms = [] if numerator is None else [(term(zero, numerator), 1.0)]
     if kind in ("S", "T", "KS"):
         terms.append((term(one, G), -1.0))
-    return LogRows(terms=tuple(terms))
+    return LogRows(terms=tuple(terms), offset=log_weight)
 
 
 def block_rows(block: PlantBlock, xs, ys, tau, freqs, *, delta: float, max_sensitivity: float | None,
@@ -657,7 +657,9 @@ def block_rows(block: PlantBlock, xs, ys, tau, freqs, *, delta: float, max_sensi
             vals = fb.map(len(br.grid))(xs, bw[None, :])[0]
             g.append(vals.T)
             if grid is not None:
-                grid.append((len(g) - 1, _bound_log_rows(br.kind, bw, block.G(bw), model.par.fixed_response(bw))))
+                weight = np.abs(np.polyval(br.num, 1j * bw)) ** 2 / np.abs(np.polyval(br.den, 1j * bw)) ** 2
+                grid.append((len(g) - 1, _bound_log_rows(br.kind, bw, block.G(bw), model.par.fixed_response(bw),
+                                                         np.log(weight))))
             lbg.append(np.full(len(br.grid), -np.inf)); ubg.append(np.zeros(len(br.grid)))
         for _ in br.peaks:
             v, slope = fb(xs, wbs[j])
@@ -719,11 +721,14 @@ def _grid_derivatives(z, f, g: list, grid: list, coef: CoefficientDerivatives, n
     h_rest = ca.hessian(lagrangian, z)[0]
     h_grid = ca.mtimes(ca.mtimes(sel, hess_cb.at(xs, tau, lam_g[grid_idx])), sel.T)
     hess = ca.Function("nlp_hess_l", [z, p, lam_f, lam_g], [ca.triu(h_rest + h_grid)])
-    j_grid = ca.mtimes(jac_cb.at(xs, tau), sel.T)
+    # the rows' values too from the callback (the MX graph of the grid rows is not evaluated again)
+    v_grid, j_grid = jac_cb.at(xs, tau)
+    j_grid = ca.mtimes(j_grid, sel.T)
     j_all = ca.vertcat(ca.jacobian(g_rest, z), j_grid) if rest_idx else j_grid
+    v_all = ca.vertcat(g_rest, v_grid) if rest_idx else v_grid
     position = np.empty(ng, int)
     position[np.array(rest_idx + grid_idx, int)] = np.arange(ng)
-    jac = ca.Function("nlp_jac_g", [z, p], [ca.vertcat(*g), j_all[position.tolist(), :]])
+    jac = ca.Function("nlp_jac_g", [z, p], [v_all[position.tolist()], j_all[position.tolist(), :]])
     return {"hess_lag": hess, "jac_g": jac}, (hess_cb, jac_cb)
 
 
