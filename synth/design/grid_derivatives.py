@@ -384,15 +384,31 @@ class GridHessian(_GridCallback):
         The core's coefficients.
     rows : GridRows, LogRows or sequence of them
         The rows (fixed for the callback's life).
+    pre : _Precomputed, optional
+        Row constants shared with another callback of the same rows (see :func:`grid_callbacks`).
     """
 
     def __init__(self, coef: CoefficientDerivatives, rows, pre: _Precomputed | None = None):
         super().__init__("grid_hessian", coef, rows, True, pre)
 
     def get_sparsity_out(self, i):
+        """CasADi protocol: the output's sparsity (dense).
+
+        Parameters
+        ----------
+        i : int
+            The output.
+        """
         return ca.Sparsity.dense(self._coef.n + 1, self._coef.n + 1)
 
     def eval_buffer(self, arg, res):
+        """CasADi protocol: evaluate from the input buffers into the output buffers.
+
+        Parameters
+        ----------
+        arg, res : list of memoryview
+            CasADi's input and output buffers (``None`` for an output not asked for).
+        """
         terms, lam = self._terms(arg)
         np.frombuffer(res[0], dtype=np.float64)[:] = _hessian(terms, self._pre, lam).ravel(order="F")
         return 0
@@ -407,6 +423,8 @@ class GridJacobian(_GridCallback):
         The core's coefficients.
     rows : GridRows, LogRows or sequence of them
         The rows (fixed for the callback's life).
+    pre : _Precomputed, optional
+        Row constants shared with another callback of the same rows (see :func:`grid_callbacks`).
     """
 
     def __init__(self, coef: CoefficientDerivatives, rows, pre: _Precomputed | None = None):
@@ -416,9 +434,23 @@ class GridJacobian(_GridCallback):
         return 2
 
     def get_sparsity_out(self, i):
+        """CasADi protocol: the output's sparsity (dense).
+
+        Parameters
+        ----------
+        i : int
+            The output.
+        """
         return ca.Sparsity.dense(self._m, (1, self._coef.n + 1)[i])
 
     def eval_buffer(self, arg, res):
+        """CasADi protocol: evaluate from the input buffers into the output buffers.
+
+        Parameters
+        ----------
+        arg, res : list of memoryview
+            CasADi's input and output buffers (``None`` for an output not asked for).
+        """
         terms, _ = self._terms(arg)
         if res[0] is not None:
             np.frombuffer(res[0], dtype=np.float64)[:] = _values(terms, self._pre)
