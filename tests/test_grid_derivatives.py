@@ -13,9 +13,15 @@ import casadi as ca
 import numpy as np
 import pytest
 
-import synth.design.nlp as nlp
-from synth.design.grid_derivatives import (CoefficientDerivatives, GridRows, LogRows, grid_hessian, grid_jacobian,
-                                           grid_values)
+from synth.design import nlp
+from synth.design.grid_derivatives import (
+    CoefficientDerivatives,
+    GridRows,
+    LogRows,
+    grid_hessian,
+    grid_jacobian,
+    grid_values,
+)
 from synth.design.nlp import BoundRows, LoopModel, PlantBlock, Rows
 from synth.design.parameterize import make_parameterization
 from synth.lti import as_rational

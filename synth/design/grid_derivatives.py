@@ -33,8 +33,8 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-__all__ = ["GridRows", "LogRows", "CoefficientDerivatives", "grid_values", "grid_jacobian", "grid_hessian",
-           "GridHessian", "GridJacobian", "grid_callbacks"]
+__all__ = ["CoefficientDerivatives", "GridHessian", "GridJacobian", "GridRows",
+           "LogRows", "grid_callbacks", "grid_hessian", "grid_jacobian", "grid_values"]
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -63,7 +63,7 @@ class GridRows:
         return len(self.w)
 
     @staticmethod
-    def concatenate(parts: "list[GridRows]") -> "GridRows":
+    def concatenate(parts: list[GridRows]) -> GridRows:
         """The rows of ``parts`` one after the other.
 
         Parameters
@@ -262,7 +262,7 @@ def _jacobian(terms, pre) -> np.ndarray:
 
 
 def _hessian(terms, pre, lam) -> np.ndarray:
-    (a, b, ja, jb, ha, hb), N, D, C, dD, dC, e, Lp, E, dEx, dEt = terms
+    (_, _, ja, _, ha, hb), _, D, C, dD, dC, e, Lp, E, dEx, dEt = terms
     n = ja.shape[1]
     lam_out = np.asarray(lam, float)
     lam_c = lam_out if pre.plain else lam_out[pre.out]

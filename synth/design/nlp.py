@@ -706,8 +706,11 @@ def _grid_derivatives(z, f, g: list, grid: list, coef: CoefficientDerivatives, n
     sizes = [ca.vertcat(p).shape[0] for p in g]
     offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
     grid_pieces = [k for k, _ in grid]
-    rest_pieces = [k for k in range(len(g)) if k not in set(grid_pieces)]
-    span = lambda ks: [i for k in ks for i in range(offsets[k], offsets[k + 1])]  # noqa: E731
+    rest_pieces = sorted(set(range(len(g))) - set(grid_pieces))
+
+    def span(ks):
+        return [i for k in ks for i in range(offsets[k], offsets[k + 1])]
+
     rest_idx, grid_idx = span(rest_pieces), span(grid_pieces)
     jac_cb, hess_cb = grid_callbacks(coef, [r for _, r in grid])
     nz, ng = z.shape[0], int(offsets[-1])
@@ -847,8 +850,8 @@ def solve_gridded(
         opts.update(ipopt_options)
     opts["ipopt.max_iter"] = max_iter
     if grid and not opts.get("expand", False):
-        # ``callbacks`` stays referenced until the solve returns (CasADi does not own Python callbacks)
-        derivative_functions, callbacks = _grid_derivatives(z, f, g, grid, blocks[0].model.coefficients, n, n + ny)
+        # ``_callbacks`` stays referenced until the solve returns (CasADi does not own Python callbacks)
+        derivative_functions, _callbacks = _grid_derivatives(z, f, g, grid, blocks[0].model.coefficients, n, n + ny)
         opts.update(derivative_functions)
     solver = ca.nlpsol("design", "ipopt", {"x": z, "f": f, "g": gg}, opts)
     zz0 = np.concatenate([np.clip(x0, xlb, xub),
