@@ -263,8 +263,16 @@ class LoopModel:
         self.nq, self.nr = n // 2, n % 2
         self.fphi = ca.Function("phi", [x], [ca.vertcat(*[p / lead for p in phis[1:]])])
         self.plant_num, self.plant_den = plant_num, plant_den
-        # the core's coefficients with their derivatives: closed-form derivatives of the grid rows
-        self.coefficients = CoefficientDerivatives(num, den, x)
+        self._core = (x, num, den)
+        self._coefficients: CoefficientDerivatives | None = None
+
+    @property
+    def coefficients(self) -> CoefficientDerivatives:
+        """The core's coefficients with their derivatives (the grid rows' closed-form derivatives; built once)."""
+        if self._coefficients is None:
+            x, num, den = self._core
+            self._coefficients = CoefficientDerivatives(num, den, x)
+        return self._coefficients
 
     def bound_function(self, kind: str, num: tuple, den: tuple) -> ca.Function:
         """``(x, w) -> (ln r, d ln r / d ln w)`` with ``r = |W N_X|^2 / |D_X|^2`` (memoized).
