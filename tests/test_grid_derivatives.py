@@ -9,6 +9,8 @@ every row kind and goal kind, several plants, structures and orders, and two
 plant blocks at once.
 """
 
+import dataclasses
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -120,11 +122,15 @@ def _block(plant, par, rng, *, shift=0.0):
                       peaks=(1.7,), extrema=((0.2, 1.5, np.inf),), bounds=bounds)
 
 
-@pytest.mark.parametrize("plant, structure, order", [CASES[0], CASES[3], CASES[5]])
-def test_nlp_derivatives_equal_casadi_generated(plant, structure, order, monkeypatch):
+@pytest.mark.parametrize("plant, structure, order, delay_rows", [(*CASES[0], True), (*CASES[3], True),
+                                                                (*CASES[5], True), (*CASES[2], False)])
+def test_nlp_derivatives_equal_casadi_generated(plant, structure, order, delay_rows, monkeypatch):
     rng = np.random.default_rng(7)
     par = make_parameterization(plant, structure, order)
     blocks = [_block(plant, par, rng), _block(plant, par, rng, shift=0.5)]
+    if not delay_rows:  # tau then enters no grid row
+        blocks = [dataclasses.replace(b, rows=dataclasses.replace(b.rows, delay_w=np.zeros(0), delay_theta=np.zeros(0)))
+                  for b in blocks]
     made = {}
     real_grid_derivatives, real_nlpsol = nlp._grid_derivatives, ca.nlpsol
 
@@ -150,6 +156,9 @@ def test_nlp_derivatives_equal_casadi_generated(plant, structure, order, monkeyp
     assert h_mine.size1_in(3) == ng and ng > grid_rows
     jacobian_callback = {cb.name(): cb for cb in made["callbacks"]}["grid_jacobian"]
     assert jacobian_callback.size1_out(0) == grid_rows  # every grid row in closed form
+    # the same structure as CasADi's own derivatives (the same KKT pattern for IPOPT)
+    assert j_mine.sparsity_out(1) == j_auto.sparsity_out(1)
+    assert h_mine.sparsity_out(0) == h_auto.sparsity_out(0)
     for _ in range(3):
         z = np.concatenate([_random_point(par, rng), rng.uniform(-0.5, 0.5, nz - par.size)])
         z[par.size + sum(len(b.y0) for b in blocks)] = rng.uniform(0.1, 2.0)  # tau

@@ -183,6 +183,8 @@ class _Precomputed:
         self.rate = np.asarray(rows.rate, float)
         self.G = np.asarray(rows.G, complex)
         self.alpha = np.asarray(rows.alpha, float)
+        # the output rows that depend on tau (delay rows): the tau column's structural nonzeros
+        self.tau_rows = np.unique(self.out[self.rate != 0]).astype(int)
         self._key, self._terms = None, None
 
     def first_order(self, key: bytes, derivs, tau: float):
@@ -399,7 +401,12 @@ class GridHessian(_GridCallback):
         i : int
             The output.
         """
-        return ca.Sparsity.dense(self._coef.n + 1, self._coef.n + 1)
+        n = self._coef.n
+        if self._pre.tau_rows.size:
+            return ca.Sparsity.dense(n + 1, n + 1)
+        # no delay row: tau does not enter (the structure automatic differentiation gives)
+        return ca.Sparsity.triplet(n + 1, n + 1, [i for _ in range(n) for i in range(n)],
+                                   [j for j in range(n) for _ in range(n)])
 
     def eval_buffer(self, arg, res):
         """CasADi protocol: evaluate from the input buffers into the output buffers.
@@ -409,8 +416,11 @@ class GridHessian(_GridCallback):
         arg, res : list of memoryview
             CasADi's input and output buffers (``None`` for an output not asked for).
         """
-        terms, lam = self._terms(arg)
-        np.frombuffer(res[0], dtype=np.float64)[:] = _hessian(terms, self._pre, lam).ravel(order="F")
+        with np.errstate(all="ignore"):  # an infinite or undefined value goes to IPOPT, as CasADi's AD would
+            terms, lam = self._terms(arg)
+            H = _hessian(terms, self._pre, lam)
+        n = self._coef.n
+        np.frombuffer(res[0], dtype=np.float64)[:] = (H if self._pre.tau_rows.size else H[:n, :n]).ravel(order="F")
         return 0
 
 
@@ -441,7 +451,12 @@ class GridJacobian(_GridCallback):
         i : int
             The output.
         """
-        return ca.Sparsity.dense(self._m, (1, self._coef.n + 1)[i])
+        if i == 0:
+            return ca.Sparsity.dense(self._m, 1)
+        # dense in x; the tau column only on the delay rows (the structure automatic differentiation gives)
+        n, m, tau_rows = self._coef.n, self._m, self._pre.tau_rows.tolist()
+        return ca.Sparsity.triplet(m, n + 1, [i for _ in range(n) for i in range(m)] + tau_rows,
+                                   [j for j in range(n) for _ in range(m)] + [n] * len(tau_rows))
 
     def eval_buffer(self, arg, res):
         """CasADi protocol: evaluate from the input buffers into the output buffers.
@@ -451,11 +466,15 @@ class GridJacobian(_GridCallback):
         arg, res : list of memoryview
             CasADi's input and output buffers (``None`` for an output not asked for).
         """
-        terms, _ = self._terms(arg)
-        if res[0] is not None:
-            np.frombuffer(res[0], dtype=np.float64)[:] = _values(terms, self._pre)
-        if res[1] is not None:
-            np.frombuffer(res[1], dtype=np.float64)[:] = _jacobian(terms, self._pre).ravel(order="F")
+        n = self._coef.n
+        with np.errstate(all="ignore"):  # an infinite or undefined value goes to IPOPT, as CasADi's AD would
+            terms, _ = self._terms(arg)
+            if res[0] is not None:
+                np.frombuffer(res[0], dtype=np.float64)[:] = _values(terms, self._pre)
+            if res[1] is not None:
+                J = _jacobian(terms, self._pre)
+                np.frombuffer(res[1], dtype=np.float64)[:] = np.concatenate([J[:, :n].ravel(order="F"),
+                                                                              J[self._pre.tau_rows, n]])
         return 0
 
 

@@ -51,8 +51,10 @@ expressions on top, so the graph stays small however many rows the adaptive
 refinement adds.  IPOPT uses the exact Hessian.  The rows of the form
 ``|alpha + G C(jw) e^{-j rho tau}|^2`` (delay, roll-off, sensitivity rows and
 guards: nearly all rows) and the goals' grid rows (logarithms of such
-magnitudes) get their Jacobian and their multiplier-weighted Hessian in closed form (:mod:`synth.design.grid_derivatives`, passed to
-``nlpsol`` as ``jac_g`` and ``hess_lag``); CasADi differentiates the other rows.
+magnitudes) get their Jacobian and their multiplier-weighted Hessian in
+closed form (:mod:`synth.design.grid_derivatives`, passed to ``nlpsol`` as
+``jac_g`` and ``hess_lag``, with the structure CasADi's AD would give);
+CasADi differentiates the other rows.
 """
 
 from __future__ import annotations
@@ -561,8 +563,9 @@ def block_rows(block: PlantBlock, xs, ys, tau, freqs, *, delta: float, max_sensi
     def tag(w, rate, G, alpha):
         if grid is not None:
             n = len(w)
-            grid.append((len(g) - 1, GridRows(w=np.asarray(w, float), rate=np.broadcast_to(np.asarray(rate, float), (n,)).copy(),
-                                              G=np.asarray(G, complex), alpha=np.full(n, float(alpha)))))
+            rates = np.broadcast_to(np.asarray(rate, float), (n,)).copy()
+            grid.append((len(g) - 1, GridRows(w=np.asarray(w, float), rate=rates, G=np.asarray(G, complex),
+                                              alpha=np.full(n, float(alpha)))))
 
     model, rows = block.model, block.rows
     g, lbg, ubg = [], [], []
