@@ -194,11 +194,11 @@ class _Precomputed:
             self._key, self._terms = key, _first_order(tuple(np.array(d) for d in derivs), self, tau)
         return self._terms
 
-    def factors(self, E) -> np.ndarray:
+    def factors(self, q) -> np.ndarray:
         """``d r_out / d q_c``: the sign, divided by ``q_c`` for a logarithm row."""
         if self.plain:
             return self.sign
-        return np.where(self.log, self.sign / (E.real ** 2 + E.imag ** 2), self.sign)
+        return np.where(self.log, self.sign / q, self.sign)
 
     def gather(self, values: np.ndarray) -> np.ndarray:
         """Sum the components' ``values`` (first axis) into the output rows."""
@@ -209,8 +209,19 @@ class _Precomputed:
         return total
 
 
-def _first_order(derivs, pre: _Precomputed, tau):
-    a, b, ja, jb, ha, hb = derivs
+class _Terms:
+    """The first-order terms at one point, and the multiplier-free pieces of the Hessian."""
+
+    __slots__ = ("n", "ha", "hb", "D", "C", "dD", "dC", "E", "dEx", "q", "jq", "B", "cEe_D", "cEeC_D",
+                 "cE_rate", "tau_tau")
+
+
+def _first_order(derivs, pre: _Precomputed, tau) -> _Terms:
+    _, _, ja, jb, ha, hb = derivs
+    a, b = derivs[0], derivs[1]
+    t = _Terms()
+    n = t.n = ja.shape[1]
+    t.ha, t.hb = ha.reshape(len(ha), n * n), hb.reshape(len(hb), n * n)
     N, D = pre.P @ a, pre.Q @ b
     C = N / D
     dD = pre.Q @ jb
@@ -220,7 +231,18 @@ def _first_order(derivs, pre: _Precomputed, tau):
     E = pre.alpha + Lp
     dEx = e[:, None] * dC
     dEt = -1j * pre.rate * Lp
-    return (a, b, ja, jb, ha, hb), N, D, C, dD, dC, e, Lp, E, dEx, dEt
+    cE = np.conj(E)
+    t.D, t.C, t.dD, t.dC, t.E, t.dEx = D, C, dD, dC, E, dEx
+    t.q = E.real ** 2 + E.imag ** 2
+    # grad q = 2 Re(conj(E) grad E) with respect to (x, tau)
+    t.jq = 2.0 * np.column_stack([(cE[:, None] * dEx).real, (cE * dEt).real])
+    A = np.column_stack([dEx, dEt])
+    t.B = np.concatenate([A.real, A.imag])
+    t.cEe_D = cE * e / D
+    t.cEeC_D = -t.cEe_D * C
+    t.cE_rate = -1j * pre.rate * cE
+    t.tau_tau = (cE * (-(pre.rate ** 2)) * Lp).real
+    return t
 
 
 def _as_pieces(rows) -> list:
@@ -228,8 +250,7 @@ def _as_pieces(rows) -> list:
 
 
 def _values(terms, pre: _Precomputed) -> np.ndarray:
-    E = terms[8]
-    q = E.real ** 2 + E.imag ** 2
+    q = terms.q
     return (q if pre.plain else pre.gather(pre.sign * np.where(pre.log, np.log(q), q))) + pre.offset
 
 
@@ -251,48 +272,32 @@ def grid_values(coef: CoefficientDerivatives, rows, xv, tau: float) -> np.ndarra
     return _values(_first_order(coef(xv), pre, float(tau)), pre)
 
 
-def _component_jacobian(E, dEx, dEt) -> np.ndarray:
-    """``grad q_c = 2 Re(conj(E) grad E)`` with respect to ``(x, tau)``."""
-    cE = np.conj(E)
-    return 2.0 * np.column_stack([(cE[:, None] * dEx).real, (cE * dEt).real])
-
-
 def _jacobian(terms, pre) -> np.ndarray:
-    *_, E, dEx, dEt = terms
-    jq = _component_jacobian(E, dEx, dEt)
-    return jq if pre.plain else pre.gather(pre.factors(E)[:, None] * jq)
+    return terms.jq if pre.plain else pre.gather(pre.factors(terms.q)[:, None] * terms.jq)
 
 
 def _hessian(terms, pre, lam) -> np.ndarray:
-    (_, _, ja, _, ha, hb), _, D, C, dD, dC, e, Lp, E, dEx, dEt = terms
-    n = ja.shape[1]
+    t, n = terms, terms.n
     lam_out = np.asarray(lam, float)
     lam_c = lam_out if pre.plain else lam_out[pre.out]
     # sum_c w_c hess q_c with w_c = lam_out(c) d r / d q_c
-    w = lam_c * pre.factors(E)
-    # Gauss-Newton part 2 Re(A^H diag(w) A), A = [grad_x E, d E / d tau]
-    A = np.column_stack([dEx, dEt])
-    H = 2.0 * ((A.real.T * w) @ A.real + (A.imag.T * w) @ A.imag)
-    cE = np.conj(E)
-    # second-order part 2 Re(conj(E) hess E); hess_xx E = e hess C
-    mu = 2.0 * w * cE * e
-    wa = (mu / D) @ pre.P
-    wb = -(mu * C / D) @ pre.Q
-    cross = (dD.T * (mu / D)) @ dC
-    Hxx = np.tensordot(wa, ha, axes=1) + np.tensordot(wb, hb, axes=1) - cross - cross.T
-    H[:n, :n] += Hxx.real
-    # d2 E / dx dtau = -j rho grad_x E, d2 E / dtau2 = -rho^2 e C
-    nu = 2.0 * w * cE
-    hxt = ((nu * (-1j * pre.rate)) @ dEx).real
-    H[:n, n] += hxt
-    H[n, :n] += hxt
-    H[n, n] += (nu * (-(pre.rate ** 2)) * Lp).real.sum()
+    w = lam_c * pre.factors(t.q)
+    # Gauss-Newton part 2 Re(A^H diag(w) A), A = [grad_x E, d E / d tau], B = [Re A; Im A]
+    H = 2.0 * ((t.B.T * np.concatenate([w, w])) @ t.B)
+    # second-order part 2 Re(conj(E) hess E); hess_xx E = e hess C (hess C: module docstring)
+    wa, wb = (w * t.cEe_D) @ pre.P, (w * t.cEeC_D) @ pre.Q
+    cross = ((t.dD.T * (w * t.cEe_D)) @ t.dC).real
+    H[:n, :n] += 2.0 * ((wa @ t.ha + wb @ t.hb).real.reshape(n, n) - cross - cross.T)
+    if pre.tau_rows.size:
+        # d2 E / dx dtau = -j rho grad_x E, d2 E / dtau2 = -rho^2 e C
+        hxt = 2.0 * ((w * t.cE_rate) @ t.dEx).real
+        H[:n, n] += hxt
+        H[n, :n] += hxt
+        H[n, n] += 2.0 * (w @ t.tau_tau)
     if not pre.plain and pre.log.any():
         # logarithm rows: - sign grad q grad q^T / q^2
-        q = E.real ** 2 + E.imag ** 2
-        k = np.where(pre.log, lam_c * pre.sign / q ** 2, 0.0)
-        jq = _component_jacobian(E, dEx, dEt)
-        H -= (jq.T * k) @ jq
+        k = np.where(pre.log, lam_c * pre.sign / t.q ** 2, 0.0)
+        H -= (t.jq.T * k) @ t.jq
     return H
 
 
