@@ -212,13 +212,28 @@ class _Precomputed:
 class _Terms:
     """The first-order terms at one point, and the multiplier-free pieces of the Hessian."""
 
-    __slots__ = ("n", "ha", "hb", "D", "C", "dD", "dC", "E", "dEx", "q", "jq", "B", "cEe_D", "cEeC_D",
-                 "cE_rate", "tau_tau")
+    __slots__ = (
+        "B",
+        "C",
+        "D",
+        "E",
+        "cE_rate",
+        "cEeC_D",
+        "cEe_D",
+        "dC",
+        "dD",
+        "dEx",
+        "ha",
+        "hb",
+        "jq",
+        "n",
+        "q",
+        "tau_tau",
+    )
 
 
 def _first_order(derivs, pre: _Precomputed, tau) -> _Terms:
-    _, _, ja, jb, ha, hb = derivs
-    a, b = derivs[0], derivs[1]
+    a, b, ja, jb, ha, hb = derivs
     t = _Terms()
     n = t.n = ja.shape[1]
     t.ha, t.hb = ha.reshape(len(ha), n * n), hb.reshape(len(hb), n * n)
