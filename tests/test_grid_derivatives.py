@@ -171,3 +171,25 @@ def test_nlp_derivatives_equal_casadi_generated(plant, structure, order, delay_r
         gm, jm = (np.asarray(v.full()) for v in j_mine(z, []))
         np.testing.assert_allclose(gm, ga, rtol=1e-10, atol=1e-12 * np.abs(ga).max())
         np.testing.assert_allclose(jm, ja, rtol=1e-9, atol=1e-11 * np.abs(ja).max())
+
+
+@pytest.mark.parametrize("plant, structure, order", [CASES[0], CASES[5]])
+def test_goal_rows_equal_the_bound_functions(plant, structure, order):
+    """The goals' grid rows of the NLP are ``ln r`` of :meth:`LoopModel.bound_function` (the plant symbolic)."""
+    rng = np.random.default_rng(3)
+    par = make_parameterization(plant, structure, order)
+    block = _block(plant, par, rng)
+    xs = ca.MX.sym("x", par.size)
+    ys, tau = ca.MX.sym("y", len(block.y0)), ca.MX.sym("tau")
+    freqs = ca.MX.sym("f", block.active(feasibility_only=False, bounded=True).frequency_count)
+    grid = []
+    g, _, _ = nlp.block_rows(block, xs, ys, tau, freqs, delta=0.1, max_sensitivity=2.0, grid=grid)
+    pieces = [k for k, rows in grid if isinstance(rows, LogRows)]
+    assert len(pieces) == len(block.bounds)
+    rows = ca.Function("rows", [xs], [ca.vertcat(*[g[k] for k in pieces])])
+    reference = ca.vertcat(*[block.model.bound_function(b.kind, b.num, b.den).map(len(b.grid))(xs, b.grid[None, :])[0].T
+                             for b in block.bounds])
+    reference = ca.Function("reference", [xs], [reference])
+    for _ in range(3):
+        xv = _random_point(par, rng)
+        np.testing.assert_allclose(np.asarray(rows(xv)), np.asarray(reference(xv)), rtol=1e-10, atol=1e-10)

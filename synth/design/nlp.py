@@ -664,13 +664,23 @@ def block_rows(block: PlantBlock, xs, ys, tau, freqs, *, delta: float, max_sensi
         # closed-loop bound of a tuning goal: grid rows and tracked maxima of ln |W X|^2
         fb = model.bound_function(br.kind, br.num, br.den)
         if len(br.grid):
+            # ln |W|^2 + ln |N_X|^2 - ln |D_X|^2 on C(jw) (one mapped SX function), with the plant
+            # and the weight numeric, like the delay and sensitivity rows
             bw = np.asarray(br.grid, float)
-            vals = fb.map(len(br.grid))(xs, bw[None, :])[0]
-            g.append(vals.T)
+            log_weight = np.log(np.abs(np.polyval(br.num, 1j * bw)) ** 2 / np.abs(np.polyval(br.den, 1j * bw)) ** 2)
+            Gb, Fb = block.G(bw), model.par.fixed_response(bw)
+            CR, CI = (v.T for v in model.fC.map(len(bw))(xs, bw[None, :]))
+            LRb, LIb = Gb.real * CR - Gb.imag * CI, Gb.real * CI + Gb.imag * CR
+            vals = log_weight
+            if br.kind in ("T", "L"):
+                vals = vals + ca.log(LRb ** 2 + LIb ** 2)
+            elif br.kind in ("KS", "C"):
+                vals = vals + ca.log((Fb.real * CR - Fb.imag * CI) ** 2 + (Fb.real * CI + Fb.imag * CR) ** 2)
+            if br.kind in ("S", "T", "KS"):
+                vals = vals - ca.log((1 + LRb) ** 2 + LIb ** 2)
+            g.append(vals)
             if grid is not None:
-                weight = np.abs(np.polyval(br.num, 1j * bw)) ** 2 / np.abs(np.polyval(br.den, 1j * bw)) ** 2
-                grid.append((len(g) - 1, _bound_log_rows(br.kind, bw, block.G(bw), model.par.fixed_response(bw),
-                                                         np.log(weight))))
+                grid.append((len(g) - 1, _bound_log_rows(br.kind, bw, Gb, Fb, log_weight)))
             lbg.append(np.full(len(br.grid), -np.inf)); ubg.append(np.zeros(len(br.grid)))
         for _ in br.peaks:
             v, slope = fb(xs, wbs[j])
