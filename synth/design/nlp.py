@@ -48,7 +48,13 @@ One block is the single-plant NLP, variable for variable and row for row.
 ``L(jw)`` is one CasADi SX function of a single frequency mapped over the
 distinct grid frequencies (``Function.map``); the rows are MX vector
 expressions on top, so the graph stays small however many rows the adaptive
-refinement adds.  Derivatives (exact Hessian) come from CasADi.
+refinement adds.  IPOPT uses the exact Hessian.  The rows of the form
+``|alpha + G C(jw) e^{-j rho tau}|^2`` (delay, roll-off, sensitivity rows and
+guards: nearly all rows) and the goals' grid rows (logarithms of such
+magnitudes) get their Jacobian and their multiplier-weighted Hessian in
+closed form (:mod:`synth.design.grid_derivatives`, passed to ``nlpsol`` as
+``jac_g`` and ``hess_lag``, with the structure CasADi's AD would give);
+CasADi differentiates the other rows.
 """
 
 from __future__ import annotations
@@ -62,10 +68,12 @@ from typing import Callable, Sequence
 import casadi as ca
 import numpy as np
 
+from .grid_derivatives import CoefficientDerivatives, GridRows, LogRows, grid_callbacks
 from .parameterize import Parameterization, poly_mul
 
 PRINT_LEVEL = 0
 EXPAND = False  # expanding the MX graph to SX was measured slower here (nlpsol construction dominates)
+CLOSED_FORM_GRID = True  # grid rows' Jacobian and Lagrangian Hessian in closed form (grid_derivatives)
 
 __all__ = ["Rows", "NLPSolution", "LoopModel", "BoundRows", "PlantBlock", "block_rows", "pole_goal_rows", "solve_gridded", "group_stable_roots", "roots_to_y"]
 
@@ -257,6 +265,16 @@ class LoopModel:
         self.nq, self.nr = n // 2, n % 2
         self.fphi = ca.Function("phi", [x], [ca.vertcat(*[p / lead for p in phis[1:]])])
         self.plant_num, self.plant_den = plant_num, plant_den
+        self._core = (x, num, den)
+        self._coefficients: CoefficientDerivatives | None = None
+
+    @property
+    def coefficients(self) -> CoefficientDerivatives:
+        """The core's coefficients with their derivatives (the grid rows' closed-form derivatives; built once)."""
+        if self._coefficients is None:
+            x, num, den = self._core
+            self._coefficients = CoefficientDerivatives(num, den, x)
+        return self._coefficients
 
     def bound_function(self, kind: str, num: tuple, den: tuple) -> ca.Function:
         """``(x, w) -> (ln r, d ln r / d ln w)`` with ``r = |W N_X|^2 / |D_X|^2`` (memoized).
@@ -494,8 +512,26 @@ def pole_goal_rows(ys, nq: int, nr: int, kind: str, level: float) -> tuple[list,
     return g, lo
 
 
+def _bound_log_rows(kind: str, w: np.ndarray, G: np.ndarray, F: np.ndarray, log_weight: np.ndarray) -> LogRows:
+    """The rows ``ln |W N_X|^2 - ln |D_X|^2`` (see :meth:`LoopModel.bound_function`) as :class:`LogRows`.
+
+    ``N_T = N_L = L = G C``, ``N_KS = N_C = F C`` (``F`` the fixed factor),
+    ``N_S = 1``; ``D = 1 + L`` for ``S, T, KS``, ``1`` for ``L, C``.
+    """
+    zero, one = np.zeros(len(w)), np.ones(len(w))
+
+    def term(alpha, factor):
+        return GridRows(w=w, rate=zero, G=np.asarray(factor, complex), alpha=alpha)
+
+    numerator = {"S": None, "T": G, "L": G, "KS": F, "C": F}[kind]
+    terms = [] if numerator is None else [(term(zero, numerator), 1.0)]
+    if kind in ("S", "T", "KS"):
+        terms.append((term(one, G), -1.0))
+    return LogRows(terms=tuple(terms), offset=log_weight)
+
+
 def block_rows(block: PlantBlock, xs, ys, tau, freqs, *, delta: float, max_sensitivity: float | None,
-               feasibility_only: bool = False) -> tuple[list, list, list]:
+               feasibility_only: bool = False, grid: list | None = None) -> tuple[list, list, list]:
     """The rows of one plant: ``(expressions, lower bounds, upper bounds)``.
 
     Parameters
@@ -511,6 +547,12 @@ def block_rows(block: PlantBlock, xs, ys, tau, freqs, *, delta: float, max_sensi
         Bound inside the NLP.
     feasibility_only : bool
         Only the closed-loop pole equalities (phase one).
+    grid : list, optional
+        When given, receives ``(k, rows)`` for every returned expression
+        ``k`` whose derivatives :mod:`synth.design.grid_derivatives` computes
+        in closed form: :class:`GridRows` ``|alpha + G C e^{-j rho tau}|^2``
+        (delay, roll-off, sensitivity rows and guards) and :class:`LogRows`
+        (the goals' grid rows ``ln |W N_X|^2 - ln |D_X|^2``).
 
     Returns
     -------
@@ -518,6 +560,13 @@ def block_rows(block: PlantBlock, xs, ys, tau, freqs, *, delta: float, max_sensi
         Row expressions and their bounds, in the order stability, grid rows,
         guards, crossovers, peaks, extrema.
     """
+    def tag(w, rate, G, alpha):
+        if grid is not None:
+            n = len(w)
+            rates = np.broadcast_to(np.asarray(rate, float), (n,)).copy()
+            grid.append((len(g) - 1, GridRows(w=np.asarray(w, float), rate=rates, G=np.asarray(G, complex),
+                                              alpha=np.full(n, float(alpha)))))
+
     model, rows = block.model, block.rows
     g, lbg, ubg = [], [], []
     nc, npk, nex = len(block.crossovers), len(block.peaks), len(block.extrema)
@@ -555,16 +604,19 @@ def block_rows(block: PlantBlock, xs, ys, tau, freqs, *, delta: float, max_sensi
             er = 1 + lr * c + li * s
             ei = li * c - lr * s
             g.append(er * er + ei * ei)
+            tag(rows.delay_w, rows.delay_w * rows.delay_theta, Gf[idx], 1.0)
             lbg.append(np.full(len(rows.delay_w), delta * delta))
             ubg.append(np.full(len(rows.delay_w), np.inf))
         if len(rows.rolloff_w):
             idx = np.searchsorted(wf, rows.rolloff_w).tolist()
             g.append(LR[idx] ** 2 + LI[idx] ** 2)
+            tag(rows.rolloff_w, 0.0, Gf[idx], 0.0)
             lbg.append(np.full(len(rows.rolloff_w), -np.inf))
             ubg.append(np.full(len(rows.rolloff_w), (1 - delta) ** 2))
         if max_sensitivity is not None and len(rows.sens_w):
             idx = np.searchsorted(wf, rows.sens_w).tolist()
             g.append((1 + LR[idx]) ** 2 + LI[idx] ** 2)
+            tag(rows.sens_w, 0.0, Gf[idx], 1.0)
             lbg.append(np.full(len(rows.sens_w), 1.0 / max_sensitivity ** 2))
             ubg.append(np.full(len(rows.sens_w), np.inf))
     if block.guards and not feasibility_only:
@@ -573,6 +625,7 @@ def block_rows(block: PlantBlock, xs, ys, tau, freqs, *, delta: float, max_sensi
         GL = model.fL.map(len(gw))(xs, gw[None, :])
         mag2 = (GL[0] ** 2 + GL[1] ** 2).T
         g.append(mag2)
+        tag(gw, 0.0, block.G(gw), 0.0)
         lbg.append(np.array([gd[1] for gd in block.guards]))
         ubg.append(np.array([gd[2] for gd in block.guards]))
     for k, (wc, psi0) in enumerate(block.crossovers):
@@ -611,8 +664,23 @@ def block_rows(block: PlantBlock, xs, ys, tau, freqs, *, delta: float, max_sensi
         # closed-loop bound of a tuning goal: grid rows and tracked maxima of ln |W X|^2
         fb = model.bound_function(br.kind, br.num, br.den)
         if len(br.grid):
-            vals = fb.map(len(br.grid))(xs, np.asarray(br.grid, float)[None, :])[0]
-            g.append(vals.T)
+            # ln |W|^2 + ln |N_X|^2 - ln |D_X|^2 on C(jw) (one mapped SX function), with the plant
+            # and the weight numeric, like the delay and sensitivity rows
+            bw = np.asarray(br.grid, float)
+            log_weight = np.log(np.abs(np.polyval(br.num, 1j * bw)) ** 2 / np.abs(np.polyval(br.den, 1j * bw)) ** 2)
+            Gb, Fb = block.G(bw), model.par.fixed_response(bw)
+            CR, CI = (v.T for v in model.fC.map(len(bw))(xs, bw[None, :]))
+            LRb, LIb = Gb.real * CR - Gb.imag * CI, Gb.real * CI + Gb.imag * CR
+            vals = log_weight
+            if br.kind in ("T", "L"):
+                vals = vals + ca.log(LRb ** 2 + LIb ** 2)
+            elif br.kind in ("KS", "C"):
+                vals = vals + ca.log((Fb.real * CR - Fb.imag * CI) ** 2 + (Fb.real * CI + Fb.imag * CR) ** 2)
+            if br.kind in ("S", "T", "KS"):
+                vals = vals - ca.log((1 + LRb) ** 2 + LIb ** 2)
+            g.append(vals)
+            if grid is not None:
+                grid.append((len(g) - 1, _bound_log_rows(br.kind, bw, Gb, Fb, log_weight)))
             lbg.append(np.full(len(br.grid), -np.inf)); ubg.append(np.zeros(len(br.grid)))
         for _ in br.peaks:
             v, slope = fb(xs, wbs[j])
@@ -639,6 +707,53 @@ def block_rows(block: PlantBlock, xs, ys, tau, freqs, *, delta: float, max_sensi
         g.append(0.5 * ca.log(lr * lr + li * li))
         lbg.append([level if side > 0 else -np.inf]); ubg.append([np.inf if side > 0 else -level])
     return g, lbg, ubg
+
+
+def _grid_derivatives(z, f, g: list, grid: list, coef: CoefficientDerivatives, n: int, itau: int):
+    """The nlpsol options ``jac_g`` and ``hess_lag`` with the grid rows' parts in closed form.
+
+    The grid rows (``grid``: ``(k, rows)`` for the pieces ``g[k]``) depend
+    on ``x = z[:n]`` and ``tau = z[itau]`` only; their Jacobian and their
+    multiplier-weighted Hessian come from :class:`~synth.design.grid_derivatives.GridJacobian` and
+    :class:`~synth.design.grid_derivatives.GridHessian` (one call each per evaluation), the other rows keep
+    CasADi's automatic differentiation.  Same rows, same order, same bounds:
+    only the way IPOPT's derivatives are evaluated changes.
+
+    Returns
+    -------
+    (dict, tuple)
+        The options and the callbacks (to be kept alive while the solver lives).
+    """
+    sizes = [ca.vertcat(p).shape[0] for p in g]
+    offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
+    grid_pieces = [k for k, _ in grid]
+    rest_pieces = sorted(set(range(len(g))) - set(grid_pieces))
+
+    def span(ks):
+        return [i for k in ks for i in range(offsets[k], offsets[k + 1])]
+
+    rest_idx, grid_idx = span(rest_pieces), span(grid_pieces)
+    jac_cb, hess_cb = grid_callbacks(coef, [r for _, r in grid])
+    nz, ng = z.shape[0], int(offsets[-1])
+    # (x, tau) -> z: the grid rows' derivatives scattered into the variables
+    sel = ca.DM(ca.Sparsity.triplet(nz, n + 1, list(range(n)) + [itau], list(range(n + 1))), 1.0)
+    xs, tau = z[:n], z[itau]
+    g_rest = ca.vertcat(*[g[k] for k in rest_pieces])
+    p = ca.MX.sym("p", 0)
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", ng)
+    lagrangian = lam_f * f + (ca.dot(lam_g[rest_idx], g_rest) if rest_idx else 0)
+    h_rest = ca.hessian(lagrangian, z)[0]
+    h_grid = ca.mtimes(ca.mtimes(sel, hess_cb.at(xs, tau, lam_g[grid_idx])), sel.T)
+    hess = ca.Function("nlp_hess_l", [z, p, lam_f, lam_g], [ca.triu(h_rest + h_grid)])
+    # the rows' values too from the callback (the MX graph of the grid rows is not evaluated again)
+    v_grid, j_grid = jac_cb.at(xs, tau)
+    j_grid = ca.mtimes(j_grid, sel.T)
+    j_all = ca.vertcat(ca.jacobian(g_rest, z), j_grid) if rest_idx else j_grid
+    v_all = ca.vertcat(g_rest, v_grid) if rest_idx else v_grid
+    position = np.empty(ng, int)
+    position[np.array(rest_idx + grid_idx, int)] = np.arange(ng)
+    jac = ca.Function("nlp_jac_g", [z, p], [v_all[position.tolist()], j_all[position.tolist(), :]])
+    return {"hess_lag": hess, "jac_g": jac}, (hess_cb, jac_cb)
 
 
 def solve_gridded(
@@ -712,11 +827,13 @@ def solve_gridded(
     ny = sum(nys)
     z = ca.MX.sym("z", n + ny + 1 + sum(nfs))
     xs, tau = z[:n], z[n + ny]
-    g, lbg, ubg = [], [], []
+    g, lbg, ubg, grid = [], [], [], []
     yo, fo = n, n + ny + 1
     for b, nyb, nfb in zip(blocks, nys, nfs):
+        gridb = [] if CLOSED_FORM_GRID else None
         gb, lb, ub = block_rows(b, xs, z[yo:yo + nyb], tau, z[fo:fo + nfb], delta=delta,
-                                max_sensitivity=max_sensitivity, feasibility_only=feasibility_only)
+                                max_sensitivity=max_sensitivity, feasibility_only=feasibility_only, grid=gridb)
+        grid += [(len(g) + k, rows) for k, rows in gridb or ()]
         g += gb; lbg += lb; ubg += ub
         yo, fo = yo + nyb, fo + nfb
     if not feasibility_only:
@@ -753,6 +870,10 @@ def solve_gridded(
     if ipopt_options:
         opts.update(ipopt_options)
     opts["ipopt.max_iter"] = max_iter
+    if grid and not opts.get("expand", False):
+        # ``_callbacks`` stays referenced until the solve returns (CasADi does not own Python callbacks)
+        derivative_functions, _callbacks = _grid_derivatives(z, f, g, grid, blocks[0].model.coefficients, n, n + ny)
+        opts.update(derivative_functions)
     solver = ca.nlpsol("design", "ipopt", {"x": z, "f": f, "g": gg}, opts)
     zz0 = np.concatenate([np.clip(x0, xlb, xub),
                           *[np.clip(b.y0, lo, hi) for b, lo, hi in zip(blocks, ylbs, yubs)],
