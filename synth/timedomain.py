@@ -145,8 +145,14 @@ class LapackRadau(sint.Radau):
     they call (``getrf``, ``getrs``, chosen for the arrays' types as they
     choose them) with the same arguments and the same checks (finite input,
     a singular factor warned about), so the solution is the same bit for bit.
-    A sparse Jacobian keeps scipy's own sparse factorization.  Parameters as
-    :class:`scipy.integrate.Radau`.
+    A sparse Jacobian keeps scipy's own sparse factorization.
+
+    Parameters
+    ----------
+    *args
+        Positional arguments of :class:`scipy.integrate.Radau` (``fun, t0, y0, t_bound``).
+    **kwargs
+        Keyword arguments of :class:`scipy.integrate.Radau` (``rtol``, ``atol``, ``jac``...).
     """
 
     def __init__(self, *args, **kwargs):
