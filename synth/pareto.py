@@ -269,7 +269,9 @@ def pareto_sweep(
     ``chains > 1`` the ascending bounds are cut into that many contiguous
     chains of nearly equal length, each warm-started along itself and run in
     its own (forked) process; the first point of a later chain starts from
-    the structured seeds only.  The result depends on ``chains`` but not on
+    the structured seeds only, and after the chains, a point that a tighter
+    bound's verified design beat is designed again from that design (the
+    front does not fall as the bound loosens).  The result depends on ``chains`` but not on
     the machine or its load: point ``i`` has seed ``seed + i`` in every case,
     and the budgets that decide a design are IPOPT iterations.
 
@@ -350,6 +352,8 @@ def pareto_sweep(
     else:
         parts = [_sweep_chain(job, 0, bl, len(bl), say)]
     points = [p for part in parts for p in part[0]]
+    if len(parts) > 1:
+        points = _mend_across_chains(job, points, say)
     known = [part for part in parts if part[1] is not None]
     floor, ko, order = known[0][1] if known else (math.nan, float(P.num[0]), settings.order)
     return ParetoResult(points=tuple(points), front=dominance_filter(points), order=order,
@@ -394,6 +398,52 @@ def _sweep_chain(job, first: int, bl: list[float], total: int, say) -> tuple[lis
             f"{pt.status} ({pt.wall_time:.1f} s, {res.stats.get('cpu_time', math.nan):.1f} s CPU, "
             f"{res.stop_reason}; chain ETA {eta:.0f} s)")
     return points, facts
+
+
+def _mend_across_chains(job, points: list, say) -> list:
+    """Points of later chains that a tighter bound beat, designed again from that bound's controller.
+
+    The first point of a later chain starts from the structured seeds only; a
+    tighter bound's verified controller meets every looser bound, so when one
+    did better (by more than ``stop_tol``), the point is designed again with
+    it (and its own controller) as warm starts, without the homotopy in ``M``.
+    A start never ends below its seed, so the mended point is at least that
+    margin; the walk goes up the bounds, so a mended point raises the bar of
+    the points after it, and the point right after a mended one (warm-started
+    from its old design) is designed again from it too; that goes on while
+    the designs improve by more than ``stop_tol``.  Deterministic: same seeds
+    as the point's first design.
+    """
+    P, members, several, labels, settings, extra_seeds, at = job
+    out = list(points)
+    best = None  # (margin, controller, bound) of the best verified point so far
+    mended = False  # the point before was designed again (this one was warm-started from its old design)
+    for i, pt in enumerate(out):
+        if pt.status == DesignStatus.INFEASIBLE:
+            continue
+        after_mended, mended = mended, False
+        if best is not None and (after_mended or not pt.verified or pt.delay_margin < best[0] * (1 - settings.stop_tol)):
+            M, t1 = pt.bound, time.perf_counter()
+            st_i = settings.replace(**{"max_sensitivity": M, "seed": settings.seed + i + 1,
+                                       "continuation_homotopy": False, **at.get(M, {})})
+            seeds = list(extra_seeds) + [(f"sweep M={best[2]:.4g}", best[1])]
+            if pt.verified:
+                seeds.append((f"sweep M={M:.4g}", pt.controller))
+            res = (MultiStartSolver(list(members), st_i, extra_seeds=seeds, labels=labels).solve() if several
+                   else design(P, st_i, extra_seeds=seeds))
+            if res.status == DesignStatus.VERIFIED and (not pt.verified or res.delay_margin > pt.delay_margin):
+                why = ("warm-started from a point designed again" if after_mended and pt.verified
+                       and pt.delay_margin >= best[0] * (1 - settings.stop_tol) else
+                       f"below the tighter bound {best[2]:.4g} ({best[0]:.5f} s)")
+                say(f"M = {M:.4g}: {pt.delay_margin:.5f} s, {why}; designed again from M = {best[2]:.4g}: "
+                    f"{res.delay_margin:.5f} s")
+                mended = res.delay_margin > pt.delay_margin * (1 + settings.stop_tol)
+                out[i] = ParetoPoint(bound=M, controller=res.controller, delay_margin=res.delay_margin,
+                                     peak_sensitivity=res.peak_sensitivity, status=res.status, reason=res.reason,
+                                     wall_time=pt.wall_time + time.perf_counter() - t1, ceiling=res.ceiling)
+        if out[i].verified and (best is None or out[i].delay_margin > best[0]):
+            best = (out[i].delay_margin, out[i].controller, out[i].bound)
+    return out
 
 
 _CHAIN_QUEUE = None

@@ -101,6 +101,7 @@ def test_sweep_result_reads_as_a_table_and_a_repr():
 def test_sweep_in_chains_is_each_chain_swept_alone():
     # chains = 2 cuts the ascending bounds into two warm-started chains run in two processes:
     # each chain is exactly the serial sweep of its bounds with the seeds of its points' indices
+    # (here the later chain's point beats the tighter bounds, so nothing is designed again)
     P = ([1.0, -3.0], np.polymul([1.0, -1.0], [1.0, 2.0]))
     kw = dict(order=1, structure="general", starts=1, max_rounds=4, homotopy_levels=2, homotopy_rounds=1)
     lines = []
@@ -134,3 +135,38 @@ def test_point_settings_and_a_continuation_seed_meeting_the_bound():
     assert sweep.points[0].delay_margin == pareto_sweep(P, [3.0], **kw).points[0].delay_margin
     with pytest.raises(InvalidSystemError, match="no_such"):
         pareto_sweep(P, [3.0], point_settings={3.0: {"no_such": 1}}, **kw)
+
+
+def test_points_a_tighter_bound_beat_are_designed_again_from_it(monkeypatch):
+    # the walk after the chains: a point below a tighter bound's verified margin is designed again
+    # from that bound's controller, and so is the point after a mended one; a new design that is
+    # not better is not taken
+    import synth.pareto as pareto
+    from synth.design import DesignSettings
+
+    C = {M: f"C{M:g}" for M in (2.0, 4.0, 8.0, 16.0)}
+    first = {2.0: 0.10, 4.0: 0.05, 8.0: 0.11, 16.0: 0.20}
+    again = {4.0: 0.12, 8.0: 0.115, 16.0: 0.19}
+    calls = []
+
+    class Res:
+        def __init__(self, M):
+            self.status, self.reason, self.ceiling = "verified", "", None
+            self.delay_margin, self.peak_sensitivity, self.controller = again[M], M, C[M] + "'"
+
+    def fake_design(P, st, extra_seeds=()):
+        calls.append((st.max_sensitivity, [n for n, _ in extra_seeds], st.continuation_homotopy))
+        return Res(st.max_sensitivity)
+
+    monkeypatch.setattr(pareto, "design", fake_design)
+    pts = [pareto.ParetoPoint(bound=M, controller=C[M], delay_margin=m, peak_sensitivity=M, status="verified",
+                              reason="", wall_time=0.0) for M, m in first.items()]
+    job = (None, [None], False, None, DesignSettings(), (), {})
+    out = pareto._mend_across_chains(job, pts, lambda msg: None)
+    # 4 is below 2 (0.05 < 0.10): designed again from 2 -> 0.12; 8 follows a mended point: from 4 -> 0.115;
+    # 16 follows a mended point too, but its new design (0.19) is worse than its own (0.20): kept
+    assert [c[0] for c in calls] == [4.0, 8.0, 16.0]
+    assert calls[0][1] == ["sweep M=2", "sweep M=4"] and calls[0][2] is False
+    assert calls[1][1] == ["sweep M=4", "sweep M=8"]
+    assert [p.delay_margin for p in out] == [0.10, 0.12, 0.115, 0.20]
+    assert [p.controller for p in out] == ["C2", "C4'", "C8'", "C16"]
