@@ -1,7 +1,7 @@
 """Closed-form first and second derivatives of the NLP's grid rows.
 
 Every grid row of :mod:`synth.design.nlp` (delay, sensitivity, roll-off and
-guard rows) is one value of
+guard rows) is one value of::
 
     r_i(x, tau) = |alpha_i + G_i C(j w_i; x) e^{-j rho_i tau}|^2
 
