@@ -185,6 +185,10 @@ def _compute_sweep_part(part: str, say: Callable[[str], None]) -> ParetoResult:
 
 
 def _compute_sweep(say: Callable[[str], None]) -> ParetoResult:
+    # pareto_sweep(chains=2) also designs again a point that a tighter bound beat (the first point
+    # of a later chain starts from the structured seeds only); here the later chain starts at 13,
+    # whose margin (0.2059 s) is above every point of the first chain, so no point is designed
+    # again and the parts are the sweep's points as they are
     parts = [shared(part, say) for part in SWEEP_PARTS]
     # the chains run side by side: the sweep's wall time is its longest chain's
     chain_of = {M: k for k, chain in enumerate(SWEEP_CHAINS) for M in chain}
