@@ -364,7 +364,7 @@ def pareto_sweep(
 def _sweep_chain(job, first: int, bl: list[float], total: int, say) -> tuple[list, tuple | None]:
     """One chain of a sweep: ``(points, (floor, ko, order) or None)``; point ``first + i`` has seed
     ``seed + first + i + 1`` and warm starts from the verified points before it in the chain."""
-    P, members, several, labels, settings, extra_seeds, at = job
+    P, (settings, extra_seeds, at) = job[0], job[4:]
     t0 = time.perf_counter()
     points: list[ParetoPoint] = []
     warm: list[tuple[str, control.TransferFunction]] = []
@@ -374,11 +374,7 @@ def _sweep_chain(job, first: int, bl: list[float], total: int, say) -> tuple[lis
         t1 = time.perf_counter()
         try:
             st_i = settings.replace(max_sensitivity=M, seed=settings.seed + i, **at.get(M, {}))
-            if several:
-                res = MultiStartSolver(list(members), st_i, extra_seeds=list(extra_seeds) + warm[-3:],
-                                       labels=labels).solve()
-            else:
-                res = design(P, st_i, extra_seeds=list(extra_seeds) + warm[-3:])
+            res = _design_point(job, st_i, list(extra_seeds) + warm[-3:])
         except InfeasibleError as exc:
             points.append(ParetoPoint(bound=M, controller=None, delay_margin=0.0, peak_sensitivity=math.inf,
                                       status=DesignStatus.INFEASIBLE, reason=str(exc),
@@ -386,9 +382,7 @@ def _sweep_chain(job, first: int, bl: list[float], total: int, say) -> tuple[lis
             say(f"[{i}/{total}] M = {M:.4g}: infeasible ({exc})")
             continue
         facts = facts or (res.sensitivity_floor, res.ko, res.order)
-        pt = ParetoPoint(bound=M, controller=res.controller, delay_margin=res.delay_margin,
-                         peak_sensitivity=res.peak_sensitivity, status=res.status, reason=res.reason,
-                         wall_time=time.perf_counter() - t1, ceiling=res.ceiling)
+        pt = _point_of(M, res, time.perf_counter() - t1)
         points.append(pt)
         if pt.verified:
             warm.append((f"sweep M={M:.4g}", res.controller))
@@ -398,6 +392,21 @@ def _sweep_chain(job, first: int, bl: list[float], total: int, say) -> tuple[lis
             f"{pt.status} ({pt.wall_time:.1f} s, {res.stats.get('cpu_time', math.nan):.1f} s CPU, "
             f"{res.stop_reason}; chain ETA {eta:.0f} s)")
     return points, facts
+
+
+def _design_point(job, st_i: DesignSettings, seeds: list):
+    """The design of one point (every plant of a set, or the one plant) with these warm starts."""
+    P, members, several, labels = job[:4]
+    if several:
+        return MultiStartSolver(list(members), st_i, extra_seeds=seeds, labels=labels).solve()
+    return design(P, st_i, extra_seeds=seeds)
+
+
+def _point_of(M: float, res, wall_time: float) -> ParetoPoint:
+    """The sweep point of a design result at bound ``M``."""
+    return ParetoPoint(bound=M, controller=res.controller, delay_margin=res.delay_margin,
+                       peak_sensitivity=res.peak_sensitivity, status=res.status, reason=res.reason,
+                       wall_time=wall_time, ceiling=res.ceiling)
 
 
 def _mend_across_chains(job, points: list, say) -> list:
@@ -414,7 +423,7 @@ def _mend_across_chains(job, points: list, say) -> list:
     the designs improve by more than ``stop_tol``.  Deterministic: same seeds
     as the point's first design.
     """
-    P, members, several, labels, settings, extra_seeds, at = job
+    settings, extra_seeds, at = job[4:]
     out = list(points)
     best = None  # (margin, controller, bound) of the best verified point so far
     mended = False  # the point before was designed again (this one was warm-started from its old design)
@@ -429,18 +438,20 @@ def _mend_across_chains(job, points: list, say) -> list:
             seeds = list(extra_seeds) + [(f"sweep M={best[2]:.4g}", best[1])]
             if pt.verified:
                 seeds.append((f"sweep M={M:.4g}", pt.controller))
-            res = (MultiStartSolver(list(members), st_i, extra_seeds=seeds, labels=labels).solve() if several
-                   else design(P, st_i, extra_seeds=seeds))
-            if res.status == DesignStatus.VERIFIED and (not pt.verified or res.delay_margin > pt.delay_margin):
+            try:
+                res = _design_point(job, st_i, seeds)
+            except SynthError as exc:
+                # a failing second design never costs the point its first, verified one
+                say(f"M = {M:.4g}: designing it again from M = {best[2]:.4g} failed ({exc}); kept")
+                res = None
+            if res is not None and res.status == DesignStatus.VERIFIED and (not pt.verified or res.delay_margin > pt.delay_margin):
                 why = ("warm-started from a point designed again" if after_mended and pt.verified
                        and pt.delay_margin >= best[0] * (1 - settings.stop_tol) else
                        f"below the tighter bound {best[2]:.4g} ({best[0]:.5f} s)")
                 say(f"M = {M:.4g}: {pt.delay_margin:.5f} s, {why}; designed again from M = {best[2]:.4g}: "
                     f"{res.delay_margin:.5f} s")
                 mended = res.delay_margin > pt.delay_margin * (1 + settings.stop_tol)
-                out[i] = ParetoPoint(bound=M, controller=res.controller, delay_margin=res.delay_margin,
-                                     peak_sensitivity=res.peak_sensitivity, status=res.status, reason=res.reason,
-                                     wall_time=pt.wall_time + time.perf_counter() - t1, ceiling=res.ceiling)
+                out[i] = _point_of(M, res, pt.wall_time + time.perf_counter() - t1)
         if out[i].verified and (best is None or out[i].delay_margin > best[0]):
             best = (out[i].delay_margin, out[i].controller, out[i].bound)
     return out

@@ -426,20 +426,7 @@ class MultiStartSolver:
         red, notes = reduction_seeds(P, settings.order)
         self.notes += notes
         named += [(n, _to_normalized(C, self.w0, "reduction seed")) for n, C in red]
-        base, nominal_only = [], []
-        for name, C in named:
-            x = self.par.from_controller(C)
-            if x is None:
-                continue
-            ev = self.problem.evaluate(x)
-            if ev.stable:
-                base.append((name, x, ev))
-            elif several:
-                # stabilizing the nominal plant only: made stabilizing on the set below, or a
-                # start of the homotopy over the set
-                ev0 = self.nominal_problem.evaluate(x)
-                if ev0.stable:
-                    nominal_only.append((name, x, ev0))
+        base, nominal_only = self._stabilizing_seeds(named)
         if has_effort_goals(self.goals):
             # seeds meeting the effort goals: the seeds with their fastest poles moved down
             src = seed_sources(base, [n for n, _ in extra_seeds], M, settings.penalty)
@@ -465,6 +452,26 @@ class MultiStartSolver:
             else:
                 self.notes.append(f"seed {name!r}: stabilizes the nominal plant only; phase one on the set failed")
 
+    def _stabilizing_seeds(self, named) -> tuple[list, list]:
+        """``(base, nominal_only)``: the named controllers this parameterization represents, with
+        their exact figures, that stabilize every plant, and (over a set) those that stabilize the
+        nominal plant only."""
+        base, nominal_only = [], []
+        for name, C in named:
+            x = self.par.from_controller(C)
+            if x is None:
+                continue
+            ev = self.problem.evaluate(x)
+            if ev.stable:
+                base.append((name, x, ev))
+            elif self.nominal_problem is not self.problem:
+                # a plant set: stabilizing the nominal plant only: made stabilizing on the set below, or a
+                # start of the homotopy over the set
+                ev0 = self.nominal_problem.evaluate(x)
+                if ev0.stable:
+                    nominal_only.append((name, x, ev0))
+        return base, nominal_only
+
     def _continuation_only(self, extra_named) -> list | None:
         """The seed list of a one-start continuation, or ``None`` when the full seed pool is needed.
 
@@ -479,14 +486,7 @@ class MultiStartSolver:
         if not (st.starts == 1 and len(self.plants) == 1 and has_effort_goals(self.goals)
                 and any(n == CONTINUATION_SEED for n, _ in extra_named)):
             return None
-        base = []
-        for name, C in extra_named:
-            x = self.par.from_controller(C)
-            if x is None:
-                continue
-            ev = self.problem.evaluate(x)
-            if ev.stable:
-                base.append((name, x, ev))
+        base, _ = self._stabilizing_seeds(extra_named)
         src = seed_sources(base, [n for n, _ in extra_named], M, st.penalty)
         base += goal_seeds(self.problem, self.par, src, M, st.penalty)
         base.sort(key=lambda nxe: nxe[2].merit(M, st.penalty), reverse=True)
