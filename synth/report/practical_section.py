@@ -31,7 +31,7 @@ from .shared import sweep_part_of, sweep_point
 KS_BOUNDS = (1e4, 3000.0, 1000.0)
 M = 13.0
 #: Budget of each short continuation (rounds of its one start; a time cap).
-ROUNDS = 2
+ROUNDS = 4
 TIME_LIMIT = 120.0  # a cap only (wall time under load); ROUNDS bounds the work
 FIGURE = "practical_bode.png"
 #: Shared computations this section reads: the part of the Pareto sweep that designs its point at
