@@ -120,6 +120,34 @@ def run_case(name: str, orders, args, data: dict, argv_of_run=None) -> None:
     print(f"{name}: orders {list(orders)} in {wall:.0f} s wall / {cpu:.0f} s CPU", flush=True)
 
 
+def refresh_ceilings(data: dict) -> None:
+    """Recompute every stored row's ceiling with the current tests, after verifying its controller again.
+
+    Each row's controller is verified exactly once more (margin and ``||S||`` against the plant
+    and bound of its case); a row whose margin no longer matches to ``1e-9`` relative, or that
+    fails the bound, is reported and left unchanged.  The designs themselves are not re-run.
+    """
+    from synth.design import verify_controller
+    from synth.lti import Rational
+
+    for key, row in sorted(data["rows"].items()):
+        if row.get("controller") is None or row["status"] != "verified":
+            continue
+        P = paper_plant(row["z"])
+        C = Rational(row["controller"]["num"], row["controller"]["den"])
+        v = verify_controller(P, C, row["bound"])
+        if not (v.verified and math.isclose(v.delay_margin, row["delay_margin"], rel_tol=1e-9)):
+            print(f"{key}: stored margin {row['delay_margin']:.9f} s, verified now {v.delay_margin:.9f} s "
+                  f"({v.reason or 'verified'}): left unchanged", flush=True)
+            continue
+        old = row["ceiling"]
+        row["ceiling"] = design_ceiling(P, row["bound"]).ceiling
+        row["ratio"] = row["delay_margin"] / row["ceiling"]
+        row["ceiling_refreshed"] = True
+        print(f"{key}: margin {row['delay_margin']:.5f} s verified again; ceiling {old:.5f} -> {row['ceiling']:.5f} s, "
+              f"ratio {row['ratio']:.4f}", flush=True)
+
+
 def print_table(data: dict) -> None:
     rows = data["rows"]
     cases = [c for c in CASES if any(r["case"] == c for r in rows.values())]
@@ -147,9 +175,15 @@ def main(argv=None) -> int:
     ap.add_argument("--reduction-seeds", action="store_true",
                     help="also seed from truncated higher-order reductions of the optimal controller (slow)")
     ap.add_argument("--table-only", action="store_true", help="print the table of --out and exit")
+    ap.add_argument("--refresh-ceilings", action="store_true",
+                    help="verify every stored controller again, recompute its ceiling with the current tests, "
+                         "rewrite --out and exit (no design runs)")
     args = ap.parse_args(argv)
     data = load(args.out)
-    if not args.table_only:
+    if args.refresh_ceilings:
+        refresh_ceilings(data)
+        save(args.out, data)
+    elif not args.table_only:
         orders = [int(o) for o in args.orders.split(",")]
         for c in args.cases.split(","):
             if c not in CASES:

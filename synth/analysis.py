@@ -45,7 +45,7 @@ import numpy as np
 
 from .checks import nonnegative
 from .core.display import Display
-from .core.norms import golden_section_max, hinf_norm
+from .core.norms import hinf_norm, refine_max
 from .core.realization import companion
 from .errors import InvalidSystemError, SolverError
 from .loop import Loop, as_loop, series_loop
@@ -880,8 +880,7 @@ def hinf_norm_stable(A: np.ndarray, B: np.ndarray, C: np.ndarray, d: float, magn
         for i in sorted(inner, key=lambda i: -vals[i])[:8]:
             if vals[i] <= peak * (1 - GRID_PEAK_WINDOW):
                 break
-            x, fx = golden_section_max(lambda x: float(magnitude(np.array([x]))[0]),
-                                       float(grid[i - 1]), float(grid[i + 1]), 1e-15 * grid[i + 1])
+            x, fx = refine_max(magnitude, float(grid[i - 1]), float(grid[i + 1]), 1e-15 * grid[i + 1])
             p2, w2 = _polish_peak(magnitude, float(fx), float(x))
             if p2 > peak:
                 peak, w = p2, w2
@@ -894,14 +893,14 @@ def _polish_peak(magnitude, peak: float, w: float) -> tuple[float, float]:
     The peak frequency of a lightly damped closed loop is known from the
     Hamiltonian iteration to a few digits only; the value then lies below the
     true peak by ``(error / width)^2``.  Bounded searches on brackets of
-    relative size 1e-3, 1e-5 and 1e-7 (golden-section searches,
-    :func:`synth.core.norms.golden_section_max`) recover it to rounding.
+    relative size 1e-3, 1e-5 and 1e-7 (nested grids evaluated at once,
+    :func:`synth.core.norms.refine_max`) recover it to rounding.
     """
     if not (math.isfinite(w) and w > 0):
         return peak, w
     for rel in (1e-3, 1e-5, 1e-7):
         lo, hi = w * (1 - rel), w * (1 + rel)
-        x, fx = golden_section_max(lambda x: float(magnitude(np.array([x]))[0]), lo, hi, 1e-15 * w)
+        x, fx = refine_max(magnitude, lo, hi, 1e-15 * w)
         if fx > peak:
             peak, w = float(fx), float(x)
     return peak, w

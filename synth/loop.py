@@ -24,6 +24,7 @@ from types import SimpleNamespace
 import numpy as np
 import scipy.linalg as sla
 
+from .core.norms import refine_max
 from .core.realization import companion
 from .errors import InvalidSystemError
 from .lti import Rational, SystemLike, as_rational, magnitude_ordered, ss_relative_degree, zpk_eval, zpk_realization
@@ -36,28 +37,45 @@ def _ss(A: np.ndarray, B: np.ndarray, C: np.ndarray, d: float) -> SimpleNamespac
     return SimpleNamespace(A=A, B=np.reshape(B, (n, 1)), C=np.reshape(C, (1, n)), D=np.array([[d]]))
 
 
-def _bisect(f, lo: float, hi: float, xtol: float) -> float:
-    """A root of ``f`` in ``[lo, hi]`` (``f(lo) f(hi) < 0``) by bisection, to ``xtol + 4 eps |w|``.
+def _bisect(f, lo: float, hi: float, xtol: float, points: int = 17) -> float:
+    """A root of ``f`` in ``[lo, hi]`` (``f(lo) f(hi) < 0``) to ``xtol + 4 eps |w|``, ``f`` on arrays.
 
-    Every bracket synth refines here is already narrow (an eigenvalue estimate
-    widened by ``1e-10`` relative, or one cell of a 400-per-decade grid), so
-    bisection's guaranteed halving needs at most ~60 evaluations and keeps
-    :mod:`scipy.optimize` (a tenth of a second to import) off the analysis path.
+    Each pass evaluates ``f`` at ``points - 2`` interior points of the bracket
+    in one call and keeps the first cell whose ends differ in sign, so the
+    bracket shrinks by ``points - 1`` per pass (bisection halves it per scalar
+    call): a bracket widened by ``1e-10`` relative reaches rounding in about
+    three passes, a cell of a 400-per-decade grid in about ten.  A sign
+    change of a continuous ``f`` always lies in the cell kept, so the answer
+    is a root to the tolerance, as with bisection.  Every bracket synth
+    refines here is already narrow (an eigenvalue estimate widened by
+    ``1e-10`` relative, or one cell of a dense grid); :mod:`scipy.optimize`
+    (a tenth of a second to import) stays off the analysis path.
     """
-    flo = f(lo)
+    eps = np.finfo(float).eps
+    flo = float(np.asarray(f(np.array([lo])), dtype=float)[0])
     if flo == 0.0:
         return lo
+    n = max(int(points), 3)
     for _ in range(200):
         mid = 0.5 * (lo + hi)
-        if hi - lo <= xtol + 4 * np.finfo(float).eps * abs(mid) or mid in (lo, hi):
+        if hi - lo <= xtol + 4 * eps * abs(mid) or mid in (lo, hi):
             return mid
-        fm = f(mid)
-        if fm == 0.0:
+        x = np.linspace(lo, hi, n)[1:-1]
+        x = x[(x > lo) & (x < hi)]
+        if x.size == 0:
             return mid
-        if (fm < 0) == (flo < 0):
-            lo, flo = mid, fm
+        v = np.asarray(f(x), dtype=float)
+        zero = np.flatnonzero(v == 0.0)
+        other = np.flatnonzero((v < 0) != (flo < 0))
+        if zero.size and (not other.size or zero[0] <= other[0]):
+            return float(x[zero[0]])
+        if other.size:
+            k = int(other[0])
+            lo, hi = (float(x[k - 1]), float(x[k])) if k > 0 else (lo, float(x[0]))
+            if k > 0:
+                flo = float(v[k - 1])
         else:
-            hi = mid
+            lo, flo = float(x[-1]), float(v[-1])
     return 0.5 * (lo + hi)
 
 
@@ -234,18 +252,31 @@ class Loop:
         logl = math.log(level)
 
         def g(w):
-            return float(np.log(np.abs(self.freqresp(w)[()]))) - logl
+            """``log|L(jw)| - log(level)``: a float at a float, an array at an array."""
+            v = np.log(np.abs(self.freqresp(w))) - logl
+            return float(v) if np.ndim(w) == 0 else v
 
         out: list[float] = []
+        lost: list[float] = []
         for w0 in cand:
             w = self._refine(g, w0)
             if w is None:
+                lost.append(w0)
                 continue
             if abs(g(w)) > 1e-6:
                 continue
             if any(abs(w - o) <= 1e-9 * max(w, wl * w0) for o in out):
                 continue  # the refinement of a loose candidate can land on a root found before
             out.append(w)
+        # An eigenvalue near the axis that no bracket around it confirms is the estimate of a
+        # nearly double pair (|L| within ~1e-8 of the level over a band): such estimates were seen
+        # 0.3 % away from the pair, which then lay inside one cell of the grid below (no sign
+        # change there, so the parity check could not see it).  Look around it closely.
+        for w0 in lost:
+            for w in self._local_crossings(g, w0):
+                # (the roots of such a pair are ill-conditioned: two scans agree to ~1e-10 only)
+                if not any(abs(w - o) <= 1e-9 * max(w, wl * w0) for o in out):
+                    out.append(w)
         # A cheap safety net: sign changes of g on a dense grid that the
         # eigenvalues missed (never seen in tests, but the cost is small).
         grid = self.frequency_grid(400)
@@ -275,6 +306,37 @@ class Loop:
                 if not any(abs(w - o) <= 1e-12 * max(w, wl * w0) for o in out):
                     out.append(w)
         return np.array(sorted(out))
+
+    @staticmethod
+    def _local_crossings(g, w0: float, width: float = 1e-2, points: int = 2001) -> list[float]:
+        """Roots of ``g`` within ``width`` (relative) of ``w0``: a dense local grid, one call.
+
+        Sign changes between samples are bisected; a local extremum of the
+        samples whose refined value (:func:`synth.core.norms.refine_max` on the
+        cells beside it) lies across the level adds the two roots on its sides,
+        so a dip narrower than the spacing is found too.
+        """
+        xs = np.linspace(w0 * (1 - width), w0 * (1 + width), points)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            v = np.asarray(g(xs), dtype=float)
+        ok = np.isfinite(v)
+        roots: list[float] = []
+        for i in np.flatnonzero(ok[:-1] & ok[1:] & (np.sign(v[:-1]) * np.sign(v[1:]) < 0)):
+            roots.append(_bisect(g, float(xs[i]), float(xs[i + 1]), 1e-15 * float(xs[i + 1])))
+        a, b, c = v[:-2], v[1:-1], v[2:]
+        both = ok[:-2] & ok[1:-1] & ok[2:]
+        dips = both & (b > 0) & (b <= a) & (b <= c)      # |L| comes down towards the level
+        bumps = both & (b < 0) & (b >= a) & (b >= c)     # |L| comes up towards the level
+        for i in np.flatnonzero(dips | bumps) + 1:
+            lo_, hi_ = float(xs[i - 1]), float(xs[i + 1])
+            if v[i] > 0:
+                x, fx = refine_max(lambda x: -np.asarray(g(x), dtype=float), lo_, hi_, 1e-15 * hi_)
+                fx = -fx
+            else:
+                x, fx = refine_max(g, lo_, hi_, 1e-15 * hi_)
+            if fx * v[i] < 0 and lo_ < x < hi_:
+                roots += [_bisect(g, lo_, x, 1e-15 * x), _bisect(g, x, hi_, 1e-15 * hi_)]
+        return roots
 
     def _refine(self, g, w0: float) -> float | None:
         """Polish an eigenvalue estimate of a level crossing: Newton on g, then a bracket (bisection)."""
@@ -410,8 +472,10 @@ class Loop:
         wl = self.frequency_scale[0] / w0
 
         def f(w):
-            v = self.freqresp(w)[()]
-            return float(v.imag / abs(v))
+            """``Im L(jw) / |L(jw)|``: a float at a float, an array at an array."""
+            v = self.freqresp(w)
+            r = v.imag / np.abs(v)
+            return float(r) if np.ndim(w) == 0 else r
 
         A = self.A / w0
         B = self.B / w0

@@ -34,3 +34,39 @@ def test_hinf_norm_of_lightly_damped_mode_matches_closed_form():
     peak, w = hinf_norm(A, B, C, 0.0)
     assert peak == pytest.approx(1.0 / (2.0 * zeta * math.sqrt(1.0 - zeta * zeta)), rel=1e-10)
     assert w == pytest.approx(math.sqrt(1.0 - 2.0 * zeta * zeta), rel=1e-6)
+
+
+@pytest.mark.parametrize("zeta", [0.3, 0.05, 1e-3, 1e-6])
+def test_nested_grid_search_finds_the_resonance_peak(zeta):
+    # the vectorized search (one call per pass) against the same closed form
+    from synth.core.norms import refine_max
+
+    calls = []
+
+    def mag(w):
+        calls.append(1)
+        w = np.asarray(w, dtype=float)
+        return 1.0 / np.abs((1.0 - w * w) + 2j * zeta * w)
+
+    w_ref = math.sqrt(1.0 - 2.0 * zeta * zeta)
+    peak_ref = 1.0 / (2.0 * zeta * math.sqrt(1.0 - zeta * zeta))
+    x, fx = refine_max(mag, 0.98 * w_ref, 1.02 * w_ref, 1e-15 * w_ref)
+    assert fx == pytest.approx(peak_ref, rel=1e-12)
+    assert fx == float(mag(np.array([x]))[0])
+    assert len(calls) <= 20 + 1  # 16x per pass from 4e-2 to 1e-15 (the golden section needs ~75)
+
+
+def test_nested_grid_search_is_never_below_its_first_grid_on_a_bimodal_function():
+    from synth.core.norms import refine_max
+
+    f = lambda x: np.exp(-((np.asarray(x) - 0.3) / 0.01) ** 2) + 2 * np.exp(-((np.asarray(x) - 0.8) / 0.01) ** 2)  # noqa: E731
+    x, fx = refine_max(f, 0.0, 1.0, 1e-14, points=101)
+    assert x == pytest.approx(0.8, abs=1e-7) and fx == pytest.approx(2.0, rel=1e-12)
+
+
+@pytest.mark.parametrize("lo, hi", [(1.0, 2.0), (1.5707963, 1.5707964), (0.1, 3.0)])
+def test_vectorized_bracketing_finds_the_root_to_rounding(lo, hi):
+    from synth.loop import _bisect
+
+    w = _bisect(np.cos, lo, hi, 1e-15 * hi)
+    assert abs(w - math.pi / 2) <= 4 * np.finfo(float).eps * 2

@@ -31,7 +31,7 @@ from typing import Callable
 import numpy as np
 
 __all__ = ["IMAG_AXIS_RTOL", "NORM_RTOL", "imaginary_axis_frequencies", "has_imaginary_axis_eigenvalues",
-           "bounded_real_hamiltonian", "hinf_norm", "golden_section_max"]
+           "bounded_real_hamiltonian", "hinf_norm", "golden_section_max", "refine_max"]
 
 
 def golden_section_max(f: Callable[[float], float], lo: float, hi: float, xtol: float) -> tuple[float, float]:
@@ -84,6 +84,53 @@ def golden_section_max(f: Callable[[float], float], lo: float, hi: float, xtol: 
             a, b = a_new, b_new
             fd = f(d)
     return (c, fc) if fc >= fd else (d, fd)
+
+
+def refine_max(f: Callable[[np.ndarray], np.ndarray], lo: float, hi: float, xtol: float,
+               points: int = 17) -> tuple[float, float]:
+    """``(x, f(x))`` maximizing ``f`` on ``[lo, hi]`` by nested grids, ``f`` evaluated on arrays.
+
+    Each pass evaluates ``f`` at ``points`` equispaced points of the bracket
+    (one vectorized call) and keeps the two cells around the best sample, so
+    the bracket shrinks by ``(points - 1) / 2`` per pass: about 14 passes (14
+    calls) from a relative width of ``1e-3`` to rounding, where
+    :func:`golden_section_max` needs about 57 scalar calls.  For ``f``
+    unimodal on the bracket the answer is its maximum (a cell around the best
+    sample always holds it); otherwise a local one, never worse than the best
+    sample of the first grid.
+
+    Parameters
+    ----------
+    f : callable
+        ``f(x) -> values`` on an array of points.
+    lo, hi : float
+        The bracket, ``lo < hi``.
+    xtol : float
+        Absolute width at which the search stops (also when the grid no longer
+        resolves the bracket in floating point, and after 200 passes).
+    points : int
+        Points per pass (at least 5).
+
+    Returns
+    -------
+    (float, float)
+        The best point evaluated and its value.
+    """
+    n = max(int(points), 5)
+    a, b = float(lo), float(hi)
+    best_x, best_f = a, -math.inf
+    for _ in range(200):
+        x = np.linspace(a, b, n)
+        v = np.asarray(f(x), dtype=float)
+        v = np.where(np.isnan(v), -math.inf, v)
+        k = int(np.argmax(v))
+        if v[k] > best_f:
+            best_x, best_f = float(x[k]), float(v[k])
+        a_new, b_new = float(x[max(k - 1, 0)]), float(x[min(k + 1, n - 1)])
+        if not b_new - a_new > xtol or (a_new, b_new) == (a, b) or not np.all(x[1:] > x[:-1]):
+            break
+        a, b = a_new, b_new
+    return best_x, best_f
 
 
 IMAG_AXIS_RTOL = 1e-8
@@ -227,7 +274,7 @@ def hinf_norm(A: np.ndarray, B: np.ndarray, C: np.ndarray, d: float, *, rtol: fl
             break  # the next step would gain less than rtol
         lb, w_best = float(v[j]), float(mids[j])
     if math.isfinite(w_best) and w_best > 0:
-        x, fx = golden_section_max(lambda w: float(mag(w)[0]), w_best * 0.98, w_best * 1.02, 1e-12 * w_best)
+        x, fx = refine_max(mag, w_best * 0.98, w_best * 1.02, 1e-12 * w_best)
         if fx > lb:
             lb, w_best = float(fx), float(x)
     return lb, w_best
