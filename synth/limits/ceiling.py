@@ -98,7 +98,7 @@ from ..core.display import Display
 from ..core.status import SolveStatus
 from ..errors import InvalidSystemError
 from ..lti import SystemLike
-from .joint import PositiveRealBlock, joint_sensitivity_test
+from .joint import PositiveRealBlock, control_sensitivity_block, joint_test, sensitivity_block
 from .pick import (
     bounded_real_floor,
     bounded_real_interval,
@@ -126,6 +126,8 @@ _JOINT_STEPS = 2 ** 14  # the joint ceiling is a multiple of h_pointwise / _JOIN
 # the positive-real functions of the joint test: plain G and G (1 + s^2/w0^2)^(-1/2) at w0 = 2 pi / h
 # (w0 h / 2 pi = 2 and 4 as well changed no ceiling of the paper's plant in the fifth digit, at 40 % more CPU)
 _JOINT_WEIGHTS = ((1.0, 0.0), (1.0, 0.5))
+# relative error estimate of the values of V = K S / B (residues, plant evaluations)
+_KS_DATA_RTOL = 1e-10
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -328,8 +330,53 @@ def _joint_points(pts: np.ndarray) -> np.ndarray:
     return np.geomspace(a, b, k)
 
 
-def _joint_fails(pb: _Problem, hn: float, M: float, sig: np.ndarray) -> tuple[bool, float]:
-    """The joint test of :mod:`synth.limits.joint` at normalized ``hn``: (certified failure, solver slack)."""
+@dataclass(frozen=True)
+class _KSData:
+    """Data of ``V = K S / B`` for the joint test: ``V(p_i)`` and ``(P B)(sigma_k)``, with error estimates."""
+
+    K: float
+    pole_values: np.ndarray
+    pole_errors: np.ndarray
+    pb_sigma: np.ndarray
+    pb_errors: np.ndarray
+
+
+def _blaschke_rest(data: InterpolationData, p: complex) -> complex:
+    return complex(np.prod([(p - q) / (p + np.conj(q)) for q in data.poles if q != p])) if len(data.poles) > 1 else 1.0
+
+
+def _ks_data(data: InterpolationData, jsig: np.ndarray, K: float) -> _KSData:
+    """``V(p_i) = 1 / (P B)(p_i)`` and ``(P B)(sigma_k)`` (``sigma_k`` normalized), each by two formulas.
+
+    The values come from the computed poles and the plant's evaluation, so
+    their errors are *estimates*: ``_KS_DATA_RTOL`` relative, or 16 times the
+    discrepancy of two formulas (the residue from the other roots and from
+    ``den'``; the plant's own evaluation and the polynomial quotient), if larger.
+    """
+    P = data.plant
+    pbp = _pb_at_poles(data)
+    dden = np.polyder(np.asarray(P.den, complex))
+    alt = np.array([np.polyval(P.num, p) / np.polyval(dden, p) * _blaschke_rest(data, p) / (p + np.conj(p))
+                    for p in data.poles], complex)
+    rel = np.maximum(_KS_DATA_RTOL, 16.0 * np.abs(pbp - alt) / np.abs(pbp))
+    vv = 1.0 / pbp
+    verr = np.where(rel < 0.5, rel / (1.0 - rel), np.inf) * np.abs(vv)
+    s = jsig * data.scale
+    pbs_c = _pb_at(data, s)
+    alt_s = np.polyval(P.num, s.astype(complex)) / np.polyval(P.den, s.astype(complex))
+    for q in data.poles:
+        alt_s = alt_s * (s - q) / (s + np.conj(q))
+    pbs = np.real(pbs_c)
+    rel_s = np.maximum(_KS_DATA_RTOL, 16.0 * (np.abs(pbs_c - alt_s) + np.abs(pbs_c.imag)) / np.abs(pbs))
+    return _KSData(K=K, pole_values=vv, pole_errors=verr, pb_sigma=pbs, pb_errors=rel_s * np.abs(pbs))
+
+
+def _joint_fails(pb: _Problem, hn: float, sig: np.ndarray, M: float | None = None,
+                 ks: _KSData | None = None) -> tuple[bool, float]:
+    """The joint test of :mod:`synth.limits.joint` at normalized ``hn``: (certified failure, solver slack).
+
+    The bounded maps: ``S / M`` with ``M``, ``V / K`` with ``ks``, or both.
+    """
     if hn >= pb.cut:
         return True, math.nan
     g, err = pb.values(hn)
@@ -343,8 +390,14 @@ def _joint_fails(pb: _Problem, hn: float, M: float, sig: np.ndarray) -> tuple[bo
             W, Ws = _weight(s, w0, kappa), np.real(_weight(sig.astype(complex), w0, kappa))
         blocks.append(PositiveRealBlock(values=g * W, errors=err * np.abs(W) + 8 * _EPS * np.abs(g * W),
                                         sigma_weights=Ws, point_weights=W))
-    S0 = np.concatenate([np.zeros(len(pb.poles)), np.ones(len(pb.zeros))])
-    res = joint_sensitivity_test(s, blocks, S0, sig, 2.0 / hn, M)
+    bounded = []
+    if M is not None:
+        S0 = np.concatenate([np.zeros(len(pb.poles)), np.ones(len(pb.zeros))])
+        bounded.append(sensitivity_block(s, S0, sig, 2.0 / hn, M))
+    if ks is not None:
+        bounded.append(control_sensitivity_block(pb.poles, ks.pole_values, ks.pole_errors, ks.pb_sigma,
+                                                 ks.pb_errors, sig, 2.0 / hn, ks.K))
+    res = joint_test(s, blocks, bounded, sig)
     return res.fails, res.slack
 
 
@@ -573,20 +626,29 @@ def delay_margin_ceiling(plant: SystemLike, *, max_sensitivity: float | None = N
                 lo, hi = b_lo, b_hi
                 status = SolveStatus.OK
         pointwise = hi / sc
-        if M is not None and math.isfinite(hi):
+        if math.isfinite(hi):
             jsig = _joint_points(pts)
             jsig = np.array([x for x in jsig if np.min(np.abs(pts - x)) > 1e-3 * x])
+            ks = _ks_data(data, jsig, K) if K is not None else None
 
-            def joint_test(h):
+            def joint_check(h, m=M, k=ks):
                 if bounded_fails(h):
                     return True, math.nan
-                return _joint_fails(pb, h, M, jsig)
+                return _joint_fails(pb, h, jsig, m, k)
 
-            j_lo, j_hi = _bracket_by_slack(joint_test, hi, _JOINT_STEPS)
+            j_lo, j_hi = _bracket_by_slack(joint_check, hi, _JOINT_STEPS)
             if j_hi < hi * (1 - 1e-9):
                 # every failure point is certified; the label says which test failed there
                 lo, hi = j_lo, j_hi
-                binding, weight, sigma = "joint sensitivity bound", None, None
+                weight, sigma = None, None
+                if M is None:
+                    binding = "joint control-sensitivity bound"
+                elif K is None or joint_check(j_hi, M, None)[0]:
+                    binding = "joint sensitivity bound"
+                elif joint_check(j_hi, None, ks)[0]:
+                    binding = "joint control-sensitivity bound"
+                else:
+                    binding = "joint sensitivity and control-sensitivity bounds"
                 if bounded_fails(j_hi):  # (the tests are not known to be monotone in h)
                     pf = _pointwise_failure(pb, bd, j_hi, sig, s_iv, v_iv)
                     binding, sigma = ("pick", None) if pf is None else (pf[1], pf[0] * sc)
@@ -597,7 +659,14 @@ def delay_margin_ceiling(plant: SystemLike, *, max_sensitivity: float | None = N
               "sensitivity bound": "the Pick interval of T(sigma) misses the Nevanlinna-Pick interval of S(sigma)",
               "joint sensitivity bound": "no values G(sigma_k) at 6 to 10 real points satisfy the positive-real and "
                                          "Nevanlinna-Pick tests together (certified semidefinite relaxation)",
-              "control-sensitivity bound": "the Pick interval of T(sigma) misses the Nevanlinna-Pick interval of KS"}
+              "control-sensitivity bound": "the Pick interval of T(sigma) misses the Nevanlinna-Pick interval of KS",
+              "joint control-sensitivity bound": "no values G(sigma_k) at 6 to 10 real points satisfy the positive-real "
+                                                 "tests and the Nevanlinna-Pick test of KS / B together (certified "
+                                                 "semidefinite relaxation)",
+              "joint sensitivity and control-sensitivity bounds": "no values G(sigma_k) at 6 to 10 real points satisfy "
+                                                                  "the positive-real tests and the Nevanlinna-Pick "
+                                                                  "tests of S and KS / B together (neither alone "
+                                                                  "fails; certified semidefinite relaxation)"}
     return CeilingResult(ceiling=float(ceiling), lower=float(lo / sc), status=status, binding=binding,
                          pick_ceiling=float(p_hi / sc), reweighted_ceiling=float(min(p_hi, r_hi) / sc), weight=weight,
                          pointwise_ceiling=None if pointwise is None else float(pointwise),

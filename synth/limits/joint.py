@@ -82,7 +82,8 @@ from .pick import (
     positive_real_pick,
 )
 
-__all__ = ["JointTest", "PositiveRealBlock", "joint_pick_matrices", "joint_sensitivity_test"]
+__all__ = ["BoundedRealBlock", "JointTest", "PositiveRealBlock", "control_sensitivity_block", "joint_matrices",
+           "joint_pick_matrices", "joint_sensitivity_test", "joint_test", "sensitivity_block"]
 
 _EPS = np.finfo(float).eps
 _SAFETY = 16.0
@@ -112,6 +113,34 @@ class PositiveRealBlock:
     errors: np.ndarray
     sigma_weights: np.ndarray
     point_weights: np.ndarray | None = None
+
+
+@dataclass(frozen=True, kw_only=True)
+class BoundedRealBlock:
+    """One map ``y`` of the joint test, analytic with ``|y| <= 1`` in the right half plane.
+
+    ``y`` takes fixed values at its own interpolation points and the value
+    ``offset_k + slope_k t_k`` at ``sigma_k`` (``t_k = G(sigma_k)^2``).
+
+    Attributes
+    ----------
+    points : numpy.ndarray
+        Its interpolation points (normalized; a subset of the test's points).
+    values, errors : numpy.ndarray
+        ``y`` there and absolute error bounds.
+    offset, slope : numpy.ndarray
+        ``a_k``, ``b_k`` (real) with ``y(sigma_k) = a_k + b_k t_k``.
+    offset_errors, slope_errors : numpy.ndarray
+        Absolute error bounds of ``a_k`` and ``b_k``.
+    """
+
+    points: np.ndarray
+    values: np.ndarray
+    errors: np.ndarray
+    offset: np.ndarray
+    slope: np.ndarray
+    offset_errors: np.ndarray
+    slope_errors: np.ndarray
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -368,28 +397,42 @@ def _box_from_positive_real(s0, v0, e0, sig, w) -> tuple[float, float] | None:
     return lo_c / w * (1 - 16 * _EPS), hi_c / w * (1 + 16 * _EPS)
 
 
-def _box_from_sensitivity(s0, S0, M, sig, c2h) -> tuple[float, float] | None:
-    """Certified interval of ``G(sig)`` from the Nevanlinna-Pick interval of ``S(sig)`` (bound ``M``)."""
-    iv = bounded_real_interval(s0, S0 / M, np.array([sig]))
+def _box_from_bounded_real(blk: "BoundedRealBlock", k: int, sig: float) -> tuple[float, float] | None:
+    """Certified interval of ``G(sig)`` from the Nevanlinna-Pick interval of ``y(sig)`` (``|y| <= 1``).
+
+    ``y(sig_k) = a_k + b_k t_k`` with ``t_k = G(sig_k)^2``, so the certified
+    interval ``[ylo, yhi]`` of ``y(sig_k)`` gives ``t_k`` between
+    ``(ylo - a_k) / b_k`` and ``(yhi - a_k) / b_k`` (with the errors of ``a_k``,
+    ``b_k`` and of the arithmetic added outward).
+    """
+    s0 = np.asarray(blk.points, complex)
+    y0 = np.asarray(blk.values, complex)
+    e0 = np.asarray(blk.errors, float)
+    a, b = float(blk.offset[k]), float(blk.slope[k])
+    ea, eb = float(blk.offset_errors[k]), float(blk.slope_errors[k])
+    if b == 0.0 or eb >= 0.5 * abs(b):
+        return None
+    iv = bounded_real_interval(s0, y0, np.array([sig]))
     if iv is None or not np.isfinite(iv[0][0]) or not np.isfinite(iv[1][0]):
         return None
     lo, hi = float(iv[0][0]), float(iv[1][0])
     pad = _WIDEN * (abs(lo) + abs(hi)) + _WIDEN * 1e-3
     s = np.concatenate([s0, [sig]])
-    e0 = 4 * _EPS * np.abs(S0 / M)
 
     def test(y):
-        return bounded_real_pick(s, np.concatenate([S0 / M, [y]]), np.concatenate([e0, [4 * _EPS * abs(y)]]))
+        return bounded_real_pick(s, np.concatenate([y0, [y]]), np.concatenate([e0, [4 * _EPS * abs(y)]]))
 
     mid = test(0.5 * (lo + hi))
     if mid.fails or mid.min_eigenvalue <= mid.tolerance:
         return None
     if not test(hi + pad).fails or not test(lo - pad).fails:
         return None
-    # S = y M and t = G^2 = 2 sig S - sig + 2/h: the admissible t lie in [tlo, thi]
-    slack = 8 * _EPS * (2 * sig * M * (abs(lo) + abs(hi) + 2 * pad) + sig + c2h)
-    tlo = 2 * sig * M * (lo - pad) - sig + c2h - slack
-    thi = 2 * sig * M * (hi + pad) - sig + c2h + slack
+    # the admissible y lie in [lo - pad, hi + pad]; t = (y - a) / b for the exact a, b
+    ends = [(y - a) / b for y in (lo - pad, hi + pad)]
+    rb = eb / abs(b)
+    slack = [(abs(y) + abs(a) + ea) / abs(b) * (8 * _EPS + 2 * rb / (1 - rb)) + ea / abs(b) for y in (lo - pad, hi + pad)]
+    tlo = min(ends[0] - slack[0], ends[1] - slack[1])
+    thi = max(ends[0] + slack[0], ends[1] + slack[1])
     if thi < 0:
         return (1.0, 0.0)  # empty: no positive G(sig)
     return math.sqrt(max(tlo, 0.0)) * (1 - 4 * _EPS), math.sqrt(thi) * (1 + 4 * _EPS)
@@ -430,8 +473,14 @@ def _pr_block(s0, v0, e0, sig, w, mid, nv, w0=None) -> _Block:
     return _finish(s, F0, Fs, E0, Es, ref, nv, first=True)
 
 
-def _br_block(s0, S0, sig, M, c2h, nv) -> _Block:
-    """``[[M C, D C], [C D^*, M C]]`` (scaled Cauchy ``C``), ``D = diag(S0, a + b t)``; ``x = (g, t)``."""
+def _br_block(blk: "BoundedRealBlock", sig: np.ndarray, nv: int) -> _Block:
+    """``[[C, D C], [C D^*, C]]`` (scaled Cauchy ``C``), ``D = diag(y0, a + b t)``; ``x = (g, t)``.
+
+    Entry errors: those of ``C`` (its own rounding), of the diagonal (``errors``
+    at the fixed points, ``offset_errors`` at the real points) and of the
+    slopes (``slope_errors``), each carried through its product.
+    """
+    s0 = np.asarray(blk.points, complex)
     n0, m = s0.size, sig.size
     s = np.concatenate([s0, sig.astype(complex)])
     den = s[:, None] + s.conj()[None, :]
@@ -441,24 +490,26 @@ def _br_block(s0, S0, sig, M, c2h, nv) -> _Block:
     rel = (np.abs(s)[:, None] + np.abs(s)[None, :]) / aden
     eC = _SAFETY * _EPS * np.abs(C) * (4.0 + rel)  # entrywise error of C
     n = s.size
-    a = 0.5 - c2h / (2.0 * sig)
-    ea = 4 * _EPS * (0.5 + c2h / (2.0 * sig))
-    bcoef = 1.0 / (2.0 * sig)
-    Sc = np.concatenate([S0, a]).astype(complex)
-    eS = np.concatenate([4 * _EPS * np.abs(S0), ea])
+    a = np.asarray(blk.offset, float)
+    bcoef = np.asarray(blk.slope, float)
+    eb = np.asarray(blk.slope_errors, float)
+    Sc = np.concatenate([np.asarray(blk.values, complex), a.astype(complex)])
+    eS = np.concatenate([np.asarray(blk.errors, float), np.asarray(blk.offset_errors, float)])
     DC = Sc[:, None] * C
     eDC = (np.abs(Sc)[:, None] * eC + eS[:, None] * np.abs(C)) * _SAFETY / 4
-    # divided by M: [[C, D C / M], [C D^* / M, C]]
-    F0 = np.block([[C, DC / M], [DC.conj().T / M, C]])
+    F0 = np.block([[C, DC], [DC.conj().T, C]])
     Z = np.zeros((n, n))
-    E0 = np.block([[eC, eDC / M], [eDC.T / M, eC]]) + _SAFETY * _EPS * np.abs(F0)
+    E0 = np.block([[eC, eDC], [eDC.T, eC]]) + _SAFETY * _EPS * np.abs(F0)
     Fs, Es = [], []
     for k in range(m):
         R = np.zeros((n, n), complex)
-        R[n0 + k, :] = bcoef[k] / M * C[n0 + k, :]
+        R[n0 + k, :] = bcoef[k] * C[n0 + k, :]
+        eR = np.zeros((n, n))
+        eR[n0 + k, :] = eb[k] * np.abs(C[n0 + k, :])
         Fk = np.block([[Z, R], [R.conj().T, Z]])
         Fs.append(Fk)
-        Es.append(_SAFETY * _EPS * np.abs(Fk) * (8.0 + np.block([[rel, rel], [rel, rel]])))
+        Es.append(_SAFETY * _EPS * np.abs(Fk) * (8.0 + np.block([[rel, rel], [rel, rel]]))
+                  + 2.0 * np.block([[Z, eR], [eR.T, Z]]))
     ref = np.block([[C, 0 * C], [0 * C, C]])
     return _finish(np.concatenate([s, s]), F0, Fs, E0, Es, ref, nv, first=False)
 
@@ -517,6 +568,138 @@ def _to_unit_box(blk: _Block, mid: np.ndarray, half: np.ndarray) -> _Block:
     return _Block(F0, Fu + Fv, E0, Eu + Ev, blk.ref)
 
 
+def sensitivity_block(points: np.ndarray, sensitivity_values: np.ndarray, sigma: np.ndarray, two_over_h: float,
+                      max_sensitivity: float) -> BoundedRealBlock:
+    """The Nevanlinna-Pick data of ``S / M``: ``S`` at ``points``, ``S(sigma_k) = 1/2 - (2/h - t_k) / (2 sigma_k)``.
+
+    Parameters
+    ----------
+    points : numpy.ndarray
+        The open right-half-plane poles, then zeros (normalized).
+    sensitivity_values : numpy.ndarray
+        ``S`` there: 0 at the poles, 1 at the zeros.
+    sigma : numpy.ndarray
+        The extra real points.
+    two_over_h : float
+        ``2 / h`` in the same normalization.
+    max_sensitivity : float
+        The bound ``M``.
+
+    Returns
+    -------
+    BoundedRealBlock
+    """
+    sig = np.asarray(sigma, float)
+    M = float(max_sensitivity)
+    y0 = np.asarray(sensitivity_values, complex) / M
+    c2h = float(two_over_h)
+    a = (0.5 - c2h / (2.0 * sig)) / M
+    b = 1.0 / (2.0 * sig * M)
+    return BoundedRealBlock(points=np.asarray(points, complex), values=y0, errors=4 * _EPS * np.abs(y0),
+                            offset=a, slope=b, offset_errors=8 * _EPS * (0.5 + c2h / (2.0 * sig)) / M,
+                            slope_errors=4 * _EPS * np.abs(b))
+
+
+def control_sensitivity_block(poles: np.ndarray, pole_values: np.ndarray, pole_errors: np.ndarray,
+                              pb_sigma: np.ndarray, pb_errors: np.ndarray, sigma: np.ndarray, two_over_h: float,
+                              max_control_sensitivity: float) -> BoundedRealBlock:
+    """The Nevanlinna-Pick data of ``V / K``, ``V = K S / B`` (``B`` the Blaschke product of the poles).
+
+    ``V(p_i) = 1 / (P B)(p_i)`` and ``V(sigma_k) = T(sigma_k) / (P B)(sigma_k)``
+    with ``T(sigma_k) = 1/2 + (2/h - t_k) / (2 sigma_k)``: affine in ``t_k``.
+
+    Parameters
+    ----------
+    poles : numpy.ndarray
+        The open right-half-plane poles (normalized).
+    pole_values, pole_errors : numpy.ndarray
+        ``V(p_i) = 1 / (P B)(p_i)`` and absolute error bounds.
+    pb_sigma, pb_errors : numpy.ndarray
+        ``(P B)(sigma_k)`` (real, nonzero) and absolute error bounds.
+    sigma : numpy.ndarray
+        The extra real points.
+    two_over_h : float
+        ``2 / h`` in the same normalization.
+    max_control_sensitivity : float
+        The bound ``K``.
+
+    Returns
+    -------
+    BoundedRealBlock
+    """
+    sig = np.asarray(sigma, float)
+    K = float(max_control_sensitivity)
+    pbs = np.asarray(pb_sigma, float)
+    rp = np.asarray(pb_errors, float) / np.abs(pbs)
+    rp = np.where(rp < 0.5, rp, np.inf)
+    c2h = float(two_over_h)
+    num = 0.5 + c2h / (2.0 * sig)
+    a = num / (pbs * K)
+    b = -1.0 / (2.0 * sig * pbs * K)
+    # relative error of 1 / (x (1 + d)), |d| <= rp: rp / (1 - rp); plus the arithmetic
+    r = rp / (1.0 - rp) + 8 * _EPS
+    y0 = np.asarray(pole_values, complex) / K
+    return BoundedRealBlock(points=np.asarray(poles, complex), values=y0,
+                            errors=np.asarray(pole_errors, float) / K * (1 + 4 * _EPS) + 4 * _EPS * np.abs(y0),
+                            offset=a, slope=b, offset_errors=r * np.abs(a), slope_errors=r * np.abs(b))
+
+
+def joint_test(points: np.ndarray, blocks: list[PositiveRealBlock], bounded: list[BoundedRealBlock],
+               sigma: np.ndarray) -> JointTest:
+    """Certified joint Pick test of ``G`` (positive real) and norm-bounded maps at extra real points.
+
+    Parameters
+    ----------
+    points : numpy.ndarray
+        The open right-half-plane poles, then zeros (complex, normalized).
+    blocks : list of PositiveRealBlock
+        The positive-real functions ``G W`` (the plain ``G`` and reweightings)
+        with their values at ``points`` and ``W`` at ``sigma``.
+    bounded : list of BoundedRealBlock
+        The maps bounded by 1 (``S / M``: :func:`sensitivity_block`; ``V / K``:
+        :func:`control_sensitivity_block`), affine in ``t_k = G(sigma_k)^2``.
+    sigma : numpy.ndarray
+        Distinct extra real points ``> 0``, none equal to a data point.
+
+    Returns
+    -------
+    JointTest
+        ``fails`` is a proof (see the module docstring) that no ``G`` and no
+        bounded maps from one stabilizing controller with delay margin ``>= h``
+        meet the data.
+    """
+    s0 = np.asarray(points, complex)
+    sig = np.asarray(sigma, float)
+    m = sig.size
+    lo = np.zeros(m)
+    hi = np.full(m, np.inf)
+    for k in range(m):
+        for blk in blocks:
+            bx = _box_from_positive_real(s0, np.asarray(blk.values, complex), np.asarray(blk.errors, float),
+                                         sig[k], float(blk.sigma_weights[k]))
+            if bx is not None:
+                lo[k], hi[k] = max(lo[k], bx[0]), min(hi[k], bx[1])
+        for blk in bounded:
+            bx = _box_from_bounded_real(blk, k, float(sig[k]))
+            if bx is not None:
+                lo[k], hi[k] = max(lo[k], bx[0]), min(hi[k], bx[1])
+    if not np.all(np.isfinite(hi)):
+        return JointTest(fails=False, bound=math.nan, reason="no certified box", slack=math.nan, box=(lo, hi))
+    if np.any(lo > hi):
+        return JointTest(fails=True, bound=-math.inf, reason="empty box", slack=math.nan, box=(lo, hi))
+    nv = 2 * m
+    mid = 0.5 * (lo + hi)
+    # [mid - half, mid + half] contains [lo, hi] despite the rounding of mid and half
+    half = 0.5 * (hi - lo) * (1 + 4 * _EPS) + 4 * _EPS * mid
+    psd = [_pr_block(s0, np.asarray(b.values, complex), np.asarray(b.errors, float), sig,
+                     np.asarray(b.sigma_weights, float), mid, nv, b.point_weights) for b in blocks]
+    psd += [_br_block(b, sig, nv) for b in bounded]
+    psd = [_to_unit_box(blk, mid, half) for blk in psd] + _square_blocks(m)
+    fails, bound, reason, tau = _solve_and_certify(_box_rows(m), psd, np.concatenate([-np.ones(m), np.zeros(m)]),
+                                                   np.ones(nv))
+    return JointTest(fails=fails, bound=bound, reason=reason, slack=tau, box=(lo, hi))
+
+
 def joint_sensitivity_test(points: np.ndarray, blocks: list[PositiveRealBlock], sensitivity_values: np.ndarray,
                            sigma: np.ndarray, two_over_h: float, max_sensitivity: float) -> JointTest:
     """Certified joint Pick test of ``G`` (positive real) and ``S`` (``|S| <= M``) at extra real points.
@@ -540,50 +723,47 @@ def joint_sensitivity_test(points: np.ndarray, blocks: list[PositiveRealBlock], 
     Returns
     -------
     JointTest
-        ``fails`` is a proof (see the module docstring) that no ``G`` and ``S``
-        from one stabilizing controller with delay margin ``>= h`` meet the data.
+        :func:`joint_test` with the one block :func:`sensitivity_block`.
+    """
+    return joint_test(points, blocks, [sensitivity_block(points, sensitivity_values, sigma, two_over_h,
+                                                         max_sensitivity)], sigma)
+
+
+def joint_matrices(points: np.ndarray, blocks: list[PositiveRealBlock], bounded: list[BoundedRealBlock],
+                   sigma: np.ndarray, g: np.ndarray) -> list[np.ndarray]:
+    """The matrices of :func:`joint_test` at given values ``g_k = G(sigma_k)`` (real symmetric, scaled).
+
+    For the maps of an actual controller (delay margin above ``h``, norms
+    within the bounds) every matrix is positive semidefinite: a check of the
+    construction against real loops.
+
+    Parameters
+    ----------
+    points, blocks, bounded, sigma
+        As :func:`joint_test`.
+    g : numpy.ndarray
+        Positive values at ``sigma``; ``t = g^2``.
+
+    Returns
+    -------
+    list of numpy.ndarray
+        One matrix per positive-real block, then one per bounded block.
     """
     s0 = np.asarray(points, complex)
-    S0 = np.asarray(sensitivity_values, complex)
     sig = np.asarray(sigma, float)
-    M = float(max_sensitivity)
-    m = sig.size
-    lo = np.zeros(m)
-    hi = np.full(m, np.inf)
-    for k in range(m):
-        for blk in blocks:
-            bx = _box_from_positive_real(s0, np.asarray(blk.values, complex), np.asarray(blk.errors, float),
-                                         sig[k], float(blk.sigma_weights[k]))
-            if bx is not None:
-                lo[k], hi[k] = max(lo[k], bx[0]), min(hi[k], bx[1])
-        bx = _box_from_sensitivity(s0, S0, M, sig[k], two_over_h)
-        if bx is not None:
-            lo[k], hi[k] = max(lo[k], bx[0]), min(hi[k], bx[1])
-    if not np.all(np.isfinite(hi)):
-        return JointTest(fails=False, bound=math.nan, reason="no certified box", slack=math.nan, box=(lo, hi))
-    if np.any(lo > hi):
-        return JointTest(fails=True, bound=-math.inf, reason="empty box", slack=math.nan, box=(lo, hi))
-    nv = 2 * m
-    mid = 0.5 * (lo + hi)
-    # [mid - half, mid + half] contains [lo, hi] despite the rounding of mid and half
-    half = 0.5 * (hi - lo) * (1 + 4 * _EPS) + 4 * _EPS * mid
+    g = np.asarray(g, float)
+    nv = 2 * sig.size
+    x = np.concatenate([g, g ** 2])
     psd = [_pr_block(s0, np.asarray(b.values, complex), np.asarray(b.errors, float), sig,
-                     np.asarray(b.sigma_weights, float), mid, nv, b.point_weights) for b in blocks]
-    psd.append(_br_block(s0, S0, sig, M, two_over_h, nv))
-    psd = [_to_unit_box(blk, mid, half) for blk in psd] + _square_blocks(m)
-    fails, bound, reason, tau = _solve_and_certify(_box_rows(m), psd, np.concatenate([-np.ones(m), np.zeros(m)]),
-                                                   np.ones(nv))
-    return JointTest(fails=fails, bound=bound, reason=reason, slack=tau, box=(lo, hi))
+                     np.asarray(b.sigma_weights, float), g, nv, b.point_weights) for b in blocks]
+    psd += [_br_block(b, sig, nv) for b in bounded]
+    return [blk.F0 + sum(xi * Fi for xi, Fi in zip(x, blk.F)) for blk in psd]
 
 
 def joint_pick_matrices(points: np.ndarray, blocks: list[PositiveRealBlock], sensitivity_values: np.ndarray,
                         sigma: np.ndarray, two_over_h: float, max_sensitivity: float,
                         g: np.ndarray) -> list[np.ndarray]:
-    """The matrices of the joint test at given values ``g_k = G(sigma_k)`` (real symmetric, scaled).
-
-    For the ``G`` and ``S`` of an actual controller (delay margin above ``h``,
-    ``||S|| <= M``) every matrix is positive semidefinite: a check of the
-    construction against real loops.
+    """The matrices of :func:`joint_sensitivity_test` at given values ``g_k = G(sigma_k)``.
 
     Parameters
     ----------
@@ -597,12 +777,5 @@ def joint_pick_matrices(points: np.ndarray, blocks: list[PositiveRealBlock], sen
     list of numpy.ndarray
         One matrix per positive-real block, then the Nevanlinna-Pick block.
     """
-    s0 = np.asarray(points, complex)
-    sig = np.asarray(sigma, float)
-    g = np.asarray(g, float)
-    nv = 2 * sig.size
-    x = np.concatenate([g, g ** 2])
-    psd = [_pr_block(s0, np.asarray(b.values, complex), np.asarray(b.errors, float), sig,
-                     np.asarray(b.sigma_weights, float), g, nv, b.point_weights) for b in blocks]
-    psd.append(_br_block(s0, np.asarray(sensitivity_values, complex), sig, float(max_sensitivity), two_over_h, nv))
-    return [blk.F0 + sum(xi * Fi for xi, Fi in zip(x, blk.F)) for blk in psd]
+    return joint_matrices(points, blocks, [sensitivity_block(points, sensitivity_values, sigma, two_over_h,
+                                                             max_sensitivity)], sigma, g)
