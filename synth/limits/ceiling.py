@@ -122,6 +122,8 @@ _GAP_RTOL = 1e-9
 # at most a ratio _JOINT_RATIO apart, between _JOINT_MIN and _JOINT_MAX of them
 _JOINT_RATIO = 1.8
 _JOINT_MIN, _JOINT_MAX = 6, 10
+# the pointwise test's failure point, when outside that range, is reached in at most this many more points
+_JOINT_EXTEND, _JOINT_EXTEND_RATIO = 3, 3.0
 _JOINT_STEPS = 2 ** 14  # the joint ceiling is a multiple of h_pointwise / _JOINT_STEPS
 # the positive-real functions of the joint test: plain G and G (1 + s^2/w0^2)^(-1/2) at w0 = 2 pi / h
 # (w0 h / 2 pi = 2 and 4 as well changed no ceiling of the paper's plant in the fifth digit, at 40 % more CPU)
@@ -323,11 +325,32 @@ def _pointwise_failure(pb: _Problem, bd: _Bounds, hn: float, sig: np.ndarray, s_
     return None if worst is None else (worst[1], worst[2])
 
 
-def _joint_points(pts: np.ndarray) -> np.ndarray:
-    """Real points of the joint test (scale with the plant: they follow the points themselves)."""
+def _joint_points(pts: np.ndarray, extra: float | None = None) -> np.ndarray:
+    """Real points of the joint test (scale with the plant: they follow the points themselves).
+
+    ``extra``: the real point where the pointwise test fails at its ceiling.
+    When it lies outside the range (by more than ``sqrt(_JOINT_RATIO)``, as
+    the ``||KS||`` test often does: its failures sit far above or below the
+    poles and zeros), the range is extended to it geometrically, in at most
+    ``_JOINT_EXTEND`` steps of ratio at most ``_JOINT_EXTEND_RATIO`` or so
+    (inside the range the points are already within ``sqrt(_JOINT_RATIO)``
+    of it; a point closer than that to another one only makes the Cauchy
+    matrices worse conditioned).
+    """
     a, b = 0.5 * float(np.min(np.abs(pts))), 2.0 * float(np.max(np.abs(pts)))
     k = int(np.clip(math.ceil(math.log(b / a) / math.log(_JOINT_RATIO)) + 1, _JOINT_MIN, _JOINT_MAX))
-    return np.geomspace(a, b, k)
+    base = np.geomspace(a, b, k)
+    if extra is None or not math.isfinite(extra) or extra <= 0:
+        return base
+    root = math.sqrt(_JOINT_RATIO)
+    if extra > b * root:
+        end = b
+    elif extra < a / root:
+        end = a
+    else:
+        return base
+    n = max(1, min(_JOINT_EXTEND, math.ceil(abs(math.log(extra / end)) / math.log(_JOINT_EXTEND_RATIO))))
+    return np.sort(np.concatenate([base, np.geomspace(end, extra, n + 1)[1:]]))
 
 
 @dataclass(frozen=True)
@@ -627,7 +650,9 @@ def delay_margin_ceiling(plant: SystemLike, *, max_sensitivity: float | None = N
                 status = SolveStatus.OK
         pointwise = hi / sc
         if math.isfinite(hi):
-            jsig = _joint_points(pts)
+            pf = _pointwise_failure(pb, bd, hi, sig, s_iv, v_iv)
+            # (with ||KS|| <= K only: its pointwise failures lie far from the poles and zeros)
+            jsig = _joint_points(pts, None if pf is None or K is None else pf[0])
             jsig = np.array([x for x in jsig if np.min(np.abs(pts - x)) > 1e-3 * x])
             ks = _ks_data(data, jsig, K) if K is not None else None
 

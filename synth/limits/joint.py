@@ -131,7 +131,8 @@ class BoundedRealBlock:
     offset, slope : numpy.ndarray
         ``a_k``, ``b_k`` (real) with ``y(sigma_k) = a_k + b_k t_k``.
     offset_errors, slope_errors : numpy.ndarray
-        Absolute error bounds of ``a_k`` and ``b_k``.
+        Absolute error bounds of ``a_k`` and ``b_k`` (``slope_errors``: beyond
+        a relative ``8 eps``, which the block's own rounding bound covers).
     """
 
     points: np.ndarray
@@ -427,12 +428,15 @@ def _box_from_bounded_real(blk: "BoundedRealBlock", k: int, sig: float) -> tuple
         return None
     if not test(hi + pad).fails or not test(lo - pad).fails:
         return None
-    # the admissible y lie in [lo - pad, hi + pad]; t = (y - a) / b for the exact a, b
-    ends = [(y - a) / b for y in (lo - pad, hi + pad)]
+    # the admissible y lie in [lo - pad, hi + pad]; t = (y - a) / b for the exact a, b.  Rounding of y - a
+    # and of the division: 3 eps (|y| + |a|) / |b|, below the first two terms as ea >= 4 eps |a|; then
+    # the errors of a (ea / |b|) and of b (relative rb: a factor within 1 +- rb / (1 - rb))
+    ea = max(ea, 4 * _EPS * abs(a))
     rb = eb / abs(b)
-    slack = [(abs(y) + abs(a) + ea) / abs(b) * (8 * _EPS + 2 * rb / (1 - rb)) + ea / abs(b) for y in (lo - pad, hi + pad)]
-    tlo = min(ends[0] - slack[0], ends[1] - slack[1])
-    thi = max(ends[0] + slack[0], ends[1] + slack[1])
+    ends = [(y - a) / b for y in (lo - pad, hi + pad)]
+    slack = (8 * _EPS * (abs(lo) + abs(hi) + 2 * pad) + 2 * ea) / abs(b)
+    slack += 2 * rb / (1 - rb) * (max(abs(lo), abs(hi)) + pad + abs(a) + ea) / abs(b)
+    tlo, thi = min(ends) - slack, max(ends) + slack
     if thi < 0:
         return (1.0, 0.0)  # empty: no positive G(sig)
     return math.sqrt(max(tlo, 0.0)) * (1 - 4 * _EPS), math.sqrt(thi) * (1 + 4 * _EPS)
@@ -596,8 +600,8 @@ def sensitivity_block(points: np.ndarray, sensitivity_values: np.ndarray, sigma:
     a = (0.5 - c2h / (2.0 * sig)) / M
     b = 1.0 / (2.0 * sig * M)
     return BoundedRealBlock(points=np.asarray(points, complex), values=y0, errors=4 * _EPS * np.abs(y0),
-                            offset=a, slope=b, offset_errors=8 * _EPS * (0.5 + c2h / (2.0 * sig)) / M,
-                            slope_errors=4 * _EPS * np.abs(b))
+                            offset=a, slope=b, offset_errors=4 * _EPS * (0.5 + c2h / (2.0 * sig)) / M,
+                            slope_errors=np.zeros(sig.size))
 
 
 def control_sensitivity_block(poles: np.ndarray, pole_values: np.ndarray, pole_errors: np.ndarray,
