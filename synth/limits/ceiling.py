@@ -128,8 +128,9 @@ _JOINT_STEPS = 2 ** 14  # the joint ceiling is a multiple of h_pointwise / _JOIN
 # the positive-real functions of the joint test: plain G and G (1 + s^2/w0^2)^(-1/2) at w0 = 2 pi / h
 # (w0 h / 2 pi = 2 and 4 as well changed no ceiling of the paper's plant in the fifth digit, at 40 % more CPU)
 _JOINT_WEIGHTS = ((1.0, 0.0), (1.0, 0.5))
-# relative error estimate of the values of V = K S / B (residues, plant evaluations)
-_KS_DATA_RTOL = 1e-10
+# least relative error estimate of the values of V = K S / B (residues, plant evaluations); larger values make
+# the dual certificate of the joint test fail to close (its error term grows with the data errors)
+_KS_DATA_RTOL = 1e-13
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -364,24 +365,33 @@ class _KSData:
     pb_errors: np.ndarray
 
 
-def _blaschke_rest(data: InterpolationData, p: complex) -> complex:
-    return complex(np.prod([(p - q) / (p + np.conj(q)) for q in data.poles if q != p])) if len(data.poles) > 1 else 1.0
+def _blaschke_rest(data: InterpolationData, i: int, p: complex) -> complex:
+    """The Blaschke factors of the poles other than the ``i``-th, at ``p``."""
+    return complex(np.prod([(p - q) / (p + np.conj(q)) for j, q in enumerate(data.poles) if j != i]))
 
 
 def _ks_data(data: InterpolationData, jsig: np.ndarray, K: float) -> _KSData:
     """``V(p_i) = 1 / (P B)(p_i)`` and ``(P B)(sigma_k)`` (``sigma_k`` normalized), each by two formulas.
 
     The values come from the computed poles and the plant's evaluation, so
-    their errors are *estimates*: ``_KS_DATA_RTOL`` relative, or 16 times the
-    discrepancy of two formulas (the residue from the other roots and from
-    ``den'``; the plant's own evaluation and the polynomial quotient), if larger.
+    their errors are *estimates*, not bounds: ``_KS_DATA_RTOL`` relative, or
+    16 times the discrepancy of two formulas if larger (the residue from the
+    other roots and from ``den'``, plus the change of the latter under a
+    Newton step of the pole; the plant's own evaluation and the polynomial
+    quotient at ``sigma_k``).
     """
     P = data.plant
     pbp = _pb_at_poles(data)
     dden = np.polyder(np.asarray(P.den, complex))
-    alt = np.array([np.polyval(P.num, p) / np.polyval(dden, p) * _blaschke_rest(data, p) / (p + np.conj(p))
-                    for p in data.poles], complex)
-    rel = np.maximum(_KS_DATA_RTOL, 16.0 * np.abs(pbp - alt) / np.abs(pbp))
+
+    def by_derivative(i, p):
+        return np.polyval(P.num, p) / np.polyval(dden, p) * _blaschke_rest(data, i, p) / (p + np.conj(p))
+
+    alt = np.array([by_derivative(i, p) for i, p in enumerate(data.poles)], complex)
+    # the computed poles are roots to rounding: a Newton step estimates how far, and moving by it, what it changes
+    moved = np.array([by_derivative(i, p - np.polyval(P.den, p) / np.polyval(dden, p))
+                      for i, p in enumerate(data.poles)], complex)
+    rel = np.maximum(_KS_DATA_RTOL, 16.0 * (np.abs(pbp - alt) + np.abs(moved - alt)) / np.abs(pbp))
     vv = 1.0 / pbp
     verr = np.where(rel < 0.5, rel / (1.0 - rel), np.inf) * np.abs(vv)
     s = jsig * data.scale
@@ -390,7 +400,9 @@ def _ks_data(data: InterpolationData, jsig: np.ndarray, K: float) -> _KSData:
     for q in data.poles:
         alt_s = alt_s * (s - q) / (s + np.conj(q))
     pbs = np.real(pbs_c)
-    rel_s = np.maximum(_KS_DATA_RTOL, 16.0 * (np.abs(pbs_c - alt_s) + np.abs(pbs_c.imag)) / np.abs(pbs))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rel_s = np.maximum(_KS_DATA_RTOL, 16.0 * (np.abs(pbs_c - alt_s) + np.abs(pbs_c.imag)) / np.abs(pbs))
+    rel_s = np.where(np.isfinite(rel_s), rel_s, np.inf)  # (P B)(sigma) = 0: no claim from that point
     return _KSData(K=K, pole_values=vv, pole_errors=verr, pb_sigma=pbs, pb_errors=rel_s * np.abs(pbs))
 
 
