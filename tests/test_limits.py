@@ -275,7 +275,7 @@ def test_bounds_lower_the_ceiling_monotonically():
     assert all(a <= b + 1e-12 for a, b in itertools.pairwise(cs))
     assert cs[-1] <= free and cs[0] < 0.5 * free
     ks = delay_margin_ceiling(P, max_control_sensitivity=1000.0)
-    assert ks.binding == "control-sensitivity bound" and ks.ceiling < free
+    assert ks.binding == "joint control-sensitivity bound" and ks.ceiling < ks.pointwise_ceiling < free
     both = delay_margin_ceiling(P, max_sensitivity=13.0, max_control_sensitivity=1000.0)
     assert both.ceiling <= min(ks.ceiling, cs[2]) + 1e-12
 
@@ -436,7 +436,8 @@ def test_cli_paper_plant_json(_cli):
     assert out.returncode == 0, out.stderr
     d = json.loads(out.stdout)
     assert d["ceiling"]["ceiling"] == pytest.approx(delay_margin_ceiling(paper_plant(1.281)).ceiling, rel=1e-12)
-    assert d["bounded_ceiling"]["binding"] == "control-sensitivity bound"
+    assert d["bounded_ceiling"]["binding"] == "joint control-sensitivity bound"
+    assert d["bounded_ceiling"]["ceiling"] < d["bounded_ceiling"]["pointwise_ceiling"]
 
 
 def test_cli_problem_file_and_coefficients(_cli):

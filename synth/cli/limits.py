@@ -82,7 +82,7 @@ def _ceiling_line(c, label: str) -> str:
         extra = f", weight w0 h = {c.weight['w0_h']:.4g}, kappa = {c.weight['kappa']:g}"
     if c.sigma is not None:
         extra = f", at sigma = {c.sigma:.6g}"
-    if c.binding == "joint sensitivity bound" and c.pointwise_ceiling is not None:
+    if c.binding.startswith("joint") and c.pointwise_ceiling is not None:
         extra = f"; the pointwise test alone gives {c.pointwise_ceiling:.6g} s"
     return (f"  delay-margin ceiling {label}: {c.ceiling:.6g} s (binding: {c.binding}{extra}; "
             f"bracket [{c.lower:.10g}, {c.ceiling:.10g}])")
