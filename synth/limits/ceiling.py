@@ -82,6 +82,20 @@ certified failures move the upper end; a grid fixed relative to
 ``h`` at which a test fails is a ceiling on its own (a controller with a larger
 margin would pass at ``h``), so no monotonicity in ``h`` is needed for validity.
 
+**Lemma 7 (with ``||KS|| <= K``, joint).**  ``V = K S / B`` is analytic with
+``|V| <= K``, ``V(p_i) = 1 / (P B)(p_i)`` and ``V(sigma) = T(sigma) / (P
+B)(sigma)``, affine in ``G(sigma)^2`` (:mod:`synth.limits.joint`), so its
+Nevanlinna-Pick test over the poles and the same real points joins the
+positive-real tests in the same relaxation, in place of or beside the block of
+``S`` when both bounds are given.  The pointwise KS test often fails far from
+the poles and zeros (``sigma`` up to 100 times the largest ``|p_i|``, or below
+the smallest), so with ``||KS|| <= K`` the points are extended geometrically
+toward the point where the pointwise test fails at its ceiling (at most 3 more,
+ratio at most about 3).  The values ``V(p_i)`` and ``(P B)(sigma_k)`` carry
+error *estimates* (relative ``1e-13``, or 16 times the discrepancy of two
+formulas), so a KS failure is certified up to that estimate of the data, the
+arithmetic beyond it rigorously.
+
 Points on the imaginary axis are dropped (fewer conditions: still necessary).
 All computations run in ``s / scale`` with ``scale`` a power of two, so results
 scale exactly: ``ceiling(P(s / alpha)) = ceiling(P) / alpha``.
@@ -151,7 +165,10 @@ class CeilingResult(Display):
     binding : str
         The test that gave ``ceiling``: ``"no unstable poles"``, ``"pick"``,
         ``"reweighted"``, ``"sensitivity bound"`` (pointwise),
-        ``"joint sensitivity bound"``, ``"control-sensitivity bound"`` or
+        ``"joint sensitivity bound"``, ``"control-sensitivity bound"``
+        (pointwise), ``"joint control-sensitivity bound"``, ``"joint
+        sensitivity and control-sensitivity bounds"`` (both bounds given, the
+        joint test fails with both blocks but with neither alone) or
         ``"infeasible bound"``.
     pick_ceiling : float
         The ceiling of the plain Pick test (with the real-pole cut) alone.

@@ -1,4 +1,4 @@
-r"""A joint Pick test: the delay-margin function ``G`` and the sensitivity ``S`` at shared points.
+r"""A joint Pick test: the delay-margin function ``G`` with ``S`` and/or ``K S`` at shared points.
 
 Setting (see :mod:`synth.limits.ceiling`): a controller keeping ``P e^{-tau s}``
 stable for every ``tau < h`` makes ``G = sqrt(2/h - s (2T - 1))`` positive real
@@ -27,9 +27,39 @@ controller to exist: there are ``g_k > 0`` such that
 Both are principal parts of the classical Pick criteria applied to the true
 ``G W`` and ``S``, so they hold for every admissible controller.
 
+**With ``||K S||_inf <= K``.**  Let ``B(s) = prod_i (s - p_i) / (s + conj p_i)``
+(the Blaschke product of the unstable poles) and ``V = K S / B``.  Claims, for
+every controller stabilizing ``P`` (``tau = 0``) with ``||K S|| <= K``:
+
+* ``V`` is analytic in the open right half plane with ``|V| <= K``: ``K S = C /
+  (1 + P C) = T / P`` is analytic there (internal stability) and bounded by
+  ``K`` (by the maximum principle, from the axis); ``T(p_i) = 1`` and ``P`` has
+  a simple pole at ``p_i``, so ``K S`` vanishes at every ``p_i`` and ``V = (K S) /
+  B`` is analytic; ``B`` is inner (``|B| = 1`` on the axis), so ``||V|| = ||K S||``.
+* ``V(p_i) = lim T / (P B) = 1 / (P B)(p_i)``, ``(P B)(p_i) = r_i B_i(p_i) / (2
+  Re p_i)`` (``r_i`` the residue of ``P``, ``B_i`` the other factors): fixed by
+  the plant.  (``K S`` is not fixed at the zeros, so they are not among its points.)
+* At real ``sigma_k > 0`` (no pole or zero), ``(P B)(sigma_k)`` is real and
+  nonzero and ``V(sigma_k) = T(sigma_k) / (P B)(sigma_k)`` with ``T(sigma_k) =
+  1/2 + (2/h - t_k) / (2 sigma_k)``, the same ``t_k = g_k^2`` as above (one
+  ``T``): ``V(sigma_k) / K = a_k + b_k t_k``, ``a_k = (1/2 + 1/(h sigma_k)) / (K
+  (P B)(sigma_k))``, ``b_k = -1 / (2 sigma_k K (P B)(sigma_k))``.
+
+So the Nevanlinna-Pick matrix of ``V / K`` over the poles and the ``sigma_k``
+is positive semidefinite; with ``C`` the Cauchy matrix of those points and ``D =
+diag(V(p_i) / K, a_k + b_k t_k)`` that is ``[[C, D C], [C D^*, C]] >= 0``,
+*affine* in ``t``: the same form as the block of ``S / M`` (``D = diag(S(s_i) /
+M)``, ``S(sigma_k) / M = (1/2 - 1/(h sigma_k)) / M + t_k / (2 sigma_k M)``).  Both
+are instances of :class:`BoundedRealBlock` (fixed values at its own points, an
+affine map of ``t`` at the shared ``sigma_k``); with both bounds both blocks
+enter the same problem, every condition necessary, so their conjunction is.
+The values ``V(p_i)`` and ``(P B)(sigma_k)`` come from the computed poles and
+the plant's evaluation: their error bounds are estimates (see
+:func:`synth.limits.ceiling._ks_data`), unlike the exact data of ``G`` and ``S``.
+
 **The relaxation.**  The only non-convex link is ``t_k = g_k^2``.  Each ``g_k``
 lies in a box ``[l_k, u_k]``: the intersection of the one-point extension
-intervals of every positive-real block and of the one ``S(sigma_k)`` gives
+intervals of every positive-real block and of every bounded-real one gives
 (each end is *certified*: the one-point Pick test fails, beyond rounding, just
 outside the end and passes, beyond rounding, at the midpoint; the set of
 admissible values is convex, so it lies inside).  On the box ``t_k = g_k^2``
@@ -37,7 +67,9 @@ implies ``g_k^2 <= t_k`` (the 2x2 matrix ``[[t_k, g_k], [g_k, 1]] >= 0``),
 ``t_k <= (l_k + u_k) g_k - l_k u_k`` (the chord) and ``t_k >= l_k^2``.
 Replacing ``t = g^2`` by these enlarges the feasible set, so if the relaxed
 problem (one semidefinite program in ``2 m`` real variables) is infeasible, so
-is the exact one, and no controller reaches ``h`` under ``||S|| <= M``.
+is the exact one, and no controller reaches ``h`` under the bounds.  (The box of
+a bounded-real block: the certified interval ``[y_lo, y_hi]`` of ``y(sigma_k)``
+gives ``t_k`` between ``(y_lo - a_k) / b_k`` and ``(y_hi - a_k) / b_k``.)
 
 **The certificate.**  Clarabel reports primal infeasibility with a dual vector
 ``Z``; with every block written as ``F_j(x) = F_j0 + sum_i x_i F_ji >= 0``
