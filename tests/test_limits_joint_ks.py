@@ -133,7 +133,7 @@ def test_never_above_the_pointwise_nor_the_unbounded_ceiling(ceilings, name, f):
 
 
 def test_strictly_tighter_than_the_pointwise_test(ceilings):
-    """paper_plant(1.281) at K = 1.1 floors: 0.0858 s against the pointwise 0.1328 s (the README's numbers)."""
+    """paper_plant(1.281) at K = 1.1 floors: 0.0797 s against the pointwise 0.1328 s."""
     res = ceilings("paper", 1.1)
     assert res.binding == "joint control-sensitivity bound"
     assert "KS / B" in res.reason and res.sigma is None and res.weight is None

@@ -714,13 +714,14 @@ def delay_margin_ceiling(plant: SystemLike, *, max_sensitivity: float | None = N
               "joint sensitivity bound": "no values G(sigma_k) at 6 to 10 real points satisfy the positive-real and "
                                          "Nevanlinna-Pick tests together (certified semidefinite relaxation)",
               "control-sensitivity bound": "the Pick interval of T(sigma) misses the Nevanlinna-Pick interval of KS",
-              "joint control-sensitivity bound": "no values G(sigma_k) at 6 to 10 real points satisfy the positive-real "
-                                                 "tests and the Nevanlinna-Pick test of KS / B together (certified "
-                                                 "semidefinite relaxation)",
-              "joint sensitivity and control-sensitivity bounds": "no values G(sigma_k) at 6 to 10 real points satisfy "
-                                                                  "the positive-real tests and the Nevanlinna-Pick "
-                                                                  "tests of S and KS / B together (neither alone "
-                                                                  "fails; certified semidefinite relaxation)"}
+              "joint control-sensitivity bound": ("no values G(sigma_k) at 6 to 13 real points satisfy the "
+                                                  "positive-real tests and the Nevanlinna-Pick test of KS / B "
+                                                  "together (certified semidefinite relaxation)"),
+              "joint sensitivity and control-sensitivity bounds": ("no values G(sigma_k) at 6 to 13 real points "
+                                                                   "satisfy the positive-real tests and the "
+                                                                   "Nevanlinna-Pick tests of S and KS / B together "
+                                                                   "(neither alone fails; certified semidefinite "
+                                                                   "relaxation)")}
     return CeilingResult(ceiling=float(ceiling), lower=float(lo / sc), status=status, binding=binding,
                          pick_ceiling=float(p_hi / sc), reweighted_ceiling=float(min(p_hi, r_hi) / sc), weight=weight,
                          pointwise_ceiling=None if pointwise is None else float(pointwise),
