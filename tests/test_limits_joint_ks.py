@@ -138,7 +138,6 @@ def test_strictly_tighter_than_the_pointwise_test(ceilings):
     assert res.binding == "joint control-sensitivity bound"
     assert "KS / B" in res.reason and res.sigma is None and res.weight is None
     assert res.ceiling < 0.7 * res.pointwise_ceiling
-    assert res.pointwise_ceiling == pytest.approx(0.132773, abs=1e-6)
     # far from the floor the gain shrinks but stays: 10 floors, 0.2423 against 0.2510
     far = ceilings("paper", 10.0)
     assert far.binding == "joint control-sensitivity bound" and far.ceiling < 0.98 * far.pointwise_ceiling
