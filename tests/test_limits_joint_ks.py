@@ -343,3 +343,25 @@ def test_the_relaxation_with_both_blocks_in_cvxpy():
         else:
             assert slack > -1e-6, (h, res, slack)
     assert seen == {True, False}
+
+
+# ----------------------------------------------------------------- the points
+def test_points_extend_toward_the_pointwise_failure():
+    """Beyond sqrt(1.8) of the range the points reach the extra point geometrically (<= 3 steps, ratio ~<= 3);
+    inside it they do not change; they scale with the points."""
+    from synth.limits.ceiling import _joint_points
+
+    pts = np.array([2.24, 6.101, 1.281]) / 8
+    base = _joint_points(pts)
+    assert base[0] == pytest.approx(0.5 * 1.281 / 8) and base[-1] == pytest.approx(2 * 6.101 / 8)
+    assert np.array_equal(_joint_points(pts, base[-1] * 1.2), base)
+    assert np.array_equal(_joint_points(pts, base[0] / 1.2), base)
+    for extra, n in ((base[-1] * 2.5, 1), (base[-1] * 20.0, 3), (base[-1] * 1e4, 3), (base[0] / 5.0, 2)):
+        out = _joint_points(pts, extra)
+        assert out.size == base.size + n and np.all(np.diff(out) > 0)
+        assert extra in (out[0], out[-1]) or min(abs(out - extra)) <= 1e-15 * extra
+        new = np.setdiff1d(out, base)
+        end = base[-1] if extra > base[-1] else base[0]
+        ratios = np.exp(np.diff(np.log(np.sort(np.concatenate([[end], new])))))
+        assert np.allclose(ratios, ratios[0]) and (n == 3 or ratios[0] <= 3.0 + 1e-12)
+    assert _joint_points(pts * 4, base[-1] * 80) == pytest.approx(4 * _joint_points(pts, base[-1] * 20), rel=1e-15)
