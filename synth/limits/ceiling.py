@@ -82,6 +82,20 @@ certified failures move the upper end; a grid fixed relative to
 ``h`` at which a test fails is a ceiling on its own (a controller with a larger
 margin would pass at ``h``), so no monotonicity in ``h`` is needed for validity.
 
+**Lemma 7 (with ``||KS|| <= K``, joint).**  ``V = K S / B`` is analytic with
+``|V| <= K``, ``V(p_i) = 1 / (P B)(p_i)`` and ``V(sigma) = T(sigma) / (P
+B)(sigma)``, affine in ``G(sigma)^2`` (:mod:`synth.limits.joint`), so its
+Nevanlinna-Pick test over the poles and the same real points joins the
+positive-real tests in the same relaxation, in place of or beside the block of
+``S`` when both bounds are given.  The pointwise KS test often fails far from
+the poles and zeros (``sigma`` up to 100 times the largest ``|p_i|``, or below
+the smallest), so with ``||KS|| <= K`` the points are extended geometrically
+toward the point where the pointwise test fails at its ceiling (at most 3 more,
+ratio at most about 3).  The values ``V(p_i)`` and ``(P B)(sigma_k)`` carry
+error *estimates* (relative ``1e-13``, or 16 times the discrepancy of two
+formulas), so a KS failure is certified up to that estimate of the data, the
+arithmetic beyond it rigorously.
+
 Points on the imaginary axis are dropped (fewer conditions: still necessary).
 All computations run in ``s / scale`` with ``scale`` a power of two, so results
 scale exactly: ``ceiling(P(s / alpha)) = ceiling(P) / alpha``.
@@ -98,7 +112,7 @@ from ..core.display import Display
 from ..core.status import SolveStatus
 from ..errors import InvalidSystemError
 from ..lti import SystemLike
-from .joint import PositiveRealBlock, joint_sensitivity_test
+from .joint import PositiveRealBlock, control_sensitivity_block, joint_test, sensitivity_block
 from .pick import (
     bounded_real_floor,
     bounded_real_interval,
@@ -122,10 +136,15 @@ _GAP_RTOL = 1e-9
 # at most a ratio _JOINT_RATIO apart, between _JOINT_MIN and _JOINT_MAX of them
 _JOINT_RATIO = 1.8
 _JOINT_MIN, _JOINT_MAX = 6, 10
+# the pointwise test's failure point, when outside that range, is reached in at most this many more points
+_JOINT_EXTEND, _JOINT_EXTEND_RATIO = 3, 3.0
 _JOINT_STEPS = 2 ** 14  # the joint ceiling is a multiple of h_pointwise / _JOINT_STEPS
 # the positive-real functions of the joint test: plain G and G (1 + s^2/w0^2)^(-1/2) at w0 = 2 pi / h
 # (w0 h / 2 pi = 2 and 4 as well changed no ceiling of the paper's plant in the fifth digit, at 40 % more CPU)
 _JOINT_WEIGHTS = ((1.0, 0.0), (1.0, 0.5))
+# least relative error estimate of the values of V = K S / B (residues, plant evaluations); larger values make
+# the dual certificate of the joint test fail to close (its error term grows with the data errors)
+_KS_DATA_RTOL = 1e-13
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -146,7 +165,10 @@ class CeilingResult(Display):
     binding : str
         The test that gave ``ceiling``: ``"no unstable poles"``, ``"pick"``,
         ``"reweighted"``, ``"sensitivity bound"`` (pointwise),
-        ``"joint sensitivity bound"``, ``"control-sensitivity bound"`` or
+        ``"joint sensitivity bound"``, ``"control-sensitivity bound"``
+        (pointwise), ``"joint control-sensitivity bound"``, ``"joint
+        sensitivity and control-sensitivity bounds"`` (both bounds given, the
+        joint test fails with both blocks but with neither alone) or
         ``"infeasible bound"``.
     pick_ceiling : float
         The ceiling of the plain Pick test (with the real-pole cut) alone.
@@ -321,15 +343,92 @@ def _pointwise_failure(pb: _Problem, bd: _Bounds, hn: float, sig: np.ndarray, s_
     return None if worst is None else (worst[1], worst[2])
 
 
-def _joint_points(pts: np.ndarray) -> np.ndarray:
-    """Real points of the joint test (scale with the plant: they follow the points themselves)."""
+def _joint_points(pts: np.ndarray, extra: float | None = None) -> np.ndarray:
+    """Real points of the joint test (scale with the plant: they follow the points themselves).
+
+    ``extra``: the real point where the pointwise test fails at its ceiling.
+    When it lies outside the range (by more than ``sqrt(_JOINT_RATIO)``, as
+    the ``||KS||`` test often does: its failures sit far above or below the
+    poles and zeros), the range is extended to it geometrically, in at most
+    ``_JOINT_EXTEND`` steps of ratio at most ``_JOINT_EXTEND_RATIO`` or so
+    (inside the range the points are already within ``sqrt(_JOINT_RATIO)``
+    of it; a point closer than that to another one only makes the Cauchy
+    matrices worse conditioned).
+    """
     a, b = 0.5 * float(np.min(np.abs(pts))), 2.0 * float(np.max(np.abs(pts)))
     k = int(np.clip(math.ceil(math.log(b / a) / math.log(_JOINT_RATIO)) + 1, _JOINT_MIN, _JOINT_MAX))
-    return np.geomspace(a, b, k)
+    base = np.geomspace(a, b, k)
+    if extra is None or not math.isfinite(extra) or extra <= 0:
+        return base
+    root = math.sqrt(_JOINT_RATIO)
+    if extra > b * root:
+        end = b
+    elif extra < a / root:
+        end = a
+    else:
+        return base
+    n = max(1, min(_JOINT_EXTEND, math.ceil(abs(math.log(extra / end)) / math.log(_JOINT_EXTEND_RATIO))))
+    return np.sort(np.concatenate([base, np.geomspace(end, extra, n + 1)[1:]]))
 
 
-def _joint_fails(pb: _Problem, hn: float, M: float, sig: np.ndarray) -> tuple[bool, float]:
-    """The joint test of :mod:`synth.limits.joint` at normalized ``hn``: (certified failure, solver slack)."""
+@dataclass(frozen=True)
+class _KSData:
+    """Data of ``V = K S / B`` for the joint test: ``V(p_i)`` and ``(P B)(sigma_k)``, with error estimates."""
+
+    K: float
+    pole_values: np.ndarray
+    pole_errors: np.ndarray
+    pb_sigma: np.ndarray
+    pb_errors: np.ndarray
+
+
+def _blaschke_rest(data: InterpolationData, i: int, p: complex) -> complex:
+    """The Blaschke factors of the poles other than the ``i``-th, at ``p``."""
+    return complex(np.prod([(p - q) / (p + np.conj(q)) for j, q in enumerate(data.poles) if j != i]))
+
+
+def _ks_data(data: InterpolationData, jsig: np.ndarray, K: float) -> _KSData:
+    """``V(p_i) = 1 / (P B)(p_i)`` and ``(P B)(sigma_k)`` (``sigma_k`` normalized), each by two formulas.
+
+    The values come from the computed poles and the plant's evaluation, so
+    their errors are *estimates*, not bounds: ``_KS_DATA_RTOL`` relative, or
+    16 times the discrepancy of two formulas if larger (the residue from the
+    other roots and from ``den'``, plus the change of the latter under a
+    Newton step of the pole; the plant's own evaluation and the polynomial
+    quotient at ``sigma_k``).
+    """
+    P = data.plant
+    pbp = _pb_at_poles(data)
+    dden = np.polyder(np.asarray(P.den, complex))
+
+    def by_derivative(i, p):
+        return np.polyval(P.num, p) / np.polyval(dden, p) * _blaschke_rest(data, i, p) / (p + np.conj(p))
+
+    alt = np.array([by_derivative(i, p) for i, p in enumerate(data.poles)], complex)
+    # the computed poles are roots to rounding: a Newton step estimates how far, and moving by it, what it changes
+    moved = np.array([by_derivative(i, p - np.polyval(P.den, p) / np.polyval(dden, p))
+                      for i, p in enumerate(data.poles)], complex)
+    rel = np.maximum(_KS_DATA_RTOL, 16.0 * (np.abs(pbp - alt) + np.abs(moved - alt)) / np.abs(pbp))
+    vv = 1.0 / pbp
+    verr = np.where(rel < 0.5, rel / (1.0 - rel), np.inf) * np.abs(vv)
+    s = jsig * data.scale
+    pbs_c = _pb_at(data, s)
+    alt_s = np.polyval(P.num, s.astype(complex)) / np.polyval(P.den, s.astype(complex))
+    for q in data.poles:
+        alt_s = alt_s * (s - q) / (s + np.conj(q))
+    pbs = np.real(pbs_c)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rel_s = np.maximum(_KS_DATA_RTOL, 16.0 * (np.abs(pbs_c - alt_s) + np.abs(pbs_c.imag)) / np.abs(pbs))
+    rel_s = np.where(np.isfinite(rel_s), rel_s, np.inf)  # (P B)(sigma) = 0: no claim from that point
+    return _KSData(K=K, pole_values=vv, pole_errors=verr, pb_sigma=pbs, pb_errors=rel_s * np.abs(pbs))
+
+
+def _joint_fails(pb: _Problem, hn: float, sig: np.ndarray, M: float | None = None,
+                 ks: _KSData | None = None) -> tuple[bool, float]:
+    """The joint test of :mod:`synth.limits.joint` at normalized ``hn``: (certified failure, solver slack).
+
+    The bounded maps: ``S / M`` with ``M``, ``V / K`` with ``ks``, or both.
+    """
     if hn >= pb.cut:
         return True, math.nan
     g, err = pb.values(hn)
@@ -343,8 +442,14 @@ def _joint_fails(pb: _Problem, hn: float, M: float, sig: np.ndarray) -> tuple[bo
             W, Ws = _weight(s, w0, kappa), np.real(_weight(sig.astype(complex), w0, kappa))
         blocks.append(PositiveRealBlock(values=g * W, errors=err * np.abs(W) + 8 * _EPS * np.abs(g * W),
                                         sigma_weights=Ws, point_weights=W))
-    S0 = np.concatenate([np.zeros(len(pb.poles)), np.ones(len(pb.zeros))])
-    res = joint_sensitivity_test(s, blocks, S0, sig, 2.0 / hn, M)
+    bounded = []
+    if M is not None:
+        S0 = np.concatenate([np.zeros(len(pb.poles)), np.ones(len(pb.zeros))])
+        bounded.append(sensitivity_block(s, S0, sig, 2.0 / hn, M))
+    if ks is not None:
+        bounded.append(control_sensitivity_block(pb.poles, ks.pole_values, ks.pole_errors, ks.pb_sigma,
+                                                 ks.pb_errors, sig, 2.0 / hn, ks.K))
+    res = joint_test(s, blocks, bounded, sig)
     return res.fails, res.slack
 
 
@@ -573,20 +678,31 @@ def delay_margin_ceiling(plant: SystemLike, *, max_sensitivity: float | None = N
                 lo, hi = b_lo, b_hi
                 status = SolveStatus.OK
         pointwise = hi / sc
-        if M is not None and math.isfinite(hi):
-            jsig = _joint_points(pts)
+        if math.isfinite(hi):
+            pf = _pointwise_failure(pb, bd, hi, sig, s_iv, v_iv)
+            # (only under a KS bound: its pointwise failures often lie far from the poles and zeros)
+            jsig = _joint_points(pts, None if pf is None or K is None else pf[0])
             jsig = np.array([x for x in jsig if np.min(np.abs(pts - x)) > 1e-3 * x])
+            ks = _ks_data(data, jsig, K) if K is not None else None
 
-            def joint_test(h):
+            def joint_check(h, m=M, k=ks):
                 if bounded_fails(h):
                     return True, math.nan
-                return _joint_fails(pb, h, M, jsig)
+                return _joint_fails(pb, h, jsig, m, k)
 
-            j_lo, j_hi = _bracket_by_slack(joint_test, hi, _JOINT_STEPS)
+            j_lo, j_hi = _bracket_by_slack(joint_check, hi, _JOINT_STEPS)
             if j_hi < hi * (1 - 1e-9):
                 # every failure point is certified; the label says which test failed there
                 lo, hi = j_lo, j_hi
-                binding, weight, sigma = "joint sensitivity bound", None, None
+                weight, sigma = None, None
+                if M is None:
+                    binding = "joint control-sensitivity bound"
+                elif K is None or joint_check(j_hi, M, None)[0]:
+                    binding = "joint sensitivity bound"
+                elif joint_check(j_hi, None, ks)[0]:
+                    binding = "joint control-sensitivity bound"
+                else:
+                    binding = "joint sensitivity and control-sensitivity bounds"
                 if bounded_fails(j_hi):  # (the tests are not known to be monotone in h)
                     pf = _pointwise_failure(pb, bd, j_hi, sig, s_iv, v_iv)
                     binding, sigma = ("pick", None) if pf is None else (pf[1], pf[0] * sc)
@@ -597,7 +713,15 @@ def delay_margin_ceiling(plant: SystemLike, *, max_sensitivity: float | None = N
               "sensitivity bound": "the Pick interval of T(sigma) misses the Nevanlinna-Pick interval of S(sigma)",
               "joint sensitivity bound": "no values G(sigma_k) at 6 to 10 real points satisfy the positive-real and "
                                          "Nevanlinna-Pick tests together (certified semidefinite relaxation)",
-              "control-sensitivity bound": "the Pick interval of T(sigma) misses the Nevanlinna-Pick interval of KS"}
+              "control-sensitivity bound": "the Pick interval of T(sigma) misses the Nevanlinna-Pick interval of KS",
+              "joint control-sensitivity bound": ("no values G(sigma_k) at 6 to 13 real points satisfy the "
+                                                  "positive-real tests and the Nevanlinna-Pick test of KS / B "
+                                                  "together (certified semidefinite relaxation)"),
+              "joint sensitivity and control-sensitivity bounds": ("no values G(sigma_k) at 6 to 13 real points "
+                                                                   "satisfy the positive-real tests and the "
+                                                                   "Nevanlinna-Pick tests of S and KS / B together "
+                                                                   "(neither alone fails; certified semidefinite "
+                                                                   "relaxation)")}
     return CeilingResult(ceiling=float(ceiling), lower=float(lo / sc), status=status, binding=binding,
                          pick_ceiling=float(p_hi / sc), reweighted_ceiling=float(min(p_hi, r_hi) / sc), weight=weight,
                          pointwise_ceiling=None if pointwise is None else float(pointwise),
