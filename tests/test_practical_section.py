@@ -26,7 +26,8 @@ def test_effort_bounded_designs_meet_their_bounds():
                 "controller_high_frequency_gain": ver.figures.controller_high_frequency_gain,
                 "delay_margin": ver.figures.delay_margin} for _, C, ver in loops]
     assert len(bounded) == len(KS_BOUNDS)
-    unbounded = seed.delay_margin
+    from synth.limits import delay_margin_ceiling
+
     P = as_rational(paper_plant(1.281))
     w = np.logspace(-3, 7, 200_001)
     for lp, K in zip(bounded, KS_BOUNDS):
@@ -40,7 +41,10 @@ def test_effort_bounded_designs_meet_their_bounds():
         assert abs(C.num[0] / C.den[0]) == pytest.approx(lp["controller_high_frequency_gain"], rel=1e-9)
         dm = delay_margin(Rational(np.polymul(P.num, C.num), np.polymul(P.den, C.den))).margin
         assert dm == pytest.approx(lp["delay_margin"], rel=1e-9)
-        assert 0 < dm < unbounded
+        # no controller meeting both bounds does better than the certified joint ceiling under
+        # them (the seed is a truncated design, so a continuation may end above it)
+        ceiling = delay_margin_ceiling(paper_plant(1.281), max_sensitivity=M, max_control_sensitivity=K).ceiling
+        assert 0 < dm <= ceiling
     # tighter effort, smaller margin (each design is a short continuation of the same seed)
     margins = [lp["delay_margin"] for lp in bounded]
     assert margins == sorted(margins, reverse=True)
