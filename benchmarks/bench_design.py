@@ -43,7 +43,8 @@ import numpy as np
 import scipy.optimize as sopt
 
 from synth.analysis import closed_loop_poles
-from synth.design import DesignSettings, MultiStartSolver, design, make_parameterization, paper_seeds, verify_controller
+from synth.design import (DesignSettings, MultiStartSolver, design, design_ceiling, make_parameterization,
+                          paper_seeds, verify_controller)
 from synth.lti import series
 from synth.plants import paper_plant
 
@@ -141,9 +142,11 @@ def stopping_table(names, budget, starts):
         # old behaviour, every start to its budget
         kw = dict(order=order, max_sensitivity=M, starts=starts, time_limit=budget,
                   start_time_limit=budget / 3, iteration_limit=None, start_iteration_limit=None)
-        # the per-process memos (Nevanlinna-Pick floor, reduction seeds) are filled before either run
-        # is timed, so neither pays them
+        # the per-process memos (Nevanlinna-Pick floor, reduction seeds, the ceiling every result
+        # carries) are filled before either run is timed, so neither pays them (the ceiling is
+        # memoized per plant and bound: unfilled, the first run alone paid its 0.5 to 2.5 s)
         MultiStartSolver(paper_plant(z), DesignSettings(**kw))
+        design_ceiling(paper_plant(z), M)
         c0 = time.process_time()
         a = design(paper_plant(z), stop_on_convergence=True, **kw)
         c1 = time.process_time()
