@@ -66,6 +66,10 @@ def _unbounded_design():
 def effort_bounded_designs(plant, seed, bounds=KS_BOUNDS, *, progress=None) -> list[tuple]:
     """Short continuations from ``seed`` to designs under ``||S|| <= M`` and each ``||KS|| <= K``.
 
+    The bounds are taken in the order given (loosest first); each design starts from
+    the verified design of the bound before it (the first from ``seed``), so each
+    continuation closes a factor of about 3 in ``||KS||`` instead of the seed's 1e7.
+
     Parameters
     ----------
     plant : SystemLike
@@ -86,15 +90,19 @@ def effort_bounded_designs(plant, seed, bounds=KS_BOUNDS, *, progress=None) -> l
     """
     say = progress or (lambda msg: None)
     out = []
+    start = seed
     for K in bounds:
         say(f"practical: ||KS|| <= {K:g}")
         goal = MaxControlSensitivity(K)
-        r = design(plant, order=3, max_sensitivity=M, goals=(goal,), extra_seeds=[(CONTINUATION_SEED, seed)],
+        r = design(plant, order=3, max_sensitivity=M, goals=(goal,), extra_seeds=[(CONTINUATION_SEED, start)],
                    loose_share=0.0, starts=1, max_rounds=ROUNDS, time_limit=TIME_LIMIT, start_time_limit=TIME_LIMIT)
         if r.controller is None:
             continue
         ver = verify_controller(plant, r.controller, M, goals=(goal,))  # re-verified here
         out.append((f"order 3, ‖S‖∞ <= 13, ‖KS‖∞ <= {K:g}", r.controller, ver))
+        if ver.verified:
+            # a continuation in the bound: the next, tighter bound starts from this design
+            start = r.controller
     return out
 
 
@@ -142,10 +150,10 @@ def build(ctx: ReportContext) -> SectionResult:
     ax2.legend(fontsize=7)
     fig.savefig(ctx.figure_path(FIGURE), dpi=110)
     src = ("The ‖S‖∞ <= 13 design is the Pareto sweep's point at that bound (this report's own design), "
-           "re-verified here; each "
-           f"‖KS‖-bounded design is a short continuation from it ({ROUNDS} trust-region rounds from its "
-           "moved-pole seeds), so these margins are at most what a full `synth design` reaches "
-           "(README, Tuning goals).") if C13 is not None else (
+           "re-verified here; the "
+           f"‖KS‖-bounded designs are short continuations ({ROUNDS} trust-region rounds from moved-pole "
+           "seeds), the loosest bound from it and each tighter one from the design before, so these "
+           "margins are at most what a full `synth design` reaches (README, Tuning goals).") if C13 is not None else (
         "(the Pareto sweep found no verified design at ‖S‖∞ <= 13, so there is no seed for the "
         "effort-bounded designs)")
     md = f"""
