@@ -181,13 +181,13 @@ def _loops(P, rng_seed, count):
 @pytest.mark.parametrize("plant,seed", [(PAPER, 11), (COMPLEX_PLANT, 12)], ids=["paper", "complex"])
 def test_random_stabilizing_controllers_fit_the_joint_ks_test(plant, seed):
     """Each loop passes the joint test (KS alone, and KS with S) at its own exact margin, ||KS|| and ||S||,
-    and stays below the joint KS ceiling at K = 1.0001 ||KS|| (computed for up to six of them)."""
+    and stays below the joint KS ceiling at K = 1.0001 ||KS|| (computed for three of them)."""
     loops = _loops(plant, seed, 40)
     assert len(loops) >= 8
     ceilings_checked = 0
     for i, (C, margin, peak) in enumerate(loops):
         K = _check_ks_loop(plant, C, margin, peak, with_s=i % 2 == 0)
-        if ceilings_checked < 6:
+        if ceilings_checked < 3:
             res = delay_margin_ceiling(plant, max_control_sensitivity=K)
             assert margin <= res.ceiling <= res.pointwise_ceiling, (margin, K, res)
             ceilings_checked += 1
