@@ -37,6 +37,10 @@ def _ss(A: np.ndarray, B: np.ndarray, C: np.ndarray, d: float) -> SimpleNamespac
     return SimpleNamespace(A=A, B=np.reshape(B, (n, 1)), C=np.reshape(C, (1, n)), D=np.array([[d]]))
 
 
+#: Local extrema of ``|L|`` refined per unconfirmed eigenvalue (:meth:`Loop._local_crossings`).
+LOCAL_EXTREMA = 8
+
+
 def _bisect(f, lo: float, hi: float, xtol: float, points: int = 17) -> float:
     """A root of ``f`` in ``[lo, hi]`` (``f(lo) f(hi) < 0``) to ``xtol + 4 eps |w|``, ``f`` on arrays.
 
@@ -316,6 +320,8 @@ class Loop:
         cells beside it) lies across the level adds the two roots on its sides,
         so a dip narrower than the spacing is found too.
         """
+        if not (w0 > 0 and math.isfinite(w0)):
+            return []
         xs = np.linspace(w0 * (1 - width), w0 * (1 + width), points)
         with np.errstate(divide="ignore", invalid="ignore"):
             v = np.asarray(g(xs), dtype=float)
@@ -325,9 +331,13 @@ class Loop:
             roots.append(_bisect(g, float(xs[i]), float(xs[i + 1]), 1e-15 * float(xs[i + 1])))
         a, b, c = v[:-2], v[1:-1], v[2:]
         both = ok[:-2] & ok[1:-1] & ok[2:]
-        dips = both & (b > 0) & (b <= a) & (b <= c)      # |L| comes down towards the level
-        bumps = both & (b < 0) & (b >= a) & (b >= c)     # |L| comes up towards the level
-        for i in np.flatnonzero(dips | bumps) + 1:
+        # strict on one side, so a flat run of samples (|L| constant to rounding) is not a row of extrema
+        dips = both & (b > 0) & (b <= a) & (b <= c) & ((b < a) | (b < c))    # |L| comes down towards the level
+        bumps = both & (b < 0) & (b >= a) & (b >= c) & ((b > a) | (b > c))   # |L| comes up towards the level
+        ext = np.flatnonzero(dips | bumps) + 1
+        # the extrema closest to the level first, at most LOCAL_EXTREMA of them
+        ext = ext[np.argsort(np.abs(v[ext]))][:LOCAL_EXTREMA]
+        for i in ext:
             lo_, hi_ = float(xs[i - 1]), float(xs[i + 1])
             if v[i] > 0:
                 x, fx = refine_max(lambda x: -np.asarray(g(x), dtype=float), lo_, hi_, 1e-15 * hi_)

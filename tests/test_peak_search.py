@@ -70,3 +70,23 @@ def test_vectorized_bracketing_finds_the_root_to_rounding(lo, hi):
 
     w = _bisect(np.cos, lo, hi, 1e-15 * hi)
     assert abs(w - math.pi / 2) <= 4 * np.finfo(float).eps * 2
+
+
+def test_local_scan_finds_a_dip_narrower_than_its_grid_spacing():
+    # g = 1e-9 - 2e-9 exp(-((w - c)/d)^2) crosses zero at c -+ d sqrt(ln 2); d = 1e-6 is 20x below the
+    # local grid's spacing (2e-5 at w0 = 2): the refined extremum of the samples finds the pair
+    from synth.loop import Loop
+
+    c, d = 2.0000037, 1e-6
+
+    def g(w):
+        v = 1e-9 - 2e-9 * np.exp(-((np.asarray(w, dtype=float) - c) / d) ** 2)
+        return float(v) if np.ndim(w) == 0 else v
+
+    roots = sorted(Loop._local_crossings(g, 2.0))
+    half = d * math.sqrt(math.log(2.0))
+    assert len(roots) == 2
+    assert roots[0] == pytest.approx(c - half, rel=1e-12) and roots[1] == pytest.approx(c + half, rel=1e-12)
+    # a flat function (no roots) and a non-positive candidate give nothing
+    assert Loop._local_crossings(lambda w: np.full(np.shape(w), 1e-9) if np.ndim(w) else 1e-9, 2.0) == []
+    assert Loop._local_crossings(np.cos, 0.0) == []
