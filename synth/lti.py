@@ -452,8 +452,15 @@ def _zpk_rational(zeros, poles, gain: float) -> Rational:
         z = np.zeros(0, complex)
     if len(z) > len(p):
         raise InvalidSystemError(f"system is improper ({len(z)} zeros > {len(p)} poles)")
-    num = (k * np.real(np.poly(z))) if len(z) else np.array([k])
-    den = np.real(np.poly(p)) if len(p) else np.array([1.0])
+    with np.errstate(over="ignore", invalid="ignore"):
+        num = (k * np.real(np.poly(z))) if len(z) else np.array([k])
+        den = np.real(np.poly(p)) if len(p) else np.array([1.0])
+    if not (np.all(np.isfinite(num)) and np.all(np.isfinite(den))):
+        # every later step reads the coefficients too: a system they cannot hold is refused, not guessed
+        raise InvalidSystemError(
+            f"the expanded coefficients of this zero-pole-gain system overflow the floating-point range "
+            f"({len(p)} poles up to |p| = {np.max(np.abs(p)) if len(p) else 0:.3g}, gain {k:.3g}): "
+            "express it in other time units (s / alpha) or split it into a series of smaller blocks")
     return Rational(np.atleast_1d(num), np.atleast_1d(den), None, (z, p, float(k)))
 
 

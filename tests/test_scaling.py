@@ -20,6 +20,7 @@ from independent import poly_delay_margin
 from synth import problems
 from synth.analysis import delay_margin, loop_norms, peak_sensitivity, stability_intervals
 from synth.loop import as_loop
+from synth.errors import InvalidSystemError
 from synth.lti import as_rational, series, zpk
 
 ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
@@ -148,7 +149,15 @@ def zpk_loops(draw, max_order=60):
 def test_random_zpk_loops_time_scaling(loop, alpha):
     z, p, k = loop
     L = zpk(z, p, k)
-    La = zpk(alpha * z, alpha * p, k * alpha ** (len(p) - len(z)))
+    ka = k * alpha ** (len(p) - len(z))
+    with np.errstate(over="ignore"):
+        representable = math.isfinite(ka) and bool(np.all(np.isfinite(np.poly(alpha * p))))
+    if not representable:
+        # (e.g. 60 poles near 8e6 rad/s: coefficients beyond 1e308) refused by name, never analysed
+        with pytest.raises(InvalidSystemError, match="overflow|NaN or infinite"):
+            zpk(alpha * z, alpha * p, ka)
+        return
+    La = zpk(alpha * z, alpha * p, ka)
     base, scaled = delay_margin(L), delay_margin(La)
     assert scaled.stable_at_zero == base.stable_at_zero
     assert scaled.unstable_poles_at_zero == base.unstable_poles_at_zero
