@@ -302,7 +302,7 @@ class Loop:
                 for d in (1e-8, 1e-6, 1e-4):
                     pts += [x for x in (wf * (1 - d), wf * (1 + d)) if grid[i] < x < grid[i + 1]]
             pts = np.array(sorted(pts))
-            gp = np.array([g(x) for x in pts])
+            gp = g(pts)
             for a, b, ga, gb in zip(pts[:-1], pts[1:], gp[:-1], gp[1:]):
                 if ga * gb >= 0 or np.any((inside > a) & (inside < b)):
                     continue

@@ -679,9 +679,9 @@ def delay_margin_ceiling(plant: SystemLike, *, max_sensitivity: float | None = N
                 status = SolveStatus.OK
         pointwise = hi / sc
         if math.isfinite(hi):
-            pf = _pointwise_failure(pb, bd, hi, sig, s_iv, v_iv)
             # (only under a KS bound: its pointwise failures often lie far from the poles and zeros)
-            jsig = _joint_points(pts, None if pf is None or K is None else pf[0])
+            pf = _pointwise_failure(pb, bd, hi, sig, s_iv, v_iv) if K is not None else None
+            jsig = _joint_points(pts, None if pf is None else pf[0])
             jsig = np.array([x for x in jsig if np.min(np.abs(pts - x)) > 1e-3 * x])
             ks = _ks_data(data, jsig, K) if K is not None else None
 
