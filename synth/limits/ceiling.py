@@ -59,9 +59,11 @@ of the unstable poles, ``||V|| = ||KS||`` and ``V(p_i) = 1 / (P B)(p_i)``
 (``T(p_i) = 1``), so the extension of ``V / K`` bounds
 ``T(sigma) = (P B)(sigma) V(sigma)``.  The intervals must intersect at every
 ``sigma``; an empty intersection proves ``h`` out of reach under the bound.
-(Here "empty" means a gap above ``1e-9`` relative to the interval ends: far
-above the rounding of the Cholesky solves for the well-conditioned Pick
-matrices met here, but, unlike the eigenvalue tests, not a proven bound.)
+The intervals come from Cholesky solves in floating point and only propose
+points (gaps above ``1e-9`` relative to the interval ends); a gap counts when
+:mod:`synth.limits.pointwise` proves it with four certified Pick tests (a value
+in the gap refused by both problems, one inside each interval admitted), so a
+pointwise failure is a proof like the eigenvalue tests'.
 
 **Lemma 6 (with ``||S|| <= M``, joint).**  The identity behind Lemma 5,
 ``G(s)^2 = 2/h - s + 2 s S(s)``, holds at all points at once, so the values
@@ -122,6 +124,7 @@ from .pick import (
     positive_real_pick,
 )
 from .points import InterpolationData, interpolation_data
+from .pointwise import control_sensitivity_source, positive_real_source, proven_gap, sensitivity_source
 
 __all__ = ["WEIGHT_GRID", "CeilingResult", "delay_margin_ceiling"]
 
@@ -289,57 +292,93 @@ def _weighted_failure(pb: _Problem, hn: float, first: bool = False) -> tuple[flo
 
 @dataclass(frozen=True)
 class _Bounds:
-    """Interpolation data of the norm-bounded maps (normalized points)."""
+    """The norm bounds of the pointwise test and, under a KS bound, its data on the sigma grid."""
 
     M: float | None
     K: float | None
-    pb_sigma: np.ndarray  # (P B)(sigma) on the sigma grid
+    ks: _KSData | None  # V(p_i) and (P B)(sigma) on the sigma grid, with their proven errors
 
 
-def _t_interval_from_g(pb: _Problem, hn: float, sig: np.ndarray, weights) -> tuple[np.ndarray, np.ndarray]:
-    g, _ = pb.values(hn)
+# (w0 h / (2 pi), kappa) of the pointwise test's positive-real problems
+_POINTWISE_WEIGHTS = ((1.0, 0.0), (1.0, 0.5), (2.0, 0.5), (4.0, 0.5))
+# candidate points (largest gaps first) the pointwise test tries to prove at one h
+_POINTWISE_TRIES = 4
+
+
+def _t_intervals(pb: _Problem, hn: float, sig: np.ndarray) -> list:
+    """Per positive-real problem of Lemma 5: ``(name, values, errors, W(sigma), lo, hi)``.
+
+    ``lo, hi``: the interval of ``T(sigma)`` (floating point) implied by the
+    extension interval of ``G W``; NaN where it is empty.
+    """
+    g, err = pb.values(hn)
     s = pb.points
-    lo = np.full(sig.shape, -np.inf)
-    hi = np.full(sig.shape, np.inf)
     w = 2.0 / hn
-    for f, kappa in weights:
+    out = []
+    for f, kappa in _POINTWISE_WEIGHTS:
         if kappa == 0.0:
-            W, Ws = np.ones_like(s), np.ones_like(sig)
+            W, Ws = np.ones(s.shape, complex), np.ones_like(sig)
         else:
             w0 = 2.0 * math.pi * f / hn
             W, Ws = _weight(s, w0, kappa), np.real(_weight(sig.astype(complex), w0, kappa))
-        iv = positive_real_interval(s, g * W, sig)
+        vals = g * W
+        iv = positive_real_interval(s, vals, sig)
         if iv is None:
             continue
         glo, ghi = iv[0] / Ws, iv[1] / Ws
         glo = np.maximum(glo, 0.0)
         tlo = 0.5 + (w - ghi ** 2) / (2.0 * sig)
         thi = 0.5 + (w - glo ** 2) / (2.0 * sig)
-        lo = np.fmax(lo, np.where(np.isnan(tlo), np.inf, tlo))
-        hi = np.fmin(hi, np.where(np.isnan(thi), -np.inf, thi))
-    return lo, hi
+        out.append((f"positive real (w0 h / 2 pi = {f:g}, kappa = {kappa:g})", vals,
+                    err * np.abs(W) + 8 * _EPS * np.abs(vals), Ws, tlo, thi))
+    return out
 
 
 def _pointwise_failure(pb: _Problem, bd: _Bounds, hn: float, sig: np.ndarray, s_iv, v_iv) -> tuple[float, str] | None:
-    lo, hi = _t_interval_from_g(pb, hn, sig, ((1.0, 0.0), (1.0, 0.5), (2.0, 0.5), (4.0, 0.5)))
+    """A *proven* failure of Lemma 5 at ``hn``: ``(sigma, bound)``, or ``None``.
+
+    The intervals on the grid (Cholesky solves, floating point) propose the
+    points with the largest gaps between the positive-real intervals of
+    ``T(sigma)`` and a bound's; a point counts only when
+    :func:`synth.limits.pointwise.proven_gap` proves the gap with certified
+    Pick tests, so a failure is a proof like every other test's.
+    """
+    tiv = _t_intervals(pb, hn, sig)
+    lo = np.full(sig.shape, -np.inf)
+    hi = np.full(sig.shape, np.inf)
+    for *_, tlo, thi in tiv:
+        lo = np.fmax(lo, np.where(np.isnan(tlo), np.inf, tlo))
+        hi = np.fmin(hi, np.where(np.isnan(thi), -np.inf, thi))
     sources = []
     if s_iv is not None:
         # T = 1 - M y
         sources.append(("sensitivity bound", 1.0 - bd.M * s_iv[1], 1.0 - bd.M * s_iv[0]))
     if v_iv is not None:
-        a = bd.pb_sigma * bd.K * v_iv[0]
-        b = bd.pb_sigma * bd.K * v_iv[1]
+        a = bd.ks.pb_sigma * bd.K * v_iv[0]
+        b = bd.ks.pb_sigma * bd.K * v_iv[1]
         sources.append(("control-sensitivity bound", np.minimum(a, b), np.maximum(a, b)))
-    worst = None
+    candidates = []
     for name, slo, shi in sources:
         L = np.fmax(lo, slo)
         H = np.fmin(hi, shi)
         gap = (L - H) / (1.0 + np.abs(L) + np.abs(H))
         gap = np.where(np.isnan(gap), np.inf, gap)
-        k = int(np.argmax(gap))
-        if gap[k] > _GAP_RTOL and (worst is None or gap[k] > worst[0]):
-            worst = (gap[k], float(sig[k]), name)
-    return None if worst is None else (worst[1], worst[2])
+        candidates += [(float(gap[k]), k, name, slo[k], shi[k]) for k in np.flatnonzero(gap > _GAP_RTOL)]
+    candidates.sort(key=lambda c: -c[0])
+    w = 2.0 / hn
+    for _, k, name, slo, shi in candidates[:_POINTWISE_TRIES]:
+        x = float(sig[k])
+        tests = [positive_real_source(nm, pb.points, vals, errs, x, float(Ws[k]), w, float(tlo[k]), float(thi[k]))
+                 for nm, vals, errs, Ws, tlo, thi in tiv]
+        if name == "sensitivity bound":
+            tests.append(sensitivity_source(pb.points, len(pb.poles), bd.M, x, float(slo), float(shi)))
+        else:
+            ks = bd.ks
+            tests.append(control_sensitivity_source(pb.poles, ks.pole_values, ks.pole_errors, float(ks.pb_sigma[k]),
+                                                    float(ks.pb_errors[k]), bd.K, x, float(slo), float(shi)))
+        if proven_gap(tests) is not None:
+            return x, name
+    return None
 
 
 def _joint_points(pts: np.ndarray, extra: float | None = None) -> np.ndarray:
@@ -628,11 +667,11 @@ def delay_margin_ceiling(plant: SystemLike, *, max_sensitivity: float | None = N
         s_iv = v_iv = None
         if M is not None:
             s_iv = bounded_real_interval(pts, np.concatenate([np.zeros(len(pb.poles)), np.ones(len(pb.zeros))]) / M, sig)
-        pbs = np.zeros(sig.shape)
+        ks_grid = None
         if K is not None:
             v_iv = bounded_real_interval(pb.poles, vv / K, sig)
-            pbs = np.real(blaschke_scaled_values(data, sig * sc).values)
-        bd = _Bounds(M, K, pbs)
+            ks_grid = _ks_data(data, at_poles, sig, K)
+        bd = _Bounds(M, K, ks_grid)
 
         def bounded_fails(h):
             return refined_fails(h) or _pointwise_failure(pb, bd, h, sig, s_iv, v_iv) is not None
