@@ -116,6 +116,43 @@ def _acceleration(q1: float, q2: float, qd1: float, qd2: float, tau: float, p: A
     return (d22 * r1 - d12 * r2) / det, (d11 * r2 - d12 * r1) / det
 
 
+JACOBIAN = True  # closed-form Jacobian for the implicit solver (False: finite differences)
+
+
+def _acceleration_jacobian(q1: float, q2: float, qd1: float, qd2: float, tau: float, p: AcrobotParams
+                           ) -> tuple[list[float], list[float]]:
+    """Partial derivatives of :func:`_acceleration` by ``(q1, q2, qd1, qd2, tau)``, in closed form.
+
+    ``(a, b) = D(q2)^{-1} (r1, r2)``: the derivative of ``N / det`` is
+    ``(N' - (N / det) det') / det`` for the numerators ``N`` of both.
+    """
+    c2, s2 = math.cos(q2), math.sin(q2)
+    k = p.m2 * p.l1 * p.lc2
+    d11 = p.m1 * p.lc1**2 + p.m2 * (p.l1**2 + p.lc2**2 + 2 * p.l1 * p.lc2 * c2) + p.I1 + p.I2
+    d12 = p.m2 * (p.lc2**2 + p.l1 * p.lc2 * c2) + p.I2
+    d22 = p.m2 * p.lc2**2 + p.I2
+    eta = -k * s2
+    s12, c12 = math.sin(q1 + q2), math.cos(q1 + q2)
+    g1, g2 = (p.m1 * p.lc1 + p.m2 * p.l1) * p.g, p.m2 * p.lc2 * p.g
+    r1 = g1 * math.sin(q1) + g2 * s12 - (eta * qd2 ** 2 + 2 * eta * qd1 * qd2)
+    r2 = g2 * s12 + tau + eta * qd1 ** 2
+    det = d11 * d22 - d12 * d12
+    a, b = (d22 * r1 - d12 * r2) / det, (d11 * r2 - d12 * r1) / det
+    # d / dq2 (the inertia matrix depends on q2)
+    d11p, d12p, etap = -2 * k * s2, -k * s2, -k * c2
+    r1p = g2 * c12 - (etap * qd2 ** 2 + 2 * etap * qd1 * qd2)
+    r2p = g2 * c12 + etap * qd1 ** 2
+    detp = d11p * d22 - 2 * d12 * d12p
+    a_q2 = (d22 * r1p - d12p * r2 - d12 * r2p - a * detp) / det
+    b_q2 = (d11p * r2 + d11 * r2p - d12p * r1 - d12 * r1p - b * detp) / det
+    # the other variables enter (r1, r2) only: (r1_x, r2_x) for q1, qd1, qd2, tau
+    rows = ((g1 * math.cos(q1) + g2 * c12, g2 * c12), (-2 * eta * qd2, 2 * eta * qd1),
+            (-2 * eta * (qd2 + qd1), 0.0), (0.0, 1.0))
+    da = [(d22 * u - d12 * v) / det for u, v in rows]
+    db = [(d11 * v - d12 * u) / det for u, v in rows]
+    return [da[0], a_q2, da[1], da[2], da[3]], [db[0], b_q2, db[1], db[2], db[3]]
+
+
 def balanced_controller(controller: SystemLike) -> control.StateSpace:
     """A balanced state-space realization of a proper controller.
 
@@ -380,12 +417,28 @@ def simulate(
             out[4:] = Ac @ xc + Bc * v
         return out
 
+    def jacobian(t, x, v):
+        # d rhs / d x at a given delayed value v (the method of steps: v does not depend on x(t))
+        xc = x[4:]
+        raw = -(Cc @ xc + Dc * v) if nc else -Dc * v
+        tau = torque(xc, v)
+        da, db = _acceleration_jacobian(float(x[0]), float(x[1]), float(x[2]), float(x[3]), float(tau), params)
+        J = np.zeros((4 + nc, 4 + nc))
+        J[0, 2] = J[1, 3] = 1.0
+        J[2, :4], J[3, :4] = da[:4], db[:4]
+        if nc:
+            saturated = torque_limit is not None and abs(float(raw)) > torque_limit
+            if not saturated:
+                J[2, 4:], J[3, 4:] = -da[4] * Cc.ravel(), -db[4] * Cc.ravel()
+            J[4:, 4:] = Ac
+        return J
+
     def stop(t, x):
         return fall_angle - max(abs(x[0]), abs(x[1]))
 
     X0 = np.concatenate([x0, np.zeros(nc)])
     traj = method_of_steps(rhs, signal, X0, delay, duration, history=past, stop=stop, method=method,
-                           rtol=rtol, atol=atol,
+                           rtol=rtol, atol=atol, rhs_jacobian=jacobian if JACOBIAN else None,
                            max_step=noise_interval / 2 if noise > 0 else math.inf)
     t = np.linspace(0.0, traj.t_end, int(samples))
     X = traj.state(t)

@@ -256,6 +256,7 @@ def method_of_steps(
     atol: float = 1e-11,
     max_step: float = math.inf,
     jac: np.ndarray | None = None,
+    rhs_jacobian: Callable[[float, np.ndarray, float], np.ndarray] | None = None,
 ) -> DelayedTrajectory:
     """Integrate ``x' = rhs(t, x, v)`` with ``v(t) = signal(t - h, x(t - h))`` exactly.
 
@@ -286,6 +287,10 @@ def method_of_steps(
         Largest solver step (s).
     jac : numpy.ndarray, optional
         A constant Jacobian ``d rhs / d x`` for the implicit methods (a linear loop's ``A``).
+    rhs_jacobian : callable, optional
+        ``rhs_jacobian(t, x, v)``: ``d rhs / d x`` at the delayed value ``v`` (for
+        ``h > 0``, where ``v`` does not depend on ``x(t)``), passed to the implicit
+        methods in place of finite differences; ignored for ``h = 0``.
 
     Returns
     -------
@@ -329,16 +334,29 @@ def method_of_steps(
             def f(t, y):
                 return rhs(t, y, signal(t, y))
         elif previous is None:
+            def v_at(t):
+                return past(t - h)
+
             def f(t, y):
                 return rhs(t, y, past(t - h))
         else:
             history_state = dense_evaluator(previous)
 
+            def v_at(t, sol=history_state):
+                s = t - h
+                return signal(s, sol(s))
+
             def f(t, y, sol=history_state):
                 s = t - h
                 return rhs(t, y, signal(s, sol(s)))
+        jac_kw = {} if jac is None else {"jac": jac}
+        if rhs_jacobian is not None and h > 0.0 and method in ("Radau", "BDF", "LSODA"):
+            def jac_f(t, y, v_at=v_at):
+                return rhs_jacobian(t, y, v_at(t))
+
+            jac_kw = {"jac": jac_f}
         res = sint.solve_ivp(f, (t0, t1), x, method=LapackRadau if method == "Radau" else method, rtol=rtol, atol=atol, dense_output=True,
-                             events=events, max_step=max_step, **({} if jac is None else {"jac": jac}),
+                             events=events, max_step=max_step, **jac_kw,
                              first_step=None if first_step is None else min(first_step, t1 - t0))
         if res.status < 0:
             raise SolverError(f"the integration failed on [{t0:.6g}, {t1:.6g}] s: {res.message}")

@@ -193,3 +193,39 @@ def test_cli_simulate_needs_an_acrobot(capsys):
     c3 = PROBLEM.parent / "c3.toml"
     assert main(["simulate", str(c3)]) == 2
     assert "acrobot" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("params", [AcrobotParams(), AcrobotParams(m1=1.3, m2=0.8, lc2=0.9, I2=0.3)])
+def test_closed_form_jacobian_equals_finite_differences(params):
+    """The solver's Jacobian of the acrobot's accelerations, against central differences of the equations."""
+    from synth.simulate import _acceleration, _acceleration_jacobian
+
+    rng = np.random.default_rng(7)
+    for x in rng.normal(size=(60, 5)) * [1.0, 1.0, 3.0, 3.0, 20.0]:
+        da, db = _acceleration_jacobian(*x, params)
+        for i in range(5):
+            e = 1e-6 * max(1.0, abs(x[i]))
+            xp, xm = x.copy(), x.copy()
+            xp[i] += e
+            xm[i] -= e
+            fd = (np.array(_acceleration(*xp, params)) - np.array(_acceleration(*xm, params))) / (2 * e)
+            np.testing.assert_allclose([da[i], db[i]], fd, rtol=1e-6, atol=1e-6)
+
+
+@pytest.mark.parametrize("torque_limit", [None, 100.0])
+def test_jacobian_run_equals_the_finite_difference_run(monkeypatch, torque_limit):
+    """The closed-form Jacobian changes how the implicit solver converges, not the trajectory: the runs agree
+    to well within the solver tolerance (saturated torque included: its Jacobian drops the controller states)."""
+    import synth.simulate as sim
+
+    lr, C3 = paper_c3_at_acrobot()
+    kw = dict(lr=lr, delay=0.1, duration=0.8, x0=(0.01, 0, 0, 0), samples=161, torque_limit=torque_limit,
+              rtol=1e-8, atol=1e-12)
+    closed = simulate(C3, **kw)
+    monkeypatch.setattr(sim, "JACOBIAN", False)
+    fd = simulate(C3, **kw)
+    scale = np.max(np.abs(fd.theta1))
+    assert scale > 0.005
+    assert np.max(np.abs(closed.theta1 - fd.theta1)) < 1e-5 * scale
+    assert np.max(np.abs(closed.theta2 - fd.theta2)) < 1e-5 * np.max(np.abs(fd.theta2))
+    assert closed.status == fd.status

@@ -271,6 +271,11 @@ def _plain_fails(pb: _Problem, hn: float) -> bool:
     return positive_real_pick(pb.points, g, err).fails
 
 
+def _refined_fails(pb: _Problem, hn: float) -> bool:
+    """The plain or a reweighted Pick test fails at ``hn`` (the unbounded tests)."""
+    return _plain_fails(pb, hn) or _weighted_failure(pb, hn, first=True) is not None
+
+
 def _weighted_failure(pb: _Problem, hn: float, first: bool = False) -> tuple[float, float] | None:
     """The weight of the grid whose test fails worst at ``hn`` (``None`` if all pass).
 
@@ -571,8 +576,7 @@ def _unbounded_stage(poles: bytes, zeros: bytes, cut: float) -> tuple:
     else:
         p_lo, p_hi = math.inf, math.inf
 
-    def refined_fails(h):
-        return _plain_fails(pb, h) or _weighted_failure(pb, h, first=True) is not None
+    refined_fails = functools.partial(_refined_fails, pb)
 
     r_hi0 = p_hi if math.isfinite(p_hi) else _upper(refined_fails, start)
     if math.isfinite(r_hi0):
@@ -650,8 +654,7 @@ def delay_margin_ceiling(plant: SystemLike, *, max_sensitivity: float | None = N
     sc = data.scale
     start = pb.cut if math.isfinite(pb.cut) else 1.0
 
-    def refined_fails(h):
-        return _plain_fails(pb, h) or _weighted_failure(pb, h, first=True) is not None
+    refined_fails = functools.partial(_refined_fails, pb)
 
     p_lo, p_hi, r_lo, r_hi, binding, fk = _unbounded_stage(pb.poles.tobytes(), pb.zeros.tobytes(), pb.cut)
     lo, hi = (r_lo, r_hi) if r_hi < p_hi else (p_lo, p_hi)
