@@ -182,7 +182,9 @@ def test_random_controllers_never_beat_the_ceiling(name):
 @pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(FALSIFY_PLANTS))
 def test_random_controllers_never_beat_the_ceiling_many(name):
-    _falsify(name, 400, seed=1 + zlib.crc32(name.encode()) % 1000)
+    """125 controllers per plant (1,000 over the eight plants, orders n - 1 to 8, complex-pole plants included);
+    the full study (400 per plant, the same seeds: these are its first 125) is ``benchmarks/bench_falsify.py``."""
+    _falsify(name, 125, seed=1 + zlib.crc32(name.encode()) % 1000)
 
 
 def _hinf(sys) -> float:
