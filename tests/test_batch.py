@@ -58,6 +58,27 @@ sleep = {sleep}
     )
 
 
+class _UnpacedTime:
+    """``time`` for :mod:`synth.batch.tasks` without ``sleep``: the selftest's sleep only paces a
+    subprocess batch so that it can be killed mid-run; the figures of a run do not depend on it."""
+
+    def sleep(self, seconds: float) -> None:
+        return None
+
+    def __getattr__(self, name):
+        return getattr(time, name)
+
+
+@contextlib.contextmanager
+def _unpaced():
+    """In-process (serial) runs of the selftest task without its sleep (the inputs, hash and figures unchanged)."""
+    from synth.batch import tasks
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(tasks, "time", _UnpacedTime())
+        yield
+
+
 def _margin_suite(tmp_path: Path) -> Path:
     return _write(
         tmp_path / "margin.toml",
@@ -258,7 +279,8 @@ def test_kill_9_then_resume_equals_uninterrupted_run(tmp_path):
         assert after[h] == row
 
     clean = tmp_path / "clean.sqlite"
-    run_batch(suite, clean, executor=SerialExecutor(), progress=False)
+    with _unpaced():
+        run_batch(suite, clean, executor=SerialExecutor(), progress=False)
     assert _figures(store) == _figures(clean)
 
 
@@ -451,10 +473,11 @@ def test_killed_pool_worker_stores_nothing_for_lost_runs_and_resumes(tmp_path):
     assert "process pool broke" in err
     assert _statuses(store) == {"ok": stored} and 4 <= stored < 24  # no error row for a lost run
 
-    resumed = run_batch(suite, store, executor=SerialExecutor(), progress=False)  # the next resume runs them
-    assert (resumed.skipped, resumed.ran, resumed.status) == (stored, 24 - stored, "complete")
-    clean = tmp_path / "clean.sqlite"
-    run_batch(suite, clean, executor=SerialExecutor(), progress=False)
+    with _unpaced():
+        resumed = run_batch(suite, store, executor=SerialExecutor(), progress=False)  # the next resume runs them
+        assert (resumed.skipped, resumed.ran, resumed.status) == (stored, 24 - stored, "complete")
+        clean = tmp_path / "clean.sqlite"
+        run_batch(suite, clean, executor=SerialExecutor(), progress=False)
     assert _figures(store) == _figures(clean)
 
 
@@ -507,10 +530,11 @@ def test_lost_dask_scheduler_is_not_a_result_and_resume_completes(tmp_path):
     assert _statuses(store) == {"ok": stored} and 6 <= stored < 40  # no false error rows
 
     # the next resume (here in this process) runs exactly the lost runs
-    resumed = run_batch(suite, store, executor=SerialExecutor(), progress=False)
-    assert (resumed.skipped, resumed.ran, resumed.left, resumed.status) == (stored, 40 - stored, 0, "complete")
-    clean = tmp_path / "clean.sqlite"
-    run_batch(suite, clean, executor=SerialExecutor(), progress=False)
+    with _unpaced():
+        resumed = run_batch(suite, store, executor=SerialExecutor(), progress=False)
+        assert (resumed.skipped, resumed.ran, resumed.left, resumed.status) == (stored, 40 - stored, 0, "complete")
+        clean = tmp_path / "clean.sqlite"
+        run_batch(suite, clean, executor=SerialExecutor(), progress=False)
     assert _figures(store) == _figures(clean)
 
 
