@@ -84,9 +84,11 @@ def test_robust_design_reports_the_worst_case_and_the_validation_honestly():
 
 
 def test_a_one_plant_set_is_the_single_plant_design():
+    # the two must be equal bit for bit whatever the budget: one start of two rounds
     P = acrobot(0.53)
-    single = design(P, **SHORT)
-    as_set = design([P], **SHORT)
+    kw = dict(SHORT, starts=1, max_rounds=2)
+    single = design(P, **kw)
+    as_set = design([P], **kw)
     assert as_set.validation.available is False and "no validation sample" in as_set.validation.note
     np.testing.assert_array_equal(single.controller.num[0][0], as_set.controller.num[0][0])
     np.testing.assert_array_equal(single.controller.den[0][0], as_set.controller.den[0][0])
