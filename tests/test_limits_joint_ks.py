@@ -198,10 +198,14 @@ def test_random_stabilizing_controllers_fit_the_joint_ks_test(plant, seed):
 @pytest.mark.parametrize("alpha", [0.01, 2.0 ** 5])  # (one power of two: bit-exact; one other scale)
 @pytest.mark.parametrize("plant", [PAPER, COMPLEX_PLANT], ids=["paper", "complex"])
 def test_time_scaling(alpha, plant):
-    """P(s / alpha): the ceiling divides by alpha; ||KS|| does not change (K as given)."""
-    K = 1.5 * control_sensitivity_floor(plant).floor
+    """P(s / alpha): the ceiling divides by alpha; ||KS|| does not change (K as given).
+
+    (K = 2 floors, and M = 13 for the paper plant, 4 for the complex one: the unscaled ceilings are those of
+    test_both_bounds_together and test_never_above_..., computed once per process by :mod:`limits_memo`.)"""
+    K = 2.0 * control_sensitivity_floor(plant).floor
+    M = 13.0 if plant is PAPER else 4.0
     rtol = 0.0 if math.log2(alpha).is_integer() else 1e-9
-    for kw in ({"max_control_sensitivity": K}, {"max_control_sensitivity": K, "max_sensitivity": 13.0}):
+    for kw in ({"max_control_sensitivity": K}, {"max_control_sensitivity": K, "max_sensitivity": M}):
         a = _ceiling(plant, **kw)
         b = delay_margin_ceiling(_time_scaled(plant, alpha), **kw)
         assert b.ceiling * alpha == pytest.approx(a.ceiling, rel=rtol, abs=0)
@@ -211,8 +215,8 @@ def test_time_scaling(alpha, plant):
 
 @pytest.mark.parametrize("gain", [1e3, -2e-4])
 def test_gain_scaling(gain):
-    """c P: KS divides by c, so K / |c| gives the same ceiling."""
-    K = 1.5 * control_sensitivity_floor(PAPER).floor
+    """c P: KS divides by c, so K / |c| gives the same ceiling (K = 2 floors: the ceiling of the tests above)."""
+    K = 2.0 * control_sensitivity_floor(PAPER).floor
     a = _ceiling(PAPER, max_control_sensitivity=K)
     b = delay_margin_ceiling(gain * PAPER, max_control_sensitivity=K / abs(gain))
     assert b.ceiling == pytest.approx(a.ceiling, rel=1e-9)
