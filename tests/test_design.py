@@ -85,9 +85,10 @@ def test_bound_13_reaches_target_and_verifies():
     # issue-5 target at ||S|| <= 13 (>= 0.19); one start from the Nevanlinna-Pick controller
     # (||S|| = 5.68, margin 0.017; with a bound the first start is its homotopy in M) must climb
     # along the bound, which must hold exactly
-    # at most 1000 IPOPT iterations for the homotopy start (twice start_iteration_limit; exactly
-    # reproducible): 0.2039 s (converged, 0.2059 s, in 2569 iterations and ~20 s of CPU)
-    res = design(P1281, order=3, max_sensitivity=13.0, starts=1, start_iteration_limit=500)
+    # at most 800 IPOPT iterations for the homotopy start (twice start_iteration_limit; exactly
+    # reproducible): 0.2033 s (1000: 0.2039 s; 600: 0.1692 s; converged, 0.2059 s, in 2569
+    # iterations and ~20 s of CPU)
+    res = design(P1281, order=3, max_sensitivity=13.0, starts=1, start_iteration_limit=400)
     assert res.status == "verified"
     assert res.best_seed == "Nevanlinna-Pick + homotopy in M"
     assert res.peak_sensitivity <= 13.0
