@@ -4,6 +4,7 @@ import warnings
 from pathlib import Path
 
 import matplotlib
+import pytest
 from hypothesis import settings as hypothesis_settings
 
 matplotlib.use("Agg")
@@ -28,3 +29,13 @@ def pytest_collection_modifyitems(config, items):
     the long tests overlap with each other and the short ones fill the gaps.
     """
     items.sort(key=lambda item: item.get_closest_marker("slow") is None)
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _shared_memo_across_workers(tmp_path_factory, request):
+    """Under pytest-xdist, :mod:`shared_memo` shares its values through the run's base temporary directory."""
+    import shared_memo
+
+    if hasattr(request.config, "workerinput") and not os.environ.get("SYNTH_TEST_SHARED_MEMO"):
+        shared_memo.set_directory(tmp_path_factory.getbasetemp().parent / "shared-memo")
+    yield

@@ -1,6 +1,5 @@
 """Design engine: known answers, paper structure, exact re-verification, infeasible bounds."""
 
-import functools
 import json
 import math
 import subprocess
@@ -144,9 +143,12 @@ def test_cli_infeasible_exit_3(tmp_path):
 # --------------------------------------------------------------------------- issue 10
 
 
-@functools.lru_cache(maxsize=1)
 def _unscaled_reference():
-    return design(P1281, order=3, starts=1, max_rounds=6, time_limit=300, start_time_limit=300)
+    """Computed once per run (:mod:`shared_memo`: under pytest-xdist, once for both workers)."""
+    from shared_memo import shared
+
+    return shared("test_design._unscaled_reference: paper_plant(1.281), order 3, 1 start, 6 rounds",
+                  lambda: design(P1281, order=3, starts=1, max_rounds=6, time_limit=300, start_time_limit=300))
 
 
 @pytest.mark.parametrize("alpha", [1e-2, 50.0, 1e2])

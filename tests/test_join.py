@@ -18,7 +18,12 @@ CASE = dict(order=2, max_sensitivity=None, starts=2, seed=0)
 
 @pytest.fixture(scope="module")
 def serial():
-    return design(paper_plant(1.7321), **CASE)
+    """The serial design, computed once per run (:mod:`shared_memo`: under pytest-xdist the other
+    worker loads the pickled result instead of designing it again)."""
+    from shared_memo import shared
+
+    return shared(repr(("test_join.serial", 1.7321, sorted(CASE.items()))),
+                  lambda: design(paper_plant(1.7321), **CASE))
 
 
 @pytest.mark.slow
