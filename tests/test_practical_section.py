@@ -27,7 +27,7 @@ def test_effort_bounded_designs_meet_their_bounds():
                 "controller_high_frequency_gain": ver.figures.controller_high_frequency_gain,
                 "delay_margin": ver.figures.delay_margin} for _, C, ver in loops]
     assert len(bounded) == len(KS_BOUNDS)
-    from synth.limits import delay_margin_ceiling
+    from limits_memo import ceiling as joint_ceiling  # (13, 1000) is test_limits.py's too: computed once per run
 
     P = as_rational(paper_plant(1.281))
     w = np.logspace(-3, 7, 200_001)
@@ -44,7 +44,7 @@ def test_effort_bounded_designs_meet_their_bounds():
         assert dm == pytest.approx(lp["delay_margin"], rel=1e-9)
         # no controller meeting both bounds does better than the certified joint ceiling under
         # them (the seed is a truncated design, so a continuation may end above it)
-        ceiling = delay_margin_ceiling(paper_plant(1.281), max_sensitivity=M, max_control_sensitivity=K).ceiling
+        ceiling = joint_ceiling(paper_plant(1.281), max_sensitivity=M, max_control_sensitivity=K).ceiling
         assert 0 < dm <= ceiling
     # tighter effort, smaller margin (each design is a short continuation of the same seed)
     margins = [lp["delay_margin"] for lp in bounded]
