@@ -46,7 +46,8 @@ def test_small_sweep_is_verified_monotone_and_reports_infeasible():
     P = ([1.0, -3.0], np.polymul([1.0, -1.0], [1.0, 2.0]))
     # an iteration budget per start (exactly reproducible; the CPU caps stay far away): two
     # verified points for the monotonicity check, each from the homotopy and the plain start
-    res = pareto_sweep(P, [1.5, 4.0, 8.0], order=1, structure="general", starts=2, start_iteration_limit=300)
+    # (150 iterations: 0.48364 s at 4, 0.62898 s at 8; with 300, 0.48364 s and 0.64135 s)
+    res = pareto_sweep(P, [1.5, 4.0, 8.0], order=1, structure="general", starts=2, start_iteration_limit=150)
     assert res.points[0].status == "infeasible" and "Nevanlinna-Pick" in res.points[0].reason
     verified = [p for p in res.points if p.verified]
     assert verified, [p.reason for p in res.points]
