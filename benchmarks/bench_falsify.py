@@ -13,7 +13,16 @@ For every loop that is stable at zero delay the exact delay margin
 drawn, the loops stable at zero delay, the largest ``margin / ceiling`` and the number of loops
 above the ceiling (must be 0); the exit status is 1 if any loop beats its ceiling.
 
+``--joint-ks N`` runs the second study instead: the loops of
+``tests/test_limits_joint_ks.py::test_random_stabilizing_controllers_fit_the_joint_ks_test`` with
+``N`` candidates per plant (``N`` pole-placement controllers of orders 1 to 6 and ``N / 2`` random
+ones, the test's seeds; the test runs ``N = 20``, the first of them), each loop through the test's
+own check (the joint test at its margin and ``||KS||``, the block data against the loop, every
+joint matrix semidefinite), and the KS-bounded ceiling at ``K = 1.0001 ||KS||`` of the three loops
+of smallest ``||KS||``; printed: loops, checks failed (must be 0), the largest margin / ceiling.
+
 Run:  python benchmarks/bench_falsify.py [--count 400] [--plants "paper z=1.281" ...]
+      python benchmarks/bench_falsify.py --joint-ks 40
 """
 
 from __future__ import annotations
@@ -55,11 +64,40 @@ def study(name: str, count: int) -> dict:
     return {"ceiling": ceiling, "drawn": count, "stable": stable, "refused": refused, "worst": worst, "above": above}
 
 
+def joint_ks_study(count: int) -> int:
+    """The loops of the joint KS test, ``count`` candidates per plant; returns the number of failed checks."""
+    from test_limits_joint_ks import COMPLEX_PLANT, PAPER, _check_ks_loop, _loops
+
+    failed = 0
+    print(f"{'plant':<10} {'loops':>6} {'failed':>7} {'worst m/c (3 smallest ||KS||)':>30} {'CPU s':>7}")
+    for name, plant, seed in (("paper", PAPER, 11), ("complex", COMPLEX_PLANT, 12)):
+        t0 = time.process_time()
+        loops = _loops(plant, seed, count)
+        bad = 0
+        for i, (C, margin, peak, ks) in enumerate(loops):
+            try:
+                _check_ks_loop(plant, C, margin, peak, ks, with_s=i % 2 == 0)
+            except AssertionError:
+                bad += 1
+        worst = 0.0
+        for C, margin, peak, ks in sorted(loops, key=lambda row: row[3])[:3]:
+            res = delay_margin_ceiling(plant, max_control_sensitivity=ks * 1.0001)
+            worst = max(worst, margin / res.ceiling)
+            bad += not margin <= res.ceiling <= res.pointwise_ceiling
+        failed += bad
+        print(f"{name:<10} {len(loops):>6} {bad:>7} {worst:>30.4f} {time.process_time() - t0:>7.1f}")
+    return failed
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--count", type=int, default=400, help="controllers per plant (default 400)")
     ap.add_argument("--plants", nargs="*", default=sorted(FALSIFY_PLANTS), help="plant names (default: all eight)")
+    ap.add_argument("--joint-ks", type=int, default=0, metavar="N",
+                    help="run the joint KS study with N candidates per plant instead")
     args = ap.parse_args(argv)
+    if args.joint_ks:
+        return 1 if joint_ks_study(args.joint_ks) else 0
     print(f"{'plant':<22} {'ceiling (s)':>12} {'drawn':>6} {'stable':>7} {'refused':>8} {'worst m/c':>10} "
           f"{'above':>6} {'CPU s':>7}")
     total = stable = above = 0

@@ -182,8 +182,10 @@ def _loops(P, rng_seed, count):
 def test_random_stabilizing_controllers_fit_the_joint_ks_test(plant, seed):
     """Each loop passes the joint test (KS alone, and KS with S) at its own exact margin, ||KS|| and ||S||,
     and stays below the joint KS ceiling at K = 1.0001 ||KS|| (computed for three of them: those of the smallest
-    ||KS||, nearest the floor, where the joint KS test gains most on the pointwise one)."""
-    loops = _loops(plant, seed, 40)
+    ||KS||, nearest the floor, where the joint KS test gains most on the pointwise one).  20 + 10 candidates per
+    plant; the study with more (``python benchmarks/bench_falsify.py --joint-ks 40``, the same seeds: these
+    loops are its first ones) is a benchmark."""
+    loops = _loops(plant, seed, 20)
     assert len(loops) >= 8
     for i, (C, margin, peak, ks) in enumerate(loops):
         _check_ks_loop(plant, C, margin, peak, ks, with_s=i % 2 == 0)
