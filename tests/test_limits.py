@@ -239,11 +239,12 @@ def test_paper_controllers_below_the_ceiling():
 @pytest.mark.slow
 @pytest.mark.parametrize("bound", [None, 13.0])
 def test_designed_controller_below_the_ceiling(bound):
-    from synth.design import design
+    from design_memo import paper_order3
 
     P = paper_plant(1.281)
     # an IPOPT-iteration budget (exactly reproducible) well short of a full design: 0.2105 s and 0.1934 s
-    res = design(P, order=3, max_sensitivity=bound, starts=1, iteration_limit=500, start_iteration_limit=500)
+    # (design_memo: test_practical_section.py starts from the same design at 13, computed once per run)
+    res = paper_order3(bound)
     assert res.status == DesignStatus.VERIFIED
     L = series(P, res.controller)
     assert delay_margin(L).margin == pytest.approx(res.delay_margin, rel=1e-9)

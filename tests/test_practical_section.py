@@ -11,14 +11,16 @@ from synth.plants import paper_plant
 
 @pytest.mark.slow
 def test_effort_bounded_designs_meet_their_bounds():
+    from design_memo import paper_order3
+
     from synth.analysis import delay_margin
-    from synth.design import design
     from synth.report.practical_section import M, effort_bounded_designs
 
     plant = paper_plant(1.281)
-    # a cheap seed (one start, 600 IPOPT iterations) stands in for the report's sweep point
-    seed = design(plant, order=3, max_sensitivity=M, starts=1, start_iteration_limit=600, iteration_limit=600,
-                  loose_share=0.0)
+    # a cheap seed (one start, 500 IPOPT iterations: 0.1934 s) stands in for the report's sweep point
+    # (design_memo: the design test_limits.py::test_designed_controller_below_the_ceiling[13.0] checks,
+    # computed once per run)
+    seed = paper_order3(M)
     assert seed.controller is not None and seed.peak_sensitivity <= M * (1 + 1e-9)
     KS_BOUNDS = (1e4, 1000.0)
     loops = effort_bounded_designs(plant, seed.controller, KS_BOUNDS)

@@ -1,0 +1,30 @@
+"""Short designs that several test files start from, computed once per test run (:mod:`shared_memo`).
+
+A design is deterministic in its plant and settings (an IPOPT-iteration budget, no CPU cap that
+binds), so tests that need the same short design share one: under pytest-xdist the other worker
+loads the pickled :class:`synth.design.DesignResult`.
+"""
+
+from __future__ import annotations
+
+from shared_memo import shared
+
+from synth.design import design
+from synth.plants import paper_plant
+
+
+def paper_order3(bound: float | None):
+    """``design(paper_plant(1.281), order=3, max_sensitivity=bound, starts=1)`` on 500 IPOPT iterations.
+
+    One start and ``iteration_limit = start_iteration_limit = 500`` (exactly reproducible), well
+    short of a full design: 0.2105 s without a bound, 0.1934 s at ``||S|| <= 13``.
+
+    Parameters
+    ----------
+    bound : float or None
+        The bound on ``||S||_inf``.
+    """
+    bound = None if bound is None else float(bound)
+    return shared(repr(("design_memo.paper_order3", bound)),
+                  lambda: design(paper_plant(1.281), order=3, max_sensitivity=bound, starts=1, iteration_limit=500,
+                                 start_iteration_limit=500))
