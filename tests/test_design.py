@@ -70,8 +70,10 @@ def test_paper_structure_reaches_016():
 
 
 def test_general_order3_no_bound_beats_paper():
-    # 10 trust-region rounds from the paper's C3 (0.1602 s) reach 0.2102 s (converged: 0.2105 s in 37)
-    res = design(P1281, order=3, structure="general", starts=1, max_rounds=10)
+    # 6 trust-region rounds from the paper's C3 (0.1602 s) reach 0.2082 s (10: 0.2102 s; converged:
+    # 0.2105 s in 37): the general structure's reference design of the time-scaling test below
+    res = _unscaled_reference()
+    assert res.settings.structure == "general" and res.best_seed == "paper C3"
     assert res.status == "verified"
     assert res.delay_margin >= 0.20
     _reverify(P1281, res)
