@@ -1,4 +1,11 @@
 import os
+
+# One BLAS thread per test process, set before numpy is first imported (matplotlib below imports it;
+# nothing imports it before this file, in the xdist workers either): under ``pytest -n 2`` on 2 cores
+# two workers with a multi-threaded OpenBLAS each oversubscribe the cores, and OpenBLAS's spinning
+# threads made small eigenvalue problems 10 to 40 times slower (tests/test_analysis.py's spectral
+# checks: 26 s instead of 0.6 s).  An explicit setting in the environment is kept.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import sys
 import warnings
 from pathlib import Path
