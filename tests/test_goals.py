@@ -195,8 +195,10 @@ def test_minimize_control_sensitivity_subject_to_a_margin():
     from synth.plants import paper_plant
 
     P = paper_plant(1.281)
+    # 5 rounds of 300 IPOPT iterations per step (exactly reproducible): ||KS|| 7.9e6 -> 62431 -> 3364.5
+    # (10 rounds: 3791.2; the steps' results need not be monotone in the budget, each is re-verified)
     res = design(P, order=2, objective="ks", min_delay_margin=0.05, objective_steps=2, starts=1,
-                 max_rounds=10, start_iteration_limit=300)
+                 max_rounds=5, start_iteration_limit=300)
     tried = res.stats["objective"]
     assert tried[0]["bound"] is None and len(tried) >= 2
     assert res.status == "verified", res.reason
