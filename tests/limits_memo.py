@@ -37,3 +37,39 @@ def ceiling(plant, max_sensitivity: float | None = None,
 def limits_of(plant) -> LimitsResult:
     """``limits(plant)`` (no bounds), memoized."""
     return shared(repr(("limits", _key(plant))), lambda: limits(plant))
+
+
+class _NoCeiling(Exception):
+    """The plant is outside the ceiling's hypotheses (nothing is stored for it)."""
+
+
+def share_design_ceilings() -> None:
+    """Route the design engine's per-process ceiling memo (:mod:`synth.design.ceiling`) through :func:`ceiling`'s.
+
+    Every design and sweep with a bound computes the certified ceiling of its (plant, bound); the engine
+    memoizes it per process, so each xdist worker computed the common ones (the paper plant at
+    ``||S|| <= 13``, 20, ...) again, and again beside the limits tests' equal ceiling.  The engine computes
+    ``delay_margin_ceiling(Rational(num, den), max_sensitivity=bound)``, equal (``repr``) to the call
+    on the plant itself, so the two share one key.  ``None`` (a plant outside the hypotheses) is not shared.
+    """
+    import synth.design.ceiling as engine
+
+    inner = engine._cached
+    if getattr(inner, "_shared", False):
+        return
+
+    def compute(num, den, bound):
+        value = inner(num, den, bound)
+        if value is None:
+            raise _NoCeiling
+        return value
+
+    def cached(num: tuple, den: tuple, bound: float | None):
+        key = repr(("delay_margin_ceiling", (num, den), _bound(bound), None))
+        try:
+            return shared(key, lambda: compute(num, den, bound))
+        except _NoCeiling:
+            return None
+
+    cached._shared = True
+    engine._cached = cached
