@@ -41,11 +41,13 @@ def pytest_collection_modifyitems(config, items):
 @pytest.fixture(scope="session", autouse=True)
 def _shared_memo_across_workers(tmp_path_factory, request):
     """Under pytest-xdist, :mod:`shared_memo` shares its values through the run's base temporary directory
-    (the limits tests' ceilings, a few designs, and the design engine's ceilings)."""
+    (the limits tests' ceilings, a few designs, the design engine's ceilings and reduced seeds)."""
     import shared_memo
+    from design_memo import share_reduction_seeds
     from limits_memo import share_design_ceilings
 
     if hasattr(request.config, "workerinput") and not os.environ.get("SYNTH_TEST_SHARED_MEMO"):
         shared_memo.set_directory(tmp_path_factory.getbasetemp().parent / "shared-memo")
-    share_design_ceilings()  # the design engine's ceilings through the same memo
+    share_design_ceilings()  # the design engine's ceilings and reduced seeds through the same memo
+    share_reduction_seeds()
     yield
