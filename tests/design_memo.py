@@ -9,9 +9,6 @@ from __future__ import annotations
 
 from shared_memo import shared
 
-from synth.design import design
-from synth.plants import paper_plant
-
 
 def paper_order3(bound: float | None):
     """``design(paper_plant(1.281), order=3, max_sensitivity=bound, starts=1)`` on 500 IPOPT iterations.
@@ -24,6 +21,9 @@ def paper_order3(bound: float | None):
     bound : float or None
         The bound on ``||S||_inf``.
     """
+    from synth.design import design
+    from synth.plants import paper_plant
+
     bound = None if bound is None else float(bound)
     return shared(repr(("design_memo.paper_order3", bound)),
                   lambda: design(paper_plant(1.281), order=3, max_sensitivity=bound, starts=1, iteration_limit=500,
