@@ -1,9 +1,17 @@
 import os
+
+# One BLAS thread per test process, set before numpy is first imported (matplotlib below imports it;
+# nothing imports it before this file, in the xdist workers either): under ``pytest -n 2`` on 2 cores
+# two workers with a multi-threaded OpenBLAS each oversubscribe the cores, and OpenBLAS's spinning
+# threads made small eigenvalue problems 10 to 40 times slower (tests/test_analysis.py's spectral
+# checks: 26 s instead of 0.6 s).  An explicit setting in the environment is kept.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import sys
 import warnings
 from pathlib import Path
 
 import matplotlib
+import pytest
 from hypothesis import settings as hypothesis_settings
 
 matplotlib.use("Agg")
@@ -28,3 +36,18 @@ def pytest_collection_modifyitems(config, items):
     the long tests overlap with each other and the short ones fill the gaps.
     """
     items.sort(key=lambda item: item.get_closest_marker("slow") is None)
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _shared_memo_across_workers(tmp_path_factory, request):
+    """Under pytest-xdist, :mod:`shared_memo` shares its values through the run's base temporary directory
+    (the limits tests' ceilings, a few designs, the design engine's ceilings and reduced seeds)."""
+    import shared_memo
+    from design_memo import share_reduction_seeds
+    from limits_memo import share_design_ceilings
+
+    if hasattr(request.config, "workerinput") and not os.environ.get("SYNTH_TEST_SHARED_MEMO"):
+        shared_memo.set_directory(tmp_path_factory.getbasetemp().parent / "shared-memo")
+    share_design_ceilings()  # the design engine's ceilings and reduced seeds through the same memo
+    share_reduction_seeds()
+    yield

@@ -1,6 +1,5 @@
 """Design engine: known answers, paper structure, exact re-verification, infeasible bounds."""
 
-import functools
 import json
 import math
 import subprocess
@@ -71,8 +70,10 @@ def test_paper_structure_reaches_016():
 
 
 def test_general_order3_no_bound_beats_paper():
-    # 10 trust-region rounds from the paper's C3 (0.1602 s) reach 0.2102 s (converged: 0.2105 s in 37)
-    res = design(P1281, order=3, structure="general", starts=1, max_rounds=10)
+    # 6 trust-region rounds from the paper's C3 (0.1602 s) reach 0.2082 s (10: 0.2102 s; converged:
+    # 0.2105 s in 37): the general structure's reference design of the time-scaling test below
+    res = _unscaled_reference()
+    assert res.settings.structure == "general" and res.best_seed == "paper C3"
     assert res.status == "verified"
     assert res.delay_margin >= 0.20
     _reverify(P1281, res)
@@ -85,9 +86,10 @@ def test_bound_13_reaches_target_and_verifies():
     # issue-5 target at ||S|| <= 13 (>= 0.19); one start from the Nevanlinna-Pick controller
     # (||S|| = 5.68, margin 0.017; with a bound the first start is its homotopy in M) must climb
     # along the bound, which must hold exactly
-    # at most 1000 IPOPT iterations for the homotopy start (twice start_iteration_limit; exactly
-    # reproducible): 0.2039 s (converged, 0.2059 s, in 2569 iterations and ~20 s of CPU)
-    res = design(P1281, order=3, max_sensitivity=13.0, starts=1, start_iteration_limit=500)
+    # at most 800 IPOPT iterations for the homotopy start (twice start_iteration_limit; exactly
+    # reproducible): 0.2033 s (1000: 0.2039 s; 600: 0.1692 s; converged, 0.2059 s, in 2569
+    # iterations and ~20 s of CPU)
+    res = design(P1281, order=3, max_sensitivity=13.0, starts=1, start_iteration_limit=400)
     assert res.status == "verified"
     assert res.best_seed == "Nevanlinna-Pick + homotopy in M"
     assert res.peak_sensitivity <= 13.0
@@ -143,9 +145,12 @@ def test_cli_infeasible_exit_3(tmp_path):
 # --------------------------------------------------------------------------- issue 10
 
 
-@functools.lru_cache(maxsize=1)
 def _unscaled_reference():
-    return design(P1281, order=3, starts=1, max_rounds=6, time_limit=300, start_time_limit=300)
+    """Computed once per run (:mod:`shared_memo`: under pytest-xdist, once for both workers)."""
+    from shared_memo import shared
+
+    return shared("test_design._unscaled_reference: paper_plant(1.281), order 3, 1 start, 6 rounds",
+                  lambda: design(P1281, order=3, starts=1, max_rounds=6, time_limit=300, start_time_limit=300))
 
 
 @pytest.mark.parametrize("alpha", [1e-2, 50.0, 1e2])
