@@ -31,13 +31,60 @@ from .refine import dense_grid, level_frequencies, sensitivity_peaks
 from .scaling import loop_of
 from .settings import DesignSettings
 
-__all__ = ["PlantEvaluation", "Evaluation", "LocalRun", "TrajectoryPoint", "LocalProblem", "TAU_CAP", "MARGIN_FLOOR"]
+__all__ = ["LazyPeak", "PlantEvaluation", "Evaluation", "LocalRun", "TrajectoryPoint", "LocalProblem", "TAU_CAP", "MARGIN_FLOOR"]
 
 # In normalized time (units of 1 / w0).  The values are 10 s and 1 ms for the paper's plant
 # (w0 = 2.596 rad/s), where they were tuned.
 TAU_CAP = 26.0        # upper bound of the delay variable of the NLP
 MARGIN_FLOOR = 2.6e-3  # margins below this are taken as this in relative tests
 GOAL_SAFETY = 1e-4     # relative safety of the goal rows inside the NLP (well within ACTIVE_RTOL)
+
+
+class LazyPeak:
+    """``(||S||_inf, its frequency)``, computed on first use.
+
+    An unbounded design without goals never compares peaks, so the exact
+    ``||S||_inf`` of every candidate (a Hamiltonian search and its polish, the
+    larger part of an evaluation on a plant set) is computed only where it is
+    read: the value is the one an eager evaluation would give, just later or
+    never.  Pickling (results sent back by worker processes) and comparison
+    compute it first.
+
+    Parameters
+    ----------
+    compute : callable, optional
+        ``compute() -> (peak, frequency)``.
+    value : (float, float), optional
+        The value when already known.
+    """
+
+    __slots__ = ("_compute", "_value")
+
+    def __init__(self, compute: Callable[[], tuple[float, float]] | None = None,
+                 value: tuple[float, float] | None = None):
+        if (compute is None) == (value is None):
+            raise ValueError("LazyPeak needs exactly one of compute and value")
+        self._compute = compute
+        self._value = None if value is None else (float(value[0]), float(value[1]))
+
+    def value(self) -> tuple[float, float]:
+        """The pair, computed now if it was not yet."""
+        if self._value is None:
+            peak, w = self._compute()
+            self._value, self._compute = (float(peak), float(w)), None
+        return self._value
+
+    def __reduce__(self):
+        return (LazyPeak, (None, self.value()))
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, LazyPeak) and self.value() == other.value()
+
+    def __hash__(self) -> int:
+        return hash(self.value())
+
+    def __repr__(self) -> str:
+        return "LazyPeak(value={!r})".format(self.value())
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -48,21 +95,30 @@ class PlantEvaluation:
     ----------
     margin : float
         Exact delay margin (0 when unstable).
-    peak : float
-        Exact ``||S||_inf`` (inf when unstable).
     stable : bool
         Closed loop stable at zero delay.
     crossings : tuple
         The crossings of :func:`synth.analysis.delay_margin`.
+    figures : LazyPeak
+        ``(peak, peak_w)``, computed when first read.
+    peak : float
+        Exact ``||S||_inf`` (inf when unstable).
     peak_w : float
         Frequency of the peak of ``|S|``.
     """
 
     margin: float
-    peak: float
     stable: bool
     crossings: tuple
-    peak_w: float
+    figures: LazyPeak
+
+    @property
+    def peak(self) -> float:
+        return self.figures.value()[0]
+
+    @property
+    def peak_w(self) -> float:
+        return self.figures.value()[1]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -87,6 +143,9 @@ class Evaluation:
         The crossings of the plant with the worst margin.
     peak_w : float
         Frequency of the peak of ``|S|`` of the plant with the worst peak.
+    figures : LazyPeak
+        ``(peak, peak_w)``, computed when first read (an unbounded design
+        without goals never reads them for most candidates).
     plants : tuple of PlantEvaluation
         The figures plant by plant (empty when built by hand for one plant).
     goal_values : tuple of float
@@ -98,13 +157,20 @@ class Evaluation:
 
     x: np.ndarray
     margin: float
-    peak: float
     stable: bool
     crossings: tuple
-    peak_w: float
+    figures: LazyPeak
     plants: tuple = ()
     goal_values: tuple = ()
     violation: float = 0.0
+
+    @property
+    def peak(self) -> float:
+        return self.figures.value()[0]
+
+    @property
+    def peak_w(self) -> float:
+        return self.figures.value()[1]
 
     def meets(self, bound: float | None) -> bool:
         """Stable, ``||S||_inf <= bound`` and every other goal met.
@@ -128,9 +194,13 @@ class Evaluation:
             Figures plant by plant (at least one).
         """
         im = min(range(len(plants)), key=lambda i: plants[i].margin)
-        ip = max(range(len(plants)), key=lambda i: plants[i].peak)
-        return cls(x=x, margin=plants[im].margin, peak=plants[ip].peak, stable=all(p.stable for p in plants),
-                   crossings=plants[im].crossings, peak_w=plants[ip].peak_w, plants=tuple(plants))
+
+        def worst_peak():
+            ip = max(range(len(plants)), key=lambda i: plants[i].peak)
+            return plants[ip].peak, plants[ip].peak_w
+
+        return cls(x=x, margin=plants[im].margin, stable=all(p.stable for p in plants),
+                   crossings=plants[im].crossings, figures=LazyPeak(worst_peak), plants=tuple(plants))
 
     def merit(self, bound: float | None, penalty: float) -> tuple[float, float]:
         """``(meets the bound, margin or penalized margin)``, compared lexicographically.
@@ -350,15 +420,19 @@ class LocalProblem:
             The plant.
         """
         L = loop_of(self.plants[i], self.par.controller_rational(x))
+        unstable = LazyPeak(value=(math.inf, math.nan))
         try:
             dm = self._dm(L)
         except InvalidSystemError:
-            return PlantEvaluation(margin=0.0, peak=math.inf, stable=False, crossings=(), peak_w=math.nan)
+            return PlantEvaluation(margin=0.0, stable=False, crossings=(), figures=unstable)
         if not dm.stable_at_zero:
-            return PlantEvaluation(margin=0.0, peak=math.inf, stable=False, crossings=dm.crossings, peak_w=math.nan)
-        ps = self._ps(L)
-        return PlantEvaluation(margin=float(dm.margin), peak=float(ps.peak), stable=True,
-                               crossings=dm.crossings, peak_w=float(ps.frequency))
+            return PlantEvaluation(margin=0.0, stable=False, crossings=dm.crossings, figures=unstable)
+
+        def peak():
+            ps = self._ps(L)
+            return ps.peak, ps.frequency
+
+        return PlantEvaluation(margin=float(dm.margin), stable=True, crossings=dm.crossings, figures=LazyPeak(peak))
 
     def evaluate(self, x) -> Evaluation:
         """Exact worst-case delay margin and ``||S||_inf`` over the plants at ``x``.
