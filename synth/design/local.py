@@ -87,8 +87,20 @@ class LazyPeak:
         return "LazyPeak(value={!r})".format(self.value())
 
 
+class _PeakFigures:
+    """``peak`` and ``peak_w`` read from the ``figures`` (:class:`LazyPeak`) of an evaluation."""
+
+    @property
+    def peak(self) -> float:
+        return self.figures.value()[0]
+
+    @property
+    def peak_w(self) -> float:
+        return self.figures.value()[1]
+
+
 @dataclass(frozen=True, kw_only=True)
-class PlantEvaluation:
+class PlantEvaluation(_PeakFigures):
     """Exact figures of one parameter vector on one plant (normalized time units).
 
     Attributes
@@ -112,17 +124,9 @@ class PlantEvaluation:
     crossings: tuple
     figures: LazyPeak
 
-    @property
-    def peak(self) -> float:
-        return self.figures.value()[0]
-
-    @property
-    def peak_w(self) -> float:
-        return self.figures.value()[1]
-
 
 @dataclass(frozen=True, kw_only=True)
-class Evaluation:
+class Evaluation(_PeakFigures):
     """Exact figures of one parameter vector on every plant (normalized time units).
 
     The aggregate figures are the worst case over the plants: ``margin`` the
@@ -163,14 +167,6 @@ class Evaluation:
     plants: tuple = ()
     goal_values: tuple = ()
     violation: float = 0.0
-
-    @property
-    def peak(self) -> float:
-        return self.figures.value()[0]
-
-    @property
-    def peak_w(self) -> float:
-        return self.figures.value()[1]
 
     def meets(self, bound: float | None) -> bool:
         """Stable, ``||S||_inf <= bound`` and every other goal met.
