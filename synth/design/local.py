@@ -92,10 +92,12 @@ class _PeakFigures:
 
     @property
     def peak(self) -> float:
+        """Exact ``||S||_inf`` (computed on first read)."""
         return self.figures.value()[0]
 
     @property
     def peak_w(self) -> float:
+        """Frequency of the peak of ``|S|`` (computed on first read)."""
         return self.figures.value()[1]
 
 
