@@ -103,6 +103,12 @@ def acrobot_acceleration(q: Sequence[float], qd: Sequence[float], tau: float,
 def _acceleration(q1: float, q2: float, qd1: float, qd2: float, tau: float, p: AcrobotParams) -> tuple[float, float]:
     # on Python floats: the same IEEE operations as on numpy scalars, several times faster (this runs
     # at every right-hand-side evaluation of a simulation)
+    d11, d12, d22, _, r1, r2, det = _dynamics_terms(q1, q2, qd1, qd2, tau, p)
+    return (d22 * r1 - d12 * r2) / det, (d11 * r2 - d12 * r1) / det
+
+
+def _dynamics_terms(q1: float, q2: float, qd1: float, qd2: float, tau: float, p: AcrobotParams) -> tuple:
+    """``(d11, d12, d22, eta, r1, r2, det)``: the inertia matrix ``D(q2)``, the Coriolis factor, the right-hand side."""
     c2, s2 = math.cos(q2), math.sin(q2)
     d11 = p.m1 * p.lc1**2 + p.m2 * (p.l1**2 + p.lc2**2 + 2 * p.l1 * p.lc2 * c2) + p.I1 + p.I2
     d12 = p.m2 * (p.lc2**2 + p.l1 * p.lc2 * c2) + p.I2
@@ -113,7 +119,7 @@ def _acceleration(q1: float, q2: float, qd1: float, qd2: float, tau: float, p: A
         - (eta * qd2 ** 2 + 2 * eta * qd1 * qd2)
     r2 = p.m2 * p.lc2 * p.g * s12 + tau + eta * qd1 ** 2
     det = d11 * d22 - d12 * d12
-    return (d22 * r1 - d12 * r2) / det, (d11 * r2 - d12 * r1) / det
+    return d11, d12, d22, eta, r1, r2, det
 
 
 JACOBIAN = True  # closed-form Jacobian for the implicit solver (False: finite differences)
@@ -126,17 +132,10 @@ def _acceleration_jacobian(q1: float, q2: float, qd1: float, qd2: float, tau: fl
     ``(a, b) = D(q2)^{-1} (r1, r2)``: the derivative of ``N / det`` is
     ``(N' - (N / det) det') / det`` for the numerators ``N`` of both.
     """
-    c2, s2 = math.cos(q2), math.sin(q2)
+    d11, d12, d22, eta, r1, r2, det = _dynamics_terms(q1, q2, qd1, qd2, tau, p)
+    c2, s2, c12 = math.cos(q2), math.sin(q2), math.cos(q1 + q2)
     k = p.m2 * p.l1 * p.lc2
-    d11 = p.m1 * p.lc1**2 + p.m2 * (p.l1**2 + p.lc2**2 + 2 * p.l1 * p.lc2 * c2) + p.I1 + p.I2
-    d12 = p.m2 * (p.lc2**2 + p.l1 * p.lc2 * c2) + p.I2
-    d22 = p.m2 * p.lc2**2 + p.I2
-    eta = -k * s2
-    s12, c12 = math.sin(q1 + q2), math.cos(q1 + q2)
     g1, g2 = (p.m1 * p.lc1 + p.m2 * p.l1) * p.g, p.m2 * p.lc2 * p.g
-    r1 = g1 * math.sin(q1) + g2 * s12 - (eta * qd2 ** 2 + 2 * eta * qd1 * qd2)
-    r2 = g2 * s12 + tau + eta * qd1 ** 2
-    det = d11 * d22 - d12 * d12
     a, b = (d22 * r1 - d12 * r2) / det, (d11 * r2 - d12 * r1) / det
     # d / dq2 (the inertia matrix depends on q2)
     d11p, d12p, etap = -2 * k * s2, -k * s2, -k * c2

@@ -333,22 +333,19 @@ def method_of_steps(
         if h == 0.0:
             def f(t, y):
                 return rhs(t, y, signal(t, y))
-        elif previous is None:
-            def v_at(t):
-                return past(t - h)
-
-            def f(t, y):
-                return rhs(t, y, past(t - h))
         else:
-            history_state = dense_evaluator(previous)
+            if previous is None:
+                def v_at(t):
+                    return past(t - h)
+            else:
+                history_state = dense_evaluator(previous)
 
-            def v_at(t, sol=history_state):
-                s = t - h
-                return signal(s, sol(s))
+                def v_at(t, sol=history_state):
+                    s = t - h
+                    return signal(s, sol(s))
 
-            def f(t, y, sol=history_state):
-                s = t - h
-                return rhs(t, y, signal(s, sol(s)))
+            def f(t, y, v_at=v_at):
+                return rhs(t, y, v_at(t))
         jac_kw = {} if jac is None else {"jac": jac}
         if rhs_jacobian is not None and h > 0.0 and method in ("Radau", "BDF", "LSODA"):
             def jac_f(t, y, v_at=v_at):

@@ -264,6 +264,24 @@ def _weight(s: np.ndarray, w0: float, kappa: float) -> np.ndarray:
     return np.power(1.0 + (s / w0) ** 2, -kappa)
 
 
+def _weighted(s: np.ndarray, g: np.ndarray, err: np.ndarray, hn: float, f: float, kappa: float,
+              sig: np.ndarray | None = None) -> tuple:
+    """``(G W at s, its error bounds, W at s, W at sig)`` for the weight ``w0 h / 2 pi = f``, ``kappa``.
+
+    ``W(sig)`` is real on the positive axis (``None`` without ``sig``); the
+    weight's own rounding enters the bounds as ``8 eps |G W|``.
+    """
+    if kappa == 0.0:
+        W = np.ones(s.shape, complex)
+        Ws = None if sig is None else np.ones(sig.shape)
+    else:
+        w0 = 2.0 * math.pi * f / hn
+        W = _weight(s, w0, kappa)
+        Ws = None if sig is None else np.real(_weight(sig.astype(complex), w0, kappa))
+    vals = g * W
+    return vals, err * np.abs(W) + 8 * _EPS * np.abs(vals), W, Ws
+
+
 def _plain_fails(pb: _Problem, hn: float) -> bool:
     if hn >= pb.cut:
         return True
@@ -285,9 +303,8 @@ def _weighted_failure(pb: _Problem, hn: float, first: bool = False) -> tuple[flo
     s = pb.points
     worst = None
     for f, kappa in _WEIGHT_ORDER:
-        w0 = 2.0 * math.pi * f / hn
-        W = _weight(s, w0, kappa)
-        t = positive_real_pick(s, g * W, err * np.abs(W) + 8 * _EPS * np.abs(g * W))
+        vals, errs, _, _ = _weighted(s, g, err, hn, f, kappa)
+        t = positive_real_pick(s, vals, errs)
         if t.fails and (worst is None or t.min_eigenvalue < worst[0]):
             worst = (t.min_eigenvalue, f, kappa)
             if first:
@@ -321,12 +338,7 @@ def _t_intervals(pb: _Problem, hn: float, sig: np.ndarray) -> list:
     w = 2.0 / hn
     out = []
     for f, kappa in _POINTWISE_WEIGHTS:
-        if kappa == 0.0:
-            W, Ws = np.ones(s.shape, complex), np.ones_like(sig)
-        else:
-            w0 = 2.0 * math.pi * f / hn
-            W, Ws = _weight(s, w0, kappa), np.real(_weight(sig.astype(complex), w0, kappa))
-        vals = g * W
+        vals, errs, _, Ws = _weighted(s, g, err, hn, f, kappa, sig)
         iv = positive_real_interval(s, vals, sig)
         if iv is None:
             continue
@@ -334,8 +346,7 @@ def _t_intervals(pb: _Problem, hn: float, sig: np.ndarray) -> list:
         glo = np.maximum(glo, 0.0)
         tlo = 0.5 + (w - ghi ** 2) / (2.0 * sig)
         thi = 0.5 + (w - glo ** 2) / (2.0 * sig)
-        out.append((f"positive real (w0 h / 2 pi = {f:g}, kappa = {kappa:g})", vals,
-                    err * np.abs(W) + 8 * _EPS * np.abs(vals), Ws, tlo, thi))
+        out.append((f"positive real (w0 h / 2 pi = {f:g}, kappa = {kappa:g})", vals, errs, Ws, tlo, thi))
     return out
 
 
@@ -457,13 +468,8 @@ def _joint_fails(pb: _Problem, hn: float, sig: np.ndarray, M: float | None = Non
     s = pb.points
     blocks = []
     for f, kappa in _JOINT_WEIGHTS:
-        if kappa == 0.0:
-            W, Ws = np.ones(s.shape, complex), np.ones(sig.shape)
-        else:
-            w0 = 2.0 * math.pi * f / hn
-            W, Ws = _weight(s, w0, kappa), np.real(_weight(sig.astype(complex), w0, kappa))
-        blocks.append(PositiveRealBlock(values=g * W, errors=err * np.abs(W) + 8 * _EPS * np.abs(g * W),
-                                        sigma_weights=Ws, point_weights=W))
+        vals, errs, W, Ws = _weighted(s, g, err, hn, f, kappa, sig)
+        blocks.append(PositiveRealBlock(values=vals, errors=errs, sigma_weights=Ws, point_weights=W))
     bounded = []
     if M is not None:
         S0 = np.concatenate([np.zeros(len(pb.poles)), np.ones(len(pb.zeros))])
