@@ -299,7 +299,7 @@ def method_of_steps(
     Raises
     ------
     InvalidSystemError
-        For a negative or non-finite delay or duration.
+        For a negative or non-finite delay or duration, or an ``rhs_jacobian`` that is not callable.
     SolverError
         When the solver fails on an interval.
     """
@@ -309,6 +309,8 @@ def method_of_steps(
         raise InvalidSystemError(f"delay must be a finite number >= 0, got {delay!r}")
     if not (math.isfinite(T) and T > 0):
         raise InvalidSystemError(f"duration must be a positive finite number, got {duration!r}")
+    if rhs_jacobian is not None and not callable(rhs_jacobian):
+        raise InvalidSystemError(f"rhs_jacobian must be a callable (t, x, v) -> matrix, got {rhs_jacobian!r}")
     past = history if history is not None else (lambda t: 0.0)
     x = np.asarray(x0, dtype=float).copy()
     events = None

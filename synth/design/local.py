@@ -20,7 +20,7 @@ import numpy as np
 import scipy.optimize as sopt
 
 from ..analysis import delay_margin, margins, peak_sensitivity
-from ..errors import InvalidSystemError
+from ..errors import InvalidSystemError, SynthError
 from ..lti import Rational
 from .goals import (Goal, LoopFigures, MaxComplementarySensitivity, MaxControllerBandwidth, MaxControllerGain,
                     MaxControlSensitivity, MinDamping, MinDecayRate, MinGainMargin, MinPhaseMargin, RollOff, WeightedBound,
@@ -63,7 +63,7 @@ class LazyPeak:
     def __init__(self, compute: Callable[[], tuple[float, float]] | None = None,
                  value: tuple[float, float] | None = None):
         if (compute is None) == (value is None):
-            raise ValueError("LazyPeak needs exactly one of compute and value")
+            raise SynthError("LazyPeak needs exactly one of compute and value")
         self._compute = compute
         self._value = None if value is None else (float(value[0]), float(value[1]))
 
