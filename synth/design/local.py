@@ -320,6 +320,7 @@ class LocalProblem:
         self.model = self.models[0]
         self.kinds = np.array([k == "log" for k in par._kinds])
         self.ipopt = settings.ipopt()
+        self.ipopt_round = settings.ipopt(warm=True)
         # the tuning goals other than ||S|| <= M, in normalized frequency
         w0 = par.w0 if frequency_scale is None else float(frequency_scale)
         self.goals: tuple[Goal, ...] = tuple(g.normalized(w0) for g in settings.other_goals)
@@ -825,7 +826,7 @@ class LocalProblem:
                 x_rows=self.x_rows,
                 crossover_box=1 + min(rad, st.cross_box),
                 max_iter=st.ipopt_max_iter, peak_box=1 + min(rad, 0.5),
-                ipopt_options=self.ipopt,
+                ipopt_options=self.ipopt_round,
             )
             use_ext = st.track_extrema and cur.meets(M) and any(e for _, e in made)
             tau0 = min(cur.margin, tau_ub)

@@ -960,18 +960,16 @@ class MultiStartSolver:
                                 reason="no start gave a stabilizing controller", best_seed="", verification=None,
                                 stats=stats, wall_time=time.perf_counter() - self.t_start, **common)
         # verify the candidates best first: a candidate failing an exact check never hides a
-        # verified one behind it
+        # verified one behind it, and one whose verified margin is below the engine's figure
+        # (a touch of |L| = 1 at round-off level, decided the other way in the engine's time unit)
+        # does not hide a candidate behind it whose figure could beat it
         found = sorted(state.found, key=lambda e: e[0].merit(M, st.penalty), reverse=True)
-        first = chosen = None
-        for ev, name, t_found in found:
+
+        def verify(ev):
             C = self._physical(ev)
-            vers = tuple(verify_controller(Pi, C, M, goals=self.goals) for Pi in self.plants)
-            if first is None:
-                first = (C, vers, name, t_found)
-            if all(v.verified for v in vers):
-                chosen = (C, vers, name, t_found)
-                break
-        C, vers, name, t_found = chosen or first
+            return C, tuple(verify_controller(Pi, C, M, goals=self.goals) for Pi in self.plants)
+
+        C, vers, name, t_found = choose_verified(found, verify, lambda ev: ev.merit(M, st.penalty), self.w0)
         stats["time_to_best"], stats["cpu_to_best"] = t_found
         # the verification reported is that of the plant with the smallest exact margin (the
         # only plant with one plant); every plant's is in plant_verifications
@@ -984,6 +982,57 @@ class MultiStartSolver:
                             reason=reason, best_seed=name, verification=vers[worst], stats=stats,
                             wall_time=time.perf_counter() - self.t_start,
                             plant_verifications=vers if len(vers) > 1 else (), **common)
+
+
+#: Relative margin by which a later candidate must beat the chosen one's verified margin.
+CHOICE_TOL = 1e-9
+
+
+def choose_verified(found: list, verify: Callable, merit: Callable, w0: float) -> tuple:
+    """The candidate a design reports: the largest verified worst-case margin among those that could have it.
+
+    Candidates are verified in the order of their engine merit (``found``,
+    best first).  After the first verified one, a later candidate is verified
+    too while its engine figure (a merit meeting every bound, margin above the
+    best verified margin so far) could beat it: the engine's exact figures
+    and the verification's agree except where ``|L(jw)|`` touches 1 to
+    round-off, where the two time units can decide the touch differently.
+    A later candidate replaces the chosen one only when its verified margin
+    is larger by more than :data:`CHOICE_TOL` (relative), so two starts at
+    the same optimum do not trade places on round-off.
+
+    Parameters
+    ----------
+    found : list of (Evaluation, str, tuple)
+        ``(evaluation, start name, (wall, CPU) when found)``, best merit first.
+    verify : callable
+        ``evaluation -> (controller, verifications)``, one verification per plant.
+    merit : callable
+        ``evaluation -> merit`` (:meth:`Evaluation.merit` under the design's bound).
+    w0 : float
+        The engine's frequency scale (its margins are in units of ``1 / w0``).
+
+    Returns
+    -------
+    tuple
+        ``(controller, verifications, start name, (wall, CPU))`` of the chosen
+        candidate; with none verified, the first candidate's.
+    """
+    first = chosen = None
+    best = -math.inf
+    for ev, name, t_found in found:
+        if chosen is not None:
+            m = merit(ev)
+            if m[0] < 1.0 or m[1] / w0 <= best * (1 + CHOICE_TOL):
+                break
+        C, vers = verify(ev)
+        if first is None:
+            first = (C, vers, name, t_found)
+        if all(v.verified for v in vers):
+            margin = min(v.delay_margin for v in vers)
+            if chosen is None or margin > best * (1 + CHOICE_TOL):
+                chosen, best = (C, vers, name, t_found), margin
+    return chosen or first
 
 
 class _MergeState:
