@@ -242,10 +242,11 @@ class DesignSettings:
         infeasibility near 1 at the first iterate) and costs tens of
         iterations to return.  The warm start (:data:`WARM_START_IPOPT`: a
         move of at most ``1e-4``, a monotone barrier from ``1e-4``) needs
-        about 40 % fewer iterations per round and, over 15 designs
-        (``DesignSettings`` defaults), 18 % less CPU with the same margins
-        within 1e-5 s in 11 of them, higher in one and lower in three (by up to
-        0.0017 s); but it changes the path of every start, and a start
+        4,951 -> 2,866 IPOPT iterations on the homotopy start of the order-3
+        ``||S|| <= 20`` design; over 15 whole designs (``DesignSettings``
+        defaults, ``benchmarks/bench_warm_start.py``) 11 % less CPU, the
+        same margins within 1e-5 s in 11 of them, higher in one and lower in
+        three (by up to 0.0017 s); but it changes the path of every start, and a start
         near a supremum at the edge of the box can end far lower (the
         first-order design of ``1/(s - 1)``: 0.25 s instead of 1.89 s), so
         it is not the default.  Phase-one solves keep the cold start;
