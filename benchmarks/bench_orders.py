@@ -3,6 +3,7 @@
     python benchmarks/bench_orders.py [--cases z1.281,z1.281-M13,z1.7321,z1.7321-M20]
                                       [--orders 3,4,5,6] [--budget 150] [--start-budget 75]
                                       [--starts 6] [--out benchmarks/results/orders.json]
+                                      [--ipopt-warm-start]
 
 For each case (plant ``z``, bound on ``||S||_inf`` or none) the orders are designed in
 ascending order by :func:`synth.design.continuation.design_orders` (general stable structure,
@@ -85,7 +86,8 @@ def run_case(name: str, orders, args, data: dict, argv_of_run=None) -> None:
         return seeds
 
     settings = DesignSettings(order=orders[0], max_sensitivity=M, starts=args.starts, time_limit=args.budget,
-                              start_time_limit=args.start_budget, seed=args.seed)
+                              start_time_limit=args.start_budget, seed=args.seed,
+                              ipopt_warm_start=args.ipopt_warm_start)
     t0, c0 = time.perf_counter(), time.process_time()
     last_cpu = [c0]
 
@@ -172,6 +174,9 @@ def main(argv=None) -> int:
     ap.add_argument("--starts", type=int, default=6)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", default=DEFAULT_OUT)
+    ap.add_argument("--ipopt-warm-start", action="store_true",
+                    help="IPOPT's warm start in the trust-region rounds (DesignSettings.ipopt_warm_start): "
+                         "another path for every start")
     ap.add_argument("--reduction-seeds", action="store_true",
                     help="also seed from truncated higher-order reductions of the optimal controller (slow)")
     ap.add_argument("--table-only", action="store_true", help="print the table of --out and exit")
