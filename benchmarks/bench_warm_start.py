@@ -21,17 +21,18 @@ import control
 import numpy as np
 
 from synth.design import design
+from synth.design.scaling import time_scaled
+from synth.lti import as_rational
 from synth.plants import paper_plant
 from synth.problems import load
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _faster(P, a: float):
-    """``P(s / a)``: the plant ``a`` times faster."""
-    num, den = np.asarray(P.num[0][0], float), np.asarray(P.den[0][0], float)
-    scale = lambda c: c * (1.0 / a) ** np.arange(len(c) - 1, -1, -1)
-    return control.tf(scale(num), scale(den))
+def _faster(P, a: float) -> tuple:
+    """``P(s / a)``: the plant ``a`` times faster, as ``(num, den)``."""
+    G = time_scaled(as_rational(P), 1.0 / a)
+    return G.num, G.den
 
 
 def cases() -> list:

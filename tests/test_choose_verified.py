@@ -10,6 +10,7 @@ where ``|L|`` comes within 3e-15 of 1), the next (0.2105037 s) verifies at its
 engine figure.  The design used to report the first verified candidate.
 """
 
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -19,8 +20,6 @@ from synth.design import verify_controller
 from synth.design.solver import CHOICE_TOL, choose_verified
 from synth.lti import Rational
 from synth.problems import load
-
-from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -963,13 +963,15 @@ class MultiStartSolver:
         # verified one behind it, and one whose verified margin is below the engine's figure
         # (a touch of |L| = 1 at round-off level, decided the other way in the engine's time unit)
         # does not hide a candidate behind it whose figure could beat it
-        found = sorted(state.found, key=lambda e: e[0].merit(M, st.penalty), reverse=True)
+        def merit(ev):
+            return ev.merit(M, st.penalty)
 
         def verify(ev):
             C = self._physical(ev)
             return C, tuple(verify_controller(Pi, C, M, goals=self.goals) for Pi in self.plants)
 
-        C, vers, name, t_found = choose_verified(found, verify, lambda ev: ev.merit(M, st.penalty), self.w0)
+        found = sorted(state.found, key=lambda e: merit(e[0]), reverse=True)
+        C, vers, name, t_found = choose_verified(found, verify, merit, self.w0)
         stats["time_to_best"], stats["cpu_to_best"] = t_found
         # the verification reported is that of the plant with the smallest exact margin (the
         # only plant with one plant); every plant's is in plant_verifications
