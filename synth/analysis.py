@@ -291,30 +291,79 @@ class PeakSensitivity(Display):
 # crossings, delay margin, intervals
 # ----------------------------------------------------------------------------
 
-def _crossing_directions(loop: Loop, ws: np.ndarray) -> np.ndarray:
-    """Per crossover in ``ws`` (positive, sorted, every one): ``+1`` where ``|L|`` falls through 1, ``-1`` where it rises, ``0`` for a touch.
+#: A reading of ``log|L(jw)|`` this close to 0 between two crossovers is within reach of the
+#: evaluation's round-off (a touch of ``|L| = 1``): it is decided in exact arithmetic
+NEAR_LEVEL = 1e-9
 
-    Between consecutive crossovers ``log|L(jw)|`` has one sign, so it is read at
-    one interior point of each root-free interval (the geometric midpoints, and
-    ``ws[0]/2``, ``2 ws[-1]`` outside): no step width to choose, and the reading
-    is far from the roots, where the evaluation's round-off cannot flip it.  A
-    crossover with the same sign on both sides (``|L|`` touching 1, e.g. within
-    1e-9 of it) is no crossing.
+
+def _crossing_directions(loop: Loop, ws: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The crossovers ``ws`` (positive, sorted, every one) with their directions.
+
+    Returns ``(ws, directions)``: ``+1`` where ``|L|`` falls through 1, ``-1``
+    where it rises, ``0`` for a touch.  Between consecutive crossovers
+    ``log|L(jw)|`` has one sign, so it is read at one interior point of each
+    root-free interval (the geometric midpoints, and ``ws[0]/2``, ``2 ws[-1]``
+    outside): no step width to choose, and the reading is far from the roots,
+    where the evaluation's round-off cannot flip it.  A crossover with the same
+    sign on both sides (``|L|`` touching 1) is no crossing.
+
+    Where a reading is within :data:`NEAR_LEVEL` of the level, ``|L|`` stays so
+    close to 1 there that round-off could have split a touch into a crossing
+    pair, or hidden a pair inside a touch: the crossovers between the readings
+    beside it are replaced by the exact ones (:func:`_exact_crossovers`).
     """
     pts = np.concatenate([[ws[0] / 2], np.sqrt(ws[:-1] * ws[1:]), [2 * ws[-1]]])
     with np.errstate(divide="ignore"):
-        sg = np.sign(np.log(np.abs(loop.freqresp(pts))))
-    return np.where((sg[:-1] > 0) & (sg[1:] < 0), 1, np.where((sg[:-1] < 0) & (sg[1:] > 0), -1, 0))
+        g = np.log(np.abs(loop.freqresp(pts)))
+    sg = np.sign(g)
+    directions = np.where((sg[:-1] > 0) & (sg[1:] < 0), 1, np.where((sg[:-1] < 0) & (sg[1:] > 0), -1, 0))
+    near = np.flatnonzero(np.abs(g) < NEAR_LEVEL)
+    if near.size == 0:
+        return ws, directions
+    return _exact_crossovers(loop, ws, directions, pts, near)
+
+
+def _exact_crossovers(loop: Loop, ws: np.ndarray, directions: np.ndarray, pts: np.ndarray,
+                      near: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The crossovers around the readings ``pts[near]`` decided in exact arithmetic.
+
+    For each run of near readings ``pts[i..j]`` the crossovers between
+    ``pts[i - 1]`` and ``pts[j + 1]`` (0 and an upper bound of every crossover at
+    the ends) are replaced by the exact level crossings of the loop's own data
+    there (:meth:`synth.loop.Loop.level_excess`, Sturm isolation), each with the
+    exact sign change across it; the other crossovers keep their float readings.
+    """
+    excess = loop.level_excess(1.0)
+    keep = np.ones(len(ws), bool)
+    new_w: list[float] = []
+    new_d: list[int] = []
+    runs = np.split(near, np.flatnonzero(np.diff(near) > 1) + 1)
+    for run in runs:
+        i, j = int(run[0]), int(run[-1])
+        lo = float(pts[i - 1]) if i > 0 else 0.0
+        hi = float(pts[j + 1]) if j + 1 < len(pts) else max(excess.root_bound(), 4.0 * float(pts[-1]))
+        keep[max(i - 1, 0): j + 1] = False  # the crossovers ws[i-1 .. j] lie between lo and hi
+        roots, signs = excess.level_points(lo, hi)
+        for w, before, after in zip(roots, signs[:-1], signs[1:]):
+            new_w.append(w)
+            new_d.append(1 if before > 0 > after else -1 if before < 0 < after else 0)
+    w_all = np.concatenate([ws[keep], np.array(new_w, float)])
+    d_all = np.concatenate([directions[keep], np.array(new_d, int)])
+    order = np.argsort(w_all, kind="stable")
+    return w_all[order], d_all[order].astype(int)
 
 
 def _crossings(loop: Loop) -> tuple[Crossing, ...]:
     out = []
     ws = loop.level_crossings(1.0)
-    ws = ws[ws > 1e-12 * loop.frequency_scale[0]]  # a crossing at w = 0 cannot move with the delay
+    floor = 1e-12 * loop.frequency_scale[0]  # a crossing at w = 0 cannot move with the delay
+    ws = ws[ws > floor]
     # roots move right when |L| decreases through 1: the direction is the sign change of
     # log|L| across w, read between the crossovers
-    directions = _crossing_directions(loop, ws) if len(ws) else []
+    ws, directions = _crossing_directions(loop, ws) if len(ws) else (ws, [])
     for w, direction in zip(ws, directions):
+        if w <= floor:
+            continue
         Lw = loop.freqresp(w)[()]
         phase = float(np.angle(Lw))
         direction = int(direction)

@@ -24,6 +24,7 @@ from types import SimpleNamespace
 import numpy as np
 import scipy.linalg as sla
 
+from .core.exact import LevelExcess
 from .core.norms import refine_max
 from .core.realization import companion
 from .errors import InvalidSystemError
@@ -191,6 +192,24 @@ class Loop:
         for p in self.poles:
             acc -= 1.0 / (s - p)
         return 1j * acc
+
+    def level_excess(self, level: float = 1.0) -> LevelExcess:
+        """``|num(jw)|^2 - level^2 |den(jw)|^2`` from the loop's own data in exact arithmetic (memoized).
+
+        What decides, without round-off, on which side of the level ``|L(jw)|`` is
+        at a frequency and how many level crossings an interval holds (see
+        :mod:`synth.core.exact`); the data are the factors the loop was formed
+        from when synth formed it (:meth:`synth.lti.Rational.exact_factors`).
+
+        Parameters
+        ----------
+        level : float
+            The level.
+        """
+        key = ("level_excess", float(level))
+        if key not in self._cache:
+            self._cache[key] = LevelExcess(self.rational.exact_factors(), float(level))
+        return self._cache[key]
 
     def hamiltonian(self, level: float, normalized: bool = False) -> np.ndarray:
         """Hamiltonian whose imaginary eigenvalues ``jw`` are the points with ``|L(jw)| = level``.

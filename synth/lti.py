@@ -23,7 +23,7 @@ loads it (its import costs a second: it loads matplotlib and scipy.signal).
 from __future__ import annotations
 
 import sys as _sys
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any, Sequence, Union
 
 import numpy as np
@@ -55,6 +55,9 @@ SystemLike = Union["control.TransferFunction", "control.StateSpace", tuple, list
 
 #: Attribute of a :class:`control.StateSpace` built by synth from factors: ``(zeros, poles, gain)``.
 ZPK_ATTRIBUTE = "synth_zpk"
+# a product built by :func:`series` carries its factors (Rationals) under this name, so the
+# exact decisions of the analyses see the factors' data, not the rounded product
+FACTORS_ATTRIBUTE = "synth_factors"
 
 
 def _control_class(name: str):
@@ -135,12 +138,17 @@ class Rational:
         The state-space model the system was given as, if any.
     zpk : tuple of (numpy.ndarray, numpy.ndarray, float) or None
         ``(zeros, poles, gain)`` the system was given as, if any.
+    factors : tuple of Rational
+        For a product formed by synth (:meth:`series`, :meth:`scaled`): the factors as given,
+        whose exact product the system is (the float product above is rounded); empty otherwise.
+        The exact decisions of the analyses (:meth:`exact_factors`) read them.
     """
 
     num: np.ndarray
     den: np.ndarray
     ss: control.StateSpace | None = None
     zpk: tuple | None = None
+    factors: tuple = ()
 
     @property
     def order(self) -> int:
@@ -214,6 +222,21 @@ class Rational:
             return float(self.zpk[2])
         return float(self.num[0]) if np.any(self.num) else 0.0
 
+    def exact_factors(self) -> tuple[tuple, ...]:
+        """The system's own data as factors for :mod:`synth.core.exact` (every float taken exactly).
+
+        A product formed by synth gives its factors' data (not the rounded product); otherwise the
+        form the system was given in: ``("zpk", zeros, poles, gain)``, ``("ss", A, B, C, D)`` or
+        ``("coefficients", num, den)``.
+        """
+        if self.factors:
+            return tuple(f for r in self.factors for f in r.exact_factors())
+        if self.zpk is not None:
+            return (("zpk", *self.zpk),)
+        if self.ss is not None:
+            return (("ss", self.ss.A, self.ss.B, self.ss.C, self.ss.D),)
+        return (("coefficients", self.num, self.den),)
+
     def to_tf(self) -> control.TransferFunction:
         """A :class:`control.TransferFunction` (coefficients: may lose digits at high order)."""
         import control
@@ -285,7 +308,8 @@ class Rational:
         zpk_ = None
         if self.zpk is not None:
             zpk_ = (self.zpk[0], self.zpk[1], float(k * self.zpk[2]))
-        return Rational(k * self.num, self.den, ss, zpk_)
+        gain = Rational(np.array([float(k)]), np.array([1.0]))
+        return Rational(k * self.num, self.den, ss, zpk_, (self.factors or (self,)) + (gain,))
 
 
 def zpk_eval(zeros: np.ndarray, poles: np.ndarray, gain: float, s, *, ordered: bool = False) -> np.ndarray:
@@ -556,6 +580,14 @@ def as_rational(sys: SystemLike, name: str = "system", allow_improper: bool = Fa
         if not allow_improper and not sys.is_proper:
             raise InvalidSystemError(f"{name} is improper")
         return sys
+    r = _as_rational(sys, name, allow_improper)
+    made_of = getattr(sys, FACTORS_ATTRIBUTE, None)
+    if made_of and not r.factors:
+        r = replace(r, factors=tuple(made_of))
+    return r
+
+
+def _as_rational(sys: SystemLike, name: str, allow_improper: bool) -> Rational:
     ss = None
     factors = getattr(sys, ZPK_ATTRIBUTE, None) if _is_instance(sys, "StateSpace") else None
     if factors is not None:  # built by synth from factors: the factors are exact, the realization is not
@@ -722,11 +754,23 @@ def series(*systems: SystemLike) -> control.TransferFunction | control.StateSpac
         Every analysis of synth accepts the result unchanged; python-control operations
         (``control.feedback``, ``control.stability_margins``, ``L * C``) work on it.
     """
-    return _series_rational(systems).to_control()
+    r = _series_rational(systems)
+    out = r.to_control()
+    if r.factors:
+        setattr(out, FACTORS_ATTRIBUTE, r.factors)
+    return out
 
 
 def _series_rational(systems) -> Rational:
     rs = [as_rational(s, allow_improper=True) for s in systems]
+    product = _rounded_product(rs)
+    if len(rs) < 2:
+        return product
+    return replace(product, factors=tuple(f for r in rs for f in (r.factors or (r,))))
+
+
+def _rounded_product(rs: list[Rational]) -> Rational:
+    """The product of validated factors in floats (the numerically best form of its factors)."""
     if any(r.zpk is not None for r in rs):
         z = np.concatenate([r.zeros() for r in rs])
         p = np.concatenate([r.poles() for r in rs])

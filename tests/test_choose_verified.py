@@ -7,7 +7,10 @@ crossover pair that the other does not see.  The acrobot with the sensor at
 ``l_r = 0.53`` under ``||S|| <= 20`` gave such a pair of candidates: the
 engine's best (0.2105074 s) verifies at 0.1919790 s (a touch at 9.2757 rad/s
 where ``|L|`` comes within 3e-15 of 1), the next (0.2105037 s) verifies at its
-engine figure.  The design used to report the first verified candidate.
+engine figure.  The design used to report the first verified candidate.  Since
+the analysis decides such touches in exact arithmetic (``synth.core.exact``)
+the first one verifies at its engine figure too (in exact arithmetic ``|L|``
+stays below 1 there); ``choose_verified`` stays for any other disagreement.
 """
 
 from pathlib import Path
@@ -104,16 +107,38 @@ def test_the_acrobot_pair(lr053):
     touch = verify_controller(lr053, C_TOUCH, 20.0)
     clean = verify_controller(lr053, C_CLEAN, 20.0)
     assert touch.verified and clean.verified
-    # the touch: an unstable window of ~1e-7 s at 0.19198 s, stable again up to 0.2105074 s
-    assert touch.delay_margin == pytest.approx(0.1919790, abs=1e-6)
-    assert len(touch.intervals) == 2 and touch.intervals[1][1] == pytest.approx(0.2105074, abs=1e-6)
-    assert touch.intervals[1][0] - touch.intervals[0][1] < 1e-6
+    # the touch is decided exactly (no crossover there): one stability interval up to the engine's figure
+    assert touch.delay_margin == pytest.approx(0.2105074, abs=1e-6)
+    assert len(touch.intervals) == 1
     # the clean candidate's margin by a second method
     assert clean.delay_margin == pytest.approx(_grid_margin(lr053, C_CLEAN), rel=1e-7)
     assert clean.delay_margin == pytest.approx(0.2105037, abs=1e-6)
-    # the engine ranked the touching one first (its figure 0.2105074 s): the design reports the other
+    # the engine ranked the touching one first (its figure 0.2105074 s), and it verifies at it
     found = [(SimpleNamespace(C=C_TOUCH, margin=0.21050742949), "homotopy", (0.0, 0.0)),
              (SimpleNamespace(C=C_CLEAN, margin=0.21050374499), "reduction order 2", (0.0, 0.0))]
-    C, vers, name, _ = choose_verified(found, lambda ev: (ev.C, (verify_controller(lr053, ev.C, 20.0),)),
-                                       lambda ev: (1.0, ev.margin), 1.0)
-    assert name == "reduction order 2" and vers[0].delay_margin == clean.delay_margin
+    calls = []
+
+    def verify(ev):
+        calls.append(ev)
+        return ev.C, (verify_controller(lr053, ev.C, 20.0),)
+
+    C, vers, name, _ = choose_verified(found, verify, lambda ev: (1.0, ev.margin), 1.0)
+    assert name == "homotopy" and vers[0].delay_margin == touch.delay_margin
+    assert len(calls) == 1  # the second could not beat the first's verified margin
+
+
+@pytest.mark.parametrize("alpha", [1.0, 100.0, 0.01, 3.0])
+def test_the_touch_reads_the_same_in_every_time_unit(lr053, alpha):
+    """The float evaluation splits the touch at 9.2757 rad/s into a crossover pair 1.4e-5 rad/s
+    apart; the exact decision removes it at every time unit (it used to count at scale 1 only)."""
+    from synth.design.scaling import loop_of, time_scaled
+    from synth.loop import as_loop
+
+    P, C = time_scaled(lr053, 1.0 / alpha), time_scaled(C_TOUCH, 1.0 / alpha)
+    found = as_loop(loop_of(P, C)).level_crossings() * alpha
+    assert np.sum(np.abs(found - 9.27574) < 1e-3) in (0, 2)        # what the floats see, unit by unit
+    if alpha == 1.0:
+        assert np.sum(np.abs(found - 9.27574) < 1e-3) == 2         # the split pair the exact test removes
+    v = verify_controller(P, C, 20.0)
+    assert v.verified and len(v.intervals) == 1
+    assert v.delay_margin * alpha == pytest.approx(0.21050743, rel=1e-7)

@@ -14,6 +14,8 @@ exactly zero leading numerator coefficients are removed.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from ..lti import Rational
@@ -77,7 +79,9 @@ def loop_of(P: Rational, C: Rational) -> Rational:
     -------
     Rational
     """
-    return structural_rational(np.polymul(P.num, C.num), np.polymul(P.den, C.den))
+    L = structural_rational(np.polymul(P.num, C.num), np.polymul(P.den, C.den))
+    # the exact decisions of the analyses read the factors, not the rounded products
+    return replace(L, factors=tuple(f for r in (P, C) for f in (r.factors or (r,))))
 
 
 def coefficient_lists(G) -> dict:

@@ -1,0 +1,344 @@
+"""Exact rational arithmetic on a loop's own data: where ``|L(jw)|`` stands against a level.
+
+Every float of a system's data (a coefficient, a root, a matrix entry) is a
+rational number, so ``|L(jw)|^2 - level^2`` at a float frequency ``w`` has an
+exact sign, and so does the number of frequencies in an interval where it
+vanishes.  This module computes both with :class:`fractions.Fraction`: the
+decision of the analyses where a float reading of ``|L|`` lies within its
+round-off of the level (a touch of ``|L| = 1`` to 1e-15, which designs that
+maximize a delay margin produce), independent of the time unit and of the
+evaluation's rounding.
+
+With ``x = w^2`` the function is ``E(x) / |den(jw)|^2`` with the polynomial
+
+    E(x) = |num(jw)|^2 - level^2 |den(jw)|^2,
+
+real-coefficient and even in ``w`` for real systems, so everything works on
+``E`` as a polynomial in ``x``.  Its real roots in an interval are counted by a
+Sturm sequence (exact: distinct roots, multiple ones once).
+
+A factor is given as one of
+
+- ``("coefficients", num, den)``: coefficients, highest power first;
+- ``("zpk", zeros, poles, gain)``: complex roots in exact conjugate pairs;
+- ``("ss", A, B, C, D)``: a SISO realization (the transfer function by the
+  Faddeev-LeVerrier recursion, exact).
+"""
+
+from __future__ import annotations
+
+from fractions import Fraction
+from typing import Sequence
+
+import numpy as np
+
+__all__ = ["LevelExcess", "magnitude_squared"]
+
+Poly = list  # list[Fraction], lowest power first
+
+
+def _trim(p: Poly) -> Poly:
+    while len(p) > 1 and p[-1] == 0:
+        p.pop()
+    return p
+
+
+def _mul(a: Poly, b: Poly) -> Poly:
+    out = [Fraction(0)] * (len(a) + len(b) - 1)
+    for i, x in enumerate(a):
+        if x == 0:
+            continue
+        for j, y in enumerate(b):
+            out[i + j] += x * y
+    return out
+
+
+def _sub(a: Poly, b: Poly) -> Poly:
+    n = max(len(a), len(b))
+    a = a + [Fraction(0)] * (n - len(a))
+    b = b + [Fraction(0)] * (n - len(b))
+    return _trim([x - y for x, y in zip(a, b)])
+
+
+def _scale(a: Poly, k: Fraction) -> Poly:
+    return [k * x for x in a]
+
+
+def _value(p: Poly, x: Fraction) -> Fraction:
+    acc = Fraction(0)
+    for c in reversed(p):
+        acc = acc * x + c
+    return acc
+
+
+def _sign(v: Fraction) -> int:
+    return (v > 0) - (v < 0)
+
+
+def _frac(x) -> Fraction:
+    return Fraction(float(x))
+
+
+def _add(a: Poly, b: Poly) -> Poly:
+    n = max(len(a), len(b))
+    return _trim([(a[i] if i < len(a) else 0) + (b[i] if i < len(b) else 0) for i in range(n)])
+
+
+def _coefficient_magnitude(low: Poly) -> Poly:
+    """``|c(jw)|^2`` as a polynomial in ``x = w^2`` (``c`` real, coefficients lowest power first).
+
+    ``c(jw) = R(x) + j w I(x)`` with ``R`` from the even powers and ``I`` from the
+    odd ones (signs ``(-1)^(k/2)``, ``(-1)^((k-1)/2)``), so ``|c|^2 = R^2 + x I^2``.
+    """
+    R = [(-1) ** (k // 2) * low[k] for k in range(0, len(low), 2)] or [Fraction(0)]
+    I = [(-1) ** (k // 2) * low[k] for k in range(1, len(low), 2)] or [Fraction(0)]
+    return _add(_mul(R, R), [Fraction(0)] + _mul(I, I))
+
+
+def _float_coefficients(c: Sequence[float]) -> Poly:
+    """Float coefficients, highest power first, as exact fractions lowest power first."""
+    return [_frac(v) for v in reversed(list(np.asarray(c, dtype=float).ravel()))]
+
+
+def _roots_magnitude(roots: Sequence[complex]) -> Poly:
+    """``prod |jw - r|^2`` in ``x = w^2`` for a set of roots closed under exact conjugation."""
+    out: Poly = [Fraction(1)]
+    for r in roots:
+        r = complex(r)
+        a, b = _frac(r.real), _frac(r.imag)
+        if b == 0:
+            out = _mul(out, [a * a, Fraction(1)])              # x + a^2
+        elif b > 0:
+            # |jw - r|^2 |jw - conj r|^2 = x^2 + 2 (a^2 - b^2) x + (a^2 + b^2)^2
+            out = _mul(out, [(a * a + b * b) ** 2, 2 * (a * a - b * b), Fraction(1)])
+        # b < 0: the conjugate, already counted with its partner
+    return out
+
+
+def _ss_coefficients(A, B, C, D) -> tuple[Poly, Poly]:
+    """Numerator and denominator of ``C (sI - A)^{-1} B + D`` in exact arithmetic, lowest power first.
+
+    Faddeev-LeVerrier: ``adj(sI - A) = sum_k s^(n-1-k) M_k`` with ``M_0 = I``,
+    ``M_k = A M_(k-1) + c_k I`` and ``c_k = -tr(A M_(k-1)) / k``.
+    """
+    A = [[_frac(v) for v in row] for row in np.asarray(A, dtype=float)]
+    n = len(A)
+    b = [_frac(v) for v in np.asarray(B, dtype=float).reshape(n)]
+    c = [_frac(v) for v in np.asarray(C, dtype=float).reshape(n)]
+    d = _frac(np.asarray(D, dtype=float).reshape(-1)[0])
+    den = [Fraction(1)]          # highest power first while building
+    num = []
+    M = [[Fraction(int(i == j)) for j in range(n)] for i in range(n)]
+    for k in range(1, n + 1):
+        num.append(sum(c[i] * sum(M[i][j] * b[j] for j in range(n)) for i in range(n)))
+        AM = [[sum(A[i][l] * M[l][j] for l in range(n)) for j in range(n)] for i in range(n)]
+        ck = -sum(AM[i][i] for i in range(n)) / k
+        den.append(ck)
+        M = [[AM[i][j] + (ck if i == j else 0) for j in range(n)] for i in range(n)]
+    # numerator: C adj B (degree n - 1) + D den (degree n)
+    full = [d * x for x in den]
+    for k, v in enumerate(num):
+        full[k + 1] += v
+    return list(reversed(full)), list(reversed(den))  # lowest power first
+
+
+def _factor_magnitudes(factor: tuple) -> tuple[Poly, Poly]:
+    kind = factor[0]
+    if kind == "coefficients":
+        _, num, den = factor
+        return _coefficient_magnitude(_float_coefficients(num)), _coefficient_magnitude(_float_coefficients(den))
+    if kind == "zpk":
+        _, zeros, poles, gain = factor
+        k = _frac(gain)
+        return _scale(_roots_magnitude(zeros), k * k), _roots_magnitude(poles)
+    if kind == "ss":
+        _, A, B, C, D = factor
+        if np.asarray(A).size == 0:
+            d = _frac(np.asarray(D, dtype=float).reshape(-1)[0])
+            return [d * d], [Fraction(1)]
+        num, den = _ss_coefficients(A, B, C, D)
+        return _coefficient_magnitude(num), _coefficient_magnitude(den)
+    raise ValueError(f"unknown factor kind {kind!r}")
+
+
+def magnitude_squared(factors: Sequence[tuple]) -> tuple[Poly, Poly]:
+    """``(|num(jw)|^2, |den(jw)|^2)`` of the product of ``factors``, exact, as polynomials in ``x = w^2``.
+
+    Parameters
+    ----------
+    factors : sequence of tuple
+        The factors of the system (see the module docstring for their forms).
+
+    Returns
+    -------
+    tuple of list of fractions.Fraction
+        The two polynomials, lowest power first.
+    """
+    num: Poly = [Fraction(1)]
+    den: Poly = [Fraction(1)]
+    for f in factors:
+        n, d = _factor_magnitudes(f)
+        num, den = _mul(num, n), _mul(den, d)
+    return _trim(num), _trim(den)
+
+
+class LevelExcess:
+    """``E(x) = |num(jw)|^2 - level^2 |den(jw)|^2`` (``x = w^2``) of a system, exact.
+
+    ``E`` has the sign of ``|L(jw)| - level`` wherever ``den(jw) != 0``.
+
+    Parameters
+    ----------
+    factors : sequence of tuple
+        The system as a product of factors (module docstring).
+    level : float
+        The level (a float, taken exactly).
+    """
+
+    def __init__(self, factors: Sequence[tuple], level: float) -> None:
+        num, den = magnitude_squared(factors)
+        lv = _frac(level)
+        self.poly: Poly = _sub(num, _scale(den, lv * lv))
+        self._sturm: list[Poly] | None = None
+
+    @property
+    def degree(self) -> int:
+        """Degree of ``E`` in ``x`` (``-1`` for ``E = 0``: ``|L|`` equal to the level everywhere)."""
+        return -1 if self.poly == [0] else len(self.poly) - 1
+
+    def sign(self, w: float) -> int:
+        """The exact sign of ``E(w^2)``: ``+1`` where ``|L(jw)|`` is above the level, ``-1`` below, ``0`` on it.
+
+        Parameters
+        ----------
+        w : float
+            Angular frequency (rad/s), taken exactly.
+        """
+        x = _frac(w) ** 2
+        return _sign(_value(self.poly, x))
+
+    def _sequence(self) -> list[Poly]:
+        """The Sturm sequence of ``E`` (once): ``E, E', -rem(E, E'), ...`` up to a constant or the gcd."""
+        if self._sturm is None:
+            seq = [list(self.poly), _trim([k * c for k, c in enumerate(self.poly)][1:] or [Fraction(0)])]
+            while len(seq[-1]) > 1:
+                r = _remainder(seq[-2], seq[-1])
+                if r == [0]:
+                    break  # seq[-1] is gcd(E, E'): multiple roots, each counted once
+                lead = abs(r[-1])  # a positive scaling: signs are all that matter, sizes stay down
+                seq.append([-c / lead for c in r])
+            self._sturm = seq
+        return self._sturm
+
+    def roots_between(self, a: float, b: float) -> int:
+        """Number of distinct ``w`` in ``(a, b]`` (``0 <= a < b``) with ``|L(jw)|`` on the level, exact.
+
+        Parameters
+        ----------
+        a, b : float
+            Interval ends (rad/s); ``b`` may be ``inf``.
+        """
+        if self.degree <= 0:
+            return 0
+        seq = self._sequence()
+        xa = _frac(a) ** 2
+        if b == float("inf"):
+            vb = _variations([_sign(p[-1]) for p in seq])
+        else:
+            vb = _variations([_sign(_value(p, _frac(b) ** 2)) for p in seq])
+        va = _variations([_sign(_value(p, xa)) for p in seq])
+        return va - vb
+
+
+    def root_bound(self) -> float:
+        """A float ``w`` above every level crossing (Cauchy's bound on the roots ``x`` of ``E``)."""
+        if self.degree <= 0:
+            return 0.0
+        lead = abs(self.poly[-1])
+        x = 1 + max(abs(c) / lead for c in self.poly[:-1])
+        return float(x) ** 0.5 * (1 + 1e-6) + 1e-300
+
+    def level_points(self, a: float, b: float) -> tuple[list[float], list[int]]:
+        """Every ``w`` in ``(a, b]`` with ``|L(jw)|`` on the level, and the sign of ``E`` on each piece between.
+
+        The roots are isolated by bisecting with :meth:`roots_between` (geometric
+        midpoints) and refined to adjacent floats on the exact sign of ``E``; two
+        roots closer than float resolution come out as one point (with the signs
+        of the pieces beside it, so an even cluster reads as a touch).
+
+        Parameters
+        ----------
+        a, b : float
+            Interval ends (rad/s), ``0 <= a < b < inf``.
+
+        Returns
+        -------
+        roots : list of float
+            Sorted.
+        signs : list of int
+            ``len(roots) + 1`` exact signs of ``E``: left of the first root (at ``a``'s
+            side), between consecutive roots, right of the last one.
+        """
+        found: list[float] = []
+        stack = [(float(a), float(b))]
+        while stack:
+            lo, hi = stack.pop()
+            count = self.roots_between(lo, hi)
+            if count == 0:
+                continue
+            mid = 0.5 * (lo + hi) if lo <= 0 or hi > 4 * lo else (lo * hi) ** 0.5
+            if count == 1 or not lo < mid < hi:
+                found.append(self._refine(lo, hi))
+                continue
+            stack += [(mid, hi), (lo, mid)]
+        found.sort()
+        edges = [float(a)] + found + [float(b)]
+        signs = []
+        for u, v in zip(edges[:-1], edges[1:]):
+            mid = 0.5 * (u + v) if u <= 0 or v > 4 * u else (u * v) ** 0.5
+            signs.append(self.sign(mid) if u < mid < v else self.sign(v))
+        return found, signs
+
+    def _refine(self, lo: float, hi: float) -> float:
+        """The root of ``E`` in ``(lo, hi]`` (the only one), to adjacent floats by exact bisection."""
+        s_hi = self.sign(hi)
+        if s_hi == 0:
+            return hi
+        s_lo = self.sign(lo)
+        while True:
+            mid = 0.5 * (lo + hi)
+            if not lo < mid < hi:
+                return hi if s_lo != s_hi else mid
+            s = self.sign(mid)
+            if s == 0:
+                return mid
+            if s == s_hi:
+                hi = mid
+            elif s_lo != s_hi:
+                lo = mid
+            else:
+                # an even root (a touch) with the same sign on both sides: its location is not
+                # needed to decide anything (no crossing), so any point of the interval will do
+                return mid
+
+
+def _remainder(a: Poly, b: Poly) -> Poly:
+    """Remainder of ``a`` divided by ``b`` (lowest power first, ``b`` nonzero)."""
+    r = list(a)
+    db = len(b) - 1
+    lead = b[-1]
+    while len(r) - 1 >= db and r != [0]:
+        q = r[-1] / lead
+        shift = len(r) - 1 - db
+        for i, c in enumerate(b):
+            r[shift + i] -= q * c
+        r.pop()
+        _trim(r)
+        if not r:
+            r = [Fraction(0)]
+    return _trim(r) if r else [Fraction(0)]
+
+
+def _variations(signs: list[int]) -> int:
+    s = [x for x in signs if x != 0]
+    return sum(1 for u, v in zip(s, s[1:]) if u != v)

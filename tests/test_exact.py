@@ -1,0 +1,131 @@
+"""Exact decisions of ``|L(jw)|`` against a level (``synth.core.exact``) and the analysis that uses them.
+
+Independent references: closed forms (``|L|^2 = k^2 / (w^2 + 1)``, a loop built so
+that ``|den|^2 - |num|^2 = (w^2 - 4)^2`` exactly), python-control's ``ss2tf``,
+float evaluation away from the level, the Hamiltonian crossover finder on
+random loops, and the invariance of the answer under time scaling (the float
+reading of a touch to 1e-15 used to change with the time unit).
+"""
+
+from __future__ import annotations
+
+import math
+from fractions import Fraction
+
+import control
+import numpy as np
+import pytest
+
+from synth.analysis import delay_margin, stability_intervals
+from synth.core.exact import LevelExcess, magnitude_squared
+from synth.design.scaling import time_scaled
+from synth.lti import as_rational, series, zpk
+from synth.loop import as_loop, series_loop
+
+
+def _value(poly, w):
+    x = Fraction(w) ** 2
+    return float(sum(c * x ** k for k, c in enumerate(poly)))
+
+
+def test_first_order_crossing_closed_form():
+    for k in (1.5, 3.0, 40.0):
+        E = LevelExcess([("coefficients", [k], [1.0, 1.0])], 1.0)
+        wc = math.sqrt(k * k - 1)
+        assert E.roots_between(0.0, math.inf) == 1
+        assert E.roots_between(0.0, wc * (1 - 1e-12)) == 0
+        assert E.roots_between(0.0, wc * (1 + 1e-12)) == 1
+        assert E.sign(wc * (1 - 1e-12)) == 1 and E.sign(wc * (1 + 1e-12)) == -1
+        roots, signs = E.level_points(0.0, 10 * k)
+        assert len(roots) == 1 and roots[0] == pytest.approx(wc, rel=1e-15) and signs == [1, -1]
+    assert LevelExcess([("coefficients", [0.9], [1.0, 1.0])], 1.0).roots_between(0.0, math.inf) == 0
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_magnitudes_of_every_factor_form_against_floats(seed):
+    rng = np.random.default_rng(seed)
+    num, den = rng.normal(size=3), np.r_[1.0, rng.normal(size=4)]
+    sys = control.ss(control.tf(num, den))
+    z = np.array([-1 + 2j, -1 - 2j, 0.5])
+    p = np.array([-0.5, 1.0, -3 + 1j, -3 - 1j])
+    for factors, L in (([("coefficients", num, den)], lambda s: np.polyval(num, s) / np.polyval(den, s)),
+                       ([("ss", sys.A, sys.B, sys.C, sys.D)], lambda s: np.polyval(num, s) / np.polyval(den, s)),
+                       ([("zpk", z, p, 2.5)], lambda s: 2.5 * np.prod(s - z) / np.prod(s - p)),
+                       ([("coefficients", num, den), ("zpk", z, p, 2.5)],
+                        lambda s: np.polyval(num, s) / np.polyval(den, s) * 2.5 * np.prod(s - z) / np.prod(s - p))):
+        N, D = magnitude_squared(factors)
+        for w in rng.uniform(0.05, 20.0, 5):
+            assert _value(N, w) / _value(D, w) == pytest.approx(abs(L(1j * w)) ** 2, rel=1e-10)
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_crossing_count_against_the_hamiltonian_finder(seed):
+    """Random loops of orders 1-8: the exact count of crossovers equals the crossovers found in floats."""
+    rng = np.random.default_rng(100 + seed)
+    n = int(rng.integers(1, 9))
+    p = -np.abs(rng.normal(size=n)) * 10.0 ** rng.uniform(-1, 1, n)
+    m = int(rng.integers(0, n))
+    z = rng.normal(size=m) * 10.0 ** rng.uniform(-1, 1, m)
+    k = float(np.prod(np.abs(p)) / max(np.prod(np.abs(z)), 1e-300) * 10.0 ** rng.uniform(0.2, 1.5))
+    L = as_loop(zpk(z, p, k))
+    found = L.level_crossings()
+    E = L.level_excess()
+    assert E.roots_between(0.0, math.inf) == len(found)
+    roots, signs = E.level_points(0.0, E.root_bound())
+    np.testing.assert_allclose(roots, found, rtol=1e-12)
+    assert all(a == -b for a, b in zip(signs[:-1], signs[1:]))  # simple crossings alternate
+
+
+# L0 = (0.5 s + 3) / (s^2 + 1.5 s + 5): |den(jw)|^2 - |num(jw)|^2 = (w^2 - 4)^2, so |L0| touches 1 at
+# w = 2 exactly; all-pass factors (s - a)/(s + a) leave |L| alone but make the float reading noisy
+N0, D0 = np.array([0.5, 3.0]), np.array([1.0, 1.5, 5.0])
+ALL_PASS = [([1.0, -a], [1.0, a]) for a in (0.3, 1.7, 7.0, 40.0, 0.05, 2.1, 0.9)]
+
+
+def test_touch_family_is_an_exact_touch():
+    E = LevelExcess([("coefficients", N0, D0)], 1.0)
+    assert E.poly == [Fraction(-16), Fraction(8), Fraction(-1)]       # -(x - 4)^2
+    assert E.roots_between(0.0, math.inf) == 1 and E.sign(2.0) == 0 and E.sign(1.9) == -1 == E.sign(2.1)
+
+
+def _touch_loop(k: float, alpha: float):
+    factors = [time_scaled(as_rational(f), 1.0 / alpha) for f in [(N0, D0)] + ALL_PASS]
+    return series_loop(*factors, ([k], [1.0]))
+
+
+@pytest.mark.parametrize("e", [50, 48, 44])
+def test_touch_decided_the_same_at_every_time_unit(e):
+    """``|L|`` below 1 by 2^-e everywhere: no crossing; above by 2^-e near w = 2: a real pair.
+
+    The float readings of these loops disagreed between time units (a finite margin
+    for the one below at one unit, an infinite one for the one above at another)."""
+    w = 2.0
+    Lw = np.polyval(N0, 1j * w) / np.polyval(D0, 1j * w) * np.prod([(1j * w + b[1]) / (1j * w + a[1])
+                                                                    for b, a in ALL_PASS])
+    h_touch = float(np.mod(np.angle(Lw) + np.pi, 2 * np.pi) / w)   # the delay that puts L(2j) on -1
+    for alpha in (1.0, 3.0, 100.0, 0.01):
+        below = delay_margin(_touch_loop(1 - 2.0 ** -e, alpha))
+        above = delay_margin(_touch_loop(1 + 2.0 ** -e, alpha))
+        assert below.stable_at_zero and below.margin == math.inf
+        assert above.stable_at_zero
+        # the pair sits within sqrt(2^-e) of w = 2, so the margin is the touch's delay to ~1e-6
+        assert above.margin * alpha == pytest.approx(h_touch, rel=2e-6)
+        assert above.critical_frequency / alpha == pytest.approx(2.0, rel=1e-6)
+
+
+def test_stability_intervals_use_the_same_decision():
+    L = _touch_loop(1 + 2.0 ** -48, 1.0)
+    ivs = stability_intervals(L, 10.0)
+    assert ivs.intervals[0].upper == pytest.approx(delay_margin(L).margin, rel=1e-12)
+    assert math.isinf(delay_margin(_touch_loop(1 - 2.0 ** -48, 1.0)).margin)
+    assert stability_intervals(_touch_loop(1 - 2.0 ** -48, 1.0), 10.0).is_stable(9.9)
+
+
+def test_series_keeps_its_factors_for_the_exact_decision():
+    """``series`` returns a python-control object; the loop built from it still reads the factors."""
+    G = series((N0, D0), *ALL_PASS, ([1 - 2.0 ** -48], [1.0]))
+    r = as_rational(G)
+    assert len(r.factors) == 2 + len(ALL_PASS)
+    assert math.isinf(delay_margin(G).margin)
+    # a gain applied by Rational.scaled is one more exact factor
+    assert len(as_rational((N0, D0)).scaled(0.3).factors) == 2
