@@ -294,6 +294,9 @@ class PeakSensitivity(Display):
 #: A reading of ``log|L(jw)|`` this close to 0 between two crossovers is within reach of the
 #: evaluation's round-off (a touch of ``|L| = 1``): it is decided in exact arithmetic
 NEAR_LEVEL = 1e-9
+#: The exact decision's cost grows fast with the order (its Sturm sequence: 0.3 s at order 20, 3 s
+#: at 30 on the reference machine): above this order the float readings stand
+EXACT_MAX_ORDER = 24
 
 
 def _crossing_directions(loop: Loop, ws: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -310,7 +313,8 @@ def _crossing_directions(loop: Loop, ws: np.ndarray) -> tuple[np.ndarray, np.nda
     Where a reading is within :data:`NEAR_LEVEL` of the level, ``|L|`` stays so
     close to 1 there that round-off could have split a touch into a crossing
     pair, or hidden a pair inside a touch: the crossovers between the readings
-    beside it are replaced by the exact ones (:func:`_exact_crossovers`).
+    beside it are replaced by the exact ones (:func:`_exact_crossovers`), for
+    loops up to order :data:`EXACT_MAX_ORDER`.
     """
     pts = np.concatenate([[ws[0] / 2], np.sqrt(ws[:-1] * ws[1:]), [2 * ws[-1]]])
     with np.errstate(divide="ignore"):
@@ -318,7 +322,7 @@ def _crossing_directions(loop: Loop, ws: np.ndarray) -> tuple[np.ndarray, np.nda
     sg = np.sign(g)
     directions = np.where((sg[:-1] > 0) & (sg[1:] < 0), 1, np.where((sg[:-1] < 0) & (sg[1:] > 0), -1, 0))
     near = np.flatnonzero(np.abs(g) < NEAR_LEVEL)
-    if near.size == 0:
+    if near.size == 0 or loop.order > EXACT_MAX_ORDER:
         return ws, directions
     return _exact_crossovers(loop, ws, directions, pts, near)
 

@@ -27,6 +27,7 @@ A factor is given as one of
 
 from __future__ import annotations
 
+import math
 from fractions import Fraction
 from typing import Sequence
 
@@ -217,16 +218,22 @@ class LevelExcess:
         x = _frac(w) ** 2
         return _sign(_value(self.poly, x))
 
-    def _sequence(self) -> list[Poly]:
-        """The Sturm sequence of ``E`` (once): ``E, E', -rem(E, E'), ...`` up to a constant or the gcd."""
+    def _sequence(self) -> list[list[int]]:
+        """The Sturm sequence of ``E`` (once), in integers: ``E, E', -prem, ...`` up to the gcd.
+
+        Each remainder is a pseudo-remainder by a positive multiplier (``|lc|^k``),
+        negated and divided by its content: the signs of a Sturm sequence with the
+        coefficient growth of a primitive remainder sequence (Fractions with a
+        leading-coefficient normalization grow far faster: 11 s at degree 30).
+        """
         if self._sturm is None:
-            seq = [list(self.poly), _trim([k * c for k, c in enumerate(self.poly)][1:] or [Fraction(0)])]
+            seq = [_primitive(_integer(self.poly))]
+            seq.append(_primitive([k * c for k, c in enumerate(seq[0])][1:] or [0]))
             while len(seq[-1]) > 1:
-                r = _remainder(seq[-2], seq[-1])
-                if r == [0]:
-                    break  # seq[-1] is gcd(E, E'): multiple roots, each counted once
-                lead = abs(r[-1])  # a positive scaling: signs are all that matter, sizes stay down
-                seq.append([-c / lead for c in r])
+                r = _pseudo_remainder(seq[-2], seq[-1])
+                if not any(r):
+                    break  # seq[-1] is gcd(E, E') up to a factor: multiple roots, each counted once
+                seq.append(_primitive([-c for c in r]))
             self._sturm = seq
         return self._sturm
 
@@ -241,12 +248,11 @@ class LevelExcess:
         if self.degree <= 0:
             return 0
         seq = self._sequence()
-        xa = _frac(a) ** 2
+        va = _variations([_integer_sign(p, _frac(a) ** 2) for p in seq])
         if b == float("inf"):
-            vb = _variations([_sign(p[-1]) for p in seq])
+            vb = _variations([(p[-1] > 0) - (p[-1] < 0) for p in seq])
         else:
-            vb = _variations([_sign(_value(p, _frac(b) ** 2)) for p in seq])
-        va = _variations([_sign(_value(p, xa)) for p in seq])
+            vb = _variations([_integer_sign(p, _frac(b) ** 2) for p in seq])
         return va - vb
 
 
@@ -322,21 +328,55 @@ class LevelExcess:
                 return mid
 
 
-def _remainder(a: Poly, b: Poly) -> Poly:
-    """Remainder of ``a`` divided by ``b`` (lowest power first, ``b`` nonzero)."""
+def _integer(p: Poly) -> list[int]:
+    """``p`` times a positive integer, with integer coefficients (lowest power first)."""
+    den = 1
+    for c in p:
+        den = den * c.denominator // math.gcd(den, c.denominator)
+    return [int(c * den) for c in p]
+
+
+def _primitive(p: list[int]) -> list[int]:
+    """``p`` divided by the (positive) gcd of its coefficients, trailing zero powers dropped."""
+    while len(p) > 1 and p[-1] == 0:
+        p = p[:-1]
+    g = 0
+    for c in p:
+        g = math.gcd(g, c)
+    return [c // g for c in p] if g > 1 else list(p)
+
+
+def _pseudo_remainder(a: list[int], b: list[int]) -> list[int]:
+    """Remainder of ``|lc(b)|^(deg a - deg b + 1) a`` divided by ``b``, in integers (lowest power first)."""
     r = list(a)
     db = len(b) - 1
     lead = b[-1]
-    while len(r) - 1 >= db and r != [0]:
-        q = r[-1] / lead
+    m = abs(lead)
+    sgn = 1 if lead > 0 else -1
+    while len(r) - 1 >= db and any(r):
+        q = r[-1] * sgn          # r * m - q * b cancels the leading term: r[-1] m = q lead
         shift = len(r) - 1 - db
+        r = [c * m for c in r]
         for i, c in enumerate(b):
             r[shift + i] -= q * c
         r.pop()
-        _trim(r)
+        while len(r) > 1 and r[-1] == 0:
+            r.pop()
         if not r:
-            r = [Fraction(0)]
-    return _trim(r) if r else [Fraction(0)]
+            r = [0]
+    return r
+
+
+def _integer_sign(p: list[int], x: Fraction) -> int:
+    """Sign of the integer polynomial ``p`` at the rational ``x`` (Horner on ``num/den``, exact)."""
+    u, v = x.numerator, x.denominator
+    acc = 0
+    scale = 1
+    for c in reversed(p):  # acc = sum_k c_k u^k v^(d-k), built from the top
+        acc = acc * u + c * scale
+        scale *= v
+    # acc = v^d p(x) with the powers of v arranged so the top coefficient carries v^0
+    return (acc > 0) - (acc < 0)
 
 
 def _variations(signs: list[int]) -> int:
