@@ -335,7 +335,9 @@ def _exact_crossovers(loop: Loop, ws: np.ndarray, directions: np.ndarray, pts: n
     ``pts[i - 1]`` and ``pts[j + 1]`` (0 and an upper bound of every crossover at
     the ends) are replaced by the exact level crossings of the loop's own data
     there (:meth:`synth.loop.Loop.level_excess`, Sturm isolation), each with the
-    exact sign change across it; the other crossovers keep their float readings.
+    exact sign change across it; the other crossovers keep their float readings,
+    unless they and the exact ones do not add up to the exact number of
+    crossovers on the whole axis: then every crossover is taken exactly.
     """
     excess = loop.level_excess(1.0)
     keep = np.ones(len(ws), bool)
@@ -353,6 +355,13 @@ def _exact_crossovers(loop: Loop, ws: np.ndarray, directions: np.ndarray, pts: n
             new_d.append(1 if before > 0 > after else -1 if before < 0 < after else 0)
     w_all = np.concatenate([ws[keep], np.array(new_w, float)])
     d_all = np.concatenate([directions[keep], np.array(new_d, int)])
+    if excess.roots_between(0.0, math.inf) != len(w_all):
+        # the float crossovers elsewhere do not add up to the exact count (one lost in round-off
+        # away from these readings): every crossover exactly, the sequence is built already
+        roots, signs = excess.level_points(0.0, max(excess.root_bound(), 4.0 * float(pts[-1])))
+        w_all = np.array(roots, float)
+        d_all = np.array([1 if b > 0 > a else -1 if b < 0 < a else 0
+                          for b, a in zip(signs[:-1], signs[1:])], int)
     order = np.argsort(w_all, kind="stable")
     return w_all[order], d_all[order].astype(int)
 

@@ -129,3 +129,37 @@ def test_series_keeps_its_factors_for_the_exact_decision():
     assert math.isinf(delay_margin(G).margin)
     # a gain applied by Rational.scaled is one more exact factor
     assert len(as_rational((N0, D0)).scaled(0.3).factors) == 2
+
+
+def test_state_space_factors_are_read_exactly():
+    """A state-space plant keeps its matrices as the exact data (Faddeev-LeVerrier in fractions)."""
+    P = control.ss(control.tf(N0, D0))
+    below = series(P, *ALL_PASS, ([1 - 2.0 ** -48], [1.0]))
+    above = series(P, *ALL_PASS, ([1 + 2.0 ** -48], [1.0]))
+    assert math.isinf(delay_margin(below).margin)
+    ref = delay_margin(_touch_loop(1 + 2.0 ** -48, 1.0)).margin
+    assert delay_margin(above).margin == pytest.approx(ref, rel=1e-6)
+
+
+def test_crossovers_that_do_not_add_up_are_all_taken_exactly():
+    """When the exact count on the whole axis disagrees with the float crossovers, all are exact.
+
+    ``(2.25 s + 2.5) / (s^3 + 1.5 s^2 + 5.25 s + 1.5)`` has ``|den|^2 - |num|^2 =
+    (x - 4)^2 (x - 1/4)`` (``x = w^2``): a crossover at 0.5 rad/s and a touch at 2 rad/s,
+    which a gain ``1 + 2^-48`` turns into a pair.  The float finder is made to lose the
+    crossover at 0.5 rad/s: the exact count (3) disagrees with what is left, and every
+    crossover is taken exactly."""
+    N, D = np.array([2.25, 2.5]), np.array([1.0, 1.5, 5.25, 1.5])
+    assert LevelExcess([("coefficients", N, D)], 1.0).poly == [Fraction(4), Fraction(-18), Fraction(33, 4),
+                                                               Fraction(-1)]
+    L = series_loop((N, D), ([1 + 2.0 ** -48], [1.0]))
+    true = L.level_crossings()
+    assert len(true) == 3 and true[0] == pytest.approx(0.5, rel=1e-12)
+    reference = delay_margin(L)
+    assert reference.stable_at_zero
+    lossy = as_loop(L.rational)
+    lossy._cache[("level_crossings", 1.0)] = true[1:]
+    crossings = delay_margin(lossy).crossings
+    assert [c.direction for c in crossings] == [c.direction for c in reference.crossings] == [1, -1, 1]
+    np.testing.assert_allclose([c.frequency for c in crossings], true, rtol=1e-6)
+    assert delay_margin(lossy).margin == pytest.approx(reference.margin, rel=1e-9)
