@@ -15,7 +15,9 @@ With ``x = w^2`` the function is ``E(x) / |den(jw)|^2`` with the polynomial
 
 real-coefficient and even in ``w`` for real systems, so everything works on
 ``E`` as a polynomial in ``x``.  Its real roots in an interval are counted by a
-Sturm sequence (exact: distinct roots, multiple ones once).
+Sturm sequence (exact: distinct roots, multiple ones once), built in integers
+by primitive pseudo-remainders; its cost still grows fast with the degree
+(0.3 s at degree 20, 3 s at 30), so callers keep it to moderate orders.
 
 A factor is given as one of
 
@@ -200,7 +202,7 @@ class LevelExcess:
         num, den = magnitude_squared(factors)
         lv = _frac(level)
         self.poly: Poly = _sub(num, _scale(den, lv * lv))
-        self._sturm: list[Poly] | None = None
+        self._sturm: list[list[int]] | None = None
 
     @property
     def degree(self) -> int:
