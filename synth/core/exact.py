@@ -10,9 +10,7 @@ maximize a delay margin produce), independent of the time unit and of the
 evaluation's rounding.
 
 With ``x = w^2`` the function is ``E(x) / |den(jw)|^2`` with the polynomial
-
-    E(x) = |num(jw)|^2 - level^2 |den(jw)|^2,
-
+``E(x) = |num(jw)|^2 - level^2 |den(jw)|^2``,
 real-coefficient and even in ``w`` for real systems, so everything works on
 ``E`` as a polynomial in ``x``.  Its real roots in an interval are counted by a
 Sturm sequence (exact: distinct roots, multiple ones once), built in integers
