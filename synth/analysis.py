@@ -968,6 +968,36 @@ def _polish_peak(magnitude, peak: float, w: float) -> tuple[float, float]:
     return peak, w
 
 
+def _closed_loop_magnitudes(loop: Loop, Pr, Cr):
+    """``|S(jw)|``, ``|T(jw)|``, ``|K S(jw)|`` as functions of ``w``, with their limits at poles of ``L`` on the grid.
+
+    At a pole of ``L`` on the axis (an integrator evaluated at a grid point, a pole
+    that underflows) ``S = 0``, ``T = 1`` and ``K S = 1 / P``: the limits, not the
+    NaN of ``inf / inf``.
+    """
+    def parts(w):
+        L = loop.freqresp(w)
+        return L, np.isfinite(L)
+
+    def S(w):
+        L, ok = parts(w)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(ok, np.abs(1.0 / (1.0 + L)), 0.0)
+
+    def T(w):
+        L, ok = parts(w)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(ok, np.abs(L / (1.0 + L)), 1.0)
+
+    def KS(w):
+        L, ok = parts(w)
+        Cw = Cr.freqresp(w)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            return np.where(ok & np.isfinite(Cw), np.abs(Cw / (1.0 + L)), 1.0 / np.abs(Pr.freqresp(w)))
+
+    return S, T, KS
+
+
 def loop_norms(P: SystemLike, C: SystemLike, only: Collection[str] | None = None) -> LoopNorms:
     """Exact closed-loop and controller norms of the feedback loop of ``P`` and ``C`` at zero delay.
 
@@ -1026,10 +1056,7 @@ def loop_norms(P: SystemLike, C: SystemLike, only: Collection[str] | None = None
                          frequencies={**freqs, "sensitivity": math.nan,
                                       "complementary_sensitivity": math.nan, "control_sensitivity": math.nan})
     As, Bs, Cs, ds = _sensitivity_realization(loop)
-    Lw = loop.freqresp
-    Sm = lambda w: np.abs(1.0 / (1.0 + Lw(w)))  # noqa: E731
-    Tm = lambda w: np.abs(Lw(w) / (1.0 + Lw(w)))  # noqa: E731
-    KSm = lambda w: np.abs(Cr.freqresp(w) / (1.0 + Lw(w)))  # noqa: E731
+    Sm, Tm, KSm = _closed_loop_magnitudes(loop, Pr, Cr)
     grid = loop.frequency_grid(100, extra=loop.level_crossings(1.0))
     s_norm, freqs["sensitivity"] = (hinf_norm_stable(As, Bs, Cs, ds, Sm, w0, grid) if want("sensitivity")
                                     else (math.nan, math.nan))
