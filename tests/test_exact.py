@@ -163,3 +163,26 @@ def test_crossovers_that_do_not_add_up_are_all_taken_exactly():
     assert [c.direction for c in crossings] == [c.direction for c in reference.crossings] == [1, -1, 1]
     np.testing.assert_allclose([c.frequency for c in crossings], true, rtol=1e-6)
     assert delay_margin(lossy).margin == pytest.approx(reference.margin, rel=1e-9)
+
+
+@pytest.mark.parametrize("n", [1, 3, 6, 12])
+def test_state_space_transfer_function_is_exact(n):
+    """The companion realization of a polynomial pair with dyadic coefficients (exact in floats):
+    the exact transfer function of its matrices is that pair, coefficient for coefficient."""
+    from synth.core.exact import _ss_coefficients
+    from synth.core.realization import companion
+
+    rng = np.random.default_rng(n)
+    den = np.r_[1.0, rng.integers(-64, 64, n) / 8.0]
+    num = rng.integers(-64, 64, n + 1) / 16.0
+    A, B, C, d = companion(num, den)
+    N, D = _ss_coefficients(A, B, C, np.array([[d]]))
+    assert D == [Fraction(x) for x in den[::-1]]
+    assert _trimmed(N) == _trimmed([Fraction(x) for x in num[::-1]])
+
+
+def _trimmed(p):
+    p = list(p)
+    while len(p) > 1 and p[-1] == 0:
+        p.pop()
+    return p

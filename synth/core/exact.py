@@ -21,8 +21,8 @@ A factor is given as one of
 
 - ``("coefficients", num, den)``: coefficients, highest power first;
 - ``("zpk", zeros, poles, gain)``: complex roots in exact conjugate pairs;
-- ``("ss", A, B, C, D)``: a SISO realization (the transfer function by the
-  Faddeev-LeVerrier recursion, exact).
+- ``("ss", A, B, C, D)``: a SISO realization (the transfer function from two
+  characteristic polynomials by Berkowitz's division-free algorithm, exact).
 """
 
 from __future__ import annotations
@@ -119,28 +119,62 @@ def _roots_magnitude(roots: Sequence[complex]) -> Poly:
 def _ss_coefficients(A, B, C, D) -> tuple[Poly, Poly]:
     """Numerator and denominator of ``C (sI - A)^{-1} B + D`` in exact arithmetic, lowest power first.
 
-    Faddeev-LeVerrier: ``adj(sI - A) = sum_k s^(n-1-k) M_k`` with ``M_0 = I``,
-    ``M_k = A M_(k-1) + c_k I`` and ``c_k = -tr(A M_(k-1)) / k``.
+    For one input and output ``det(sI - A + B C) = det(sI - A) (1 + C (sI - A)^{-1} B)``,
+    so ``num = D den + char(A - B C) - char(A)`` with ``den = char(A)``: two
+    characteristic polynomials, each by Berkowitz's division-free algorithm on the
+    matrix scaled to integers (0.1 s at order 24, against 3 s for Faddeev-LeVerrier
+    in fractions).
     """
     A = [[_frac(v) for v in row] for row in np.asarray(A, dtype=float)]
     n = len(A)
     b = [_frac(v) for v in np.asarray(B, dtype=float).reshape(n)]
     c = [_frac(v) for v in np.asarray(C, dtype=float).reshape(n)]
     d = _frac(np.asarray(D, dtype=float).reshape(-1)[0])
-    den = [Fraction(1)]          # highest power first while building
-    num = []
-    M = [[Fraction(int(i == j)) for j in range(n)] for i in range(n)]
-    for k in range(1, n + 1):
-        num.append(sum(c[i] * sum(M[i][j] * b[j] for j in range(n)) for i in range(n)))
-        AM = [[sum(A[i][l] * M[l][j] for l in range(n)) for j in range(n)] for i in range(n)]
-        ck = -sum(AM[i][i] for i in range(n)) / k
-        den.append(ck)
-        M = [[AM[i][j] + (ck if i == j else 0) for j in range(n)] for i in range(n)]
-    # numerator: C adj B (degree n - 1) + D den (degree n)
-    full = [d * x for x in den]
-    for k, v in enumerate(num):
-        full[k + 1] += v
-    return list(reversed(full)), list(reversed(den))  # lowest power first
+    den = _charpoly(A)
+    closed = _charpoly([[A[i][j] - b[i] * c[j] for j in range(n)] for i in range(n)])
+    num = [d * x + (y - x) for x, y in zip(den, closed)]
+    return list(reversed(num)), list(reversed(den))
+
+
+def _charpoly(F: list[list[Fraction]]) -> Poly:
+    """``det(sI - F)`` of a rational matrix, highest power first: Berkowitz on ``q F`` in integers.
+
+    With ``q`` the common denominator, ``det(sI - F) = q^-n det(q s I - q F)``, so the
+    ``k``-th coefficient is that of the integer matrix divided by ``q^k``.
+    """
+    q = 1
+    for row in F:
+        for x in row:
+            q = q * x.denominator // math.gcd(q, x.denominator)
+    coeffs = _berkowitz([[int(x * q) for x in row] for row in F])
+    return [Fraction(a, q ** k) for k, a in enumerate(coeffs)]
+
+
+def _berkowitz(A: list[list[int]]) -> list[int]:
+    """Characteristic polynomial ``det(tI - A)`` of an integer matrix, highest power first.
+
+    Berkowitz's algorithm: with ``A_r`` the leading ``r x r`` block, ``S`` the column
+    and ``R`` the row that border it and ``a`` the corner, the coefficients of
+    ``A_(r+1)`` are the Toeplitz product of ``(1, -a, -R S, -R A_r S, ...)`` with
+    those of ``A_r``; no division anywhere.
+    """
+    n = len(A)
+    p = [1]
+    for r in range(n):
+        a = A[r][r]
+        if r == 0:
+            p = [1, -a]
+            continue
+        S = [A[i][r] for i in range(r)]
+        R = [A[r][j] for j in range(r)]
+        col = [1, -a]
+        v = S
+        for k in range(r):
+            col.append(-sum(R[i] * v[i] for i in range(r)))
+            if k < r - 1:
+                v = [sum(A[i][j] * v[j] for j in range(r)) for i in range(r)]
+        p = [sum(col[i - j] * p[j] for j in range(max(0, i - r - 1), min(i, r) + 1)) for i in range(r + 2)]
+    return p
 
 
 def _factor_magnitudes(factor: tuple) -> tuple[Poly, Poly]:
