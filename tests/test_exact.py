@@ -132,7 +132,7 @@ def test_series_keeps_its_factors_for_the_exact_decision():
 
 
 def test_state_space_factors_are_read_exactly():
-    """A state-space plant keeps its matrices as the exact data (Faddeev-LeVerrier in fractions)."""
+    """A state-space plant keeps its matrices as the exact data (two characteristic polynomials by Berkowitz, in integers)."""
     P = control.ss(control.tf(N0, D0))
     below = series(P, *ALL_PASS, ([1 - 2.0 ** -48], [1.0]))
     above = series(P, *ALL_PASS, ([1 + 2.0 ** -48], [1.0]))
