@@ -975,25 +975,32 @@ def _closed_loop_magnitudes(loop: Loop, Pr, Cr):
     that underflows) ``S = 0``, ``T = 1`` and ``K S = 1 / P``: the limits, not the
     NaN of ``inf / inf``.
     """
+    quiet = dict(divide="ignore", invalid="ignore", over="ignore")
+
     def parts(w):
-        L = loop.freqresp(w)
+        with np.errstate(**quiet):
+            L = loop.freqresp(w)
         return L, np.isfinite(L)
 
     def S(w):
         L, ok = parts(w)
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(**quiet):
             return np.where(ok, np.abs(1.0 / (1.0 + L)), 0.0)
 
     def T(w):
         L, ok = parts(w)
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(**quiet):
             return np.where(ok, np.abs(L / (1.0 + L)), 1.0)
 
     def KS(w):
         L, ok = parts(w)
-        Cw = Cr.freqresp(w)
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            return np.where(ok & np.isfinite(Cw), np.abs(Cw / (1.0 + L)), 1.0 / np.abs(Pr.freqresp(w)))
+        with np.errstate(**quiet):
+            Cw = Cr.freqresp(w)
+            ok = ok & np.isfinite(Cw)
+            v = np.abs(Cw / (1.0 + L))
+            if not np.all(ok):
+                v = np.where(ok, v, 1.0 / np.abs(Pr.freqresp(w)))
+        return v
 
     return S, T, KS
 

@@ -712,3 +712,20 @@ def test_nearly_double_pair_margin_is_the_same_in_other_time_units_and_gains(alp
     nn = [c * alpha ** (m - k) * gain for k, c in enumerate(num)]
     # L_alpha(s) = L(alpha s): crossovers divided by alpha, delays multiplied by it
     assert delay_margin((nn, nd)).margin / alpha == pytest.approx(0.1300281, rel=2e-4)
+
+
+def test_closed_loop_magnitudes_take_their_limits_at_a_pole_of_the_loop():
+    """At a pole of L on the axis the magnitudes are the limits (S = 0, T = 1, KS = 1/|P|), not NaN."""
+    from synth.analysis import _closed_loop_magnitudes
+    from synth.lti import as_rational
+    from synth.loop import series_loop
+
+    P, C = as_rational(([1.0], [1.0, 1.0])), as_rational(([2.0, 1.0], [1.0, 0.0]))   # C = (2s + 1)/s
+    S, T, KS = _closed_loop_magnitudes(series_loop(P, C), P, C)
+    w = np.array([0.0, 1e-9, 1.0])
+    L = 1.0 / (1j * w[1:] + 1.0) * (2j * w[1:] + 1.0) / (1j * w[1:])
+    np.testing.assert_allclose(S(w), np.r_[0.0, np.abs(1 / (1 + L))], rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(T(w), np.r_[1.0, np.abs(L / (1 + L))], rtol=1e-12)
+    Cw = (2j * w[1:] + 1.0) / (1j * w[1:])
+    np.testing.assert_allclose(KS(w), np.r_[1.0, np.abs(Cw / (1 + L))], rtol=1e-9)   # 1/|P(0)| = 1
+    assert np.all(np.isfinite(S(w))) and np.all(np.isfinite(KS(w)))
