@@ -398,8 +398,10 @@ def test_chunk_planner_sizes():
 
     planner = ChunkPlanner(2, target_seconds=0.2)
     assert planner.size(100) == 1  # nothing measured yet: one run at a time (slow runs are never grouped)
+    assert planner.window == 2  # ... and one such probe per worker in flight
     for _ in range(10):
         planner.observe({"wall_time": 0.002})
+    assert planner.window == 6
     assert planner.mean_seconds == pytest.approx(0.002)
     assert planner.size(1000) == 100  # 0.2 s of work
     assert planner.size(100) == 25  # two chunks per worker remain for the tail
@@ -409,6 +411,7 @@ def test_chunk_planner_sizes():
     slow.observe({"wall_time": 30.0})
     assert slow.size(1000) == 1  # a design is sent alone
     assert ChunkPlanner(4, fixed=7).size(5) == 5
+    assert ChunkPlanner(4, fixed=7).window == 12  # fixed chunks: no probes
 
 
 def test_chunked_pool_stores_what_one_process_stores(tmp_path):

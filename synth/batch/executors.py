@@ -178,6 +178,16 @@ class ChunkPlanner:
             self._seconds += float(wall)
 
     @property
+    def window(self) -> int:
+        """Chunks to keep in flight: one per worker until a run time is known (the probes), then three.
+
+        Before the first measurement every chunk is a single run, so a deeper window
+        would dispatch several millisecond runs one by one (Dask on ``hmax_z``: 0.74x of one
+        process with six probes in flight, 1.5x with chunks of 18 or 36).
+        """
+        return self.workers if self.fixed is None and self._runs == 0 else 3 * self.workers
+
+    @property
     def mean_seconds(self) -> float | None:
         """Mean measured run time so far (``None`` before the first result)."""
         return self._seconds / self._runs if self._runs else None
@@ -283,11 +293,10 @@ class ProcessExecutor(SerialExecutor):
         planner = ChunkPlanner(self.workers, fixed=self.chunk_size)
         pending: dict[cf.Future, list[dict]] = {}
         sent = yielded = 0
-        window = 3 * self.workers
         failure: BaseException | None = None
         try:
             while True:
-                while failure is None and sent < len(todo) and len(pending) < window:
+                while failure is None and sent < len(todo) and len(pending) < planner.window:
                     n = planner.size(len(todo) - sent)
                     chunk = todo[sent:sent + n]
                     try:
@@ -455,7 +464,6 @@ class DaskExecutor(SerialExecutor):
         todo = list(specs)
         threads = self._threads()
         planner = ChunkPlanner(threads, fixed=self.chunk_size)
-        window = 3 * threads
         batch_id = uuid.uuid4().hex[:10]
         pending: dict = {}
         done_iter = as_completed()
@@ -465,7 +473,7 @@ class DaskExecutor(SerialExecutor):
 
         def refill() -> None:
             nonlocal sent
-            while sent < len(todo) and len(pending) < window:
+            while sent < len(todo) and len(pending) < planner.window:
                 n = planner.size(len(todo) - sent)
                 chunk = todo[sent:sent + n]
                 fut = self._client.submit(execute_chunk, chunk, key=f"synth-{batch_id}-{sent}-{n}", pure=False)
