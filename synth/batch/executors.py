@@ -410,13 +410,18 @@ class DaskExecutor(SerialExecutor):
                 self._client = Client(scheduler, timeout="20s")
                 self.description = f"dask scheduler {scheduler}"
             else:
-                self._cluster = LocalCluster(
-                    n_workers=int(local),
-                    threads_per_worker=1,
-                    processes=processes,
-                    dashboard_address=None,
-                    silence_logs=logging.CRITICAL,
-                )
+                import dask
+
+                # the workers' statistical profiler samples every 10 ms: on millisecond runs that is
+                # CPU taken from the runs (a LocalCluster is synth's own, nobody reads its profiles)
+                with dask.config.set({"distributed.worker.profile.enabled": False}):
+                    self._cluster = LocalCluster(
+                        n_workers=int(local),
+                        threads_per_worker=1,
+                        processes=processes,
+                        dashboard_address=None,
+                        silence_logs=logging.CRITICAL,
+                    )
                 self._client = Client(self._cluster)
                 self.address = self._cluster.scheduler_address
                 self.description = f"dask LocalCluster ({local} worker{'s' if local > 1 else ''})"
