@@ -291,12 +291,17 @@ class PeakSensitivity(Display):
 # crossings, delay margin, intervals
 # ----------------------------------------------------------------------------
 
-#: A reading of ``log|L(jw)|`` this close to 0 between two crossovers is within reach of the
-#: evaluation's round-off (a touch of ``|L| = 1``): it is decided in exact arithmetic
-NEAR_LEVEL = 1e-9
-#: The exact decision's cost grows fast with the order (its Sturm sequence: 0.3 s at order 20, 3 s
-#: at 30 on the reference machine): above this order the float readings stand
-EXACT_MAX_ORDER = 24
+#: A reading of ``log|L(jw)|`` this close to 0 between two crossovers may be within reach of the
+#: evaluation's round-off (a touch of ``|L| = 1``): it is decided in exact arithmetic.  Generous:
+#: the float evaluation of an expanded order-22 product was seen 1e-7 off, and the exact path is
+#: cheap (17 calls, 0.13 s, in a 46 s design)
+NEAR_LEVEL = 1e-6
+#: Loops up to this order get the exact decision near the level (its root isolation by Descartes'
+#: rule: 0.17 s at order 47 on the reference machine); above it the float readings stand
+EXACT_MAX_ORDER = 100
+#: ... and up to this order also the exact count of crossovers on the whole axis, which catches one
+#: lost away from the near readings (a Sturm sequence: 0.3 s at order 20, 3 s at 30)
+COUNT_MAX_ORDER = 24
 
 
 def _crossing_directions(loop: Loop, ws: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -334,10 +339,11 @@ def _exact_crossovers(loop: Loop, ws: np.ndarray, directions: np.ndarray, pts: n
     For each run of near readings ``pts[i..j]`` the crossovers between
     ``pts[i - 1]`` and ``pts[j + 1]`` (0 and an upper bound of every crossover at
     the ends) are replaced by the exact level crossings of the loop's own data
-    there (:meth:`synth.loop.Loop.level_excess`, Sturm isolation), each with the
-    exact sign change across it; the other crossovers keep their float readings,
-    unless they and the exact ones do not add up to the exact number of
-    crossovers on the whole axis: then every crossover is taken exactly.
+    there (:meth:`synth.loop.Loop.level_excess`, isolated by Descartes' rule), each
+    with the exact sign change across it; the other crossovers keep their float
+    readings, unless (up to order :data:`COUNT_MAX_ORDER`) they and the exact ones
+    do not add up to the exact number of crossovers on the whole axis: then every
+    crossover is taken exactly.
     """
     excess = loop.level_excess(1.0)
     keep = np.ones(len(ws), bool)
@@ -355,7 +361,7 @@ def _exact_crossovers(loop: Loop, ws: np.ndarray, directions: np.ndarray, pts: n
             new_d.append(1 if before > 0 > after else -1 if before < 0 < after else 0)
     w_all = np.concatenate([ws[keep], np.array(new_w, float)])
     d_all = np.concatenate([directions[keep], np.array(new_d, int)])
-    if excess.roots_between(0.0, math.inf) != len(w_all):
+    if loop.order <= COUNT_MAX_ORDER and excess.roots_between(0.0, math.inf) != len(w_all):
         # the float crossovers elsewhere do not add up to the exact count (one lost in round-off
         # away from these readings): every crossover exactly, the sequence is built already
         roots, signs = excess.level_points(0.0, max(excess.root_bound(), 4.0 * float(pts[-1])))

@@ -186,3 +186,59 @@ def _trimmed(p):
     while len(p) > 1 and p[-1] == 0:
         p.pop()
     return p
+
+
+def _all_pass_touch(n_all_pass: int, k: float, alpha: float):
+    rng = np.random.default_rng(n_all_pass)
+    aps = [([1.0, -a], [1.0, a]) for a in 10 ** rng.uniform(-1.5, 1.5, n_all_pass)]
+    factors = [time_scaled(as_rational(f), 1.0 / alpha) for f in [(N0, D0)] + aps]
+    return series_loop(*factors, ([k], [1.0]))
+
+
+def test_touch_decided_exactly_at_order_22():
+    """Twenty all-pass factors (order 22): the same decision at every time unit.  At unit 0.01 the float
+    crossovers of the expanded product sit 2e-4 from the pair (log|L| read at -1.3e-7 between them):
+    within NEAR_LEVEL, so decided exactly."""
+    ref = None
+    for alpha in (1.0, 3.0, 100.0, 0.01):
+        below = delay_margin(_all_pass_touch(20, 1 - 2.0 ** -48, alpha))
+        above = delay_margin(_all_pass_touch(20, 1 + 2.0 ** -48, alpha))
+        assert below.margin == math.inf
+        assert above.critical_frequency / alpha == pytest.approx(2.0, rel=1e-7)
+        # the time scaling rounds the data (the exact pair moves by ~3e-10 relative at unit 0.01), and the
+        # chain's group delay (hundreds of seconds) turns that into ~3e-6 of the margin
+        ref = ref if ref is not None else above.margin * alpha
+        assert above.margin * alpha == pytest.approx(ref, rel=1e-5)
+
+
+def test_exact_isolation_at_order_47_where_floats_lose_the_pair():
+    """Forty-five all-pass factors over three decades (order 47): the Hamiltonian's eigenvalues of the
+    pair leave the axis by up to 14 % in some time units, and the float finder loses it (no reading
+    near the level, order above COUNT_MAX_ORDER: the analysis keeps the float answer there, a known
+    limit). The exact isolation itself finds the pair, and nothing below 1, at every time unit."""
+    for alpha in (1.0, 3.0, 100.0, 0.01):
+        above = _all_pass_touch(45, 1 + 2.0 ** -48, alpha).level_excess()
+        below = _all_pass_touch(45, 1 - 2.0 ** -48, alpha).level_excess()
+        roots, signs = above.level_points(1.0 * alpha, 4.0 * alpha)
+        np.testing.assert_allclose(np.array(roots) / alpha, [2.0, 2.0], rtol=1e-7)
+        assert signs == [-1, 1, -1]
+        assert below.level_points(1.0 * alpha, 4.0 * alpha) == ([], [-1])
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_descartes_bound_against_the_sturm_count(seed):
+    """On random loops and intervals: Descartes' bound is at least the exact count, of the same parity,
+    and exact when 0 or 1."""
+    rng = np.random.default_rng(500 + seed)
+    n = int(rng.integers(2, 9))
+    p = -np.abs(rng.normal(size=n)) * 10.0 ** rng.uniform(-1, 1, n)
+    z = rng.normal(size=n - 1) * 10.0 ** rng.uniform(-1, 1, n - 1)
+    k = float(np.prod(np.abs(p)) / np.prod(np.abs(z)) * 10.0 ** rng.uniform(0.0, 1.0))
+    E = as_loop(zpk(z, p, k)).level_excess()
+    for _ in range(20):
+        a, b = np.sort(10.0 ** rng.uniform(-2, 2, 2))
+        exact = E.roots_between(a, b) - (1 if E.sign(b) == 0 else 0)
+        bound = E.descartes_bound(a, b)
+        assert bound >= exact and (bound - exact) % 2 == 0
+        if bound <= 1:
+            assert bound == exact

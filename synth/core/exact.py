@@ -12,10 +12,12 @@ evaluation's rounding.
 With ``x = w^2`` the function is ``E(x) / |den(jw)|^2`` with the polynomial
 ``E(x) = |num(jw)|^2 - level^2 |den(jw)|^2``,
 real-coefficient and even in ``w`` for real systems, so everything works on
-``E`` as a polynomial in ``x``.  Its real roots in an interval are counted by a
-Sturm sequence (exact: distinct roots, multiple ones once), built in integers
-by primitive pseudo-remainders; its cost still grows fast with the degree
-(0.3 s at degree 20, 3 s at 30), so callers keep it to moderate orders.
+``E`` as a polynomial in ``x``.  Its real roots in an interval are isolated by
+bisection with Descartes' rule of signs on the Möbius-transformed polynomial
+(the Vincent-Collins-Akritas method, in integers: 0.17 s for a touch at degree
+47) and counted exactly by a Sturm sequence (distinct roots, multiple ones
+once; primitive pseudo-remainders in integers, whose cost grows fast with the
+degree: 0.3 s at 20, 3 s at 30, so callers keep it to moderate orders).
 
 A factor is given as one of
 
@@ -235,6 +237,7 @@ class LevelExcess:
         lv = _frac(level)
         self.poly: Poly = _sub(num, _scale(den, lv * lv))
         self._sturm: list[list[int]] | None = None
+        self._int: list[int] | None = None
 
     @property
     def degree(self) -> int:
@@ -290,6 +293,24 @@ class LevelExcess:
         return va - vb
 
 
+    def descartes_bound(self, a: float, b: float) -> int:
+        """Descartes' bound on the roots of ``E`` with ``a < w < b``: exact when it is 0 or 1.
+
+        The sign variations of ``(1 + t)^d E((x_b + x_a t) / (1 + t))`` (``x = w^2``),
+        an upper bound on the roots in the open interval with the same parity;
+        computed in integers by one scaled shift and one Taylor shift by 1.
+
+        Parameters
+        ----------
+        a, b : float
+            Interval ends (rad/s), ``0 <= a < b < inf``.
+        """
+        if self.degree <= 0:
+            return 0
+        if self._int is None:
+            self._int = _primitive(_integer(self.poly))
+        return _variations(_mobius(self._int, _frac(a) ** 2, _frac(b) ** 2))
+
     def root_bound(self) -> float:
         """A float ``w`` above every level crossing (Cauchy's bound on the roots ``x`` of ``E``)."""
         if self.degree <= 0:
@@ -301,10 +322,12 @@ class LevelExcess:
     def level_points(self, a: float, b: float) -> tuple[list[float], list[int]]:
         """Every ``w`` in ``(a, b]`` with ``|L(jw)|`` on the level, and the sign of ``E`` on each piece between.
 
-        The roots are isolated by bisecting with :meth:`roots_between` (geometric
-        midpoints) and refined to adjacent floats on the exact sign of ``E``; two
-        roots closer than float resolution come out as one point (with the signs
-        of the pieces beside it, so an even cluster reads as a touch).
+        The roots are isolated by bisection (geometric midpoints) with Descartes'
+        rule on each piece (:meth:`descartes_bound`: the Vincent-Collins-Akritas
+        method, which needs no Sturm sequence and so stays cheap at high degree)
+        and refined to adjacent floats on the exact sign of ``E``; two roots
+        closer than float resolution come out as one point (with the signs of the
+        pieces beside it, so an even cluster reads as a touch).
 
         Parameters
         ----------
@@ -323,13 +346,15 @@ class LevelExcess:
         stack = [(float(a), float(b))]
         while stack:
             lo, hi = stack.pop()
-            count = self.roots_between(lo, hi)
+            count = self.descartes_bound(lo, hi)
             if count == 0:
                 continue
             mid = 0.5 * (lo + hi) if lo <= 0 or hi > 4 * lo else (lo * hi) ** 0.5
             if count == 1 or not lo < mid < hi:
                 found.append(self._refine(lo, hi))
                 continue
+            if self.sign(mid) == 0:
+                found.append(mid)  # a root exactly at the split point (the halves are open intervals)
             stack += [(mid, hi), (lo, mid)]
         found.sort()
         edges = [float(a)] + found + [float(b)]
@@ -413,6 +438,33 @@ def _integer_sign(p: list[int], x: Fraction) -> int:
     return (acc > 0) - (acc < 0)
 
 
+def _mobius(p: list[int], xa: Fraction, xb: Fraction) -> list[int]:
+    """Coefficients of ``v^d (1 + t)^d p((xb + xa t) / (1 + t))`` (``v`` the common denominator), integers.
+
+    First ``S(y) = v^d p(xa + (xb - xa) y)`` by Horner on the linear factor (``(0, 1)`` in ``y``
+    is ``(xa, xb)``), then ``(1 + t)^d S(1 / (1 + t))``: the reversed ``S`` shifted by 1.
+    """
+    d = len(p) - 1
+    v = xa.denominator * xb.denominator // math.gcd(xa.denominator, xb.denominator)
+    ua, h = int(xa * v), int((xb - xa) * v)
+    S = [p[-1]]
+    vk = 1
+    for k in range(d - 1, -1, -1):
+        vk *= v
+        nxt = [0] * (len(S) + 1)
+        for i, c in enumerate(S):           # S (ua + h y)
+            nxt[i] += c * ua
+            nxt[i + 1] += c * h
+        nxt[0] += p[k] * vk
+        S = nxt
+    r = list(reversed(S))                   # lowest power first of S(1/z) z^d, z = 1 + t
+    for i in range(d):                      # Taylor shift by 1 (Horner's scheme, additions only)
+        for j in range(d - 1, i - 1, -1):
+            r[j] += r[j + 1]
+    return r
+
+
 def _variations(signs: list[int]) -> int:
-    s = [x for x in signs if x != 0]
+    """Sign changes along a sequence of numbers (zeros skipped)."""
+    s = [(x > 0) - (x < 0) for x in signs if x != 0]
     return sum(1 for u, v in zip(s, s[1:]) if u != v)
