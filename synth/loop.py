@@ -577,7 +577,10 @@ def _balanced_realization(r: Rational):
         B, C = B[:, 0], C[0, :]
     if A.shape[0]:
         # Ab = T^{-1} A T with T = diag(sc): B -> T^{-1} B, C -> C T
-        A, (sc, _) = sla.matrix_balance(A, permute=False, separate=True)
+        with np.errstate(invalid="ignore"):
+            # scipy casts the permutation LAPACK leaves unset (permute=False) to int: for a companion
+            # matrix with entries over ~50 decades that cast warns, the scaling itself is fine
+            A, (sc, _) = sla.matrix_balance(A, permute=False, separate=True)
         B = B / sc
         C = C * sc
     return A, B, C, d
