@@ -346,6 +346,7 @@ def _exact_crossovers(loop: Loop, ws: np.ndarray, directions: np.ndarray, pts: n
     crossover is taken exactly.
     """
     excess = loop.level_excess(1.0)
+    top = max(excess.root_bound(), 4.0 * float(pts[-1]))  # above every crossover
     keep = np.ones(len(ws), bool)
     new_w: list[float] = []
     new_d: list[int] = []
@@ -353,23 +354,25 @@ def _exact_crossovers(loop: Loop, ws: np.ndarray, directions: np.ndarray, pts: n
     for run in runs:
         i, j = int(run[0]), int(run[-1])
         lo = float(pts[i - 1]) if i > 0 else 0.0
-        hi = float(pts[j + 1]) if j + 1 < len(pts) else max(excess.root_bound(), 4.0 * float(pts[-1]))
+        hi = float(pts[j + 1]) if j + 1 < len(pts) else top
         keep[max(i - 1, 0): j + 1] = False  # the crossovers ws[i-1 .. j] lie between lo and hi
         roots, signs = excess.level_points(lo, hi)
-        for w, before, after in zip(roots, signs[:-1], signs[1:]):
-            new_w.append(w)
-            new_d.append(1 if before > 0 > after else -1 if before < 0 < after else 0)
+        new_w += roots
+        new_d += _exact_directions(signs)
     w_all = np.concatenate([ws[keep], np.array(new_w, float)])
     d_all = np.concatenate([directions[keep], np.array(new_d, int)])
     if loop.order <= COUNT_MAX_ORDER and excess.roots_between(0.0, math.inf) != len(w_all):
         # the float crossovers elsewhere do not add up to the exact count (one lost in round-off
         # away from these readings): every crossover exactly, the sequence is built already
-        roots, signs = excess.level_points(0.0, max(excess.root_bound(), 4.0 * float(pts[-1])))
-        w_all = np.array(roots, float)
-        d_all = np.array([1 if b > 0 > a else -1 if b < 0 < a else 0
-                          for b, a in zip(signs[:-1], signs[1:])], int)
+        roots, signs = excess.level_points(0.0, top)
+        w_all, d_all = np.array(roots, float), np.array(_exact_directions(signs), int)
     order = np.argsort(w_all, kind="stable")
     return w_all[order], d_all[order].astype(int)
+
+
+def _exact_directions(signs: list[int]) -> list[int]:
+    """Directions of the roots between consecutive exact signs of ``|L| - 1``: ``+1`` falling, ``-1`` rising, ``0`` a touch."""
+    return [1 if before > 0 > after else -1 if before < 0 < after else 0 for before, after in zip(signs[:-1], signs[1:])]
 
 
 def _crossings(loop: Loop) -> tuple[Crossing, ...]:

@@ -204,8 +204,15 @@ class Loop:
         Parameters
         ----------
         level : float
-            The level.
+            The level, finite and positive.
+
+        Raises
+        ------
+        InvalidSystemError
+            For a level that is not a finite positive number.
         """
+        if not (isinstance(level, (int, float)) and math.isfinite(level) and level > 0):
+            raise InvalidSystemError(f"the level must be a finite number > 0, got {level!r}")
         key = ("level_excess", float(level))
         if key not in self._cache:
             self._cache[key] = LevelExcess(self.rational.exact_factors(), float(level))

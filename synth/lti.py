@@ -309,7 +309,7 @@ class Rational:
         if self.zpk is not None:
             zpk_ = (self.zpk[0], self.zpk[1], float(k * self.zpk[2]))
         gain = Rational(np.array([float(k)]), np.array([1.0]))
-        return Rational(k * self.num, self.den, ss, zpk_, (self.factors or (self,)) + (gain,))
+        return Rational(k * self.num, self.den, ss, zpk_, product_factors((self, gain)))
 
 
 def zpk_eval(zeros: np.ndarray, poles: np.ndarray, gain: float, s, *, ordered: bool = False) -> np.ndarray:
@@ -766,7 +766,22 @@ def _series_rational(systems) -> Rational:
     product = _rounded_product(rs)
     if len(rs) < 2:
         return product
-    return replace(product, factors=tuple(f for r in rs for f in (r.factors or (r,))))
+    return replace(product, factors=product_factors(rs))
+
+
+def product_factors(rs: Sequence[Rational]) -> tuple[Rational, ...]:
+    """The factors of the product of ``rs`` for :attr:`Rational.factors` (a product's own factors flattened in).
+
+    Parameters
+    ----------
+    rs : sequence of Rational
+        The validated factors.
+
+    Returns
+    -------
+    tuple of Rational
+    """
+    return tuple(f for r in rs for f in (r.factors or (r,)))
 
 
 def _rounded_product(rs: list[Rational]) -> Rational:

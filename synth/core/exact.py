@@ -67,17 +67,6 @@ def _scale(a: Poly, k: Fraction) -> Poly:
     return [k * x for x in a]
 
 
-def _value(p: Poly, x: Fraction) -> Fraction:
-    acc = Fraction(0)
-    for c in reversed(p):
-        acc = acc * x + c
-    return acc
-
-
-def _sign(v: Fraction) -> int:
-    return (v > 0) - (v < 0)
-
-
 def _frac(x) -> Fraction:
     return Fraction(float(x))
 
@@ -236,8 +225,10 @@ class LevelExcess:
         num, den = magnitude_squared(factors)
         lv = _frac(level)
         self.poly: Poly = _sub(num, _scale(den, lv * lv))
+        # E times a positive integer, with coprime integer coefficients: what every sign, count and
+        # transform below works on
+        self._int: list[int] = _primitive(_integer(self.poly))
         self._sturm: list[list[int]] | None = None
-        self._int: list[int] | None = None
 
     @property
     def degree(self) -> int:
@@ -252,8 +243,7 @@ class LevelExcess:
         w : float
             Angular frequency (rad/s), taken exactly.
         """
-        x = _frac(w) ** 2
-        return _sign(_value(self.poly, x))
+        return _integer_sign(self._int, _frac(w) ** 2)
 
     def _sequence(self) -> list[list[int]]:
         """The Sturm sequence of ``E`` (once), in integers: ``E, E', -prem, ...`` up to the gcd.
@@ -264,7 +254,7 @@ class LevelExcess:
         leading-coefficient normalization grow far faster: 11 s at degree 30).
         """
         if self._sturm is None:
-            seq = [_primitive(_integer(self.poly))]
+            seq = [self._int]
             seq.append(_primitive([k * c for k, c in enumerate(seq[0])][1:] or [0]))
             while len(seq[-1]) > 1:
                 r = _pseudo_remainder(seq[-2], seq[-1])
@@ -307,8 +297,6 @@ class LevelExcess:
         """
         if self.degree <= 0:
             return 0
-        if self._int is None:
-            self._int = _primitive(_integer(self.poly))
         return _variations(_mobius(self._int, _frac(a) ** 2, _frac(b) ** 2))
 
     def root_bound(self) -> float:

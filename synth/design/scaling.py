@@ -18,7 +18,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..lti import Rational
+from ..lti import Rational, product_factors
 
 __all__ = ["structural_rational", "time_scaled", "loop_of", "coefficient_lists"]
 
@@ -81,7 +81,7 @@ def loop_of(P: Rational, C: Rational) -> Rational:
     """
     L = structural_rational(np.polymul(P.num, C.num), np.polymul(P.den, C.den))
     # the exact decisions of the analyses read the factors, not the rounded products
-    return replace(L, factors=tuple(f for r in (P, C) for f in (r.factors or (r,))))
+    return replace(L, factors=product_factors((P, C)))
 
 
 def coefficient_lists(G) -> dict:

@@ -961,7 +961,6 @@ class MultiStartSolver:
                                 stats=stats, wall_time=time.perf_counter() - self.t_start, **common)
         # verify the candidates best first: a candidate failing an exact check never hides a
         # verified one behind it, and one whose verified margin is below the engine's figure
-        # (a touch of |L| = 1 at round-off level, decided the other way in the engine's time unit)
         # does not hide a candidate behind it whose figure could beat it
         def merit(ev):
             return ev.merit(M, st.penalty)
@@ -996,9 +995,12 @@ def choose_verified(found: list, verify: Callable, merit: Callable, w0: float) -
     Candidates are verified in the order of their engine merit (``found``,
     best first).  After the first verified one, a later candidate is verified
     too while its engine figure (a merit meeting every bound, margin above the
-    best verified margin so far) could beat it: the engine's exact figures
-    and the verification's agree except where ``|L(jw)|`` touches 1 to
-    round-off, where the two time units can decide the touch differently.
+    best verified margin so far) could beat it.  The engine's figures (its
+    own time unit) and the verification's agree to rounding; they were seen
+    to disagree where ``|L(jw)|`` touches 1 to round-off, which the analysis
+    now decides exactly (:mod:`synth.core.exact`), so this is the safety net
+    for what that does not cover (loops above its order cap, a crossover pair
+    the float finder loses entirely).
     A later candidate replaces the chosen one only when its verified margin
     is larger by more than :data:`CHOICE_TOL` (relative), so two starts at
     the same optimum do not trade places on round-off.
