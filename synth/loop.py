@@ -7,9 +7,11 @@ Hamiltonian matrix (Boyd, Balakrishnan and Kabamba 1989), refined to machine
 precision by bracketing root finding on ``log|L(jw)| - log(level)``.
 
 The realization comes from the system as given (a zpk system: a cascade of
-first/second-order sections of its frequency-normalized factors; coefficients:
-controllable canonical form; state space: as is), diagonally balanced, and is
-never minimized: a common factor of the
+first/second-order sections of its frequency-normalized factors; a product
+synth formed from coefficient factors (:attr:`synth.lti.Rational.factors`):
+the same, from every factor's own zeros and poles, never from the expanded
+product; coefficients: controllable canonical form; state space: as is),
+diagonally balanced, and is never minimized: a common factor of the
 numerator and denominator stays a root of ``den + num e^{-hs}`` for every
 delay, which is what internal stability of the interconnection requires.
 """
@@ -560,12 +562,32 @@ def _frequency_scale(poles: np.ndarray, zeros: np.ndarray, gain: float) -> tuple
     return float(mags.min()), float(mags.max())
 
 
-def _balanced_realization(r: Rational):
-    if r.zpk is not None:
+def _factor_roots(r: Rational) -> tuple[np.ndarray, np.ndarray, float] | None:
+    """``(zeros, poles, gain)`` of a product of coefficient factors, factor by factor.
+
+    The roots of an expanded product are far less accurate than its factors' own roots
+    (at order 22 ``|L(jw)|`` read from them was 1e-7 off, and at order 47 the Hamiltonian
+    of its companion realization lost a crossover pair); ``None`` when ``r`` is not such a
+    product (given as zpk or state space, or one factor in state space: those keep their
+    own data)."""
+    if r.zpk is not None or r.ss is not None or not r.factors:
+        return None
+    if any(f.zpk is not None or f.ss is not None for f in r.factors):
+        return None
+    k = float(np.prod([f.gain() for f in r.factors]))
+    poles = np.concatenate([f.poles() for f in r.factors])
+    zeros = np.concatenate([f.zeros() for f in r.factors]) if k != 0.0 else np.zeros(0, complex)
+    if len(poles) != len(r.den) - 1 or len(zeros) != (len(r.num) - 1 if k != 0.0 else 0):
+        return None  # an exactly cancelled leading coefficient (cannot happen for a product); keep the product
+    return zeros, poles, k
+
+
+def _balanced_realization(r: Rational, factored: tuple | None = None):
+    if r.zpk is not None or factored is not None:
         # realize L(w0 s) from the normalized factors and scale back (A = w0 An, B = w0 Bn):
         # the solvers' normalized realization (A / w0, B / w0) is then the same, to rounding,
         # whatever the time unit of the loop
-        z, p, k = r.zpk
+        z, p, k = r.zpk if r.zpk is not None else factored
         wl, wh = _frequency_scale(p, z, k)
         w0 = math.sqrt(wl * wh)
         An, Bn, C, d = zpk_realization(z / w0, p / w0, k * w0 ** (len(z) - len(p)))
@@ -688,7 +710,8 @@ def as_loop(L: SystemLike, name: str = "loop") -> Loop:
     if isinstance(L, Loop):
         return L
     r = as_rational(L, name)
-    A, B, C, dd = _balanced_realization(r)
+    factored = _factor_roots(r)
+    A, B, C, dd = _balanced_realization(r, factored)
     # L(inf) from the realization's feedthrough (exact), not from coefficients that a
     # state-space-to-polynomial conversion may have polluted with round-off
     d = dd if r.ss is not None else r.high_frequency_gain
@@ -697,8 +720,8 @@ def as_loop(L: SystemLike, name: str = "loop") -> Loop:
             f"{name} has |L(inf)| = {abs(d):.6g} >= 1: with any delay the closed loop is a neutral "
             "system with roots on or right of the imaginary axis at high frequency"
         )
-    if r.zpk is not None:
-        zeros, poles, gain = r.zpk
+    if r.zpk is not None or factored is not None:
+        zeros, poles, gain = r.zpk if r.zpk is not None else factored
         zeros = zeros.copy()
         d = r.high_frequency_gain
     elif r.ss is not None:

@@ -196,9 +196,9 @@ def _all_pass_touch(n_all_pass: int, k: float, alpha: float):
 
 
 def test_touch_decided_exactly_at_order_22():
-    """Twenty all-pass factors (order 22): the same decision at every time unit.  At unit 0.01 the float
-    crossovers of the expanded product sit 2e-4 from the pair (log|L| read at -1.3e-7 between them):
-    within NEAR_LEVEL, so decided exactly."""
+    """Twenty all-pass factors (order 22): the same decision at every time unit.  (Analysed through the
+    expanded product's roots, at unit 0.01 the float crossovers sat 2e-4 from the pair and log|L| read
+    -1.3e-7 between them: within NEAR_LEVEL, so decided exactly; the factors' own roots read it right.)"""
     ref = None
     for alpha in (1.0, 3.0, 100.0, 0.01):
         below = delay_margin(_all_pass_touch(20, 1 - 2.0 ** -48, alpha))
@@ -211,11 +211,47 @@ def test_touch_decided_exactly_at_order_22():
         assert above.margin * alpha == pytest.approx(ref, rel=1e-5)
 
 
+def _exact_magnitude(factors, w: float) -> float:
+    """|L(jw)| from the factors' data in exact rational arithmetic (rounded once at the end)."""
+    N, D = magnitude_squared(factors)
+    x = Fraction(w) ** 2
+    value = lambda p: sum(c * x ** k for k, c in enumerate(p))
+    return math.sqrt(value(N) / value(D))
+
+
+@pytest.mark.parametrize("alpha", [1.0, 0.01])
+def test_product_of_coefficient_factors_read_from_its_factors(alpha):
+    """A product of 21 coefficient factors (order 22) is evaluated from every factor's own roots:
+    |L(jw)| to 1e-12 of the exact value from the same data (the expanded product's roots were
+    1e-7 off at unit 0.01), and its crossovers are those of the exact polynomial."""
+    L = _all_pass_touch(20, 1 + 2.0 ** -20, alpha)
+    factors = L.rational.exact_factors()
+    for w in np.geomspace(0.05, 50.0, 23) * alpha:
+        assert abs(L.freqresp(np.array([w]))[0]) == pytest.approx(_exact_magnitude(factors, w), rel=1e-12)
+    roots, _ = L.level_excess().level_points(1.0 * alpha, 4.0 * alpha)
+    np.testing.assert_allclose(L.level_crossings(), roots, rtol=1e-9)
+
+
+def test_order_47_product_keeps_the_pair_at_every_time_unit():
+    """Forty-five all-pass factors over three decades (order 47), gain 1 + 2^-48: the pair near
+    2 rad/s is found at every time unit, the margin the same to the rounding of the scaled data, and
+    no crossing with gain 1 - 2^-48.  The companion realization of the expanded product lost the pair
+    (its Hamiltonian eigenvalues left the axis by up to 14 %: infinite margins at units 3 and 100,
+    "unstable" at 0.01); the cascade of the factors' own roots does not."""
+    ref = None
+    for alpha in (1.0, 3.0, 100.0, 0.01):
+        above = delay_margin(_all_pass_touch(45, 1 + 2.0 ** -48, alpha))
+        below = delay_margin(_all_pass_touch(45, 1 - 2.0 ** -48, alpha))
+        assert below.stable_at_zero and below.margin == math.inf
+        assert above.critical_frequency / alpha == pytest.approx(2.0, rel=1e-7)
+        ref = ref if ref is not None else above.margin * alpha
+        assert above.margin * alpha == pytest.approx(ref, rel=1e-7)
+
+
 def test_exact_isolation_at_order_47_where_floats_lose_the_pair():
-    """Forty-five all-pass factors over three decades (order 47): the Hamiltonian's eigenvalues of the
-    pair leave the axis by up to 14 % in some time units, and the float finder loses it (no reading
-    near the level, order above COUNT_MAX_ORDER: the analysis keeps the float answer there, a known
-    limit). The exact isolation itself finds the pair, and nothing below 1, at every time unit."""
+    """Forty-five all-pass factors over three decades (order 47): the exact isolation finds the pair,
+    and nothing below 1, at every time unit (where the float finder on the expanded polynomial,
+    handed over as one coefficient pair without factors, loses it in some units: the known limit)."""
     for alpha in (1.0, 3.0, 100.0, 0.01):
         above = _all_pass_touch(45, 1 + 2.0 ** -48, alpha).level_excess()
         below = _all_pass_touch(45, 1 - 2.0 ** -48, alpha).level_excess()
