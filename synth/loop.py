@@ -26,13 +26,18 @@ from types import SimpleNamespace
 import numpy as np
 import scipy.linalg as sla
 
-from .core.exact import LevelExcess
+from .core.exact import LevelExcess, closed_loop_polynomial, right_half_plane_roots
 from .core.norms import refine_max
 from .core.realization import companion
 from .errors import InvalidSystemError
 from .lti import Rational, SystemLike, as_rational, magnitude_ordered, ss_relative_degree, zpk_eval, zpk_realization
 
-__all__ = ["Loop", "as_loop", "series_loop", "ss_zpk"]
+__all__ = ["EXACT_COUNT_MAX_ORDER", "Loop", "as_loop", "series_loop", "ss_zpk"]
+
+#: Loops up to this order count their unstable closed-loop roots at zero delay exactly (Routh array in
+#: integers from the loop's own data); above it the Nyquist count in floats decides (21 ms at order 22,
+#: 0.7 s at 47 for the exact count).
+EXACT_COUNT_MAX_ORDER = 24
 
 def _ss(A: np.ndarray, B: np.ndarray, C: np.ndarray, d: float) -> SimpleNamespace:
     """A SISO realization as the ``.A/.B/.C/.D`` record :func:`ss_zpk` reads (no python-control)."""
@@ -437,7 +442,11 @@ class Loop:
     def unstable_count(self) -> int:
         """Closed-loop poles at zero delay in the closed right half plane.
 
-        Decided by the Nyquist criterion counted exactly, ``Z = P - N``: ``P``
+        Up to order :data:`EXACT_COUNT_MAX_ORDER` decided in exact arithmetic: the Routh
+        array of ``den + num`` formed from the loop's own data
+        (:func:`synth.core.exact.right_half_plane_roots`; 0.25 ms at order 8, 21 ms at 22).
+        Above it, or where the array is singular (a closed-loop root on or placed
+        symmetrically about the imaginary axis), by the Nyquist criterion, ``Z = P - N``: ``P``
         the open-loop right-half-plane poles, ``N`` the encirclements of
         ``-1`` summed over the exact real-axis crossings of ``L(jw)`` left of
         ``-1`` (:meth:`real_axis_crossings`).  It depends only on the factored
@@ -450,13 +459,20 @@ class Loop:
         """
         key = ("unstable_count",)
         if key not in self._cache:
-            n = self._nyquist_count()
+            n = self._exact_unstable_count()
+            if n is None:
+                n = self._nyquist_count()
             if n is None:
                 p = self.closed_loop_poles()
                 floor = self.frequency_scale[0]
                 n = int(np.sum(p.real >= -1e-10 * np.maximum(np.abs(p), floor)))
             self._cache[key] = n
         return self._cache[key]
+
+    def _exact_unstable_count(self) -> int | None:
+        if self.order > EXACT_COUNT_MAX_ORDER:
+            return None
+        return right_half_plane_roots(closed_loop_polynomial(self.rational.exact_factors()))
 
     def _nyquist_count(self) -> int | None:
         wl = self.frequency_scale[0]

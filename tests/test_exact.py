@@ -278,3 +278,50 @@ def test_descartes_bound_against_the_sturm_count(seed):
         assert bound >= exact and (bound - exact) % 2 == 0
         if bound <= 1:
             assert bound == exact
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_routh_count_against_the_roots(seed):
+    """The exact Routh count of right-half-plane roots equals the count of computed roots on random
+    real polynomials (real roots and complex pairs over two decades, any sign of the leading
+    coefficient), skipping those with a root near the imaginary axis."""
+    from synth.core.exact import right_half_plane_roots
+
+    rng = np.random.default_rng(900 + seed)
+    checked = 0
+    for _ in range(150):
+        roots = list(rng.normal(size=int(rng.integers(1, 9))) * 10.0 ** rng.uniform(-1, 1))
+        for _ in range(int(rng.integers(0, 4))):
+            q = complex(rng.normal(), rng.normal()) * 10.0 ** rng.uniform(-1, 1)
+            roots += [q, q.conjugate()]
+        p = np.real(np.poly(roots)) * rng.uniform(-3, 3)
+        computed = np.roots(p)
+        if np.min(np.abs(computed.real) / np.abs(computed)) < 1e-6:
+            continue
+        assert right_half_plane_roots([Fraction(float(c)) for c in p[::-1]]) == int(np.sum(computed.real > 0))
+        checked += 1
+    assert checked > 100
+
+
+def test_routh_count_refuses_roots_on_or_mirrored_about_the_axis():
+    """``s^2 + 1`` (on the axis), ``s (s + 1)`` (at 0), ``s^2 - 1`` (mirrored): the array is singular, so
+    no count; ``s - 1`` and ``(s + 1)(s + 2)`` are counted."""
+    from synth.core.exact import right_half_plane_roots
+
+    count = lambda low: right_half_plane_roots([Fraction(c) for c in low])
+    assert [count(p) for p in ([1, 0, 1], [0, 1, 1], [-1, 0, 1])] == [None, None, None]
+    assert [count(p) for p in ([-1, 1], [2, 3, 1], [-2, -3, -1])] == [1, 0, 0]
+
+
+@pytest.mark.parametrize("zeta, unstable", [(1e-12, 0), (-1e-12, 2), (1e-6, 0), (-1e-6, 2)])
+def test_zero_delay_stability_exact_where_floats_guess(zeta, unstable):
+    """A loop closed to ``(s^2 + 2 zeta s + 1)(s + 1)^4`` (open loop ``num / (s + 2)^6``): with
+    ``|zeta| = 1e-12`` the Nyquist curve passes within round-off of -1, and the eigenvalues of the
+    closed-loop matrix cannot tell the pair's side of the axis (a 1e-10 tolerance called it
+    unstable for either sign). The exact count gives the sign of ``zeta``, as the roots of the
+    characteristic polynomial computed in exact arithmetic do (a Hurwitz pair iff ``zeta > 0``)."""
+    char = np.polymul([1.0, 2 * zeta, 1.0], np.poly([-1.0] * 4))
+    den = np.poly([-2.0] * 6)
+    L = as_loop((np.polysub(char, den)[1:], den))
+    assert L.unstable_count() == unstable
+    assert delay_margin(L).stable_at_zero is (unstable == 0)

@@ -35,7 +35,7 @@ from typing import Sequence
 
 import numpy as np
 
-__all__ = ["LevelExcess", "magnitude_squared"]
+__all__ = ["LevelExcess", "closed_loop_polynomial", "magnitude_squared", "right_half_plane_roots"]
 
 Poly = list  # list[Fraction], lowest power first
 
@@ -168,23 +168,109 @@ def _berkowitz(A: list[list[int]]) -> list[int]:
     return p
 
 
-def _factor_magnitudes(factor: tuple) -> tuple[Poly, Poly]:
+def _roots_polynomial(roots: Sequence[complex]) -> Poly:
+    """``prod (s - r)`` for a set of roots closed under exact conjugation, lowest power first."""
+    out: Poly = [Fraction(1)]
+    for r in roots:
+        r = complex(r)
+        a, b = _frac(r.real), _frac(r.imag)
+        if b == 0:
+            out = _mul(out, [-a, Fraction(1)])
+        elif b > 0:
+            out = _mul(out, [a * a + b * b, -2 * a, Fraction(1)])
+    return out
+
+
+def _factor_polynomials(factor: tuple) -> tuple[Poly, Poly]:
+    """Numerator and denominator of one factor, exact, lowest power first."""
     kind = factor[0]
     if kind == "coefficients":
         _, num, den = factor
-        return _coefficient_magnitude(_float_coefficients(num)), _coefficient_magnitude(_float_coefficients(den))
+        return _float_coefficients(num), _float_coefficients(den)
     if kind == "zpk":
         _, zeros, poles, gain = factor
-        k = _frac(gain)
-        return _scale(_roots_magnitude(zeros), k * k), _roots_magnitude(poles)
+        return _scale(_roots_polynomial(zeros), _frac(gain)), _roots_polynomial(poles)
     if kind == "ss":
         _, A, B, C, D = factor
         if np.asarray(A).size == 0:
-            d = _frac(np.asarray(D, dtype=float).reshape(-1)[0])
-            return [d * d], [Fraction(1)]
-        num, den = _ss_coefficients(A, B, C, D)
-        return _coefficient_magnitude(num), _coefficient_magnitude(den)
+            return [_frac(np.asarray(D, dtype=float).reshape(-1)[0])], [Fraction(1)]
+        return _ss_coefficients(A, B, C, D)
     raise ValueError(f"unknown factor kind {kind!r}")
+
+
+def _factor_magnitudes(factor: tuple) -> tuple[Poly, Poly]:
+    if factor[0] == "zpk":
+        _, zeros, poles, gain = factor
+        k = _frac(gain)
+        return _scale(_roots_magnitude(zeros), k * k), _roots_magnitude(poles)
+    num, den = _factor_polynomials(factor)
+    return _coefficient_magnitude(num), _coefficient_magnitude(den)
+
+
+def closed_loop_polynomial(factors: Sequence[tuple]) -> Poly:
+    """``den + num`` of the product of ``factors`` (the loop closed at zero delay), exact, lowest power first.
+
+    Parameters
+    ----------
+    factors : sequence of tuple
+        The factors of the open loop (see the module docstring for their forms).
+
+    Returns
+    -------
+    list of fractions.Fraction
+        The characteristic polynomial, trailing zero powers dropped.
+    """
+    num: Poly = [Fraction(1)]
+    den: Poly = [Fraction(1)]
+    for f in factors:
+        n, d = _factor_polynomials(f)
+        num, den = _mul(num, n), _mul(den, d)
+    return _trim(_add(num, den))
+
+
+def right_half_plane_roots(p: Poly) -> int | None:
+    """Roots of ``p`` in the open right half-plane, by the Routh array in integers, or ``None``.
+
+    Fraction-free: each new row is ``sign(b0) (b0 a[i+1] - a0 b[i+1])`` (the textbook row times
+    ``|b0| > 0``, so every sign is the textbook one) divided by its positive gcd.  In the regular
+    case (no zero in the first column) the number of sign changes down the first column is the
+    number of roots with positive real part, and none lies on the imaginary axis.  A zero in the
+    first column (a root on the axis, roots placed symmetrically about the origin, or a
+    degenerate array) returns ``None``: the caller decides those another way.
+
+    Parameters
+    ----------
+    p : list of fractions.Fraction
+        Coefficients, lowest power first (leading coefficient nonzero).
+
+    Returns
+    -------
+    int or None
+    """
+    q = _integer(_trim(list(p)))
+    if len(q) <= 1:
+        return 0 if q and q[0] != 0 else None
+    if q[-1] < 0:
+        q = [-c for c in q]
+    high = q[::-1]
+    rows = [high[0::2], high[1::2]]
+    n = len(q) - 1
+    while len(rows) < n + 1:
+        a, b = rows[-2], rows[-1]
+        if not b or b[0] == 0:
+            return None
+        b0, a0 = b[0], a[0]
+        sg = 1 if b0 > 0 else -1
+        new = [sg * (b0 * (a[i + 1] if i + 1 < len(a) else 0) - a0 * (b[i + 1] if i + 1 < len(b) else 0))
+               for i in range(max(len(a) - 1, 1))]
+        g = 0
+        for c in new:
+            g = math.gcd(g, c)
+        rows.append([c // g for c in new] if g > 1 else new)
+    first = [r[0] if r else 0 for r in rows]
+    if any(c == 0 for c in first):
+        return None
+    return sum(1 for x, y in zip(first, first[1:]) if (x > 0) != (y > 0))
 
 
 def magnitude_squared(factors: Sequence[tuple]) -> tuple[Poly, Poly]:
