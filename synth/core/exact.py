@@ -92,21 +92,6 @@ def _float_coefficients(c: Sequence[float]) -> Poly:
     return [_frac(v) for v in reversed(list(np.asarray(c, dtype=float).ravel()))]
 
 
-def _roots_magnitude(roots: Sequence[complex]) -> Poly:
-    """``prod |jw - r|^2`` in ``x = w^2`` for a set of roots closed under exact conjugation."""
-    out: Poly = [Fraction(1)]
-    for r in roots:
-        r = complex(r)
-        a, b = _frac(r.real), _frac(r.imag)
-        if b == 0:
-            out = _mul(out, [a * a, Fraction(1)])              # x + a^2
-        elif b > 0:
-            # |jw - r|^2 |jw - conj r|^2 = x^2 + 2 (a^2 - b^2) x + (a^2 + b^2)^2
-            out = _mul(out, [(a * a + b * b) ** 2, 2 * (a * a - b * b), Fraction(1)])
-        # b < 0: the conjugate, already counted with its partner
-    return out
-
-
 def _ss_coefficients(A, B, C, D) -> tuple[Poly, Poly]:
     """Numerator and denominator of ``C (sI - A)^{-1} B + D`` in exact arithmetic, lowest power first.
 
@@ -199,10 +184,6 @@ def _factor_polynomials(factor: tuple) -> tuple[Poly, Poly]:
 
 
 def _factor_magnitudes(factor: tuple) -> tuple[Poly, Poly]:
-    if factor[0] == "zpk":
-        _, zeros, poles, gain = factor
-        k = _frac(gain)
-        return _scale(_roots_magnitude(zeros), k * k), _roots_magnitude(poles)
     num, den = _factor_polynomials(factor)
     return _coefficient_magnitude(num), _coefficient_magnitude(den)
 
