@@ -32,12 +32,15 @@ from .core.realization import companion
 from .errors import InvalidSystemError
 from .lti import Rational, SystemLike, as_rational, magnitude_ordered, ss_relative_degree, zpk_eval, zpk_realization
 
-__all__ = ["EXACT_COUNT_MAX_ORDER", "Loop", "as_loop", "series_loop", "ss_zpk"]
+__all__ = ["EXACT_COUNT_MAX_ORDER", "EXACT_COUNT_MAX_SS_ORDER", "Loop", "as_loop", "series_loop", "ss_zpk"]
 
 #: Loops up to this order count their unstable closed-loop roots at zero delay exactly (Routh array in
 #: integers from the loop's own data); above it the Nyquist count in floats decides (21 ms at order 22,
 #: 0.7 s at 47 for the exact count).
 EXACT_COUNT_MAX_ORDER = 24
+#: ... and a state-space factor up to this order (its exact polynomials come from Berkowitz's algorithm in
+#: integers, 2.5 ms at order 8 and 25-40 ms at 24, where the Nyquist count takes a few ms).
+EXACT_COUNT_MAX_SS_ORDER = 8
 
 def _ss(A: np.ndarray, B: np.ndarray, C: np.ndarray, d: float) -> SimpleNamespace:
     """A SISO realization as the ``.A/.B/.C/.D`` record :func:`ss_zpk` reads (no python-control)."""
@@ -442,7 +445,8 @@ class Loop:
     def unstable_count(self) -> int:
         """Closed-loop poles at zero delay in the closed right half plane.
 
-        Up to order :data:`EXACT_COUNT_MAX_ORDER` decided in exact arithmetic: the Routh
+        Up to order :data:`EXACT_COUNT_MAX_ORDER` (state-space factors up to
+        :data:`EXACT_COUNT_MAX_SS_ORDER`) decided in exact arithmetic: the Routh
         array of ``den + num`` formed from the loop's own data
         (:func:`synth.core.exact.right_half_plane_roots`; 0.25 ms at order 8, 21 ms at 22).
         Above it, or where the array is singular (a closed-loop root on or placed
@@ -472,7 +476,10 @@ class Loop:
     def _exact_unstable_count(self) -> int | None:
         if self.order > EXACT_COUNT_MAX_ORDER:
             return None
-        return right_half_plane_roots(closed_loop_polynomial(self.rational.exact_factors()))
+        factors = self.rational.exact_factors()
+        if max((np.asarray(f[1]).shape[0] for f in factors if f[0] == "ss"), default=0) > EXACT_COUNT_MAX_SS_ORDER:
+            return None
+        return right_half_plane_roots(closed_loop_polynomial(factors))
 
     def _nyquist_count(self) -> int | None:
         wl = self.frequency_scale[0]
