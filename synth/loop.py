@@ -42,6 +42,7 @@ EXACT_COUNT_MAX_ORDER = 24
 #: integers, 2.5 ms at order 8 and 25-40 ms at 24, where the Nyquist count takes a few ms).
 EXACT_COUNT_MAX_SS_ORDER = 8
 
+
 def _ss(A: np.ndarray, B: np.ndarray, C: np.ndarray, d: float) -> SimpleNamespace:
     """A SISO realization as the ``.A/.B/.C/.D`` record :func:`ss_zpk` reads (no python-control)."""
     n = A.shape[0]
