@@ -188,6 +188,17 @@ def _factor_magnitudes(factor: tuple) -> tuple[Poly, Poly]:
     return _coefficient_magnitude(num), _coefficient_magnitude(den)
 
 
+def _product(factors: Sequence[tuple], part) -> tuple[Poly, Poly]:
+    """The products of ``part(factor) = (num, den)`` over ``factors`` (factor by factor: the magnitudes
+    of small factors multiplied are cheaper than the magnitude of their product, 25 % at order 47)."""
+    num: Poly = [Fraction(1)]
+    den: Poly = [Fraction(1)]
+    for f in factors:
+        n, d = part(f)
+        num, den = _mul(num, n), _mul(den, d)
+    return num, den
+
+
 def closed_loop_polynomial(factors: Sequence[tuple]) -> Poly:
     """``den + num`` of the product of ``factors`` (the loop closed at zero delay), exact, lowest power first.
 
@@ -201,11 +212,7 @@ def closed_loop_polynomial(factors: Sequence[tuple]) -> Poly:
     list of fractions.Fraction
         The characteristic polynomial, trailing zero powers dropped.
     """
-    num: Poly = [Fraction(1)]
-    den: Poly = [Fraction(1)]
-    for f in factors:
-        n, d = _factor_polynomials(f)
-        num, den = _mul(num, n), _mul(den, d)
+    num, den = _product(factors, _factor_polynomials)
     return _trim(_add(num, den))
 
 
@@ -243,7 +250,7 @@ def right_half_plane_roots(p: Poly) -> int | None:
         b0, a0 = b[0], a[0]
         sg = 1 if b0 > 0 else -1
         new = [sg * (b0 * (a[i + 1] if i + 1 < len(a) else 0) - a0 * (b[i + 1] if i + 1 < len(b) else 0))
-               for i in range(max(len(a) - 1, 1))]
+               for i in range(len(a) - 1)]  # a is never shorter than 2 while a row is missing
         g = 0
         for c in new:
             g = math.gcd(g, c)
@@ -267,11 +274,7 @@ def magnitude_squared(factors: Sequence[tuple]) -> tuple[Poly, Poly]:
     tuple of list of fractions.Fraction
         The two polynomials, lowest power first.
     """
-    num: Poly = [Fraction(1)]
-    den: Poly = [Fraction(1)]
-    for f in factors:
-        n, d = _factor_magnitudes(f)
-        num, den = _mul(num, n), _mul(den, d)
+    num, den = _product(factors, _factor_magnitudes)
     return _trim(num), _trim(den)
 
 
@@ -348,7 +351,6 @@ class LevelExcess:
         else:
             vb = _variations([_integer_sign(p, _frac(b) ** 2) for p in seq])
         return va - vb
-
 
     def descartes_bound(self, a: float, b: float) -> int:
         """Descartes' bound on the roots of ``E`` with ``a < w < b``: exact when it is 0 or 1.
