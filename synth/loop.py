@@ -26,13 +26,13 @@ from types import SimpleNamespace
 import numpy as np
 import scipy.linalg as sla
 
-from .core.exact import LevelExcess, closed_loop_polynomial, right_half_plane_roots
+from .core.exact import LevelExcess, closed_loop_polynomial, hurwitz, right_half_plane_roots
 from .core.norms import refine_max
 from .core.realization import companion
 from .errors import InvalidSystemError
 from .lti import Rational, SystemLike, as_rational, magnitude_ordered, ss_relative_degree, zpk_eval, zpk_realization
 
-__all__ = ["EXACT_COUNT_MAX_ORDER", "EXACT_COUNT_MAX_SS_ORDER", "Loop", "as_loop", "series_loop", "ss_zpk"]
+__all__ = ["EXACT_COUNT_MAX_ORDER", "EXACT_COUNT_MAX_SS_ORDER", "Loop", "as_loop", "is_stable", "series_loop", "ss_zpk"]
 
 #: Loops up to this order count their unstable closed-loop roots at zero delay exactly (Routh array in
 #: integers from the loop's own data); above it the Nyquist count in floats decides (21 ms at order 22,
@@ -708,6 +708,37 @@ def series_loop(*systems: SystemLike, name: str = "loop") -> Loop:
         As :func:`as_loop`.
     """
     return as_loop(Rational.series(*systems), name)
+
+
+def is_stable(system: SystemLike, name: str = "system") -> bool:
+    """Whether every pole of ``system`` lies in the open left half-plane.
+
+    Decided in exact arithmetic on the system's own data
+    (:func:`synth.core.exact.hurwitz`: its poles where it is given by them, else
+    the Routh array of each factor's denominator in integers) up to order
+    :data:`EXACT_COUNT_MAX_ORDER` with state-space factors up to
+    :data:`EXACT_COUNT_MAX_SS_ORDER`; above that from the computed poles.  A
+    pole within round-off of the imaginary axis (a lightly damped or repeated
+    pair, whose computed roots can land on the wrong side) is therefore placed
+    on its true side.
+
+    Parameters
+    ----------
+    system : SystemLike
+        The system (a controller, a weight, a plant).
+    name : str
+        Its name in error messages.
+
+    Returns
+    -------
+    bool
+    """
+    r = as_rational(system, name)
+    factors = r.exact_factors()
+    ss_order = max((np.asarray(f[1]).shape[0] for f in factors if f[0] == "ss"), default=0)
+    if r.order <= EXACT_COUNT_MAX_ORDER and ss_order <= EXACT_COUNT_MAX_SS_ORDER:
+        return hurwitz(factors)
+    return bool(np.all(r.poles().real < 0))
 
 
 def as_loop(L: SystemLike, name: str = "loop") -> Loop:

@@ -37,6 +37,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from .core.display import Display
+from .core.exact import hurwitz_polynomial
 from .core.polynomials import cancel_common_roots
 from .errors import InvalidSystemError, SolverError
 from .core.serialize import controller_dict
@@ -236,7 +237,7 @@ def min_sensitivity(plant: SystemLike, rtol: float = 1e-3, build_controller: boo
     cd = np.polymul(P.num, Sn)
     cn, cd = cancel_common_roots(cn, cd, rtol=1e-5)
     r = (len(cn) - 1) - (len(cd) - 1)
-    stable_core = bool(np.all(np.roots(cd).real < 0)) if len(cd) > 1 else True
+    stable_core = hurwitz_polynomial(cd)
 
     def rolled(eps):
         den = cd

@@ -32,6 +32,7 @@ import control
 import numpy as np
 
 from .core.display import Display
+from .core.exact import hurwitz_polynomial
 from . import hinf
 from .errors import InvalidSystemError, NotStronglyStabilizableError
 from .lti import SystemLike, as_rational, coeffs_to_lists
@@ -154,10 +155,10 @@ def _validate_coeffs(num: np.ndarray, den: np.ndarray) -> None:
         raise InvalidSystemError("the weight Wo has a zero leading numerator coefficient (not biproper)")
     poles = np.roots(den) if len(den) > 1 else np.zeros(0)
     zeros = np.roots(num) if len(num) > 1 else np.zeros(0)
-    if poles.size and np.max(poles.real) >= 0:
+    if not hurwitz_polynomial(den):
         p = poles[np.argmax(poles.real)]
         raise InvalidSystemError(f"the weight Wo is unstable: pole at s = {p.real:.6g}{p.imag:+.6g}j")
-    if zeros.size and np.max(zeros.real) >= 0:
+    if not hurwitz_polynomial(num):
         q = zeros[np.argmax(zeros.real)]
         raise InvalidSystemError(
             f"the weight Wo is not minimum phase (its inverse is unstable): zero at s = {q.real:.6g}{q.imag:+.6g}j"

@@ -325,3 +325,82 @@ def test_zero_delay_stability_exact_where_floats_guess(zeta, unstable):
     L = as_loop((np.polysub(char, den)[1:], den))
     assert L.unstable_count() == unstable
     assert delay_margin(L).stable_at_zero is (unstable == 0)
+
+
+def test_hurwitz_decided_on_the_data_where_computed_roots_guess():
+    """``(s^2 + 2e-16 s + 1)(s + c)``: a pair 1e-16 left of the axis, which ``np.roots`` puts on
+    the wrong side for some ``c``; the exact test reads the data (a Hurwitz pair iff the
+    quadratic's middle coefficient is positive, the product's coefficients exact here). With
+    ``2e-18`` the rounded product *is* ``(s + 7)(s^2 + 1)`` (the coefficients are equal in
+    floats), a pair on the axis: not Hurwitz. Time scaled by powers of two (exact in floats),
+    the decisions stay the same: no magnitude threshold is involved."""
+    from synth.core.exact import hurwitz_polynomial
+
+    wrong = 0
+    for c in (1.0, 3.0, 0.5, 7.0):
+        d = np.polymul([1.0, 2e-16, 1.0], [1.0, c])
+        wrong += int(np.max(np.roots(d).real) >= 0)
+        for a in (1.0, 2.0 ** 7, 2.0 ** -7):
+            assert hurwitz_polynomial(d * a ** np.arange(len(d)))  # roots times a
+            assert not hurwitz_polynomial(np.polymul([1.0, -2e-16, 1.0], [1.0, c]) * a ** np.arange(len(d)))
+    assert wrong > 0  # the computed roots were no way to decide it
+    d = np.polymul([1.0, 2e-18, 1.0], [1.0, 7.0])
+    assert np.array_equal(d, np.polymul([1.0, 0.0, 1.0], [1.0, 7.0]))
+    assert not hurwitz_polynomial(d)
+    assert hurwitz_polynomial([3.0]) and not hurwitz_polynomial([1.0, 0.0])
+
+
+def test_hurwitz_against_the_roots_it_was_built_from():
+    """300 polynomials expanded from random roots at least 5 % of their modulus off the axis
+    (real and complex, degrees 1 to 12, scales 1e-3 to 1e3): Hurwitz iff every built root is."""
+    from synth.core.exact import hurwitz_polynomial
+
+    rng = np.random.default_rng(7)
+    seen = {True: 0, False: 0}
+    for _ in range(300):
+        roots = []
+        for _ in range(int(rng.integers(1, 7))):
+            mod = 10.0 ** rng.uniform(-3, 3)
+            re = -mod * rng.uniform(0.05, 1.0) * (1 if rng.random() < 0.85 else -1)
+            if rng.random() < 0.5:
+                roots.append(re)
+            else:
+                im = math.sqrt(max(mod * mod - re * re, (0.05 * mod) ** 2))
+                roots += [complex(re, im), complex(re, -im)]
+        truth = all(complex(r).real < 0 for r in roots)
+        assert hurwitz_polynomial(np.real(np.poly(roots))) is truth
+        seen[truth] += 1
+    assert min(seen.values()) > 30
+
+
+def test_controller_stability_from_its_factors():
+    """A controller formed as a product (three lightly damped quadratics and ``1/(s + 1)``): the
+    expanded denominator's computed roots put the triple pair on both sides of the axis (to
+    4e-6), each factor's data is Hurwitz, so the controller is stable, and the verification
+    says so (it used the computed poles)."""
+    from synth.design import verify_controller
+    from synth.loop import is_stable
+
+    q = control.tf([1.0], [1.0, 2e-9, 1.0])
+    C = series(q, q, q, control.tf([0.05], [1.0, 1.0]))
+    assert np.max(as_rational(C).poles().real) > 0  # what the float path saw
+    assert is_stable(C)
+    assert verify_controller(control.tf([1.0], [1.0, 2.0]), C).controller_stable
+    qn = control.tf([1.0], [1.0, -2e-9, 1.0])
+    assert not is_stable(series(q, qn, q, control.tf([0.05], [1.0, 1.0])))
+
+
+def test_weighted_bound_accepts_a_weight_by_its_data():
+    """A weight whose denominator is Hurwitz by its data but not by its computed roots is
+    accepted; the mirrored one and one with a pole on the axis are refused, naming ``den``."""
+    from synth.design.goals import WeightedBound
+    from synth.errors import SynthError
+
+    dens = [np.polymul([1.0, 2e-16, 1.0], [1.0, c]) for c in (1.0, 3.0, 0.5, 7.0)]
+    fooled = [d for d in dens if np.max(np.roots(d).real) >= 0]
+    assert fooled
+    for d in fooled:
+        assert WeightedBound("S", (1.0,), tuple(d)).den == tuple(d)
+    for bad in (np.polymul([1.0, -2e-16, 1.0], [1.0, 3.0]), [1.0, 0.0, 1.0], [1.0, 0.0]):
+        with pytest.raises(SynthError, match="den"):
+            WeightedBound("S", (1.0,), tuple(bad))

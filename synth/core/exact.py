@@ -35,7 +35,7 @@ from typing import Sequence
 
 import numpy as np
 
-__all__ = ["LevelExcess", "closed_loop_polynomial", "magnitude_squared", "right_half_plane_roots"]
+__all__ = ["LevelExcess", "closed_loop_polynomial", "hurwitz", "hurwitz_polynomial", "magnitude_squared", "right_half_plane_roots"]
 
 Poly = list  # list[Fraction], lowest power first
 
@@ -259,6 +259,49 @@ def right_half_plane_roots(p: Poly) -> int | None:
     if any(c == 0 for c in first):
         return None
     return sum(1 for x, y in zip(first, first[1:]) if (x > 0) != (y > 0))
+
+
+def hurwitz(factors: Sequence[tuple]) -> bool:
+    """Whether every pole of the product of ``factors`` lies in the open left half-plane, exactly.
+
+    A factor given by its poles is read directly (its poles are exact numbers); any other by the
+    Routh array of its denominator in integers (:func:`right_half_plane_roots`).  A zero in the
+    first column means "not Hurwitz": the first column of a Hurwitz polynomial is all positive
+    (Routh-Hurwitz), so a pole on the imaginary axis, a pair placed symmetrically about it and a
+    degenerate array are all decided, none left open.
+
+    Parameters
+    ----------
+    factors : sequence of tuple
+        The factors (see the module docstring for their forms).
+
+    Returns
+    -------
+    bool
+    """
+    for f in factors:
+        if f[0] == "zpk":
+            if not all(complex(p).real < 0 for p in np.asarray(f[2]).ravel()):
+                return False
+        elif right_half_plane_roots(_factor_polynomials(f)[1]) != 0:
+            return False
+    return True
+
+
+def hurwitz_polynomial(coefficients: Sequence[float]) -> bool:
+    """Whether every root of the polynomial lies in the open left half-plane, exactly (Routh, integers).
+
+    Parameters
+    ----------
+    coefficients : sequence of float
+        Coefficients, highest power first (leading ones that are zero are dropped; a constant
+        nonzero polynomial is Hurwitz).
+
+    Returns
+    -------
+    bool
+    """
+    return hurwitz((("coefficients", (1.0,), tuple(float(c) for c in coefficients)),))
 
 
 def magnitude_squared(factors: Sequence[tuple]) -> tuple[Poly, Poly]:

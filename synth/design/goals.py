@@ -42,6 +42,7 @@ import numpy as np
 
 from typing import TYPE_CHECKING
 
+from ..core.exact import hurwitz_polynomial
 from ..errors import InvalidSystemError
 
 if TYPE_CHECKING:  # the goals are built by DesignSettings without loading python-control
@@ -838,8 +839,7 @@ class WeightedBound(Goal):
         den = tuple(np.trim_zeros(np.array(den), "f").tolist())
         if len(num) > len(den):
             raise _bad("WeightedBound", "num", "of degree at most that of den (a proper weight)", list(self.num))
-        r = np.roots(den) if len(den) > 1 else np.zeros(0)
-        if r.size and np.max(r.real) >= 0:
+        if not den or not hurwitz_polynomial(den):  # exact (Routh in integers), not from computed roots
             raise _bad("WeightedBound", "den", "a Hurwitz polynomial (a stable weight)", list(self.den))
         object.__setattr__(self, "num", num)
         object.__setattr__(self, "den", den)

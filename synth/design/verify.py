@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 
 from ..analysis import delay_margin, peak_sensitivity, stability_intervals
 from ..errors import InvalidSystemError
+from ..loop import is_stable
 from ..lti import SystemLike, as_rational, series
 from .goals import Goal, LoopFigures, damping, decay_rate
 from .scaling import loop_of
@@ -229,7 +230,7 @@ def verify_controller(plant: SystemLike, controller: SystemLike, max_sensitivity
     P = as_rational(plant, "plant")
     C = as_rational(controller, "controller")
     poles = tuple(complex(p) for p in C.poles())
-    c_stable = all(p.real < 0 for p in poles)
+    c_stable = is_stable(C, "controller")  # exact: a pole within round-off of the axis on its true side
     # polynomial models: the loop by products of the coefficient arrays, with the degrees they
     # have (no coefficient dropped for its size); state-space models stay state space
     L = loop_of(P, C) if P.ss is None and C.ss is None else series(P, C)

@@ -14,6 +14,7 @@ from ..core.serialize import controller_dict, norm
 from ..analysis import delay_margin, peak_sensitivity, stability_intervals
 from ..core.status import SolveStatus
 from ..errors import SynthError
+from ..loop import is_stable
 from ..lti import coeffs_to_lists, series
 from ..optimal import OptimalQ
 from ..plants import paper_plant
@@ -167,8 +168,7 @@ def analyse_controller(Cr: control.TransferFunction, opt: OptimalQ, *, order: in
     plant = paper_plant(P.z, P.p1, P.p2, P.ko)
     Cr = control.tf(Cr) if not isinstance(Cr, control.TransferFunction) else Cr
     horizon = float(horizon if horizon is not None else 1.5 * opt.h_max)
-    poles = np.roots(np.asarray(Cr.den[0][0], float))
-    stable = bool(poles.size == 0 or np.max(poles.real) < 0)
+    stable = is_stable(Cr, "reduced controller")
     w = band_grid(band, 400)
     target = target_response(opt, w, tau)
     fit_err = float(np.max(np.abs(Cr(1j * w) - target) / np.abs(target)))
