@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .core.exact import CommonRootError, nonnegative_real_root_signs
 from .errors import InvalidSystemError
 from .lti import SystemLike, as_rational
 
@@ -388,10 +389,9 @@ class PIPResult:
         }
 
 
-def _real_closed_rhp(roots: np.ndarray, scale: float) -> list[float]:
-    tol = 1e-9 * max(scale, 1.0)
-    out = [float(r.real) for r in roots if abs(r.imag) <= tol * max(1.0, abs(r)) and r.real >= -tol]
-    return sorted(max(x, 0.0) for x in out)
+def _zero_on_pole(zz: complex) -> InvalidSystemError:
+    return InvalidSystemError(
+        f"plant has a zero on a pole near s = {zz.real:.6g}{zz.imag:+.6g}j: cancel it or perturb it")
 
 
 def parity_interlacing(plant: SystemLike) -> PIPResult:
@@ -418,21 +418,22 @@ def parity_interlacing(plant: SystemLike) -> PIPResult:
     """
     r = as_rational(plant, "plant", allow_improper=True)
     poles = np.roots(r.den) if len(r.den) > 1 else np.zeros(0, complex)
-    zeros = r.zeros()
-    scale = float(max(np.max(np.abs(poles), initial=1.0), np.max(np.abs(zeros), initial=1.0)))
-    for zz in zeros:
+    for zz in r.zeros():
+        # a zero within 1e-8 (relative) of a pole: not coprime in any useful sense
         d = np.min(np.abs(poles - zz), initial=np.inf)
-        if d <= 1e-8 * max(1.0, abs(zz)):
-            raise InvalidSystemError(
-                f"plant has a zero on a pole near s = {zz.real:.6g}{zz.imag:+.6g}j: cancel it or perturb it"
-            )
-    rz = _real_closed_rhp(zeros, scale)
+        if d <= 1e-8 * abs(zz):
+            raise _zero_on_pole(zz)
+    # the real zeros in [0, inf) and the sign of the denominator at each, exactly: the number of
+    # real poles between two of them (with multiplicity) is even iff the signs agree
+    try:
+        rs = nonnegative_real_root_signs(r.exact_factors())
+    except CommonRootError as exc:
+        raise _zero_on_pole(complex(exc.where)) from None
+    rz, signs = list(rs.roots), list(rs.den_signs)
     if r.relative_degree > 0:
         rz.append(math.inf)
-    rp = _real_closed_rhp(poles, scale)
-    violations = []
-    for a, b in zip(rz[:-1], rz[1:]):
-        between = tuple(p for p in rp if a < p < b)
-        if len(between) % 2 == 1:
-            violations.append((a, b, between))
+        signs.append(rs.den_sign_at_infinity)
+    rp = list(rs.den_roots)
+    violations = [(a, b, tuple(p for p in rp if a < p < b))
+                  for a, b, sa, sb in zip(rz[:-1], rz[1:], signs[:-1], signs[1:]) if sa != sb]
     return PIPResult(not violations, tuple(rz), tuple(rp), tuple(violations))

@@ -1,12 +1,16 @@
 """Plants: the acrobot against a numerical linearization of its nonlinear model; PIP."""
 
 
+import math
+
 import control
 import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
+from synth.design.scaling import time_scaled
 from synth.errors import InvalidSystemError
+from synth.lti import as_rational
 from synth.plants import (AcrobotParams, acrobot, acrobot_poles, acrobot_zero, paper_plant,
                           parity_interlacing, sensor_positions_for_zero)
 # Spong's equations of motion: the simulator's own (one implementation), linearized here numerically
@@ -107,6 +111,59 @@ def test_pip_general_cases():
     assert parity_interlacing(([1, 0], [1, -1])).holds
     # 1/(s - 1): zero at infinity only: holds (nothing to interlace)
     assert parity_interlacing(([1], [1, -1])).holds
+
+
+@pytest.mark.parametrize("pole, holds", [(-1e-11, False), (1e-11, True)])
+def test_pip_a_slow_pole_beside_a_zero_at_the_origin(pole, holds):
+    """``s (s - 2) / ((s - pole)(s - 1)(s + 3)(s + 4))``: zeros 0, 2 and infinity. Between 0 and 2
+    lie the pole at 1 and, when ``pole > 0``, the slow one: odd (not strongly stabilizable) for
+    the stable slow pole, even for the unstable one. The previous test read the zero and the
+    pole 1e-11 apart as "a zero on a pole" (an absolute 1e-8 tolerance); the exact test decides."""
+    r = parity_interlacing((np.poly([0.0, 2.0]), np.poly([pole, 1.0, -3.0, -4.0])))
+    assert r.holds is holds
+    assert r.real_rhp_zeros == (0.0, 2.0, math.inf)
+    assert [(a, b) for a, b, _ in r.violations] == ([] if holds else [(0.0, 2.0)])
+
+
+@pytest.mark.parametrize("z", [0.5, 1.281, 1.7321, 3.0, 6.2])
+@pytest.mark.parametrize("unit", [1e-9, 2.0 ** -30, 1e9])
+def test_pip_is_the_same_in_every_time_unit(z, unit):
+    """The paper plant with time scaled (roots times ``1/unit``): the same answer, the zeros and
+    poles scaled, at units where the previous absolute tolerances called the zero a pole."""
+    P = as_rational(paper_plant(z))
+    ref, r = parity_interlacing(P), parity_interlacing(time_scaled(P, unit))
+    assert r.holds is ref.holds is (0 < z < 2.24 or z > 6.101)
+    assert np.allclose(np.array(r.real_rhp_zeros[:-1]) * unit, ref.real_rhp_zeros[:-1], rtol=1e-12)
+    assert np.allclose(np.array(r.real_rhp_poles) * unit, ref.real_rhp_poles, rtol=1e-12)
+
+
+def test_pip_against_the_roots_the_plant_was_built_from():
+    """200 plants expanded from random real zeros in the right half-plane and random poles
+    (real of both signs, with multiplicities, and complex pairs), roots at least 2 % apart: the
+    test holds iff every pair of consecutive real zeros (infinity included when strictly
+    proper) has an even number of real unstable poles between them, counted with multiplicity."""
+    rng = np.random.default_rng(11)
+    seen = {True: 0, False: 0}
+    for _ in range(200):
+        while True:
+            zeros = list(np.round(10.0 ** rng.uniform(-1, 1, rng.integers(0, 3)), 3))
+            poles = []
+            for _ in range(int(rng.integers(1, 5))):
+                x = float(np.round(10.0 ** rng.uniform(-1, 1), 3)) * (1 if rng.random() < 0.6 else -1)
+                poles += [x] * int(rng.integers(1, 3))
+            if rng.random() < 0.4:
+                re, im = rng.uniform(-2, 2), rng.uniform(0.2, 2)
+                poles += [complex(re, im), complex(re, -im)]
+            reals = sorted(set(zeros + [p for p in poles if not isinstance(p, complex)]))
+            if len(poles) > len(zeros) and all(b > 1.02 * a for a, b in zip(reals, reals[1:]) if a > 0):
+                break
+        zs = sorted(zeros) + [math.inf]
+        truth = all(sum(1 for p in poles if not isinstance(p, complex) and a < p < b) % 2 == 0
+                    for a, b in zip(zs, zs[1:]))
+        r = parity_interlacing((np.poly(zeros) if zeros else np.ones(1), np.real(np.poly(poles))))
+        assert r.holds is truth, (zeros, poles)
+        seen[truth] += 1
+    assert min(seen.values()) > 40
 
 
 def test_pip_zero_on_pole_is_an_error():

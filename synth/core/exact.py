@@ -30,12 +30,16 @@ A factor is given as one of
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from fractions import Fraction
 from typing import Sequence
 
 import numpy as np
 
-__all__ = ["LevelExcess", "closed_loop_polynomial", "hurwitz", "hurwitz_polynomial", "magnitude_squared", "right_half_plane_roots"]
+from ..errors import InvalidSystemError
+
+__all__ = ["CommonRootError", "LevelExcess", "RealRootSigns", "closed_loop_polynomial", "hurwitz", "hurwitz_polynomial", "magnitude_squared",
+           "nonnegative_real_root_signs", "right_half_plane_roots"]
 
 Poly = list  # list[Fraction], lowest power first
 
@@ -568,3 +572,177 @@ def _variations(signs: list[int]) -> int:
     """Sign changes along a sequence of numbers (zeros skipped)."""
     s = [(x > 0) - (x < 0) for x in signs if x != 0]
     return sum(1 for u, v in zip(s, s[1:]) if u != v)
+
+
+@dataclass(frozen=True)
+class RealRootSigns:
+    """The distinct real roots of ``num`` in ``[0, inf)`` and the exact sign of ``den`` at each.
+
+    Attributes
+    ----------
+    roots : tuple of float
+        The roots, sorted, each to adjacent floats (an exact root is returned exactly).
+    den_signs : tuple of int
+        ``+1`` or ``-1``: the sign of ``den`` at the exact root (never 0: a common root raises).
+    den_roots : tuple of float
+        The distinct real roots of ``den`` in ``[0, inf)``, sorted, to adjacent floats.
+    den_sign_at_infinity : int
+        The sign of ``den(s)`` as ``s -> +inf`` (of its leading coefficient).
+    """
+
+    roots: tuple
+    den_signs: tuple
+    den_roots: tuple
+    den_sign_at_infinity: int
+
+
+class CommonRootError(InvalidSystemError):
+    """``num`` and ``den`` share a nonnegative real root, or have two within float resolution.
+
+    Parameters
+    ----------
+    where : float
+        The root (the caller's error names it).
+    """
+
+    def __init__(self, where: float) -> None:
+        super().__init__(f"a common root near s = {where:.6g}")
+        self.where = where
+
+
+def _square_free(p: list[int]) -> list[int]:
+    """``p / gcd(p, p')`` in integers (the same distinct roots, each simple), primitive."""
+    if len(p) <= 2:
+        return _primitive(list(p))
+    a, b = _primitive(list(p)), _primitive([k * c for k, c in enumerate(p)][1:])
+    while len(b) > 1:
+        r = _pseudo_remainder(a, b)
+        if not any(r):
+            break
+        a, b = b, _primitive(r)
+    if len(b) == 1:
+        return _primitive(list(p))  # coprime with p': already square-free
+    g = b
+    # exact division p / g (g divides p): long division in Fractions, then back to integers
+    q = [Fraction(0)] * (len(p) - len(g) + 1)
+    r = [Fraction(c) for c in p]
+    for k in range(len(q) - 1, -1, -1):
+        q[k] = r[k + len(g) - 1] / g[-1]
+        for i, c in enumerate(g):
+            r[k + i] -= q[k] * c
+    return _primitive(_integer(q))
+
+
+def _positive_roots(p: list[int]) -> list[tuple[float, float]]:
+    """Isolating intervals ``(lo, hi]`` (floats) of the positive roots of the square-free ``p``, sorted.
+
+    Descartes' rule on Möbius-transformed pieces (as :meth:`LevelExcess.level_points`); each
+    interval holds exactly one root, or is one float wide (a root exactly at ``hi``).
+    """
+    if len(p) <= 1:
+        return []
+    lead = abs(Fraction(p[-1]))
+    top = float(1 + max(abs(Fraction(c)) / lead for c in p[:-1])) * (1 + 1e-6) + 1e-300
+    out, stack = [], [(0.0, top)]
+    while stack:
+        lo, hi = stack.pop()
+        count = _variations(_mobius(p, Fraction(lo), Fraction(hi)))
+        if count == 0:
+            continue
+        mid = 0.5 * (lo + hi) if lo <= 0 or hi > 4 * lo else (lo * hi) ** 0.5
+        if count == 1 or not lo < mid < hi:
+            out.append((lo, hi))
+            continue
+        if _integer_sign(p, Fraction(mid)) == 0:
+            out.append((mid, mid))
+        stack += [(mid, hi), (lo, mid)]
+    return sorted(out)
+
+
+def _shrink(p: list[int], lo: float, hi: float) -> tuple[float, float]:
+    """Halve ``(lo, hi]`` around the one root of ``p`` in it (exact signs)."""
+    mid = 0.5 * (lo + hi)
+    s_mid = _integer_sign(p, Fraction(mid))
+    if s_mid == 0:
+        return mid, mid
+    if _integer_sign(p, Fraction(hi)) == 0:
+        return hi, hi
+    return (mid, hi) if s_mid != _integer_sign(p, Fraction(hi)) else (lo, mid)
+
+
+def _nearest_float(p: list[int], lo: float, hi: float) -> float:
+    """The float nearest the one root of ``p`` in ``(lo, hi]`` (refined to adjacent floats first)."""
+    while lo != hi and lo < 0.5 * (lo + hi) < hi:
+        lo, hi = _shrink(p, lo, hi)
+    if lo == hi:
+        return hi
+    mid = (Fraction(lo) + Fraction(hi)) / 2
+    s_mid = _integer_sign(p, mid)
+    return lo if s_mid == 0 or s_mid != _integer_sign(p, Fraction(lo)) else hi
+
+
+def nonnegative_real_root_signs(factors: Sequence[tuple]) -> RealRootSigns:
+    """Where the numerator of a system vanishes on ``[0, inf)`` and the exact sign of its denominator there.
+
+    The roots of the square-free part of ``num`` are isolated by Descartes' rule and each
+    interval is halved (on exact signs) until ``den`` has no root in it, so the sign of ``den``
+    at its ends is its sign at the root. This is what the parity interlacing test needs: the
+    real poles between two consecutive real zeros are even in number, counted with multiplicity,
+    exactly when ``den`` has the same sign at both.
+
+    Parameters
+    ----------
+    factors : sequence of tuple
+        The system as a product of factors (module docstring); ``num`` and ``den`` are the
+        products of the factors' own polynomials, exact.
+
+    Returns
+    -------
+    RealRootSigns
+
+    Raises
+    ------
+    CommonRootError
+        When ``den`` vanishes at a root of ``num`` (or cannot be separated from it within
+        float resolution).
+    """
+    num, den = _product(factors, _factor_polynomials)
+    n_int, d_int = _primitive(_integer(_trim(num))), _primitive(_integer(_trim(den)))
+
+    def den_sign(x: float) -> int:
+        return _integer_sign(d_int, Fraction(x))
+
+    roots, signs = [], []
+    if any(n_int):
+        if n_int[0] == 0:
+            if d_int[0] == 0:
+                raise CommonRootError(0.0)
+            roots.append(0.0)
+            signs.append((d_int[0] > 0) - (d_int[0] < 0))
+        sq = _square_free(n_int)
+        for lo, hi in _positive_roots(sq):
+            while True:
+                if lo == hi:
+                    s_root = den_sign(hi)
+                    if s_root == 0:
+                        raise CommonRootError(hi)
+                    break
+                if (den_sign(lo) != 0 and den_sign(hi) != 0 and
+                        _variations(_mobius(d_int, Fraction(lo), Fraction(hi))) == 0):
+                    s_root = den_sign(hi)
+                    lo = hi = _nearest_float(sq, lo, hi)  # the root itself, for the report only
+                    break
+                a, b = _shrink(sq, lo, hi)
+                if (a, b) == (lo, hi) or (lo != hi and not lo < 0.5 * (lo + hi) < hi):
+                    raise CommonRootError(hi)
+                lo, hi = a, b
+            roots.append(float(hi))
+            signs.append(s_root)
+    den_roots = []
+    if len(d_int) > 1:
+        if d_int[0] == 0:
+            den_roots.append(0.0)
+        sq = _square_free(d_int)
+        den_roots += [_nearest_float(sq, lo, hi) for lo, hi in _positive_roots(sq)]
+    lead = d_int[-1]
+    return RealRootSigns(tuple(roots), tuple(signs), tuple(sorted(den_roots)), (lead > 0) - (lead < 0))
