@@ -404,3 +404,17 @@ def test_weighted_bound_accepts_a_weight_by_its_data():
     for bad in (np.polymul([1.0, -2e-16, 1.0], [1.0, 3.0]), [1.0, 0.0, 1.0], [1.0, 0.0]):
         with pytest.raises(SynthError, match="den"):
             WeightedBound("S", (1.0,), tuple(bad))
+
+
+def test_one_block_problem_takes_a_stable_r_by_its_factors():
+    """``R`` a product of three lightly damped quadratics (stable by each factor's data, its
+    expanded roots to +4e-6): accepted as stable; one mirrored quadratic is refused, naming R."""
+    from synth.errors import InvalidSystemError
+    from synth.hinf.problem import one_block_problem
+
+    q = control.tf([1.0], [1.0, 2e-9, 1.0])
+    R = series(q, q, q, control.tf([1.0], [1.0, 1.0]))
+    assert np.max(as_rational(R).poles().real) > 0  # what the float check saw
+    assert one_block_problem(R, zeros=[1.281]).zeros.tolist() == [1.281]
+    with pytest.raises(InvalidSystemError, match="R must be stable"):
+        one_block_problem(series(q, control.tf([1.0], [1.0, -2e-9, 1.0])), zeros=[1.281])

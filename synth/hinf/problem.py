@@ -14,6 +14,7 @@ from ..core.balance import balanced_truncation
 from ..core.norms import bounded_real_hamiltonian, has_imaginary_axis_eigenvalues, hinf_norm
 from ..core.realization import balance_diagonal, companion
 from ..errors import InvalidSystemError, SynthError
+from ..loop import is_stable
 from ..lti import SystemLike, as_rational
 
 __all__ = ["OneBlockProblem", "one_block_problem", "gamma_zero"]
@@ -163,7 +164,7 @@ def _realize_stable(num: np.ndarray, den: np.ndarray):
 def _rhp_zeros(N: SystemLike) -> np.ndarray:
     rn = as_rational(N, "N")
     poles = rn.poles()
-    if poles.size and np.max(poles.real) >= 0:
+    if not is_stable(rn, "N"):  # exact on N's data
         raise InvalidSystemError(f"N must be stable; it has a pole at {poles[np.argmax(poles.real)]:.6g}")
     zs = rn.zeros()
     if not np.any(rn.num):
@@ -208,8 +209,8 @@ def one_block_problem(R: SystemLike | OneBlockProblem, N: SystemLike | None = No
     if isinstance(R, OneBlockProblem):
         return R
     r = as_rational(R, "R")
-    if r.order and np.max(np.roots(r.den).real) >= 0:
-        p = np.roots(r.den)
+    if not is_stable(r, "R"):  # exact on R's data
+        p = r.poles()
         raise InvalidSystemError(f"R must be stable; it has a pole at {p[np.argmax(p.real)]:.6g}")
     if (N is None) == (zeros is None):
         raise SynthError("give exactly one of N and zeros")
