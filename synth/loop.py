@@ -475,10 +475,8 @@ class Loop:
         return self._cache[key]
 
     def _exact_unstable_count(self) -> int | None:
-        if self.order > EXACT_COUNT_MAX_ORDER:
-            return None
         factors = self.rational.exact_factors()
-        if max((np.asarray(f[1]).shape[0] for f in factors if f[0] == "ss"), default=0) > EXACT_COUNT_MAX_SS_ORDER:
+        if not _exact_affordable(self.order, factors):
             return None
         return right_half_plane_roots(closed_loop_polynomial(factors))
 
@@ -710,6 +708,12 @@ def series_loop(*systems: SystemLike, name: str = "loop") -> Loop:
     return as_loop(Rational.series(*systems), name)
 
 
+def _exact_affordable(order: int, factors: tuple) -> bool:
+    """Whether the exact decisions are within their caps: order and state-space factors' order."""
+    ss_order = max((np.asarray(f[1]).shape[0] for f in factors if f[0] == "ss"), default=0)
+    return order <= EXACT_COUNT_MAX_ORDER and ss_order <= EXACT_COUNT_MAX_SS_ORDER
+
+
 def is_stable(system: SystemLike, name: str = "system") -> bool:
     """Whether every pole of ``system`` lies in the open left half-plane.
 
@@ -735,8 +739,7 @@ def is_stable(system: SystemLike, name: str = "system") -> bool:
     """
     r = as_rational(system, name)
     factors = r.exact_factors()
-    ss_order = max((np.asarray(f[1]).shape[0] for f in factors if f[0] == "ss"), default=0)
-    if r.order <= EXACT_COUNT_MAX_ORDER and ss_order <= EXACT_COUNT_MAX_SS_ORDER:
+    if _exact_affordable(r.order, factors):
         return hurwitz(factors)
     return bool(np.all(r.poles().real < 0))
 
