@@ -417,7 +417,7 @@ def parity_interlacing(plant: SystemLike) -> PIPResult:
         When a zero sits on a pole (the transfer function is not coprime).
     """
     r = as_rational(plant, "plant", allow_improper=True)
-    poles = np.roots(r.den) if len(r.den) > 1 else np.zeros(0, complex)
+    poles = r.poles()  # the given poles of a zpk or state-space plant, as its zeros below
     for zz in r.zeros():
         # a zero within 1e-8 (relative) of a pole: not coprime in any useful sense
         d = np.min(np.abs(poles - zz), initial=np.inf)

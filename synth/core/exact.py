@@ -38,8 +38,8 @@ import numpy as np
 
 from ..errors import InvalidSystemError
 
-__all__ = ["CommonRootError", "LevelExcess", "RealRootSigns", "closed_loop_polynomial", "hurwitz", "hurwitz_polynomial", "magnitude_squared",
-           "nonnegative_real_root_signs", "right_half_plane_roots"]
+__all__ = ["CommonRootError", "LevelExcess", "RealRootSigns", "closed_loop_polynomial", "hurwitz",
+           "hurwitz_polynomial", "magnitude_squared", "nonnegative_real_root_signs", "right_half_plane_roots"]
 
 Poly = list  # list[Fraction], lowest power first
 
@@ -446,21 +446,8 @@ class LevelExcess:
             ``len(roots) + 1`` exact signs of ``E``: left of the first root (at ``a``'s
             side), between consecutive roots, right of the last one.
         """
-        found: list[float] = []
-        stack = [(float(a), float(b))]
-        while stack:
-            lo, hi = stack.pop()
-            count = self.descartes_bound(lo, hi)
-            if count == 0:
-                continue
-            mid = 0.5 * (lo + hi) if lo <= 0 or hi > 4 * lo else (lo * hi) ** 0.5
-            if count == 1 or not lo < mid < hi:
-                found.append(self._refine(lo, hi))
-                continue
-            if self.sign(mid) == 0:
-                found.append(mid)  # a root exactly at the split point (the halves are open intervals)
-            stack += [(mid, hi), (lo, mid)]
-        found.sort()
+        found = sorted(lo if lo == hi else self._refine(lo, hi)
+                       for lo, hi in _isolate(self.descartes_bound, self.sign, float(a), float(b)))
         edges = [float(a)] + found + [float(b)]
         signs = []
         for u, v in zip(edges[:-1], edges[1:]):
@@ -633,30 +620,39 @@ def _square_free(p: list[int]) -> list[int]:
     return _primitive(_integer(q))
 
 
-def _positive_roots(p: list[int]) -> list[tuple[float, float]]:
-    """Isolating intervals ``(lo, hi]`` (floats) of the positive roots of the square-free ``p``, sorted.
+def _isolate(count, sign, a: float, b: float) -> list[tuple[float, float]]:
+    """Isolating intervals of the roots in ``(a, b)`` by bisection with Descartes' rule.
 
-    Descartes' rule on Möbius-transformed pieces (as :meth:`LevelExcess.level_points`); each
-    interval holds exactly one root, or is one float wide (a root exactly at ``hi``).
+    ``count(lo, hi)`` is Descartes' bound on the open interval (exact when 0 or 1), ``sign(x)``
+    the exact sign at a float.  The pieces are split at geometric midpoints (arithmetic ones
+    near 0); each interval returned holds exactly one root, or is one float wide, or is
+    ``(mid, mid)``: a root exactly at a split point (the halves are open intervals).
     """
+    out, stack = [], [(a, b)]
+    while stack:
+        lo, hi = stack.pop()
+        n = count(lo, hi)
+        if n == 0:
+            continue
+        mid = 0.5 * (lo + hi) if lo <= 0 or hi > 4 * lo else (lo * hi) ** 0.5
+        if n == 1 or not lo < mid < hi:
+            out.append((lo, hi))
+            continue
+        if sign(mid) == 0:
+            out.append((mid, mid))
+        stack += [(mid, hi), (lo, mid)]
+    return out
+
+
+def _positive_roots(p: list[int]) -> list[tuple[float, float]]:
+    """Isolating intervals ``(lo, hi]`` (floats) of the positive roots of the square-free ``p``, sorted
+    (:func:`_isolate` in the polynomial's own variable, up to Cauchy's bound)."""
     if len(p) <= 1:
         return []
     lead = abs(Fraction(p[-1]))
     top = float(1 + max(abs(Fraction(c)) / lead for c in p[:-1])) * (1 + 1e-6) + 1e-300
-    out, stack = [], [(0.0, top)]
-    while stack:
-        lo, hi = stack.pop()
-        count = _variations(_mobius(p, Fraction(lo), Fraction(hi)))
-        if count == 0:
-            continue
-        mid = 0.5 * (lo + hi) if lo <= 0 or hi > 4 * lo else (lo * hi) ** 0.5
-        if count == 1 or not lo < mid < hi:
-            out.append((lo, hi))
-            continue
-        if _integer_sign(p, Fraction(mid)) == 0:
-            out.append((mid, mid))
-        stack += [(mid, hi), (lo, mid)]
-    return sorted(out)
+    return sorted(_isolate(lambda lo, hi: _variations(_mobius(p, Fraction(lo), Fraction(hi))),
+                           lambda x: _integer_sign(p, Fraction(x)), 0.0, top))
 
 
 def _shrink(p: list[int], lo: float, hi: float) -> tuple[float, float]:
