@@ -26,7 +26,7 @@ from types import SimpleNamespace
 import numpy as np
 import scipy.linalg as sla
 
-from .core.exact import LevelExcess, closed_loop_polynomial, hurwitz, right_half_plane_roots
+from .core.exact import LevelExcess, closed_loop_polynomial, hurwitz, right_half_plane_roots, root_counts
 from .core.norms import refine_max
 from .core.realization import companion
 from .errors import InvalidSystemError
@@ -449,9 +449,12 @@ class Loop:
         Up to order :data:`EXACT_COUNT_MAX_ORDER` (state-space factors up to
         :data:`EXACT_COUNT_MAX_SS_ORDER`) decided in exact arithmetic: the Routh
         array of ``den + num`` formed from the loop's own data
-        (:func:`synth.core.exact.right_half_plane_roots`; 0.25 ms at order 8, 21 ms at 22).
-        Above it, or where the array is singular (a closed-loop root on or placed
-        symmetrically about the imaginary axis), by the Nyquist criterion, ``Z = P - N``: ``P``
+        (:func:`synth.core.exact.right_half_plane_roots`; 0.25 ms at order 8, 21 ms at 22),
+        and where the array is singular (a closed-loop root on or placed
+        symmetrically about the imaginary axis) by Sturm sequences of ``den + num``
+        on the axis (:func:`synth.core.exact.root_counts`: axis roots counted
+        with multiplicity, as unstable).
+        Above those orders by the Nyquist criterion, ``Z = P - N``: ``P``
         the open-loop right-half-plane poles, ``N`` the encirclements of
         ``-1`` summed over the exact real-axis crossings of ``L(jw)`` left of
         ``-1`` (:meth:`real_axis_crossings`).  It depends only on the factored
@@ -478,7 +481,13 @@ class Loop:
         factors = self.rational.exact_factors()
         if not _exact_affordable(self.order, factors):
             return None
-        return right_half_plane_roots(closed_loop_polynomial(factors))
+        p = closed_loop_polynomial(factors)
+        n = right_half_plane_roots(p)
+        if n is None:
+            # a singular Routh array (a root on the axis, or a pair placed symmetrically about it)
+            rhp, axis = root_counts(p)
+            n = rhp + axis
+        return n
 
     def _nyquist_count(self) -> int | None:
         wl = self.frequency_scale[0]

@@ -313,6 +313,71 @@ def test_routh_count_refuses_roots_on_or_mirrored_about_the_axis():
     assert [count(p) for p in ([-1, 1], [2, 3, 1], [-2, -3, -1])] == [1, 0, 0]
 
 
+# integer factors (highest power first) with their (right half-plane, imaginary axis) root counts;
+# several place roots on the axis or mirror them about it, which makes the Routh array singular
+SINGULAR_BLOCKS = [
+    ([1, 1], (0, 0)), ([1, -2], (1, 0)), ([1, 0], (0, 1)), ([1, 0, 4], (0, 2)), ([1, 0, -9], (1, 0)),
+    ([1, 2, 5], (0, 0)), ([1, -2, 5], (2, 0)), ([1, 0, 1], (0, 2)), ([2, 3], (0, 0)), ([1, -1], (1, 0)),
+    ([1, 0, 6, 0, 25], (2, 0)),  # (s^2 - 2s + 5)(s^2 + 2s + 5): roots +-1 +-2j
+]
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_root_counts_where_the_routh_array_is_singular(seed):
+    """Products of 1 to 6 integer factors drawn with repetition (double axis pairs, a root at 0,
+    mirrored real pairs and quadruples, times stable and unstable factors): the exact counts of
+    right-half-plane and imaginary-axis roots, with multiplicity, are those the factors were drawn
+    with; ``s^4 + s^3 + 2 s^2 + 2 s + 3`` (a zero in the first column with no root on the axis) has
+    two right-half-plane roots."""
+    from synth.core.exact import root_counts
+
+    rng = np.random.default_rng(40 + seed)
+    for _ in range(150):
+        p, expected = np.array([1]), np.zeros(2, int)
+        for i in rng.integers(0, len(SINGULAR_BLOCKS), int(rng.integers(1, 7))):
+            factor, counts = SINGULAR_BLOCKS[i]
+            p, expected = np.polymul(p, factor), expected + counts
+        scale = int(rng.choice([-3, 1, 7]))
+        assert root_counts([Fraction(int(c) * scale) for c in p[::-1]]) == tuple(expected)
+    assert root_counts([Fraction(c) for c in (3, 2, 2, 1, 1)]) == (2, 0)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_root_counts_agree_with_the_routh_count(seed):
+    """On random real polynomials (roots over two decades) the general count equals the Routh
+    array's wherever the array is regular, and finds no axis root."""
+    from synth.core.exact import right_half_plane_roots, root_counts
+
+    rng = np.random.default_rng(700 + seed)
+    for _ in range(60):
+        roots = list(rng.normal(size=int(rng.integers(1, 8))) * 10.0 ** rng.uniform(-1, 1))
+        q = complex(rng.normal(), rng.normal())
+        p = np.real(np.poly(roots + [q, q.conjugate()])) * rng.uniform(-3, 3)
+        low = [Fraction(float(c)) for c in p[::-1]]
+        assert root_counts(low) == (right_half_plane_roots(low), 0)
+
+
+@pytest.mark.parametrize("k", [-7, 0, 7])
+def test_zero_delay_count_with_repeated_axis_roots(k):
+    """A loop closed to ``(s^2 + 1)^2 (s + 2)(s + 3)``, and one to ``(s^2 + 4)^3 (s + 1)``: every
+    closed-loop root on the axis counts as unstable, with its multiplicity (4 and 6). The
+    eigenvalues of the closed-loop matrix split a double pair by ~1e-8 to either side of the axis,
+    so their tolerance counted half of them (2 and 4). Time in units of ``2^k`` (exact scalings)."""
+    cases = [
+        (np.polymul(np.polymul([1, 0, 1], [1, 0, 1]), np.polymul([1, 2], [1, 3])),
+         np.polymul(np.polymul([1, -1], [1, 4]), np.polymul(np.polymul([1, 5], [1, 6]), [1, 2, 2])), 4),
+        (np.polymul(np.polymul(np.polymul([1, 0, 4], [1, 0, 4]), [1, 0, 4]), [1, 1]),
+         np.polymul(np.polymul([1, -1], [1, -2]), np.polymul(np.polymul([1, 5], [1, 6]), [1, 2, 2, 1])), 6),
+    ]
+    for char, den, unstable in cases:
+        num = np.polysub(char, den)
+        a = 2.0 ** k  # L(a s): coefficients of s^i times a^i, exact
+        scale = lambda c: np.asarray(c, float) * a ** np.arange(len(c) - 1, -1, -1)
+        L = as_loop((scale(num), scale(den)))
+        assert L.unstable_count() == unstable
+        assert not delay_margin(L).stable_at_zero
+
+
 @pytest.mark.parametrize("zeta, unstable", [(1e-12, 0), (-1e-12, 2), (1e-6, 0), (-1e-6, 2)])
 def test_zero_delay_stability_exact_where_floats_guess(zeta, unstable):
     """A loop closed to ``(s^2 + 2 zeta s + 1)(s + 1)^4`` (open loop ``num / (s + 2)^6``): with

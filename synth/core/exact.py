@@ -39,7 +39,8 @@ import numpy as np
 from ..errors import InvalidSystemError
 
 __all__ = ["CommonRootError", "LevelExcess", "RealRootSigns", "closed_loop_polynomial", "hurwitz",
-           "hurwitz_polynomial", "magnitude_squared", "nonnegative_real_root_signs", "right_half_plane_roots"]
+           "hurwitz_polynomial", "magnitude_squared", "nonnegative_real_root_signs", "right_half_plane_roots",
+           "root_counts"]
 
 Poly = list  # list[Fraction], lowest power first
 
@@ -263,6 +264,126 @@ def right_half_plane_roots(p: Poly) -> int | None:
     if any(c == 0 for c in first):
         return None
     return sum(1 for x, y in zip(first, first[1:]) if (x > 0) != (y > 0))
+
+
+def _remainder_sequence(a: list[int], b: list[int]) -> list[list[int]]:
+    """The Sturm (signed remainder) sequence of ``a, b`` in integers, up to their gcd.
+
+    ``a, b, -prem(a, b), ...``: each pseudo-remainder by a positive multiplier (``|lc|^k``),
+    negated and divided by its positive content, so every sign is that of the textbook
+    sequence.  The last entry is ``gcd(a, b)`` up to a positive factor.
+    """
+    seq = [_primitive(list(a)), _primitive(list(b))]
+    while len(seq[-1]) > 1 or seq[-1][0] != 0:
+        if len(seq[-1]) == 1:
+            break  # a nonzero constant: the gcd is 1
+        r = _pseudo_remainder(seq[-2], seq[-1])
+        if not any(r):
+            break
+        seq.append(_primitive([-c for c in r]))
+    return seq
+
+
+def _variations_at_infinity(seq: list[list[int]], side: int) -> int:
+    """Sign changes of the sequence at ``+inf`` (``side = 1``) or ``-inf`` (``side = -1``)."""
+    return _variations([c[-1] * (side ** (len(c) - 1)) for c in seq if any(c)])
+
+
+def _cauchy_index(num: list[int], den: list[int]) -> int:
+    """The Cauchy index of ``num / den`` over the whole real line (Sturm: ``V(-inf) - V(+inf)``)."""
+    seq = _remainder_sequence(den, num)
+    return _variations_at_infinity(seq, -1) - _variations_at_infinity(seq, 1)
+
+
+def _real_roots_with_multiplicity(p: list[int]) -> int:
+    """Real roots of the integer polynomial ``p`` counted with multiplicity, exactly.
+
+    Sturm's theorem counts distinct roots (``p, p', ...``); the roots of ``gcd(p, p')`` are those
+    of multiplicity two or more, each once less, so the counts of the successive gcds add up.
+    """
+    total = 0
+    while len(p) > 1:
+        dp = _primitive([k * c for k, c in enumerate(p)][1:])
+        seq = _remainder_sequence(p, dp)
+        total += _variations_at_infinity(seq, -1) - _variations_at_infinity(seq, 1)
+        p = seq[-1] if len(seq[-1]) > 1 else [1]
+    return total
+
+
+def _exact_quotient(p: list[int], g: list[int]) -> list[int]:
+    """``p / g`` for an exact divisor ``g`` of ``p`` (long division in Fractions), primitive integers."""
+    q = [Fraction(0)] * (len(p) - len(g) + 1)
+    r = [Fraction(c) for c in p]
+    for k in range(len(q) - 1, -1, -1):
+        q[k] = r[k + len(g) - 1] / g[-1]
+        for i, c in enumerate(g):
+            r[k + i] -= q[k] * c
+    if any(r[:len(g) - 1]):
+        raise ArithmeticError("not an exact divisor")
+    return _primitive(_integer(q))
+
+
+def _axis_parts(p: list[int]) -> tuple[list[int], list[int]]:
+    """``(U, V)`` with ``p(jw) = U(w) + j V(w)``, integer polynomials in ``w`` (lowest power first)."""
+    U = [0] * len(p)
+    V = [0] * len(p)
+    for k, c in enumerate(p):
+        sign = -1 if (k // 2) % 2 else 1      # j^k = (-1)^(k//2) times 1 (k even) or j (k odd)
+        (U if k % 2 == 0 else V)[k] = sign * c
+    return _primitive(U or [0]), _primitive(V or [0])
+
+
+def root_counts(p: Poly) -> tuple[int, int]:
+    """``(open right half-plane, imaginary axis)`` root counts of ``p`` with multiplicity, exact in every case.
+
+    The Routh array decides a polynomial whose first column has no zero; this decides the
+    singular ones too, from ``p(jw) = U(w) + j V(w)``:
+
+    - ``D = gcd(U, V)`` holds the roots ``s`` of ``p`` whose mirror ``-s`` is a root as well (a
+      common zero of ``U`` and ``V`` is a zero of ``p(jw)`` and of ``p(-jw)``): its real roots are
+      the imaginary-axis roots of ``p``, its other roots come in pairs ``s, -s``, one on each side.
+      The axis roots are counted with multiplicity by Sturm sequences of ``D`` and its successive
+      gcds with the derivative.
+    - ``q = p / d``, ``d(s) = D(-js)`` (real: ``D`` is even or odd), has no root on the axis, so the
+      argument of ``q(jw)`` turns by ``pi (n_- - n_+)`` as ``w`` runs over the real line, which is
+      ``-pi`` times the Cauchy index of ``V_q / U_q`` (degree of ``q`` even) or ``pi`` times that of
+      ``U_q / V_q`` (odd), each by a Sturm sequence in integers.
+
+    Parameters
+    ----------
+    p : list of fractions.Fraction
+        Coefficients, lowest power first, not all zero.
+
+    Returns
+    -------
+    (int, int)
+        Roots with positive real part, roots on the imaginary axis (each with multiplicity).
+    """
+    q = _primitive(_integer(_trim(list(p))))
+    if len(q) <= 1:
+        if not q or q[0] == 0:
+            raise ValueError("the zero polynomial has no root count")
+        return 0, 0
+    U, V = _axis_parts(q)
+    if not any(U) or not any(V):
+        D = V if not any(U) else U
+    else:
+        D = _remainder_sequence(U, V)[-1]
+    axis = off = 0
+    if len(D) > 1:
+        n0 = len(D) - 1
+        if any(c for k, c in enumerate(D) if (k - n0) % 2):
+            raise ArithmeticError("gcd(U, V) is neither even nor odd")
+        d = [c * (-1 if ((k - n0) // 2) % 2 else 1) if (k - n0) % 2 == 0 else 0 for k, c in enumerate(D)]
+        q = _exact_quotient(q, _primitive(d))
+        axis = _real_roots_with_multiplicity(_primitive(list(D)))
+        off = (n0 - axis) // 2
+    m = len(q) - 1
+    if m == 0:
+        return off, axis
+    Uq, Vq = _axis_parts(q)
+    balance = -_cauchy_index(Vq, Uq) if m % 2 == 0 else _cauchy_index(Uq, Vq)   # n_- - n_+ of q
+    return (m - balance) // 2 + off, axis
 
 
 def hurwitz(factors: Sequence[tuple]) -> bool:
