@@ -3,7 +3,7 @@
     python benchmarks/bench_orders.py [--cases z1.281,z1.281-M13,z1.7321,z1.7321-M20]
                                       [--orders 3,4,5,6] [--budget 150] [--start-budget 75]
                                       [--starts 6] [--out benchmarks/results/orders.json]
-                                      [--ipopt-warm-start]
+                                      [--ipopt-warm-start] [--continue-stored JSON]
 
 For each case (plant ``z``, bound on ``||S||_inf`` or none) the orders are designed in
 ascending order by :func:`synth.design.continuation.design_orders` (general stable structure,
@@ -42,7 +42,7 @@ from synth.core.serialize import to_jsonable
 from synth.design import DesignSettings, design_ceiling
 from synth.design.continuation import design_orders
 from synth.design.scaling import coefficient_lists
-from synth.design.seeds import higher_order_reduction_seeds
+from synth.design.seeds import continuation_seeds, higher_order_reduction_seeds
 from synth.plants import paper_plant
 
 CASES = {  # name: (z, bound)
@@ -111,8 +111,18 @@ def run_case(name: str, orders, args, data: dict, argv_of_run=None) -> None:
               f"ceiling {row['ceiling']:.5f} s, ratio {row['ratio']:.4f}, {r.status}, {r.stop_reason}, "
               f"best start {r.best_seed!r}, {r.wall_time:.0f} s wall / {cpu:.0f} s CPU", flush=True)
 
-    design_orders(P, orders, settings, progress=progress, on_result=store,
-                  extra_seeds_for=reduction_seeds_for if args.reduction_seeds else None)
+    stored = stored_best(args.continue_stored, name, orders[0]) if args.continue_stored else None
+    if stored is not None:
+        print(f"{name}: order {orders[0]} continues the stored order-{stored[0]} design "
+              f"({stored[1]:.5f} s, {args.continue_stored})", flush=True)
+
+    def seeds_for(n):
+        seeds = reduction_seeds_for(n) if args.reduction_seeds else []
+        if stored is not None and n == orders[0]:
+            seeds += [(f"stored order {stored[0]} {nm}", C) for nm, C in continuation_seeds(P, stored[2], n)]
+        return seeds
+
+    design_orders(P, orders, settings, progress=progress, on_result=store, extra_seeds_for=seeds_for)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     data.setdefault("cases", {})[name] = {
         "orders": list(orders), "wall_time": wall, "cpu_time": cpu, "load_avg": os.getloadavg(),
@@ -120,6 +130,19 @@ def run_case(name: str, orders, args, data: dict, argv_of_run=None) -> None:
     data["machine"] = {"python": platform.python_version(), "cpus": os.cpu_count()}
     save(args.out, data)
     print(f"{name}: orders {list(orders)} in {wall:.0f} s wall / {cpu:.0f} s CPU", flush=True)
+
+
+def stored_best(path: str, case: str, below: int):
+    """``(order, margin, controller)`` of the best verified design of ``case`` stored in ``path``
+    with an order below ``below`` (``None`` if there is none): the start of a continuation."""
+    from synth.lti import Rational
+
+    rows = [r for r in load(path)["rows"].values()
+            if r["case"] == case and r["order"] < below and r["status"] == "verified" and r.get("controller")]
+    if not rows:
+        return None
+    r = max(rows, key=lambda r: r["delay_margin"])
+    return r["order"], r["delay_margin"], Rational(r["controller"]["num"], r["controller"]["den"])
 
 
 def refresh_ceilings(data: dict) -> None:
@@ -179,6 +202,9 @@ def main(argv=None) -> int:
                          "another path for every start")
     ap.add_argument("--reduction-seeds", action="store_true",
                     help="also seed from truncated higher-order reductions of the optimal controller (slow)")
+    ap.add_argument("--continue-stored", metavar="JSON",
+                    help="seed the first of --orders from the best verified lower-order design of each case "
+                         "stored in JSON (continuation seeds), e.g. orders 7,8 from the stored order 6")
     ap.add_argument("--table-only", action="store_true", help="print the table of --out and exit")
     ap.add_argument("--refresh-ceilings", action="store_true",
                     help="verify every stored controller again, recompute its ceiling with the current tests, "
