@@ -730,15 +730,7 @@ def _square_free(p: list[int]) -> list[int]:
         a, b = b, _primitive(r)
     if len(b) == 1:
         return _primitive(list(p))  # coprime with p': already square-free
-    g = b
-    # exact division p / g (g divides p): long division in Fractions, then back to integers
-    q = [Fraction(0)] * (len(p) - len(g) + 1)
-    r = [Fraction(c) for c in p]
-    for k in range(len(q) - 1, -1, -1):
-        q[k] = r[k + len(g) - 1] / g[-1]
-        for i, c in enumerate(g):
-            r[k + i] -= q[k] * c
-    return _primitive(_integer(q))
+    return _exact_quotient(p, b)  # b = gcd(p, p') divides p
 
 
 def _isolate(count, sign, a: float, b: float) -> list[tuple[float, float]]:
