@@ -483,7 +483,7 @@ class Loop:
             return None
         p = closed_loop_polynomial(factors)
         n = right_half_plane_roots(p)
-        if n is None:
+        if n is None and any(p):
             # a singular Routh array (a root on the axis, or a pair placed symmetrically about it)
             rhp, axis = root_counts(p)
             n = rhp + axis
