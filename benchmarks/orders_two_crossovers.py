@@ -1,10 +1,11 @@
-"""Why the unbounded designs stop near 0.2149 s at z = 1.281: a bound for two-crossover loops.
+"""Why the unbounded designs stop at 0.2149 s (z = 1.281) and 0.1749 s (z = 1.7321): two-crossover loops.
 
     python benchmarks/orders_two_crossovers.py [--z 1.281,1.7321]
         [--designs benchmarks/results/orders.json,benchmarks/results/orders_beyond.json]
 
 A bound from Bode's gain-phase relation for one class of loops (not a ceiling for every stable
-controller): ``C`` stable *and minimum phase*, and ``|L(jw)| = 1`` at exactly two frequencies
+controller): ``C`` stable, minimum phase (below: or with given right-half-plane zeros), and
+``|L(jw)| = 1`` at exactly two frequencies
 ``w1 < w2``, with ``|L| > 1`` between them and ``|L| < 1`` elsewhere (the shape of every design
 of ``bench_orders.py`` up to order 6).
 
@@ -28,13 +29,19 @@ which the crossover ``w2`` destabilizes is ``(arg L(w2) - (2k + 1) pi) / w2``.  
 
     h <= [ g(w2) - K' + (w1/w2) (K' - g(w1)) - (w2/w1 - w1/w2) max(0, g(w1) - K') ] / w2,
 
-and the bound ``H`` is its largest value over ``0 < w1 < w2`` and ``K'``.  At z = 1.281 (poles
-2.24 and 6.101) ``H = 0.2148997 s`` at ``w1 = 1.096``, ``w2 = 5.686`` rad/s: the crossovers of
-the designs.  The order-8 design (``orders_beyond.json``) exceeds it by 5e-8 s with a second
-pair of crossovers near 0.16 and 0.58 rad/s, outside the class.  So beating the plateau needs
-more crossovers or right-half-plane controller zeros (whose lag ``2 atan(w/a)`` grows slower
-than ``w``, so the third fact fails for them); neither raised the designs here.  Nothing in this
-script calls the design engine.
+and the bound ``H`` is its largest value over ``0 < w1 < w2`` and ``K'``.  A right-half-plane
+controller zero ``a`` adds the known phase ``-2 atan(w/a)`` of ``(a - s)/(a + s)``: it joins
+``g`` (its multiples of pi go into ``K'``), so the same bound holds with the enlarged ``g``,
+maximized here over one real ``a`` (two real zeros and a complex pair, tried on grids while this
+was written, gave less).
+
+At z = 1.281 (poles 2.24 and 6.101) ``H = 0.2148997 s`` at ``w1 = 1.096``, ``w2 = 5.686`` rad/s,
+the crossovers of the designs, and 0.2149089 s with one zero at ``a = 0.0823`` rad/s.  The
+order-8 design (``orders_beyond.json``) exceeds ``H`` by 5e-8 s with a second pair of
+crossovers near 0.16 and 0.58 rad/s, outside the class.  At z = 1.7321 ``H = 0.1744714 s`` and
+0.1749536 s with one zero at 30.3 rad/s, which is where the designs of orders 4 to 8 put their
+right-half-plane zero (0.1748970 s at order 8).  So a margin above these needs a loop with more
+than two gain crossovers.  Nothing in this script calls the design engine.
 """
 
 from __future__ import annotations
@@ -56,19 +63,26 @@ RESULTS = os.path.join(os.path.dirname(__file__), "results")
 
 
 def phase_of_allpass(zeros, poles):
-    """``g(w) = arg B(jw) - arg B(0)`` for ``B`` = prod (s - z)/(s + conj z) prod (s + conj p)/(s - p)."""
+    """``g(w) = arg B(jw) - arg B(0)`` for ``B`` = prod (s - z)/(s + conj z) prod (s + conj p)/(s - p).
+
+    Continuous in ``w``: for ``Re q > 0`` the point ``jw - q`` stays left of the imaginary axis,
+    so its argument taken in ``(0, 2 pi)`` never jumps, and ``jw + conj q`` stays right of it.
+    """
+    def lag(s, q):  # arg(s - q) - arg(s + conj q), continuous along s = jw
+        return np.mod(np.angle(s - q), 2 * np.pi) - np.angle(s + np.conj(q))
+
     def g(w):
         s = 1j * np.asarray(w, float)
         out = np.zeros(s.shape)
         for z in zeros:
-            out += np.angle((s - z) / (s + np.conj(z)) / ((-z) / np.conj(z)))
+            out += lag(s, z) - lag(0j, z)
         for p in poles:
-            out += np.angle((s + np.conj(p)) / (s - p) / (np.conj(p) / (-p)))
+            out -= lag(s, p) - lag(0j, p)
         return out
     return g
 
 
-def two_crossover_bound(g, w_lo=1e-3, w_hi=1e3, n=4001):
+def two_crossover_bound(g, w_lo=1e-3, w_hi=1e3, n=4001, k_range=4):
     """``(H, w1, w2, K')``: the bound of the module docstring, by a grid over ``w1 < w2`` and a local polish."""
     w = np.logspace(np.log10(w_lo), np.log10(w_hi), n)
     gw = g(w)
@@ -78,7 +92,7 @@ def two_crossover_bound(g, w_lo=1e-3, w_hi=1e3, n=4001):
         return (gw2 - K + r * (K - gw1) - (1 / r - r) * np.maximum(0.0, gw1 - K)) / w2
 
     best = (-np.inf, None, None, None)
-    for K in np.pi * np.arange(-2, 3):
+    for K in np.pi * np.arange(-k_range, k_range + 1):
         W1, W2 = np.meshgrid(w[::4], w[::4], indexing="ij")
         G1, G2 = np.meshgrid(gw[::4], gw[::4], indexing="ij")
         V = np.where(W1 < W2, value(W1, W2, G1, G2, K), -np.inf)
@@ -91,6 +105,23 @@ def two_crossover_bound(g, w_lo=1e-3, w_hi=1e3, n=4001):
     if -res.fun > best[0]:
         best = (-res.fun, float(np.exp(res.x[0])), float(np.exp(res.x[1])), K)
     return best
+
+
+def one_zero_bound(zeros, poles):
+    """``(H, a)``: the largest two-crossover bound over one real right-half-plane controller zero ``a``.
+
+    A controller zero ``a > 0`` adds the all-pass ``(a - s)/(a + s)``, phase ``-2 atan(w / a)``, a
+    known function: it joins ``g`` (the multiples of pi it shifts by are in ``K'``), and the bound
+    of the module docstring holds for the enlarged ``g``.  Grid over ``a``, then a local polish.
+    """
+    H = lambda a: two_crossover_bound(phase_of_allpass(list(zeros) + [a], poles), n=1501)[0]
+    grid = np.logspace(-3, 2.5, 45)
+    vals = [H(a) for a in grid]
+    i = int(np.argmax(vals))
+    lo, hi = np.log(grid[max(i - 1, 0)]), np.log(grid[min(i + 1, len(grid) - 1)])
+    from scipy.optimize import minimize_scalar
+    r = minimize_scalar(lambda x: -H(np.exp(x)), bounds=(lo, hi), method="bounded", options={"xatol": 1e-6})
+    return (-r.fun, float(np.exp(r.x))) if -r.fun > vals[i] else (vals[i], float(grid[i]))
 
 
 def design_rows(paths, z):
@@ -121,9 +152,12 @@ def main(argv=None) -> int:
         poles = [r for r in np.roots(P.den) if r.real > 0]
         H, w1, w2, K = two_crossover_bound(phase_of_allpass(zeros, poles))
         print(f"z = {z}: two-crossover bound H = {H:.7f} s (w1 = {w1:.4f}, w2 = {w2:.4f} rad/s, K' = {K / np.pi:+.0f} pi)")
+        Ha, a = one_zero_bound(zeros, poles)
+        print(f"  with one real right-half-plane controller zero: {Ha:.7f} s (a = {a:.4g} rad/s)")
         for key, m, nc, rhp in design_rows(args.designs.split(","), z):
-            print(f"  {key:12s} margin {m:.7f} s ({m - H:+.1e} s from H), {nc} crossovers, "
-                  f"{rhp} right-half-plane controller zero(s)")
+            ref, name = (H, "H") if rhp == 0 else (Ha, "the one-zero bound") if rhp == 1 else (None, "")
+            rel = f" ({m - ref:+.1e} s from {name})" if ref is not None else ""
+            print(f"  {key:12s} margin {m:.7f} s{rel}, {nc} crossovers, {rhp} right-half-plane controller zero(s)")
     return 0
 
 
