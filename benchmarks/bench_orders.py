@@ -115,6 +115,9 @@ def run_case(name: str, orders, args, data: dict, argv_of_run=None) -> None:
     if stored is not None:
         print(f"{name}: order {orders[0]} continues the stored order-{stored[0]} design "
               f"({stored[1]:.5f} s, {args.continue_stored})", flush=True)
+    elif args.continue_stored:
+        print(f"{name}: no verified design below order {orders[0]} in {args.continue_stored}: "
+              "an ordinary continuation", flush=True)
 
     def seeds_for(n):
         seeds = reduction_seeds_for(n) if args.reduction_seeds else []
@@ -210,6 +213,8 @@ def main(argv=None) -> int:
                     help="verify every stored controller again, recompute its ceiling with the current tests, "
                          "rewrite --out and exit (no design runs)")
     args = ap.parse_args(argv)
+    if args.continue_stored and not os.path.exists(args.continue_stored):
+        ap.error(f"--continue-stored: no file {args.continue_stored!r}")
     data = load(args.out)
     if args.refresh_ceilings:
         refresh_ceilings(data)
