@@ -274,9 +274,7 @@ def _remainder_sequence(a: list[int], b: list[int]) -> list[list[int]]:
     sequence.  The last entry is ``gcd(a, b)`` up to a positive factor.
     """
     seq = [_primitive(list(a)), _primitive(list(b))]
-    while len(seq[-1]) > 1 or seq[-1][0] != 0:
-        if len(seq[-1]) == 1:
-            break  # a nonzero constant: the gcd is 1
+    while len(seq[-1]) > 1:  # a constant ends it: 0 (b = 0) or the gcd 1
         r = _pseudo_remainder(seq[-2], seq[-1])
         if not any(r):
             break
@@ -492,14 +490,8 @@ class LevelExcess:
         leading-coefficient normalization grow far faster: 11 s at degree 30).
         """
         if self._sturm is None:
-            seq = [self._int]
-            seq.append(_primitive([k * c for k, c in enumerate(seq[0])][1:] or [0]))
-            while len(seq[-1]) > 1:
-                r = _pseudo_remainder(seq[-2], seq[-1])
-                if not any(r):
-                    break  # seq[-1] is gcd(E, E') up to a factor: multiple roots, each counted once
-                seq.append(_primitive([-c for c in r]))
-            self._sturm = seq
+            # ends at gcd(E, E') up to a factor: multiple roots, each counted once
+            self._sturm = _remainder_sequence(self._int, [k * c for k, c in enumerate(self._int)][1:] or [0])
         return self._sturm
 
     def roots_between(self, a: float, b: float) -> int:
