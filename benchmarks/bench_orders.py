@@ -213,8 +213,13 @@ def main(argv=None) -> int:
                     help="verify every stored controller again, recompute its ceiling with the current tests, "
                          "rewrite --out and exit (no design runs)")
     args = ap.parse_args(argv)
-    if args.continue_stored and not os.path.exists(args.continue_stored):
-        ap.error(f"--continue-stored: no file {args.continue_stored!r}")
+    if args.continue_stored:
+        try:
+            if not os.path.exists(args.continue_stored):
+                raise OSError("no such file")
+            load(args.continue_stored)["rows"]
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            ap.error(f"--continue-stored: {args.continue_stored!r} is not a results file of this script ({exc})")
     data = load(args.out)
     if args.refresh_ceilings:
         refresh_ceilings(data)

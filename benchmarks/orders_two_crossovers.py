@@ -146,7 +146,11 @@ def main(argv=None) -> int:
     ap.add_argument("--z", default="1.281,1.7321")
     ap.add_argument("--designs", default=",".join(os.path.join(RESULTS, f) for f in ("orders.json", "orders_beyond.json")))
     args = ap.parse_args(argv)
-    for z in (float(v) for v in args.z.split(",")):
+    try:
+        zs = [float(v) for v in args.z.split(",")]
+    except ValueError:
+        ap.error(f"--z: comma-separated numbers expected, got {args.z!r}")
+    for z in zs:
         P = as_rational(paper_plant(z))
         zeros = [r for r in np.roots(P.num) if r.real > 0]
         poles = [r for r in np.roots(P.den) if r.real > 0]
