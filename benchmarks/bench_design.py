@@ -2,12 +2,17 @@
 
     python benchmarks/bench_design.py [--quick] [--budget 50] [--runs 1] [--cases nobound,M20,...]
     python benchmarks/bench_design.py --stopping [--quick] [--budget 60] [--cases ...]
+    python benchmarks/bench_design.py --stopping --defaults [--quick] [--cases ...]
 
 ``--stopping``: each target designed twice in this process, with the stopping rules
 (``stop_on_convergence``, the default) and without them (every start runs to the budget, the
 old behaviour), both with ``--budget`` as a CPU budget (``time_limit``, a third of it per
 start) and no iteration budget, after the process's memos are filled: wall and CPU time to
 the result, verified margin, stop reason, the ratios, and the median ratios at the end.
+With ``--defaults`` both runs use the engine's default budgets instead (7,500 IPOPT iterations
+per design, 2,500 per start, which decide; CPU caps 120 / 40 s as a last resort): ``synth
+design`` with and without ``--no-stop``, deterministic in the iterations, so the ratio does not
+move with the machine's speed the way a CPU budget's does.
 
 Every margin printed is the exact, verified one (synth.design.verify_controller).
 
@@ -129,8 +134,13 @@ def de_baseline(z, order, M, budget, target, seed=0):
     return best["dm"], best["peak"], best["t_target"], time.perf_counter() - t0
 
 
-def stopping_table(names, budget, starts):
-    """Time to a verified design with and without the stopping rule, same settings otherwise."""
+def stopping_table(names, budget, starts, defaults=False):
+    """Time to a verified design with and without the stopping rule, same settings otherwise.
+
+    ``defaults``: both runs with the engine's default budgets (``DesignSettings()``: the
+    iteration budgets decide, the CPU caps are a last resort), i.e. ``synth design`` as a user
+    runs it with and without ``--no-stop``; ``budget`` and ``starts`` are then unused.
+    """
     head = (f"{'case':11s} {'M':>5s} | {'stop: DM':>9s} {'time':>6s} {'cpu':>6s} {'reason':>36s} | "
             f"{'full: DM':>9s} {'time':>6s} {'cpu':>6s} | {'ratio':>5s} {'cpu r.':>6s} {'dDM':>9s}")
     print(head)
@@ -140,8 +150,11 @@ def stopping_table(names, budget, starts):
         z, order, M, _ = TARGETS[name]
         # the budget in CPU seconds decides both runs (no iteration budgets): the full run is the
         # old behaviour, every start to its budget
-        kw = dict(order=order, max_sensitivity=M, starts=starts, time_limit=budget,
-                  start_time_limit=budget / 3, iteration_limit=None, start_iteration_limit=None)
+        if defaults:
+            kw = dict(order=order, max_sensitivity=M)
+        else:
+            kw = dict(order=order, max_sensitivity=M, starts=starts, time_limit=budget,
+                      start_time_limit=budget / 3, iteration_limit=None, start_iteration_limit=None)
         # the per-process memos (Nevanlinna-Pick floor, reduction seeds, the ceiling every result
         # carries) are filled before either run is timed, so neither pays them (the ceiling is
         # memoized per plant and bound: unfilled, the first run alone paid its 0.5 to 2.5 s)
@@ -174,12 +187,15 @@ def main(argv=None):
     ap.add_argument("--cases", help="comma-separated case names")
     ap.add_argument("--no-baseline", action="store_true")
     ap.add_argument("--stopping", action="store_true", help="with and without the stopping rule")
+    ap.add_argument("--defaults", action="store_true",
+                    help="with --stopping: both runs on the engine's default budgets (the iteration budgets "
+                         "decide; --budget and --starts unused): synth design with and without --no-stop")
     args = ap.parse_args(argv)
     names = QUICK if args.quick else list(TARGETS)
     if args.cases:
         names = args.cases.split(",")
     if args.stopping:
-        stopping_table(names, args.budget, args.starts)
+        stopping_table(names, args.budget, args.starts, defaults=args.defaults)
         return 0
     head = (f"{'case':11s} {'z':>6s} {'ord':>3s} {'M':>5s} {'target':>6s} | {'synth DM':>8s} {'||S||':>9s} "
             f"{'status':>8s} {'time':>5s} {'t99':>6s} | {'DE DM':>8s} {'DE t99':>7s} | {'ratio':>6s}")
