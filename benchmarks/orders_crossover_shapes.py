@@ -42,7 +42,8 @@ rule, the loop refused if a phase leaves its band (the MIP solver's feasibility 
 1e-8 rad of the critical line, count, and reported 2.2 s at z = 1.7321). Its solutions are achievable: a supremum approached by stable controllers of
 growing order, as ``ln |L|`` may touch 0 and rolls off beyond the grid. The crossovers are then
 moved by Nelder-Mead. So the printed value approaches the shape's supremum from below (a finer
-step can only add magnitudes); it is *not* a ceiling for every stable controller.
+step can only add magnitudes, so it can only raise the value, up to the LP solver's accuracy of
+about 1e-6 relative); it is *not* a ceiling for every stable controller.
 
 Checks: for two crossovers it equals the closed form of ``orders_two_crossovers.py`` (both the
 minimum-phase value and the one with the designs' right-half-plane zero); every value stays
