@@ -1,6 +1,7 @@
 """The best delay margin any stable controller reaches with a given number of gain crossovers.
 
     python benchmarks/orders_crossover_shapes.py [--z 1.281,1.7321] [--shapes 2,3,4] [--step 0.02] [--max-slope S]
+        [--controller-zero A ...]
 
 Issue 12 asks for order-6 margins of 0.225 s (z = 1.281) and 0.178 s (z = 1.7321); every design
 stops at 0.2149 s and 0.1749 s, the two-crossover bound of ``orders_two_crossovers.py``. This
@@ -264,13 +265,18 @@ def shape_starts(n: int, two: np.ndarray):
         return [[w1 / 8, w1, w2], [w1, np.sqrt(w1 * w2), w2]]
     if n == 4:   # a second pair below, between or above the main one
         return [[w1 / 9, w1 / 2.5, w1, w2], [w1, 1.4 * w1, w2 / 1.4, w2], [w1, w2, 2 * w2, 5 * w2]]
+    if n == 6:   # two more pairs below, or one below and one between
+        return [[w1 / 40, w1 / 25, w1 / 9, w1 / 2.5, w1, w2], [w1 / 9, w1 / 2.5, w1, 1.4 * w1, w2 / 1.4, w2]]
     raise ValueError(f"no starts for {n} crossovers")
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--z", default="1.281,1.7321")
-    ap.add_argument("--shapes", default="2,3,4", help="crossover counts (2, 3, 4)")
+    ap.add_argument("--shapes", default="2,3,4", help="crossover counts (2, 3, 4, 6)")
+    ap.add_argument("--controller-zero", type=float, action="append", default=None,
+                    help="a real right-half-plane controller zero (rad/s), repeatable; default: none at "
+                         "z = 1.281, none and 30.3 rad/s (the designs') at z = 1.7321")
     ap.add_argument("--step", type=float, default=0.02, help="grid step in ln w")
     ap.add_argument("--max-slope", type=float, help="|d ln|L| / d ln w| bound (none by default)")
     args = ap.parse_args(argv)
@@ -279,9 +285,11 @@ def main(argv=None) -> int:
         counts = [int(v) for v in args.shapes.split(",")]
     except ValueError:
         ap.error(f"--z and --shapes: comma-separated numbers expected, got {args.z!r}, {args.shapes!r}")
-    if not all(c in (2, 3, 4) for c in counts) or not 0.001 <= args.step <= 0.1 \
-            or (args.max_slope is not None and not args.max_slope > 0):
-        ap.error("--shapes takes counts among 2, 3, 4; --step lies in [0.001, 0.1]; --max-slope is positive")
+    if not all(c in (2, 3, 4, 6) for c in counts) or not 0.001 <= args.step <= 0.1 \
+            or (args.max_slope is not None and not args.max_slope > 0) \
+            or not all(a > 0 and np.isfinite(a) for a in args.controller_zero or []):
+        ap.error("--shapes takes counts among 2, 3, 4, 6; --step lies in [0.001, 0.1]; --max-slope and "
+                 "--controller-zero are positive")
     from synth.limits import delay_margin_ceiling
     t0 = time.process_time()
     for z in zs:
@@ -291,7 +299,11 @@ def main(argv=None) -> int:
         ceiling = delay_margin_ceiling(paper_plant(z)).ceiling
         print(f"z = {z}: certified ceiling {ceiling:.4f} s (any controller)")
         # the designs' right-half-plane controller zero: none at z = 1.281, one at 30.3 rad/s at 1.7321
-        for extra in ([], [30.3]) if z > 1.5 else ([],):
+        if args.controller_zero:
+            variants = [[a] for a in args.controller_zero]
+        else:
+            variants = ([], [30.3]) if z > 1.5 else ([],)
+        for extra in variants:
             g = phase_of_allpass(zeros + extra, poles)
             H, w1, w2, _ = two_crossover_bound(g)
             label = "minimum-phase controller" if not extra else f"controller zero at {extra[0]} rad/s"
