@@ -21,8 +21,9 @@ the log frequency ``nu = ln w``, integrated by parts, at a frequency ``nu0`` whe
 Here ``ln |L|`` is piecewise linear on a grid of step ``--step`` in ``nu`` (from 1e4 times
 below the lowest crossover to 1e4 times above the highest, the crossovers among the nodes,
 ``ln |L| = 0`` outside), and the integral of each linear piece
-against the kernel is computed by Gauss-Legendre quadrature, which is exact to round-off for
-these smooth integrands (the kernel's pole sits on a crossover node, where ``ln |L| = 0``). So
+against the kernel is computed by 10-point Gauss-Legendre quadrature, to 1e-11 rad per unit of
+``ln |L|`` summed over the nodes (against 30 points) for these smooth integrands (the kernel's
+pole sits on a crossover node, where ``ln |L| = 0``). So
 the phase at each crossover is a linear function of the node values, *exactly* the phase of that
 piecewise-linear magnitude, not a discretization of it.
 
