@@ -1,7 +1,7 @@
 """The best delay margin any stable controller reaches with a given number of gain crossovers.
 
     python benchmarks/orders_crossover_shapes.py [--z 1.281,1.7321] [--shapes 2,3,4] [--step 0.02] [--max-slope S]
-        [--controller-zero A ...]
+        [--log-gain-bound 20] [--controller-zero A ...]
 
 Issue 12 asks for order-6 margins of 0.225 s (z = 1.281) and 0.178 s (z = 1.7321); every design
 stops at 0.2149 s and 0.1749 s, the two-crossover bound of ``orders_two_crossovers.py``. This
@@ -280,6 +280,7 @@ def main(argv=None) -> int:
                          "z = 1.281, none and 30.3 rad/s (the designs') at z = 1.7321")
     ap.add_argument("--step", type=float, default=0.02, help="grid step in ln w")
     ap.add_argument("--max-slope", type=float, help="|d ln|L| / d ln w| bound (none by default)")
+    ap.add_argument("--log-gain-bound", type=float, default=20.0, help="|ln|L|| bound on the grid (default 20)")
     args = ap.parse_args(argv)
     try:
         zs = [float(v) for v in args.z.split(",")]
@@ -287,11 +288,12 @@ def main(argv=None) -> int:
     except ValueError:
         ap.error(f"--z and --shapes: comma-separated numbers expected, got {args.z!r}, {args.shapes!r}")
     if not all(c in (2, 3, 4, 6) for c in counts) or not 0.001 <= args.step <= 0.1 \
-            or (args.max_slope is not None and not args.max_slope > 0) \
+            or (args.max_slope is not None and not args.max_slope > 0) or not args.log_gain_bound > 0 \
             or not all(a > 0 and np.isfinite(a) for a in args.controller_zero or []):
-        ap.error("--shapes takes counts among 2, 3, 4, 6; --step lies in [0.001, 0.1]; --max-slope and "
-                 "--controller-zero are positive")
+        ap.error("--shapes takes counts among 2, 3, 4, 6; --step lies in [0.001, 0.1]; --max-slope, "
+                 "--log-gain-bound and --controller-zero are positive")
     from synth.limits import delay_margin_ceiling
+    shape = dict(step=args.step, max_slope=args.max_slope, log_gain_bound=args.log_gain_bound)
     t0 = time.process_time()
     for z in zs:
         P = as_rational(paper_plant(z))
@@ -303,7 +305,7 @@ def main(argv=None) -> int:
         if args.controller_zero:
             variants = [[a] for a in args.controller_zero]
         else:
-            variants = ([], [30.3]) if z > 1.5 else ([],)
+            variants = ([], [30.3]) if abs(z - 1.7321) < 1e-9 else ([],)
         for extra in variants:
             g = phase_of_allpass(zeros + extra, poles)
             H, w1, w2, _ = two_crossover_bound(g)
@@ -314,19 +316,18 @@ def main(argv=None) -> int:
                 for start in shape_starts(n, np.array([w1, w2])):
                     # the sign of L(0) that does better at the start is the one moved
                     signs = (0.0, np.pi) if n % 2 == 0 else (np.pi,)
-                    at_start = [best_margin(g, start, critical=c, step=args.step, max_slope=args.max_slope)
-                                for c in signs]
+                    at_start = [best_margin(g, start, critical=c, **shape) for c in signs]
                     if not np.isfinite(max(at_start)):
                         continue
                     c = signs[int(np.argmax(at_start))]
-                    v, wc = optimize_crossovers(g, start, critical=c, step=args.step, max_slope=args.max_slope)
+                    v, wc = optimize_crossovers(g, start, critical=c, **shape)
                     if np.isfinite(v) and v > best[0]:
                         best = (v, wc, c)
                 v, wc, c = best
                 if wc is None:
                     print(f"    {n} crossovers: no stable loop of this shape at the starts")
                     continue
-                fine = best_margin(g, wc, critical=c, step=args.step / 2, max_slope=args.max_slope)
+                fine = best_margin(g, wc, critical=c, **{**shape, "step": args.step / 2})
                 sign = "L(0) < 0" if c == 0.0 else "L(0) > 0"
                 print(f"    {n} crossovers: {v:.7f} s (step / 2: {fine:.7f} s; {v / ceiling:.3f} of the ceiling)"
                       f" at {', '.join(f'{w:.4g}' for w in wc)} rad/s, {sign}", flush=True)
