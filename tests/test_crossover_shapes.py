@@ -122,3 +122,15 @@ def test_a_passage_inside_the_solvers_tolerance_is_not_a_loop():
     ceiling = delay_margin_ceiling(paper_plant(1.7321)).ceiling
     assert best_margin(g, [8.846e-13, 2.687e-08, 3.356e-4, 2.9]) < ceiling
     assert best_margin(g, [0.003216, 4.506]) == pytest.approx(0.1744585, abs=1e-6)
+
+
+def test_on_a_plant_not_tuned_on_four_crossovers_beat_the_two_crossover_bound():
+    """z = 10 (the zero above both unstable poles): with a loose gain bound the program reaches the
+    closed form at two crossovers, and four crossovers beat it by 6 %, still under the ceiling; so
+    the program finds extra-crossover gains where they exist (on the paper's plants they are 3e-4 s
+    and 0)."""
+    g = phase_of_allpass([10.0], POLES)
+    H, w1, w2, _ = two_crossover_bound(g)
+    assert best_margin(g, [w1, w2], critical=math.pi, log_gain_bound=1000.0) == pytest.approx(H, abs=1e-6)
+    four = best_margin(g, [0.5602, 1.325, 2.167, 6.074], critical=math.pi, log_gain_bound=1000.0)
+    assert 1.05 * H < four < delay_margin_ceiling(paper_plant(10.0)).ceiling
