@@ -194,6 +194,11 @@ def main(argv=None):
     names = QUICK if args.quick else list(TARGETS)
     if args.cases:
         names = args.cases.split(",")
+        unknown = [n for n in names if n not in TARGETS]
+        if unknown:
+            ap.error(f"--cases: unknown target(s) {', '.join(unknown)} (known: {', '.join(TARGETS)})")
+    if args.defaults and not args.stopping:
+        ap.error("--defaults compares the stopping rule at the default budgets: it needs --stopping")
     if args.stopping:
         stopping_table(names, args.budget, args.starts, defaults=args.defaults)
         return 0

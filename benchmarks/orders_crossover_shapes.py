@@ -69,6 +69,7 @@ from scipy.optimize import Bounds, LinearConstraint, linprog, milp, minimize
 sys.path.insert(0, os.path.dirname(__file__))
 from orders_two_crossovers import phase_of_allpass, two_crossover_bound  # noqa: E402
 
+from synth.errors import SynthError  # noqa: E402
 from synth.lti import as_rational  # noqa: E402
 from synth.plants import paper_plant  # noqa: E402
 
@@ -156,10 +157,11 @@ def best_margin(g, crossovers, *, critical: float = 0.0, log_gain_bound: float =
     float (or (float, dict))
         The margin (s), ``-inf`` when no loop of this shape is stable.
     """
+    refused = (-np.inf, None) if detail else -np.inf
     wc = np.asarray(crossovers, float)
     n = wc.size
     if not np.all(np.isfinite(wc)) or np.any(wc <= 0) or np.any(np.diff(wc) <= 0):
-        return (-np.inf, None) if detail else -np.inf
+        return refused
     starts_inside = n % 2 == 1
     if starts_inside:
         critical = np.pi                          # |L(0)| > 1 with L(0) < -1 would be a half passage
@@ -218,15 +220,15 @@ def best_margin(g, crossovers, *, critical: float = 0.0, log_gain_bound: float =
         res = milp(cost, constraints=LinearConstraint(A, lo_, hi_), integrality=integrality,
                    bounds=bounds, options={"time_limit": 60.0, "mip_rel_gap": 1e-9})
     if res.x is None:
-        return (-np.inf, None) if detail else -np.inf
+        return refused
     # the bands found, fixed: the linear program again with tight tolerances (the MIP solver's
     # feasibility tolerance, 1e-7 in the rows, is not adjustable through scipy)
     k = np.round(res.x[1 + N:])
-    A_eq = A[:, :1 + N]
+    A_ul = A[:, :1 + N]                           # the columns of (u, ln|L|)
     shift = A[:, 1 + N:] @ k
     lo_k, hi_k = np.asarray(lo_, float) - shift, np.asarray(hi_, float) - shift
     ineq = ~np.isclose(lo_k, hi_k) | ~np.isfinite(lo_k)
-    rows_ub = np.vstack([A_eq[ineq & np.isfinite(hi_k)], -A_eq[ineq & np.isfinite(lo_k)]])
+    rows_ub = np.vstack([A_ul[ineq & np.isfinite(hi_k)], -A_ul[ineq & np.isfinite(lo_k)]])
     rhs_ub = np.concatenate([hi_k[ineq & np.isfinite(hi_k)], -lo_k[ineq & np.isfinite(lo_k)]])
     lp = linprog(cost[:1 + N], A_ub=rows_ub, b_ub=rhs_ub,
                  bounds=list(zip(bounds.lb[:1 + N], bounds.ub[:1 + N])), method="highs-ds",
@@ -238,7 +240,7 @@ def best_margin(g, crossovers, *, critical: float = 0.0, log_gain_bound: float =
     lower = critical + 2 * np.pi * k
     # a phase on the band's top is a loop through -1 at zero delay: the supremum's limit, kept
     if np.any(phases < lower) or np.any(phases > lower + 2 * np.pi + 1e-9):
-        return (-np.inf, None) if detail else -np.inf
+        return refused
     h = float(np.min((phases - lower) / wc))
     if not detail:
         return h
@@ -296,10 +298,14 @@ def main(argv=None) -> int:
     shape = dict(step=args.step, max_slope=args.max_slope, log_gain_bound=args.log_gain_bound)
     t0 = time.process_time()
     for z in zs:
-        P = as_rational(paper_plant(z))
+        try:
+            plant = paper_plant(z)
+        except SynthError as e:
+            ap.error(f"--z {z}: {e}")
+        P = as_rational(plant)
         zeros = [r for r in np.roots(P.num) if r.real > 0]
         poles = [r for r in np.roots(P.den) if r.real > 0]
-        ceiling = delay_margin_ceiling(paper_plant(z)).ceiling
+        ceiling = delay_margin_ceiling(plant).ceiling
         print(f"z = {z}: certified ceiling {ceiling:.4f} s (any controller)")
         # the designs' right-half-plane controller zero: none at z = 1.281, one at 30.3 rad/s at 1.7321
         if args.controller_zero:
